@@ -1,0 +1,10 @@
+//! # hgq_core: Hierarchical Gaussian Q-learning, pure
+//!
+//! The method of the paper (`shared/paper`, section 3) as a library: no I/O, no DDS,
+//! no clocks; every random choice comes from a caller-supplied seed.
+//!
+//! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
+
+pub mod world;
+
+pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
