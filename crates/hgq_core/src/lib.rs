@@ -4,7 +4,13 @@
 //! no clocks; every random choice comes from a caller-supplied seed.
 //!
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
+//! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
+//! - [`params`]: every tunable, with the paper's defaults.
 
+pub mod blocks;
+pub mod params;
 pub mod world;
 
+pub use blocks::{Block, BlockError, BlockGrid};
+pub use params::{HgqParams, ParamError};
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};

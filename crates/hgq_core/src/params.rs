@@ -1,0 +1,254 @@
+//! Every tunable of the method, with the paper's values where it gives them
+//! (section 4: gamma = 0.5, alpha = 0.7, sigma^2 = 0.1, rewards +100 / -100 / 0,
+//! 10 paths) and, for each choice the paper leaves open, a documented default and
+//! the reason for it.
+//!
+//! This is the `hgq:` section of a scenario file and the planners' ROS parameters.
+//! Every field has a default, so a file may leave any of them out; unknown keys are
+//! errors.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// The parameters of HGQ-learning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HgqParams {
+    // ---- both levels (paper section 4) ----
+    /// Discount factor gamma (paper: 0.5).
+    pub gamma: f64,
+    /// Learning rate alpha (paper: 0.7).
+    pub alpha: f64,
+    /// Variance sigma^2 of every Gaussian, in cells^2 (paper eq. 7: 0.1).
+    pub sigma2: f64,
+    /// Reward of the goal Gaussian, R_max (paper: +100).
+    pub goal_reward: f64,
+    /// Reward of an obstacle Gaussian (paper: -100).
+    pub obstacle_reward: f64,
+
+    // ---- upper level (paper 3.1) ----
+    /// Weight `a` of h1 (sum of rewards in a block) in r = a*h1 + b*(h2 + h3).
+    /// Default 1.0: one obstacle (-100) costs a block 100.
+    pub a: f64,
+    /// Weight `b` of h2 + h3 (variances of the obstacles' positions along each axis,
+    /// m^2) in r = a*h1 + b*(h2 + h3). Default -2.0 per obstacle-weighted m^2:
+    /// obstacles scattered over a block block more of it than the same number
+    /// clustered in one corner, so scattering lowers the reward.
+    pub b: f64,
+    /// Reward of one step between blocks, so the route is short when blocks are
+    /// equal. Default -1.0 (small against one obstacle's -100).
+    pub block_step_reward: f64,
+    /// Reward of entering the goal block. Default +100 (the goal's R_max).
+    pub block_goal_reward: f64,
+    /// Q-learning episodes over blocks. Default 300: a 3 x 3 map converges in far
+    /// fewer; larger block grids need more.
+    pub block_episodes: usize,
+    /// Exploration rate of the upper level's epsilon-greedy episodes. Default 0.3.
+    pub block_epsilon: f64,
+
+    // ---- lower level (paper 3.2) ----
+    /// Cells per cluster along each axis (paper step 1: "divide the environment
+    /// into clusters"). Default 1: one Gaussian per cell, the resolution at which the
+    /// paper's figures are drawn.
+    pub cluster_cells: usize,
+    /// How the width of an obstacle's Gaussian grows with the observation's
+    /// uncertainty: sigma_obs^2 = sigma2 + width_gain * var(observation) (cells^2).
+    /// Default 1.0: one standard deviation of position uncertainty widens the
+    /// Gaussian by the same amount.
+    pub width_gain: f64,
+    /// Cells of margin around the route's blocks that the lower level may also use
+    /// (a corridor, so a path may round an obstacle on a block border). Default 2.
+    pub corridor_cells: usize,
+    /// Sweeps of Gaussian Q-learning (eq. 8) at most. Default 2000; sweeps stop
+    /// earlier at `tolerance`.
+    pub max_sweeps: usize,
+    /// Convergence: stop when no Q changes by more than this relative amount in a
+    /// sweep. Default 1e-9.
+    pub tolerance: f64,
+
+    // ---- the path set (steps 6, 9) ----
+    /// Number K of paths in the set (paper: "for example 10").
+    pub paths: usize,
+    /// Extra cost, per metre of overlap, of reusing the cells of a path already in
+    /// the set when the next one is drawn: larger gives more diverse, longer paths.
+    /// Default 0.5.
+    pub diversity_penalty: f64,
+    /// Paths longer than this factor times the best path are dropped from the set.
+    /// Default 1.5.
+    pub max_length_ratio: f64,
+
+    // ---- switching (steps 8-11) ----
+    /// A new obstacle blocks a path when it lies within this distance (m) of any of
+    /// the path's remaining samples. Default 1.0 (one cell at 1 m resolution).
+    pub block_radius_m: f64,
+
+    // ---- obstacle belief ----
+    /// Detections this close (m) to an estimate merge into it. Default 1.0.
+    pub merge_gate_m: f64,
+    /// Detections needed before an estimate is trusted (false positives are rarely
+    /// seen twice in the same place). Default 3.
+    pub confirm_hits: u32,
+
+    /// Seed of every random choice of the method.
+    pub seed: u64,
+}
+
+impl Default for HgqParams {
+    fn default() -> Self {
+        HgqParams {
+            gamma: 0.5,
+            alpha: 0.7,
+            sigma2: 0.1,
+            goal_reward: 100.0,
+            obstacle_reward: -100.0,
+            a: 1.0,
+            b: -2.0,
+            block_step_reward: -1.0,
+            block_goal_reward: 100.0,
+            block_episodes: 300,
+            block_epsilon: 0.3,
+            cluster_cells: 1,
+            width_gain: 1.0,
+            corridor_cells: 2,
+            max_sweeps: 2000,
+            tolerance: 1e-9,
+            paths: 10,
+            diversity_penalty: 0.5,
+            max_length_ratio: 1.5,
+            block_radius_m: 1.0,
+            merge_gate_m: 1.0,
+            confirm_hits: 3,
+            seed: 1,
+        }
+    }
+}
+
+/// A parameter out of its range.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[error("hgq.{key}: {problem}")]
+pub struct ParamError {
+    pub key: &'static str,
+    pub problem: String,
+}
+
+impl HgqParams {
+    /// Checks every range; the error names the key.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        fn err(key: &'static str, problem: impl Into<String>) -> Result<(), ParamError> {
+            Err(ParamError {
+                key,
+                problem: problem.into(),
+            })
+        }
+        let finite = [
+            ("gamma", self.gamma),
+            ("alpha", self.alpha),
+            ("sigma2", self.sigma2),
+            ("goal_reward", self.goal_reward),
+            ("obstacle_reward", self.obstacle_reward),
+            ("a", self.a),
+            ("b", self.b),
+            ("block_step_reward", self.block_step_reward),
+            ("block_goal_reward", self.block_goal_reward),
+            ("block_epsilon", self.block_epsilon),
+            ("width_gain", self.width_gain),
+            ("tolerance", self.tolerance),
+            ("diversity_penalty", self.diversity_penalty),
+            ("max_length_ratio", self.max_length_ratio),
+            ("block_radius_m", self.block_radius_m),
+            ("merge_gate_m", self.merge_gate_m),
+        ];
+        for (k, v) in finite {
+            if !v.is_finite() {
+                return err(k, format!("must be finite, got {v}"));
+            }
+        }
+        if !(self.gamma > 0.0 && self.gamma < 1.0) {
+            return err("gamma", format!("must be in (0, 1), got {}", self.gamma));
+        }
+        if !(self.alpha > 0.0 && self.alpha <= 1.0) {
+            return err("alpha", format!("must be in (0, 1], got {}", self.alpha));
+        }
+        if self.sigma2 <= 0.0 {
+            return err("sigma2", format!("must be positive, got {}", self.sigma2));
+        }
+        if self.goal_reward <= 0.0 {
+            return err("goal_reward", "must be positive");
+        }
+        if self.obstacle_reward >= 0.0 {
+            return err("obstacle_reward", "must be negative");
+        }
+        if !(0.0..=1.0).contains(&self.block_epsilon) {
+            return err("block_epsilon", "must be in [0, 1]");
+        }
+        if self.block_episodes == 0 {
+            return err("block_episodes", "must be at least 1");
+        }
+        if self.cluster_cells == 0 {
+            return err("cluster_cells", "must be at least 1");
+        }
+        if self.width_gain < 0.0 {
+            return err("width_gain", "must not be negative");
+        }
+        if self.max_sweeps == 0 {
+            return err("max_sweeps", "must be at least 1");
+        }
+        if self.tolerance <= 0.0 {
+            return err("tolerance", "must be positive");
+        }
+        if self.paths == 0 {
+            return err("paths", "must be at least 1");
+        }
+        if self.diversity_penalty < 0.0 {
+            return err("diversity_penalty", "must not be negative");
+        }
+        if self.max_length_ratio < 1.0 {
+            return err("max_length_ratio", "must be at least 1");
+        }
+        if self.block_radius_m <= 0.0 {
+            return err("block_radius_m", "must be positive");
+        }
+        if self.merge_gate_m <= 0.0 {
+            return err("merge_gate_m", "must be positive");
+        }
+        if self.confirm_hits == 0 {
+            return err("confirm_hits", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_and_valid() {
+        let p = HgqParams::default();
+        assert_eq!((p.gamma, p.alpha, p.sigma2), (0.5, 0.7, 0.1));
+        assert_eq!(
+            (p.goal_reward, p.obstacle_reward, p.paths),
+            (100.0, -100.0, 10)
+        );
+        assert_eq!(p.validate(), Ok(()));
+    }
+
+    #[test]
+    fn validation_names_the_key() {
+        let p = HgqParams {
+            gamma: 1.0,
+            ..Default::default()
+        };
+        assert_eq!(p.validate().unwrap_err().key, "gamma");
+        let p = HgqParams {
+            sigma2: f64::NAN,
+            ..Default::default()
+        };
+        assert_eq!(p.validate().unwrap_err().key, "sigma2");
+        let p = HgqParams {
+            paths: 0,
+            ..Default::default()
+        };
+        assert_eq!(p.validate().unwrap_err().key, "paths");
+    }
+}
