@@ -5,12 +5,15 @@
 //!
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
+//! - [`obstacle`]: an obstacle estimate with uncertainty.
 //! - [`params`]: every tunable, with the paper's defaults.
 
 pub mod blocks;
+pub mod obstacle;
 pub mod params;
 pub mod world;
 
 pub use blocks::{Block, BlockError, BlockGrid};
+pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
