@@ -36,7 +36,7 @@ if [ "$want_python" = 1 ]; then
   step "Python environment (tests/.venv, pinned in tests/requirements.txt)"
   tests/setup_venv.sh
   step "pytest with real rclpy (inside isolated.sh)"
-  export HGQ_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}/release"
+  export HGQ_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
   # shellcheck disable=SC1091
   [ -f tests/env.sh ] && . tests/env.sh
   launch_scripts/isolated.sh tests/.venv/bin/python -m pytest -v -rA tests/python
