@@ -4,7 +4,11 @@
 //! no clocks; every random choice comes from a caller-supplied seed.
 //!
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
+//! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
+//! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
 
+pub mod astar;
+pub mod dstar_lite;
 pub mod world;
 
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
