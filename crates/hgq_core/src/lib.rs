@@ -6,9 +6,11 @@
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
+//! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
 
 pub mod astar;
 pub mod dstar_lite;
+pub mod kalman;
 pub mod world;
 
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
