@@ -7,9 +7,11 @@
 //! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
+//! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
 
 pub mod astar;
 pub mod dstar_lite;
+pub mod guidance;
 pub mod kalman;
 pub mod world;
 

@@ -1,0 +1,428 @@
+//! Line-of-sight path following with integral action (integral LOS, after Børhaug,
+//! Pavlov & Pettersen 2008 and Fossen's "Handbook of Marine Craft Hydrodynamics"), in 2D
+//! and 3D: turns the path being followed (`/hgq/path`, a polyline of points) and the
+//! estimated position (the Kalman filter of [`crate::kalman`], paper step 12) into a
+//! velocity command (`/auv/cmd_vel`).
+//!
+//! The paper's vehicle "has continuous actions" (step 7) under action uncertainty: water
+//! currents and thrusters that "don't always give accurate actions" (section 2.3). Pure
+//! LOS steering leaves a steady cross-track offset under such a constant disturbance; the
+//! integral term removes it.
+//!
+//! Geometry, for the current segment `a -> b` with unit tangent `t`: the vehicle at `p`
+//! has along-track distance `s = (p - a) . t` and cross-track vector `e = (p - a) - s t`
+//! (perpendicular to `t`; in 3D it includes depth). The LOS part points at the lookahead
+//! point `lookahead` metres further along the path (`Delta t - e` on a straight segment)
+//! at the path speed. The integral part is a velocity bias `-k_i * integral(e) dt`
+//! perpendicular to the path. It acts on velocity rather than as the usual ILOS
+//! offset of the aim point, because the command here is a velocity: a bias in m/s cancels
+//! a constant current at any speed, so it still holds when the speed ramps down near the
+//! end of the path, where an aim-point offset in metres would lose its effect. The same
+//! vector formula serves 2D (z = 0 everywhere) and 3D, so z follows the path too.
+//!
+//! Anti-windup: the integration rate is scaled by `Delta^2 / (Delta^2 + |e|^2)` (as in
+//! Børhaug et al.'s ILOS), so far from the path (joining it, switching paths) the
+//! integrator barely moves, and the bias is clamped to `max_integral_speed`.
+
+use nalgebra::Vector3;
+
+use crate::world::Point;
+
+/// Tunables of [`LosGuidance`]. Defaults suit the paper's 1 m cells and a vehicle of
+/// about 1 m/s.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GuidanceParams {
+    /// Lookahead distance `Delta` along the path, m. Default 2.0: two cells of the
+    /// paper's 1 m grid, so corners of the grid path are smoothed but not cut through an
+    /// obstacle cell; LOS practice is 1.5-2.5 vehicle lengths.
+    pub lookahead_m: f64,
+    /// Largest commanded speed, m/s. Default 1.0 (the scenario's vehicle speed).
+    pub max_speed: f64,
+    /// Speed never commanded below while not done, m/s. Default 0.1: enough to make
+    /// progress against small disturbances near the goal without overshooting it.
+    pub min_speed: f64,
+    /// The speed ramps down linearly over this remaining distance to the path's end, m.
+    /// Default 2.0 (one lookahead): the vehicle arrives slowly instead of overshooting.
+    pub slowdown_distance_m: f64,
+    /// Integral gain `k_i` on the cross-track error, (m/s) per (m s) = 1/s^2. Default 0.1:
+    /// the linearised cross-track loop is `e'' + (g U / Delta) e' + g k_i e = 0` for a thrust
+    /// gain `g`; with U = 1 m/s, Delta = 2 m its damping ratio is 0.79 at g = 1 and 0.71
+    /// at g = 0.8 (a weak thruster), settling in about 20 s. 0 disables integral action.
+    pub integral_gain: f64,
+    /// Anti-windup clamp on the integral velocity bias, m/s. Default 0.7: cancels a cross
+    /// disturbance up to 70 % of the top speed (e.g. a 0.3 m/s current with 20 % thrust loss
+    /// and a 10 degree heading bias needs ~0.55) while at least ~70 % of the top speed
+    /// remains for progress along the path.
+    pub max_integral_speed: f64,
+    /// The path counts as done within this distance of its last point, m. Default 0.5:
+    /// half a cell of the paper's 1 m grid.
+    pub goal_tolerance_m: f64,
+}
+
+impl Default for GuidanceParams {
+    fn default() -> Self {
+        GuidanceParams {
+            lookahead_m: 2.0,
+            max_speed: 1.0,
+            min_speed: 0.1,
+            slowdown_distance_m: 2.0,
+            integral_gain: 0.1,
+            max_integral_speed: 0.7,
+            goal_tolerance_m: 0.5,
+        }
+    }
+}
+
+/// One guidance output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuidanceCommand {
+    /// Commanded velocity in the `map` frame, m/s (z = 0 for a 2D path). Zero when done.
+    pub velocity: Vector3<f64>,
+    /// Index `k` of the segment `path[k] -> path[k + 1]` being followed (0 for a path of
+    /// fewer than two points). Never decreases while the same path is followed.
+    pub progress_index: usize,
+    /// Distance from the vehicle to the current segment's line, m (always >= 0).
+    pub cross_track_error: f64,
+    /// Whether the vehicle is within `goal_tolerance_m` of the path's last point.
+    pub done: bool,
+}
+
+/// Integral line-of-sight guidance. Keeps the progress along the path and the integral
+/// state between calls; a different path resets the progress but keeps the integral,
+/// since the disturbance it estimates (current, thrust bias) belongs to the water and the
+/// vehicle, not to the path.
+#[derive(Debug, Clone)]
+pub struct LosGuidance {
+    params: GuidanceParams,
+    path: Vec<Point>,
+    progress: usize,
+    /// The integral velocity bias `-k_i * integral(e) dt`, m/s, world frame,
+    /// perpendicular to the current tangent.
+    bias: Vector3<f64>,
+}
+
+impl LosGuidance {
+    /// A guidance law with `params` (see [`GuidanceParams`] for the defaults).
+    pub fn new(params: GuidanceParams) -> Self {
+        LosGuidance {
+            params,
+            path: Vec::new(),
+            progress: 0,
+            bias: Vector3::zeros(),
+        }
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &GuidanceParams {
+        &self.params
+    }
+
+    /// The current integral velocity bias `-k_i * integral(e) dt`, m/s.
+    pub fn integral_bias(&self) -> Vector3<f64> {
+        self.bias
+    }
+
+    /// Forgets progress and integral state.
+    pub fn reset(&mut self) {
+        self.path.clear();
+        self.progress = 0;
+        self.bias = Vector3::zeros();
+    }
+
+    /// The velocity command for a vehicle at `position` following `path`, `dt` seconds
+    /// after the previous call (used for the integral; a non-positive or non-finite `dt`
+    /// freezes it). A NaN/inf `position` yields a zero command and changes no state. An
+    /// empty path yields a zero command with `done == true`.
+    pub fn command(&mut self, path: &[Point], position: Point, dt: f64) -> GuidanceCommand {
+        let zero = Vector3::zeros();
+        if path.is_empty() {
+            return GuidanceCommand {
+                velocity: zero,
+                progress_index: 0,
+                cross_track_error: 0.0,
+                done: true,
+            };
+        }
+        if !position.iter().all(|v| v.is_finite()) || !path.iter().flatten().all(|v| v.is_finite())
+        {
+            return GuidanceCommand {
+                velocity: zero,
+                progress_index: self.progress,
+                cross_track_error: f64::NAN,
+                done: false,
+            };
+        }
+        if self.path.as_slice() != path {
+            self.path = path.to_vec();
+            self.progress = nearest_segment(path, &position);
+        }
+        let end = path[path.len() - 1];
+        let to_end = (end - position).norm();
+        let nseg = path.len().saturating_sub(1);
+
+        // Advance along the path: never backwards.
+        while self.progress + 1 < nseg {
+            let (a, b) = (path[self.progress], path[self.progress + 1]);
+            let len = (b - a).norm();
+            let s = if len > 0.0 {
+                (position - a).dot(&((b - a) / len))
+            } else {
+                0.0
+            };
+            if s >= len {
+                self.progress += 1;
+            } else {
+                break;
+            }
+        }
+
+        // Along/cross-track on the current segment (a single point: straight at it).
+        let (a, b) = if nseg == 0 {
+            (position, end)
+        } else {
+            (path[self.progress], path[self.progress + 1])
+        };
+        let seg = b - a;
+        let len = seg.norm();
+        let (s, e_vec, tangent) = if len > 0.0 {
+            let t = seg / len;
+            let s = (position - a).dot(&t);
+            (s, (position - a) - s * t, Some(t))
+        } else {
+            (0.0, zero, None)
+        };
+        let e = e_vec.norm();
+
+        if to_end <= self.params.goal_tolerance_m {
+            return GuidanceCommand {
+                velocity: zero,
+                progress_index: self.progress,
+                cross_track_error: e,
+                done: true,
+            };
+        }
+
+        // Integral with anti-windup (rate scaling and clamping).
+        let p = &self.params;
+        if let Some(t) = tangent {
+            // Keep only the part perpendicular to this segment (the frame turns at corners).
+            self.bias -= self.bias.dot(&t) * t;
+            if p.integral_gain > 0.0 && dt.is_finite() && dt > 0.0 {
+                let d2 = p.lookahead_m * p.lookahead_m;
+                self.bias -= p.integral_gain * e_vec * dt * d2 / (d2 + e * e);
+            }
+            let m = self.bias.norm();
+            if m > p.max_integral_speed {
+                self.bias *= p.max_integral_speed / m;
+            }
+        }
+
+        // LOS: towards the point `lookahead` beyond the projection, clamped at the end.
+        let target = point_along(path, self.progress, s + p.lookahead_m);
+        let dir = target - position;
+        // Speed: ramps down over the remaining distance (along the path from the
+        // projection, at least the straight line to the end).
+        let remaining = remaining_length(path, self.progress, s).max(to_end);
+        let ramp = p.max_speed * remaining / p.slowdown_distance_m;
+        let mut speed = ramp.clamp(p.min_speed, p.max_speed);
+        let n = dir.norm();
+        let los = if n > 1e-12 { dir / n } else { zero };
+        // The bias has priority; the LOS speed gets what is left under max_speed:
+        // |speed * los + bias| <= max_speed.
+        let b = self.bias;
+        let ub = los.dot(&b);
+        let room = (ub * ub - b.norm_squared() + p.max_speed * p.max_speed).max(0.0);
+        speed = speed.min((-ub + room.sqrt()).max(0.0));
+        let velocity = los * speed + b;
+        GuidanceCommand {
+            velocity,
+            progress_index: self.progress,
+            cross_track_error: e,
+            done: false,
+        }
+    }
+}
+
+/// The segment whose line segment is closest to `p` (first on ties).
+fn nearest_segment(path: &[Point], p: &Point) -> usize {
+    let mut best = (f64::INFINITY, 0usize);
+    for k in 0..path.len().saturating_sub(1) {
+        let (a, b) = (path[k], path[k + 1]);
+        let ab = b - a;
+        let l2 = ab.norm_squared();
+        let u = if l2 > 0.0 {
+            ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let d = (a + u * ab - p).norm();
+        if d < best.0 {
+            best = (d, k);
+        }
+    }
+    best.1
+}
+
+/// The point `dist` metres along the path from `path[k]` (clamped to the end; a negative
+/// `dist` extrapolates backwards along segment `k`).
+fn point_along(path: &[Point], k: usize, mut dist: f64) -> Point {
+    let last = path[path.len() - 1];
+    let mut i = k;
+    while i + 1 < path.len() {
+        let (a, b) = (path[i], path[i + 1]);
+        let len = (b - a).norm();
+        if dist <= len || i + 2 == path.len() {
+            if len == 0.0 {
+                return b;
+            }
+            return a + (b - a) * (dist.min(len) / len);
+        }
+        dist -= len;
+        i += 1;
+    }
+    last
+}
+
+/// Path length from along-track `s` on segment `k` to the end.
+fn remaining_length(path: &[Point], k: usize, s: f64) -> f64 {
+    if path.len() < 2 {
+        return 0.0;
+    }
+    let seg = (path[k + 1] - path[k]).norm();
+    let rest: f64 = path[k + 1..].windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    (seg - s).max(0.0) + rest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn straight_line_on_the_path_goes_along_it_at_max_speed() {
+        let mut g = LosGuidance::new(GuidanceParams::default());
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
+        let c = g.command(&path, Point::new(1.0, 0.0, 0.0), 0.1);
+        assert!((c.velocity - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12);
+        assert_eq!(c.cross_track_error, 0.0);
+        assert!(!c.done);
+        // 1 m to the left (+y): steer back at atan(1/2) with full speed.
+        let c = g.command(&path, Point::new(3.0, 1.0, 0.0), 0.1);
+        assert!((c.cross_track_error - 1.0).abs() < 1e-12);
+        assert!((c.velocity.norm() - 1.0).abs() < 1e-12);
+        // LOS part: unit (2, -1) at the remaining speed; integral part:
+        // -0.1 * 1 m * 0.1 s * 4 / (4 + 1) = -0.008 m/s in y.
+        let b = Vector3::new(0.0, -0.008, 0.0);
+        assert!((g.integral_bias() - b).norm() < 1e-12);
+        let los = Vector3::new(2.0, -1.0, 0.0) / 5f64.sqrt();
+        let along = c.velocity - b;
+        assert!((along.normalize() - los).norm() < 1e-9);
+    }
+
+    #[test]
+    fn slows_near_the_end_and_reports_done() {
+        let mut g = LosGuidance::new(GuidanceParams::default());
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
+        let c = g.command(&path, Point::new(9.0, 0.0, 0.0), 0.1);
+        assert!((c.velocity.norm() - 0.5).abs() < 1e-12); // 1 m left of a 2 m ramp
+        let c = g.command(&path, Point::new(9.45, 0.0, 0.0), 0.1);
+        assert!((c.velocity.norm() - 0.275).abs() < 1e-12);
+        let c = g.command(&path, Point::new(9.6, 0.2, 0.0), 0.1);
+        assert!(c.done);
+        assert_eq!(c.velocity, Vector3::zeros());
+        // The floor: a long ramp would ask for less than min_speed.
+        let mut g = LosGuidance::new(GuidanceParams {
+            slowdown_distance_m: 20.0,
+            ..GuidanceParams::default()
+        });
+        let c = g.command(&path, Point::new(9.45, 0.0, 0.0), 0.1);
+        assert!((c.velocity.norm() - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn progress_never_goes_backwards() {
+        let mut g = LosGuidance::new(GuidanceParams::default());
+        let path = [
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(5.0, 0.0, 0.0),
+            Point::new(5.0, 5.0, 0.0),
+            Point::new(0.0, 5.0, 0.0),
+        ];
+        assert_eq!(
+            g.command(&path, Point::new(1.0, 0.0, 0.0), 0.1)
+                .progress_index,
+            0
+        );
+        assert_eq!(
+            g.command(&path, Point::new(5.2, 1.0, 0.0), 0.1)
+                .progress_index,
+            1
+        );
+        assert_eq!(
+            g.command(&path, Point::new(4.0, 5.1, 0.0), 0.1)
+                .progress_index,
+            2
+        );
+        // Back near the first segment: progress is kept.
+        assert_eq!(
+            g.command(&path, Point::new(1.0, 0.2, 0.0), 0.1)
+                .progress_index,
+            2
+        );
+        // A new path restarts from its nearest segment.
+        let other = [Point::new(0.0, 0.0, 0.0), Point::new(0.0, 9.0, 0.0)];
+        assert_eq!(
+            g.command(&other, Point::new(0.2, 3.0, 0.0), 0.1)
+                .progress_index,
+            0
+        );
+    }
+
+    #[test]
+    fn degenerate_inputs() {
+        let mut g = LosGuidance::new(GuidanceParams::default());
+        let c = g.command(&[], Point::zeros(), 0.1);
+        assert!(c.done && c.velocity == Vector3::zeros());
+        // A single point: go straight at it.
+        let c = g.command(&[Point::new(3.0, 4.0, 0.0)], Point::zeros(), 0.1);
+        assert!((c.velocity - Vector3::new(0.6, 0.8, 0.0)).norm() < 1e-12);
+        assert!(!c.done);
+        // NaN position: zero command, no state change.
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
+        g.command(&path, Point::new(2.0, 1.0, 0.0), 0.1);
+        let off = g.integral_bias();
+        let c = g.command(&path, Point::new(f64::NAN, 1.0, 0.0), 0.1);
+        assert_eq!(c.velocity, Vector3::zeros());
+        assert!(!c.done);
+        assert_eq!(g.integral_bias(), off);
+        // Duplicate points are harmless.
+        let dup = [Point::zeros(), Point::zeros(), Point::new(4.0, 0.0, 0.0)];
+        let c = g.command(&dup, Point::new(0.5, 0.0, 0.0), 0.1);
+        assert!(c.velocity.x > 0.9 && c.velocity.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn integral_is_rate_limited_far_away_clamped_and_saturation_safe() {
+        let p = GuidanceParams::default();
+        let mut g = LosGuidance::new(p);
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(100.0, 0.0, 0.0)];
+        // 20 m off the path: rate scaled by 4 / 404.
+        g.command(&path, Point::new(5.0, 20.0, 0.0), 1.0);
+        let far = g.integral_bias().norm();
+        assert!((far - 0.1 * 20.0 * 4.0 / 404.0).abs() < 1e-12, "{far}");
+        // Near the path for a long time: clamped, and the command still within max_speed
+        // with the bias intact.
+        for _ in 0..10_000 {
+            g.command(&path, Point::new(5.0, 1.0, 0.0), 0.1);
+        }
+        assert!((g.integral_bias().norm() - p.max_integral_speed).abs() < 1e-12);
+        let c = g.command(&path, Point::new(5.0, 1.0, 0.0), 0.1);
+        assert!((c.velocity.norm() - p.max_speed).abs() < 1e-9);
+        assert!((c.velocity.y + p.max_integral_speed).abs() < 0.4); // mostly the bias
+        assert!(c.velocity.x > 0.3);
+        // A bias along the new tangent is dropped at a corner (only cross-track counts).
+        let turn = [Point::new(5.0, 1.0, 0.0), Point::new(5.0, 50.0, 0.0)];
+        g.command(&turn, Point::new(5.0, 2.0, 0.0), 0.0);
+        assert!(g.integral_bias().y.abs() < 1e-12);
+    }
+}
