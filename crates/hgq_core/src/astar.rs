@@ -6,8 +6,9 @@
 //! (`results.json`: `paths_2d.astar_length`, `three_d[].astar_length`).
 //!
 //! The implementation uses flat per-cell arrays indexed by [`Grid::index`] and a binary
-//! heap with lazy deletion, so it allocates `O(cells)` once and never hashes; a 500 x 500
-//! grid plans in a few milliseconds in release.
+//! heap with lazy deletion, so it allocates `O(cells)` once and never hashes. On a
+//! 500 x 500 serpentine that expands 235 k of the 250 k cells it takes ~0.16 s in release
+//! (~0.7 us per expansion, measured on the 2-core dev machine); open ground is far faster.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
