@@ -4,15 +4,18 @@
 //! no clocks; every random choice comes from a caller-supplied seed.
 //!
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
+//! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
 //! - [`params`]: every tunable, with the paper's defaults.
 
+pub mod belief;
 pub mod blocks;
 pub mod obstacle;
 pub mod params;
 pub mod world;
 
+pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
 pub use blocks::{Block, BlockError, BlockGrid};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
