@@ -6,17 +6,20 @@
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
+//! - [`flat_q`]: flat tabular Q-learning, the baseline of Fig. 1.
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
 //! - [`params`]: every tunable, with the paper's defaults.
 
 pub mod belief;
 pub mod blocks;
+pub mod flat_q;
 pub mod obstacle;
 pub mod params;
 pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
 pub use blocks::{Block, BlockError, BlockGrid};
+pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
