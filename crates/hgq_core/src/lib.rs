@@ -9,12 +9,14 @@
 //! - [`flat_q`]: flat tabular Q-learning, the baseline of Fig. 1.
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
 //! - [`params`]: every tunable, with the paper's defaults.
+//! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
 pub mod belief;
 pub mod blocks;
 pub mod flat_q;
 pub mod obstacle;
 pub mod params;
+pub mod upper;
 pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
@@ -22,4 +24,5 @@ pub use blocks::{Block, BlockError, BlockGrid};
 pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
+pub use upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
