@@ -117,6 +117,12 @@ impl RegionQ {
         }
     }
 
+    /// Sets every Q value to `v` (the initial value before learning; 0 by default,
+    /// a positive `v` is optimistic and drives systematic exploration).
+    pub fn fill_q(&mut self, v: f64) {
+        self.q.iter_mut().for_each(|q| *q = v);
+    }
+
     /// The world learned on.
     pub fn world(&self) -> &World {
         &self.world

@@ -6,6 +6,7 @@
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
+//! - [`convergence`]: the Fig. 1 experiment, flat against hierarchical Q-learning.
 //! - [`flat_q`]: flat tabular Q-learning, the baseline of Fig. 1.
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
 //! - [`params`]: every tunable, with the paper's defaults.
@@ -13,6 +14,7 @@
 
 pub mod belief;
 pub mod blocks;
+pub mod convergence;
 pub mod flat_q;
 pub mod obstacle;
 pub mod params;
@@ -21,6 +23,10 @@ pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
 pub use blocks::{Block, BlockError, BlockGrid};
+pub use convergence::{
+    compare, flat_convergence, hierarchical_convergence, ConvergenceParams, ConvergenceRun,
+    ConvergenceSummary,
+};
 pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
