@@ -730,4 +730,34 @@ mod tests {
         let f = flat_convergence(&w, &cp, 1);
         assert!(!f.converged && f.steps_spent == 0);
     }
+
+    #[test]
+    fn three_d_with_the_papers_ten_actions() {
+        let w = World::new(
+            Grid::cells3(4, 4, 4),
+            Point::new(0.5, 0.5, 0.5),
+            Point::new(3.5, 3.5, 3.5),
+        );
+        let cp = small_budget();
+        let f = flat_convergence(&w, &cp, 3);
+        assert!(f.converged);
+        // Paper10: horizontal diagonals, vertical straight: 3 + 3 moves.
+        assert_eq!(f.optimum, Some(6));
+        let h = hierarchical_convergence(&w, &[2, 2, 2], &cp, 3).unwrap();
+        // Every block is learned; the chained path exists and is valid ...
+        let p = h.path.clone().expect("chained path");
+        // ... but the face-adjacent block route costs a detour here (diagonal
+        // moves cannot span two route blocks), and the global check says so.
+        let len = (p.len() - 1) as f64;
+        assert_eq!(h.converged, len <= 1.1 * 6.0, "{len} {:?}", h.route);
+        let loose = ConvergenceParams { tol: 0.5, ..cp };
+        assert!(
+            hierarchical_convergence(&w, &[2, 2, 2], &loose, 3)
+                .unwrap()
+                .converged
+        );
+        assert_eq!(p.last(), Some(&w.goal_cell()));
+        assert!(p.windows(2).all(|s| s[0].chebyshev(s[1]) == 1));
+        assert!(p.iter().all(|c| w.is_free(*c)));
+    }
 }
