@@ -2,7 +2,22 @@
 //! time to converge than hierarchical RL") on a paper-like map: 20 x 20 cells of
 //! 1 m, 3 x 3 blocks, start (1.5, 1.5), goal (15.5, 15.5), scattered obstacles.
 //!
-//! `cargo run --release -p hgq_core --example fig1_quick [SEEDS] [UPPER_STEP_COST] [TOL]`
+//! The obstacles are this example's own (25 cells: the ARCHITECTURE example
+//! shapes plus a few more), not the shipped `paper_2d.yaml`.
+//!
+//! `cargo run --release -p hgq_core --example fig1_quick -- seeds=30 [cost=N]
+//! [tol=X] [eps0=X] [eps1=X] [decay=X] [cap=N] [window=N] [margin=N] [qinit=X]`
+//!
+//! Measured at commit 467ea8c, seeds 0..30, default ConvergenceParams
+//! (steps = environment steps to convergence, medians):
+//!
+//! | setting                  | flat   | hier (upper) | ratio |
+//! |--------------------------|--------|--------------|-------|
+//! | defaults (cost 1)        | 29 937 | 5 228 (1 235)| 5.73  |
+//! | cost=7 (upper step = block side) | 29 937 | 12 661 (8 645) | 2.36 |
+//! | qinit=100 (optimistic)   | 44 751 | 10 663       | 4.20  |
+//! | decay=0.95               | 35 982 | 13 291       | 2.71  |
+//! | eps0=0.2 eps1=0.01 decay=0.95 | 41 508 | 7/30 converged | (0.29) |
 
 use hgq_core::{compare, ConvergenceParams, Grid, Point, Shape, World};
 
