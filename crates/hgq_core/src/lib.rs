@@ -4,24 +4,36 @@
 //! no clocks; every random choice comes from a caller-supplied seed.
 //!
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
+//! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
+//! - [`convergence`]: the Fig. 1 experiment, flat against hierarchical Q-learning.
+//! - [`flat_q`]: flat tabular Q-learning, the baseline of Fig. 1.
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
 //! - [`params`]: every tunable, with the paper's defaults.
 //! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
+//! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
 pub mod astar;
+pub mod belief;
 pub mod blocks;
+pub mod convergence;
 pub mod dstar_lite;
+pub mod flat_q;
 pub mod guidance;
 pub mod kalman;
 pub mod obstacle;
 pub mod params;
+pub mod upper;
 pub mod world;
 
+pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
 pub use blocks::{Block, BlockError, BlockGrid};
+pub use convergence::{
+pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
+pub use upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
