@@ -32,6 +32,9 @@ pub mod world;
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
 pub use blocks::{Block, BlockError, BlockGrid};
 pub use convergence::{
+    compare, flat_convergence, hierarchical_convergence, ConvergenceParams, ConvergenceRun,
+    ConvergenceSummary,
+};
 pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
