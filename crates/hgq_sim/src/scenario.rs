@@ -7,7 +7,8 @@
 //! dims: 2                      # 2 or 3; every vector below has dims entries
 //! size: [20.0, 20.0]           # m; the map is [0, size] on each axis
 //! resolution: 1.0              # m per cell
-//! blocks: [3, 3]               # upper-level blocks per axis (default 3 per axis)
+//! blocks: [3, 3]               # upper-level blocks per axis (default 3 per axis,
+//!                              # fewer where an axis has under 6 cells)
 //! start: [1.5, 1.5]            # m
 //! goal: [15.5, 15.5]           # m
 //! obstacles:                   # the true world at t = 0
@@ -347,7 +348,8 @@ pub struct Scenario {
     pub name: String,
     /// The grid (`dims`, `size`, `resolution`).
     pub grid: Grid,
-    /// Upper-level blocks per axis (`dims` entries).
+    /// Upper-level blocks per axis (`dims` entries; default 3 per axis, fewer on an
+    /// axis of under 6 cells so each block keeps at least 2 cells).
     pub blocks: Vec<usize>,
     /// The action set (top-level `connectivity`, an extension; default four in 2D,
     /// paper10 in 3D).
@@ -401,7 +403,13 @@ impl Scenario {
             ));
         }
         let grid = Grid::new(dims, &raw.size, raw.resolution)?;
-        let blocks = raw.blocks.unwrap_or_else(|| vec![3; dims]);
+        // Default: 3 per axis (the paper's 3 x 3), fewer on axes too short for 3
+        // blocks of at least 2 cells.
+        let blocks = raw.blocks.unwrap_or_else(|| {
+            (0..dims)
+                .map(|i| (grid.shape[i] / 2).clamp(1, 3))
+                .collect()
+        });
         BlockGrid::new(&grid, &blocks)?;
         let start = vector("start", &raw.start, dims)?;
         let goal = vector("goal", &raw.goal, dims)?;

@@ -1,0 +1,35 @@
+# Paper section 4 (Fig. 2): a 20 x 20 m world, 1 m cells, 3 x 3 upper-level blocks,
+# scattered fixed obstacles, goal at (15, 15), and three new obstacles that appear on
+# the way during the mission (Fig. 2.e). The goal is reachable with every obstacle in
+# place (tested in crates/hgq_sim/tests/scenarios.rs).
+name: paper_2d
+dims: 2
+size: [20.0, 20.0]
+resolution: 1.0
+blocks: [3, 3]
+start: [1.5, 1.5]
+goal: [15.5, 15.5]
+obstacles:
+  - box: {min: [4.0, 8.0], max: [6.0, 12.0]}     # wall west of the centre
+  - box: {min: [8.0, 3.0], max: [9.0, 7.0]}      # wall south of the centre
+  - circle: {center: [10.0, 10.0], radius: 1.5}  # rock on the diagonal
+  - circle: {center: [15.0, 6.0], radius: 1.2}   # rock in the south-east
+  - box: {min: [11.0, 15.0], max: [13.0, 18.0]}  # wreck north-west of the goal
+  - box: {min: [16.0, 11.0], max: [19.0, 12.0]}  # ridge south-east of the goal
+  - cell: [3, 15]
+  - cell: [6, 2]
+  - cell: [13, 8]
+  - cell: [2, 11]
+  - cell: [17, 2]
+random_obstacles: {count: 0, seed: 1}
+dynamic_obstacles:
+  # On the diagonal early on: at 4 s the vehicle (<= ~1.1 m/s with current) is
+  # still more than 2 m short of it.
+  - {at_s: 4.0, circle: {center: [7.0, 7.0], radius: 0.8}}
+  # Just past the rock at (10, 10), on the straight route.
+  - {near_m: 3.0, box: {min: [11.0, 11.0], max: [13.0, 12.0]}}
+  # In front of the goal.
+  - {near_m: 2.5, circle: {center: [14.0, 14.0], radius: 0.8}}
+vehicle: {}
+sonar: {}
+hgq: {}
