@@ -44,13 +44,7 @@ impl Checker {
         }
     }
     /// `v` finite and in `[lo, hi]`.
-    pub fn within(
-        &self,
-        key: &'static str,
-        v: f64,
-        lo: f64,
-        hi: f64,
-    ) -> Result<(), SimParamError> {
+    pub fn within(&self, key: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), SimParamError> {
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
         } else {

@@ -277,7 +277,8 @@ fn vector(key: &str, v: &[f64], dims: usize) -> Result<Point, ScenarioError> {
 
 fn shape(key: &str, raw: &RawShape, grid: &Grid) -> Result<Shape, ScenarioError> {
     let dims = grid.dims;
-    let n = raw.cell.is_some() as usize + raw.circle.is_some() as usize + raw.box_.is_some() as usize;
+    let n =
+        raw.cell.is_some() as usize + raw.circle.is_some() as usize + raw.box_.is_some() as usize;
     if n != 1 {
         return Err(invalid(
             key,
@@ -405,11 +406,9 @@ impl Scenario {
         let grid = Grid::new(dims, &raw.size, raw.resolution)?;
         // Default: 3 per axis (the paper's 3 x 3), fewer on axes too short for 3
         // blocks of at least 2 cells.
-        let blocks = raw.blocks.unwrap_or_else(|| {
-            (0..dims)
-                .map(|i| (grid.shape[i] / 2).clamp(1, 3))
-                .collect()
-        });
+        let blocks = raw
+            .blocks
+            .unwrap_or_else(|| (0..dims).map(|i| (grid.shape[i] / 2).clamp(1, 3)).collect());
         BlockGrid::new(&grid, &blocks)?;
         let start = vector("start", &raw.start, dims)?;
         let goal = vector("goal", &raw.goal, dims)?;

@@ -350,11 +350,7 @@ impl Auv {
         };
         // Gusts start from their stationary distribution.
         let (sh, sz) = (auv.params.gust_sigma, auv.params.gust_sigma_z);
-        auv.gust = Vector3::new(
-            sh * auv.normal(),
-            sh * auv.normal(),
-            sz * auv.normal(),
-        );
+        auv.gust = Vector3::new(sh * auv.normal(), sh * auv.normal(), sz * auv.normal());
         auv
     }
 
@@ -482,8 +478,10 @@ impl Auv {
         // Realised command: clamp, thrust gain and heading bias, clamp again (the
         // thrusters cannot exceed the physical maximum either).
         let c = self.clamp_command(cmd);
-        let horiz = rotate_z(&Vector3::new(c.linear.x, c.linear.y, 0.0), self.heading_bias)
-            * self.thrust_gain;
+        let horiz = rotate_z(
+            &Vector3::new(c.linear.x, c.linear.y, 0.0),
+            self.heading_bias,
+        ) * self.thrust_gain;
         let realised = self.clamp_command(&Twist::new(
             horiz.x,
             horiz.y,
@@ -597,7 +595,14 @@ impl Auv {
             yaw,
             velocity_body: v,
             yaw_rate,
-            cov_pose: diag6([var_xy, var_xy, var_z, EXACT_VARIANCE, EXACT_VARIANCE, var_yaw]),
+            cov_pose: diag6([
+                var_xy,
+                var_xy,
+                var_z,
+                EXACT_VARIANCE,
+                EXACT_VARIANCE,
+                var_yaw,
+            ]),
             cov_twist: diag6([var_v, var_v, var_vz, EXACT_VARIANCE, EXACT_VARIANCE, var_w]),
         }
     }
@@ -759,8 +764,8 @@ mod tests {
     #[test]
     fn same_seed_same_run_and_odometry_does_not_disturb_truth() {
         let run = |read_odom: bool| {
-            let mut auv = Auv::new(VehicleParams::default(), Point::new(1.0, 1.0, 0.0), 42)
-                .with_dims(2);
+            let mut auv =
+                Auv::new(VehicleParams::default(), Point::new(1.0, 1.0, 0.0), 42).with_dims(2);
             for _ in 0..300 {
                 auv.step(&Twist::new(0.8, 0.1, 0.0, 0.05), 0.1);
                 if read_odom {
@@ -810,7 +815,10 @@ mod tests {
             let nf = n as f64;
             let within = |emp: f64, rep: f64, what: &str| {
                 let r = emp / rep;
-                assert!((0.5..=2.0).contains(&r), "{what}: empirical {emp} reported {rep}");
+                assert!(
+                    (0.5..=2.0).contains(&r),
+                    "{what}: empirical {emp} reported {rep}"
+                );
             };
             within(ex / nf, o.cov_pose[0], "x");
             within(ey / nf, o.cov_pose[7], "y");

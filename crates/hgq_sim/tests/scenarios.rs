@@ -92,7 +92,10 @@ fn architecture_example_parses() {
     assert_eq!(s.dynamic_obstacles.len(), 2);
     assert_eq!(s.dynamic_obstacles[0].trigger, Trigger::AtTime(30.0));
     assert_eq!(s.dynamic_obstacles[1].trigger, Trigger::Near(3.0));
-    assert_eq!(s.dynamic_obstacles[1].shape, Shape::Cell(Cell::new2(12, 12)));
+    assert_eq!(
+        s.dynamic_obstacles[1].shape,
+        Shape::Cell(Cell::new2(12, 12))
+    );
     assert_eq!(s.block_grid().len(), 9);
     assert_eq!(s.hgq.gamma, 0.5);
     assert_eq!(s.vehicle.max_speed, 1.0);
@@ -118,7 +121,8 @@ fn minimal_file_and_defaults() {
 
 #[test]
 fn connectivity_extension() {
-    let base = "name: m\ndims: 2\nsize: [6, 6]\nresolution: 1\nstart: [0.5, 0.5]\ngoal: [5.5, 5.5]\n";
+    let base =
+        "name: m\ndims: 2\nsize: [6, 6]\nresolution: 1\nstart: [0.5, 0.5]\ngoal: [5.5, 5.5]\n";
     let s = Scenario::from_yaml_str(&format!("{base}connectivity: eight\n")).unwrap();
     assert_eq!(s.world().connectivity, Connectivity::Eight);
     let e = Scenario::from_yaml_str(&format!("{base}connectivity: paper10\n")).unwrap_err();
@@ -162,10 +166,25 @@ fn shipped_paper_2d() {
         });
         assert!(near, "{:?} is far from the straight route", d.shape);
         assert!(!cells.contains(&w.start_cell()) && !cells.contains(&w.goal_cell()));
+        // A timed obstacle cannot appear on the vehicle: at its time the vehicle
+        // (max speed + current + 3 gust sigmas) cannot have reached it yet.
+        if let Trigger::AtTime(t) = d.trigger {
+            let v = s.vehicle.max_speed
+                + s.vehicle.current_vector().norm()
+                + 3.0 * s.vehicle.gust_sigma;
+            let dist = cells
+                .iter()
+                .map(|c| hgq_sim::collision::distance_to_cell(&w, *c, &s.start))
+                .fold(f64::INFINITY, f64::min);
+            assert!(dist > v * t + s.vehicle.radius_m, "{dist} m at {t} s");
+        }
         new_cells.extend(cells);
     }
     let fin = s.final_world();
-    println!("paper_2d with the new obstacles (N):\n{}", ascii(&fin, &new_cells));
+    println!(
+        "paper_2d with the new obstacles (N):\n{}",
+        ascii(&fin, &new_cells)
+    );
     assert!(reachable(&w), "goal unreachable at t = 0");
     assert!(reachable(&fin), "goal unreachable with the new obstacles");
 }
@@ -203,11 +222,16 @@ fn random_obstacles_are_deterministic_and_avoid_start_goal() {
     let w = a.world();
     assert_eq!(w.obstacle_count(), 23); // every cell but start and goal
     assert!(w.is_free(w.start_cell()) && w.is_free(w.goal_cell()));
-    let c = Scenario::from_yaml_str(&text.replace("seed: 9", "seed: 10").replace("23", "5")).unwrap();
+    let c =
+        Scenario::from_yaml_str(&text.replace("seed: 9", "seed: 10").replace("23", "5")).unwrap();
     let d = Scenario::from_yaml_str(&text.replace("23", "5")).unwrap();
     assert_ne!(c.random_cells, d.random_cells);
     // Random cells avoid fixed obstacles too.
-    let e = Scenario::from_yaml_str(&format!("{}obstacles:\n  - cell: [2, 2]\n", text.replace("23", "22"))).unwrap();
+    let e = Scenario::from_yaml_str(&format!(
+        "{}obstacles:\n  - cell: [2, 2]\n",
+        text.replace("23", "22")
+    ))
+    .unwrap();
     assert!(!e.random_cells.contains(&Cell::new2(2, 2)));
     assert_eq!(e.world().obstacle_count(), 23);
 }
@@ -309,7 +333,10 @@ fn unknown_keys_are_named() {
         "colour",
     );
     names(
-        &with("obstacles", "obstacles:\n  - circle: {center: [1, 1], r: 1}"),
+        &with(
+            "obstacles",
+            "obstacles:\n  - circle: {center: [1, 1], r: 1}",
+        ),
         "r",
     );
     names(
@@ -345,15 +372,24 @@ fn wrong_lengths_are_named() {
         "obstacles[1].circle.center",
     );
     names(
-        &with("obstacles", "obstacles:\n  - box: {min: [1, 1], max: [2, 2, 2]}"),
+        &with(
+            "obstacles",
+            "obstacles:\n  - box: {min: [1, 1], max: [2, 2, 2]}",
+        ),
         "obstacles[0].box.max",
     );
     names(
-        &with("dynamic_obstacles", "dynamic_obstacles:\n  - {at_s: 1, cell: [5]}"),
+        &with(
+            "dynamic_obstacles",
+            "dynamic_obstacles:\n  - {at_s: 1, cell: [5]}",
+        ),
         "dynamic_obstacles[0].cell",
     );
     let three = "name: t\ndims: 3\nsize: [4, 4, 4]\nresolution: 1\nblocks: [1, 1, 1]\nstart: [0.5, 0.5, 0.5]\ngoal: [3.5, 3.5, 3.5]\n";
-    names(&format!("{three}vehicle: {{current: [0.1, 0.0]}}\n"), "vehicle.current");
+    names(
+        &format!("{three}vehicle: {{current: [0.1, 0.0]}}\n"),
+        "vehicle.current",
+    );
 }
 
 #[test]
@@ -361,13 +397,13 @@ fn start_and_goal_must_be_in_free_map() {
     names(&with("start", "start: [-1.0, 1.5]"), "start");
     names(&with("goal", "goal: [8.5, 10.5]"), "goal");
     names(
-        &with("obstacles", "obstacles:\n  - circle: {center: [8.5, 8.5], radius: 0.5}"),
+        &with(
+            "obstacles",
+            "obstacles:\n  - circle: {center: [8.5, 8.5], radius: 0.5}",
+        ),
         "goal",
     );
-    names(
-        &with("obstacles", "obstacles:\n  - cell: [1, 1]"),
-        "start",
-    );
+    names(&with("obstacles", "obstacles:\n  - cell: [1, 1]"), "start");
     names(&with("start", "start: [.nan, 1.5]"), "start");
 }
 
@@ -390,16 +426,25 @@ fn bad_blocks_are_named() {
 #[test]
 fn bad_shapes_are_named() {
     names(
-        &with("obstacles", "obstacles:\n  - {cell: [1, 2], box: {min: [1, 1], max: [2, 2]}}"),
+        &with(
+            "obstacles",
+            "obstacles:\n  - {cell: [1, 2], box: {min: [1, 1], max: [2, 2]}}",
+        ),
         "obstacles[0]",
     );
     names(&with("obstacles", "obstacles:\n  - {}"), "obstacles[0]");
     names(
-        &with("obstacles", "obstacles:\n  - box: {min: [3, 1], max: [2, 2]}"),
+        &with(
+            "obstacles",
+            "obstacles:\n  - box: {min: [3, 1], max: [2, 2]}",
+        ),
         "obstacles[0].box",
     );
     names(
-        &with("obstacles", "obstacles:\n  - circle: {center: [3, 3], radius: -1}"),
+        &with(
+            "obstacles",
+            "obstacles:\n  - circle: {center: [3, 3], radius: -1}",
+        ),
         "obstacles[0].circle.radius",
     );
     names(
@@ -407,7 +452,10 @@ fn bad_shapes_are_named() {
         "obstacles[0].cell",
     );
     names(
-        &with("obstacles", "obstacles:\n  - circle: {center: [3.0, 3.0], radius: 0.1}"),
+        &with(
+            "obstacles",
+            "obstacles:\n  - circle: {center: [3.0, 3.0], radius: 0.1}",
+        ),
         "obstacles[0]",
     );
     names(
@@ -419,7 +467,10 @@ fn bad_shapes_are_named() {
 #[test]
 fn bad_dynamic_obstacles_are_named() {
     names(
-        &with("dynamic_obstacles", "dynamic_obstacles:\n  - {cell: [5, 5]}"),
+        &with(
+            "dynamic_obstacles",
+            "dynamic_obstacles:\n  - {cell: [5, 5]}",
+        ),
         "dynamic_obstacles[0]",
     );
     names(
@@ -430,11 +481,17 @@ fn bad_dynamic_obstacles_are_named() {
         "dynamic_obstacles[0]",
     );
     names(
-        &with("dynamic_obstacles", "dynamic_obstacles:\n  - {at_s: -1, cell: [5, 5]}"),
+        &with(
+            "dynamic_obstacles",
+            "dynamic_obstacles:\n  - {at_s: -1, cell: [5, 5]}",
+        ),
         "dynamic_obstacles[0].at_s",
     );
     names(
-        &with("dynamic_obstacles", "dynamic_obstacles:\n  - {cell: [5, 5]}\n  - {near_m: 0, cell: [5, 5]}"),
+        &with(
+            "dynamic_obstacles",
+            "dynamic_obstacles:\n  - {cell: [5, 5]}\n  - {near_m: 0, cell: [5, 5]}",
+        ),
         "dynamic_obstacles[0]",
     );
     names(
@@ -451,7 +508,10 @@ fn bad_dynamic_obstacles_are_named() {
     assert_eq!(e.key(), Some("dynamic_obstacles[0]"));
     assert!(e.to_string().contains("goal"), "{e}");
     names(
-        &with("dynamic_obstacles", "dynamic_obstacles:\n  - {near_m: 2, circle: {center: [1.5, 1.5], radius: 0.6}}"),
+        &with(
+            "dynamic_obstacles",
+            "dynamic_obstacles:\n  - {near_m: 2, circle: {center: [1.5, 1.5], radius: 0.6}}",
+        ),
         "dynamic_obstacles[0]",
     );
 }
@@ -459,7 +519,11 @@ fn bad_dynamic_obstacles_are_named() {
 #[test]
 fn too_many_random_obstacles_are_named() {
     // 100 cells, minus start and goal.
-    Scenario::from_yaml_str(&with("random_obstacles", "random_obstacles: {count: 98, seed: 1}")).unwrap();
+    Scenario::from_yaml_str(&with(
+        "random_obstacles",
+        "random_obstacles: {count: 98, seed: 1}",
+    ))
+    .unwrap();
     names(
         &with("random_obstacles", "random_obstacles: {count: 99, seed: 1}"),
         "random_obstacles.count",
@@ -468,8 +532,14 @@ fn too_many_random_obstacles_are_named() {
 
 #[test]
 fn bad_section_params_are_named() {
-    names(&with("vehicle", "vehicle: {max_speed: -1}"), "vehicle.max_speed");
-    names(&with("vehicle", "vehicle: {current: [0.1]}"), "vehicle.current");
+    names(
+        &with("vehicle", "vehicle: {max_speed: -1}"),
+        "vehicle.max_speed",
+    );
+    names(
+        &with("vehicle", "vehicle: {current: [0.1]}"),
+        "vehicle.current",
+    );
     names(&with("sonar", "sonar: {fov_deg: 0}"), "sonar.fov_deg");
     names(&with("sonar", "sonar: {miss_prob: 2}"), "sonar.miss_prob");
     names(&with("hgq", "hgq: {gamma: 1.5}"), "hgq.gamma");
@@ -491,7 +561,10 @@ fn print_some_messages() {
     for t in [
         with("vehicle", "vehicle: {max_sped: 2.0}"),
         with("colour", "colour: red"),
-        with("obstacles", "obstacles:\n  - circle: {center: [1, 1], r: 1}"),
+        with(
+            "obstacles",
+            "obstacles:\n  - circle: {center: [1, 1], r: 1}",
+        ),
         with("dims", ""),
         with("goal", "goal: [8.5, 10.5]"),
         with("blocks", "blocks: [6, 3]"),
