@@ -1,1 +1,53 @@
-//! hgq_node
+//! What every hgq node shares on top of ros2-client: the ROS environment and
+//! command line, parameters through ros2-client's parameter services, name
+//! remapping, QoS profiles, logging to stdout and `/rosout`, sim time and
+//! clean shutdown.
+//!
+//! ```no_run
+//! use hgq_node::{qos, HgqNode};
+//!
+//! #[tokio::main]
+//! async fn main() -> Result<(), Box<dyn std::error::Error>> {
+//!     let node = HgqNode::builder("my_node")
+//!         .declare("gain", 1.0, "Gain applied to the error [1]; 1 = paper default")
+//!         .build()?;
+//!     let publisher = node.publisher::<String>("out", "std_msgs/msg/String", qos::latched())?;
+//!     let mut params = node.params();
+//!     let mut tick = tokio::time::interval(std::time::Duration::from_millis(100));
+//!     loop {
+//!         tokio::select! {
+//!             why = node.shutdown().wait() => { node.logger().info(format!("{why}: bye")); break; }
+//!             _ = params.changed() => node.logger().info("parameters changed"),
+//!             _ = tick.tick() => {
+//!                 let gain = node.param_f64("gain")?;
+//!                 let _ = publisher.publish(format!("gain={gain}"));
+//!             }
+//!         }
+//!     }
+//!     drop(publisher);
+//!     node.close().await;
+//!     Ok(())
+//! }
+//! ```
+#![warn(missing_docs)]
+
+pub mod args;
+pub mod env;
+pub mod logging;
+pub mod names;
+mod node;
+pub mod params;
+pub mod qos;
+pub mod shutdown;
+
+pub use args::{parse_args, RosArgs};
+pub use env::{DiscoveryRange, RosEnv};
+pub use logging::{ErrorLatch, LogOnce, Logger};
+pub use node::{
+    parse_type_name, Clock, ClockMsg, HgqNode, HgqNodeBuilder, IntoParameterValue, NodeError,
+    ParamSpec, Params,
+};
+pub use ros2_client::{
+    ros2::LogLevel, ParameterValue, Publisher, QosProfile, ROSTime, Subscription,
+};
+pub use shutdown::Shutdown;

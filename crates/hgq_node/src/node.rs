@@ -1,0 +1,741 @@
+//! [`HgqNode`]: a ros2-client node set up the ROS way (environment, command
+//! line, parameters, remapping, logging, sim time, shutdown).
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use futures::StreamExt;
+use ros2_client::builtin_interfaces::Time;
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
+    QosProfile, ROSTime, Subscription,
+};
+use rustdds::DomainParticipantBuilder;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use tokio::sync::watch;
+use tokio::task::JoinHandle;
+
+use crate::args::{parse_args, ArgsError, RosArgs};
+use crate::env::{DiscoveryRange, EnvError, RosEnv};
+use crate::logging::{install_log_bridge, logger_name, uninstall_log_bridge, Logger};
+use crate::names::{resolve, validate_namespace, validate_node_name, NameError};
+use crate::params::{coerce, ParamError};
+use crate::shutdown::Shutdown;
+
+/// Anything that can stop a node from starting or an operation on it.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// Bad environment variable.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// Bad command line.
+    #[error(transparent)]
+    Args(#[from] ArgsError),
+    /// Bad parameter value, name or params file.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// Bad node, namespace or topic name.
+    #[error(transparent)]
+    Name(#[from] NameError),
+    /// A parameter that was never declared.
+    #[error("parameter {0:?} is not declared")]
+    UnknownParam(String),
+    /// A parameter read with the wrong type.
+    #[error("parameter {name:?} is {actual}, not {wanted}")]
+    ParamType {
+        /// Parameter name.
+        name: String,
+        /// Requested type.
+        wanted: &'static str,
+        /// What it holds.
+        actual: String,
+    },
+    /// A bad message type name.
+    #[error("bad message type name {0:?} (use pkg/msg/Type)")]
+    TypeName(String),
+    /// No tokio runtime to run the node's tasks.
+    #[error("HgqNode must be built inside a tokio runtime")]
+    NoRuntime,
+    /// DDS / ros2-client failure.
+    #[error("DDS: {0}")]
+    Dds(String),
+    /// Signal handler installation failed.
+    #[error("signal handlers: {0}")]
+    Signal(#[from] std::io::Error),
+}
+
+fn dds<E: std::fmt::Display>(e: E) -> NodeError {
+    NodeError::Dds(e.to_string())
+}
+
+/// Values convertible into a parameter value (for [`HgqNodeBuilder::declare`]).
+pub trait IntoParameterValue {
+    /// Convert.
+    fn into_parameter_value(self) -> ParameterValue;
+}
+
+macro_rules! into_pv {
+    ($t:ty, $v:ident => $e:expr) => {
+        impl IntoParameterValue for $t {
+            fn into_parameter_value(self) -> ParameterValue {
+                let $v = self;
+                $e
+            }
+        }
+    };
+}
+into_pv!(ParameterValue, v => v);
+into_pv!(f64, v => ParameterValue::Double(v));
+into_pv!(i64, v => ParameterValue::Integer(v));
+into_pv!(i32, v => ParameterValue::Integer(v.into()));
+into_pv!(u32, v => ParameterValue::Integer(v.into()));
+into_pv!(bool, v => ParameterValue::Boolean(v));
+into_pv!(&str, v => ParameterValue::String(v.to_string()));
+into_pv!(String, v => ParameterValue::String(v));
+into_pv!(Vec<f64>, v => ParameterValue::DoubleArray(v));
+into_pv!(Vec<i64>, v => ParameterValue::IntegerArray(v));
+into_pv!(Vec<bool>, v => ParameterValue::BooleanArray(v));
+into_pv!(Vec<String>, v => ParameterValue::StringArray(v));
+
+/// A declared parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamSpec {
+    /// Name.
+    pub name: String,
+    /// Default value (fixes the type).
+    pub default: ParameterValue,
+    /// What it does, with unit and the reason for the default.
+    pub description: String,
+}
+
+fn type_name(v: &ParameterValue) -> String {
+    format!("{:?}", v.to_parameter_type())
+}
+
+/// A snapshot of a node's current parameter values. Get one from
+/// [`HgqNode::params`] (a watch channel: `changed().await` fires on every set,
+/// local or through `ros2 param set`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Params {
+    values: BTreeMap<String, ParameterValue>,
+    /// Incremented on every change.
+    pub version: u64,
+}
+
+macro_rules! getter {
+    ($fn:ident, $t:ty, $variant:ident, $wanted:expr) => {
+        /// Typed read; errors when missing or of another type.
+        pub fn $fn(&self, name: &str) -> Result<$t, NodeError> {
+            match self.get(name)? {
+                ParameterValue::$variant(v) => Ok(v.clone()),
+                other => Err(NodeError::ParamType {
+                    name: name.to_string(),
+                    wanted: $wanted,
+                    actual: type_name(other),
+                }),
+            }
+        }
+    };
+}
+
+impl Params {
+    /// The raw value.
+    pub fn get(&self, name: &str) -> Result<&ParameterValue, NodeError> {
+        self.values
+            .get(name)
+            .ok_or_else(|| NodeError::UnknownParam(name.to_string()))
+    }
+    getter!(f64, f64, Double, "double");
+    getter!(i64, i64, Integer, "integer");
+    getter!(bool, bool, Boolean, "bool");
+    getter!(string, String, String, "string");
+    getter!(f64_array, Vec<f64>, DoubleArray, "double array");
+    getter!(i64_array, Vec<i64>, IntegerArray, "integer array");
+    getter!(bool_array, Vec<bool>, BooleanArray, "bool array");
+    getter!(string_array, Vec<String>, StringArray, "string array");
+
+    /// All names and values.
+    pub fn iter(&self) -> impl Iterator<Item = (&String, &ParameterValue)> {
+        self.values.iter()
+    }
+}
+
+/// `rosgraph_msgs/msg/Clock`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct ClockMsg {
+    /// Simulated time.
+    pub clock: Time,
+}
+
+/// The node's time source: system time, or `/clock` when `use_sim_time` is
+/// true (zero until the first `/clock` message, as in ROS).
+#[derive(Clone, Debug)]
+pub struct Clock {
+    use_sim: Arc<AtomicBool>,
+    sim_now: Arc<Mutex<ROSTime>>,
+}
+
+impl Clock {
+    /// A clock on system time.
+    pub fn system() -> Clock {
+        Clock {
+            use_sim: Arc::new(AtomicBool::new(false)),
+            sim_now: Arc::new(Mutex::new(ROSTime::ZERO)),
+        }
+    }
+
+    /// Is simulated time in use?
+    pub fn is_sim(&self) -> bool {
+        self.use_sim.load(Ordering::Relaxed)
+    }
+
+    /// Current time.
+    pub fn now(&self) -> ROSTime {
+        if self.is_sim() {
+            self.sim_now.lock().map(|t| *t).unwrap_or(ROSTime::ZERO)
+        } else {
+            ROSTime::from(Time::now())
+        }
+    }
+
+    /// Current time as a message stamp.
+    pub fn stamp(&self) -> Time {
+        Time::from_nanos(self.now().to_nanos())
+    }
+
+    /// Current time in seconds.
+    pub fn now_secs(&self) -> f64 {
+        self.now().to_nanos() as f64 * 1e-9
+    }
+
+    fn set_sim(&self, on: bool) {
+        self.use_sim.store(on, Ordering::Relaxed);
+    }
+
+    fn set_sim_now(&self, t: ROSTime) {
+        if let Ok(mut g) = self.sim_now.lock() {
+            *g = t;
+        }
+    }
+}
+
+/// Builder for [`HgqNode`]; see [`HgqNode::builder`].
+#[must_use]
+pub struct HgqNodeBuilder {
+    name: String,
+    namespace: String,
+    args: Option<Vec<String>>,
+    env: Option<RosEnv>,
+    params: Vec<ParamSpec>,
+    signals: bool,
+}
+
+impl HgqNodeBuilder {
+    /// Default namespace (before `-r __ns:=`); `/` if not given.
+    pub fn namespace(mut self, ns: &str) -> Self {
+        self.namespace = ns.to_string();
+        self
+    }
+
+    /// Command line to parse instead of `std::env::args()` (include argv\[0\]).
+    pub fn args<I, S>(mut self, args: I) -> Self
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        self.args = Some(args.into_iter().map(Into::into).collect());
+        self
+    }
+
+    /// Environment to use instead of the process environment.
+    pub fn env(mut self, env: RosEnv) -> Self {
+        self.env = Some(env);
+        self
+    }
+
+    /// Declare a parameter with its default and description. Overrides from
+    /// the command line / params files replace the default (an integer is
+    /// accepted for a double); the type may not change afterwards.
+    pub fn declare(
+        mut self,
+        name: &str,
+        default: impl IntoParameterValue,
+        description: &str,
+    ) -> Self {
+        self.params.push(ParamSpec {
+            name: name.to_string(),
+            default: default.into_parameter_value(),
+            description: description.to_string(),
+        });
+        self
+    }
+
+    /// Do not install SIGINT/SIGTERM handlers (tests, embedding).
+    pub fn without_signal_handlers(mut self) -> Self {
+        self.signals = false;
+        self
+    }
+
+    /// Create the DDS participant, node, parameter services and helpers.
+    /// Must be called inside a tokio runtime.
+    pub fn build(self) -> Result<HgqNode, NodeError> {
+        let rt = tokio::runtime::Handle::try_current().map_err(|_| NodeError::NoRuntime)?;
+        let env = match self.env {
+            Some(e) => e,
+            None => RosEnv::from_env()?,
+        };
+        let argv = self.args.unwrap_or_else(|| std::env::args().collect());
+        let (ros, user_args) = parse_args(argv)?;
+
+        validate_node_name(&self.name)?;
+        let name = ros.node_name(&self.name);
+        let namespace = ros.namespace(&self.name, &self.namespace);
+        validate_node_name(&name)?;
+        validate_namespace(&namespace)?;
+        let fqn = if namespace == "/" {
+            format!("/{name}")
+        } else {
+            format!("{namespace}/{name}")
+        };
+
+        let lname = logger_name(&namespace, &name);
+        let logger = Logger::new(&lname, ros.level_for(&lname));
+        if ros.stdout_logs == Some(false) {
+            logger.set_stdout(false);
+        }
+        let ext_level = if ros.external_lib_logs == Some(false) {
+            ros2_client::ros2::LogLevel::Fatal
+        } else {
+            ros.logger_levels
+                .iter()
+                .rev()
+                .find(|(l, _)| l == "rustdds" || l == "ros2_client")
+                .map(|(_, l)| *l)
+                .unwrap_or(ros2_client::ros2::LogLevel::Warn)
+        };
+        install_log_bridge(&logger, ext_level);
+        for w in &env.warnings {
+            logger.warn(w);
+        }
+
+        // Effective values: defaults, then overrides in command line order.
+        let mut values: BTreeMap<String, ParameterValue> = BTreeMap::new();
+        let mut descriptions = BTreeMap::new();
+        for p in &self.params {
+            crate::params::validate_param_name(&p.name)?;
+            values.insert(p.name.clone(), p.default.clone());
+            descriptions.insert(p.name.clone(), p.description.clone());
+        }
+        let mut use_sim_time = false;
+        let mut ignored = Vec::new();
+        for (pname, v) in ros.param_overrides(&fqn)? {
+            if pname == "use_sim_time" {
+                match v {
+                    ParameterValue::Boolean(b) => use_sim_time = b,
+                    other => {
+                        return Err(ParamError::BadValue {
+                            name: pname,
+                            reason: format!("must be a bool, got {}", type_name(&other)),
+                        }
+                        .into())
+                    }
+                }
+            } else if let Some(default) = self.params.iter().find(|p| p.name == pname) {
+                let v = coerce(&pname, &default.default, v)?;
+                values.insert(pname, v);
+            } else if !ignored.contains(&pname) {
+                ignored.push(pname);
+            }
+        }
+        for p in &ignored {
+            logger.warn(format!(
+                "parameter {p:?} was given but {fqn} does not declare it; ignored"
+            ));
+        }
+
+        // DDS participant with the discovery range of the environment.
+        let mut dpb = DomainParticipantBuilder::new(env.domain_id);
+        if let Some(nets) = env.discovery_range.only_networks() {
+            dpb = dpb.with_only_networks(nets);
+        }
+        if env.discovery_range == DiscoveryRange::Off {
+            dpb = dpb.same_host_loopback(false);
+        }
+        let participant = dpb.build().map_err(dds)?;
+        let context = Context::from_domain_participant(participant).map_err(dds)?;
+
+        let mut snapshot = Params {
+            values: values.clone(),
+            version: 0,
+        };
+        snapshot
+            .values
+            .insert("use_sim_time".into(), ParameterValue::Boolean(use_sim_time));
+        let (params_tx, params_rx) = watch::channel(snapshot);
+        let params_tx = Arc::new(params_tx);
+
+        let mut opts = NodeOptions::new().enable_rosout(ros.rosout_logs.unwrap_or(true));
+        for (k, v) in &values {
+            opts = opts.declare_parameter(k, v.clone());
+        }
+        if use_sim_time {
+            opts = opts.declare_parameter("use_sim_time", ParameterValue::Boolean(true));
+        }
+        let tx = Arc::clone(&params_tx);
+        opts = opts.parameter_set_action(Box::new(move |n: &str, v: &ParameterValue| {
+            tx.send_modify(|p| {
+                match v {
+                    ParameterValue::NotSet => p.values.remove(n),
+                    v => p.values.insert(n.to_string(), v.clone()),
+                };
+                p.version += 1;
+            });
+            Ok(())
+        }));
+
+        let node_name = NodeName::new(&namespace, &name).map_err(dds)?;
+        let mut node = context.new_node(node_name, opts).map_err(dds)?;
+        let spinner = node.spinner().map_err(dds)?;
+        let spinner_task = rt.spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                log::error!("spinner stopped: {e}");
+            }
+        });
+
+        let clock = Clock::system();
+        clock.set_sim(use_sim_time);
+        let clock_topic = node
+            .create_topic(
+                &Name::new("/", "clock").map_err(dds)?,
+                MessageTypeName::new("rosgraph_msgs", "Clock"),
+                &crate::qos::clock(),
+            )
+            .map_err(dds)?;
+        let clock_sub: Subscription<ClockMsg> = node
+            .create_subscription(&clock_topic, Some(crate::qos::clock()))
+            .map_err(dds)?;
+
+        logger.attach_rosout(node.logging_handle());
+        let node = Arc::new(Mutex::new(node));
+        let mut tasks = Vec::new();
+        let c = clock.clone();
+        tasks.push(rt.spawn(async move {
+            let mut s = std::pin::pin!(clock_sub.async_stream());
+            while let Some(m) = s.next().await {
+                if let Ok((m, _)) = m {
+                    c.set_sim_now(m.clock.into());
+                }
+            }
+        }));
+        // use_sim_time is handled inside ros2-client without a callback: poll it.
+        let (n2, c2, tx2) = (Arc::clone(&node), clock.clone(), Arc::clone(&params_tx));
+        tasks.push(rt.spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_millis(100));
+            loop {
+                tick.tick().await;
+                let v = n2.lock().ok().and_then(|n| n.get_parameter("use_sim_time"));
+                if let Some(ParameterValue::Boolean(b)) = v {
+                    if b != c2.is_sim() {
+                        c2.set_sim(b);
+                        tx2.send_modify(|p| {
+                            p.values
+                                .insert("use_sim_time".into(), ParameterValue::Boolean(b));
+                            p.version += 1;
+                        });
+                    }
+                }
+            }
+        }));
+
+        let shutdown = if self.signals {
+            Shutdown::install()?
+        } else {
+            Shutdown::new()
+        };
+
+        logger.debug(format!(
+            "node {fqn} up: domain {}, discovery {:?}",
+            env.domain_id, env.discovery_range
+        ));
+        Ok(HgqNode {
+            node: Some(node),
+            name,
+            namespace,
+            fqn,
+            ros_args: ros,
+            user_args,
+            env,
+            logger,
+            params_rx,
+            descriptions,
+            clock,
+            shutdown,
+            tasks,
+            spinner_task: Some(spinner_task),
+        })
+    }
+}
+
+/// A running node. Create it with [`HgqNode::builder`] inside a tokio runtime.
+///
+/// Dropping it stops its tasks and the DDS node; [`HgqNode::close`] does the
+/// same and waits (bounded) until the participant has said goodbye.
+pub struct HgqNode {
+    node: Option<Arc<Mutex<Node>>>,
+    name: String,
+    namespace: String,
+    fqn: String,
+    ros_args: RosArgs,
+    user_args: Vec<String>,
+    env: RosEnv,
+    logger: Logger,
+    params_rx: watch::Receiver<Params>,
+    descriptions: BTreeMap<String, String>,
+    clock: Clock,
+    shutdown: Shutdown,
+    tasks: Vec<JoinHandle<()>>,
+    spinner_task: Option<JoinHandle<()>>,
+}
+
+/// Parse `pkg/msg/Type` or `pkg/Type`.
+pub fn parse_type_name(t: &str) -> Result<MessageTypeName, NodeError> {
+    let parts: Vec<&str> = t.split('/').collect();
+    let ok = |s: &str| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    match parts.as_slice() {
+        [p, "msg", ty] | [p, ty] if ok(p) && ok(ty) => Ok(MessageTypeName::new(p, ty)),
+        _ => Err(NodeError::TypeName(t.to_string())),
+    }
+}
+
+impl HgqNode {
+    /// Start building node `name` (its name in code; `-r __node:=` may change it).
+    pub fn builder(name: &str) -> HgqNodeBuilder {
+        HgqNodeBuilder {
+            name: name.to_string(),
+            namespace: "/".to_string(),
+            args: None,
+            env: None,
+            params: Vec::new(),
+            signals: true,
+        }
+    }
+
+    /// Node base name (after remapping).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Namespace (after remapping).
+    pub fn namespace(&self) -> &str {
+        &self.namespace
+    }
+
+    /// Fully qualified node name.
+    pub fn fully_qualified_name(&self) -> &str {
+        &self.fqn
+    }
+
+    /// The parsed `--ros-args`.
+    pub fn ros_args(&self) -> &RosArgs {
+        &self.ros_args
+    }
+
+    /// The command line without ROS arguments (argv\[0\] first).
+    pub fn user_args(&self) -> &[String] {
+        &self.user_args
+    }
+
+    /// The ROS environment in use.
+    pub fn ros_env(&self) -> &RosEnv {
+        &self.env
+    }
+
+    /// The node's logger (stdout + /rosout).
+    pub fn logger(&self) -> &Logger {
+        &self.logger
+    }
+
+    /// The shutdown flag (SIGINT/SIGTERM).
+    pub fn shutdown(&self) -> &Shutdown {
+        &self.shutdown
+    }
+
+    /// The node's clock (honours `use_sim_time`).
+    pub fn clock(&self) -> &Clock {
+        &self.clock
+    }
+
+    /// Current time (sim time if `use_sim_time`).
+    pub fn now(&self) -> ROSTime {
+        self.clock.now()
+    }
+
+    /// A watch on the current parameter values.
+    pub fn params(&self) -> watch::Receiver<Params> {
+        self.params_rx.clone()
+    }
+
+    /// Current value of a parameter.
+    pub fn param(&self, name: &str) -> Result<ParameterValue, NodeError> {
+        self.params_rx.borrow().get(name).cloned()
+    }
+
+    /// Current value of a double parameter.
+    pub fn param_f64(&self, name: &str) -> Result<f64, NodeError> {
+        self.params_rx.borrow().f64(name)
+    }
+
+    /// Current value of an integer parameter.
+    pub fn param_i64(&self, name: &str) -> Result<i64, NodeError> {
+        self.params_rx.borrow().i64(name)
+    }
+
+    /// Current value of a bool parameter.
+    pub fn param_bool(&self, name: &str) -> Result<bool, NodeError> {
+        self.params_rx.borrow().bool(name)
+    }
+
+    /// Current value of a string parameter.
+    pub fn param_str(&self, name: &str) -> Result<String, NodeError> {
+        self.params_rx.borrow().string(name)
+    }
+
+    /// Description given at declaration.
+    pub fn param_description(&self, name: &str) -> Option<&str> {
+        self.descriptions.get(name).map(String::as_str)
+    }
+
+    /// Set a declared parameter from node code (same rules as a remote set).
+    pub fn set_param(&self, name: &str, value: impl IntoParameterValue) -> Result<(), NodeError> {
+        let v = value.into_parameter_value();
+        self.with_node(|n| n.set_parameter(name, v))?
+            .map_err(|reason| ParamError::BadValue {
+                name: name.to_string(),
+                reason,
+            })?;
+        Ok(())
+    }
+
+    fn with_node<R>(&self, f: impl FnOnce(&mut Node) -> R) -> Result<R, NodeError> {
+        let node = self
+            .node
+            .as_ref()
+            .ok_or_else(|| NodeError::Dds("node closed".into()))?;
+        let mut g = node
+            .lock()
+            .map_err(|_| NodeError::Dds("node lock poisoned".into()))?;
+        Ok(f(&mut g))
+    }
+
+    /// The fully qualified name `topic` resolves to (expansion + remapping).
+    pub fn resolve_topic(&self, topic: &str) -> Result<String, NodeError> {
+        Ok(resolve(
+            topic,
+            &self.ros_args.remaps,
+            &self.namespace,
+            &self.name,
+        )?)
+    }
+
+    fn topic(
+        &self,
+        topic: &str,
+        type_name: &str,
+        qos: &QosProfile,
+    ) -> Result<rustdds::Topic, NodeError> {
+        let fqn = self.resolve_topic(topic)?;
+        let tn = parse_type_name(type_name)?;
+        let name = Name::parse(&fqn).map_err(dds)?;
+        self.with_node(|n| n.create_topic(&name, tn, qos))?
+            .map_err(dds)
+    }
+
+    /// A publisher of `T` (serde mirror of ROS type `type_name`, e.g.
+    /// `std_msgs/msg/String`) on `topic` (remapped) with `qos`.
+    pub fn publisher<T: Serialize>(
+        &self,
+        topic: &str,
+        type_name: &str,
+        qos: QosProfile,
+    ) -> Result<Publisher<T>, NodeError> {
+        let t = self.topic(topic, type_name, &qos)?;
+        self.with_node(|n| n.create_publisher(&t, Some(qos)))?
+            .map_err(dds)
+    }
+
+    /// A subscription to `topic` (remapped) carrying `type_name`, with `qos`.
+    /// Read it with `async_stream()` / `async_take()` / `take()`.
+    pub fn subscription<T: DeserializeOwned + 'static>(
+        &self,
+        topic: &str,
+        type_name: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<T>, NodeError> {
+        let t = self.topic(topic, type_name, &qos)?;
+        self.with_node(|n| n.create_subscription(&t, Some(qos)))?
+            .map_err(dds)
+    }
+
+    /// Run `f` with the underlying ros2-client node (services, actions...).
+    /// Names passed to ros2-client directly are NOT remapped.
+    pub fn with_ros2_node<R>(&self, f: impl FnOnce(&mut Node) -> R) -> Result<R, NodeError> {
+        self.with_node(f)
+    }
+
+    /// Stop tasks, drop the DDS node and participant and wait (at most 2 s)
+    /// for the spinner to finish, so the leaving is announced before exit.
+    pub async fn close(mut self) {
+        self.teardown();
+        if let Some(h) = self.spinner_task.take() {
+            let _ = tokio::time::timeout(Duration::from_secs(2), h).await;
+        }
+    }
+
+    fn teardown(&mut self) {
+        for t in self.tasks.drain(..) {
+            t.abort();
+        }
+        self.logger.detach_rosout();
+        uninstall_log_bridge();
+        if let Some(n) = self.node.take() {
+            if let Ok(g) = n.lock() {
+                g.stop_spinner();
+            }
+            drop(n);
+        }
+    }
+}
+
+impl Drop for HgqNode {
+    fn drop(&mut self) {
+        self.teardown();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn type_names() {
+        let t = parse_type_name("std_msgs/msg/String").unwrap();
+        assert_eq!(t.package_name(), "std_msgs");
+        assert_eq!(t.type_name(), "String");
+        assert!(parse_type_name("std_msgs/String").is_ok());
+        for bad in ["", "String", "a/b/c/d", "a//b", "a/srv/B/", "a b/c"] {
+            assert!(parse_type_name(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn params_getters() {
+        let mut p = Params::default();
+        p.values.insert("g".into(), ParameterValue::Double(1.5));
+        assert_eq!(p.f64("g").unwrap(), 1.5);
+        assert!(matches!(p.i64("g"), Err(NodeError::ParamType { .. })));
+        assert!(matches!(p.f64("x"), Err(NodeError::UnknownParam(_))));
+    }
+}
