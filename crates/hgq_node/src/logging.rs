@@ -187,6 +187,25 @@ static BRIDGE: OnceLock<Bridge> = OnceLock::new();
 
 const EXTERNAL_TARGETS: &[&str] = &["rustdds", "ros2_client", "mio", "polling", "async_io"];
 
+/// Known harmless library messages, shown only at debug level: the ROS_DISTRO
+/// hint, RustDDS fragmentation notes, and the `/clock` type clash between
+/// ros2-client's internal `builtin_interfaces/Time` reader and our
+/// `rosgraph_msgs/Clock` one.
+fn is_noise(target: &str, msg: &std::fmt::Arguments) -> bool {
+    if target.starts_with("ros2_client::distributions")
+        || target.starts_with("rustdds::network::udp_sender")
+    {
+        return true;
+    }
+    if target.starts_with("rustdds::discovery") {
+        let m = msg.to_string();
+        return m.contains("Inconsistent topic update")
+            && m.contains("rosgraph_msgs::msg::dds_::Clock_")
+            && m.contains("builtin_interfaces::msg::dds_::Time_");
+    }
+    false
+}
+
 fn to_ros(l: log::Level) -> LogLevel {
     match l {
         log::Level::Error => LogLevel::Error,
@@ -208,6 +227,11 @@ impl log::Log for Bridge {
             .iter()
             .any(|t| target == *t || target.starts_with(&format!("{t}::")));
         let Ok(node) = self.node.read() else { return };
+        let level = if external && is_noise(target, r.args()) {
+            LogLevel::Debug
+        } else {
+            level
+        };
         if external {
             // Library chatter: stdout only, own threshold (default warn).
             if level as u8 >= self.external.load(Ordering::Relaxed) {

@@ -397,6 +397,9 @@ impl HgqNodeBuilder {
         }));
 
         let node_name = NodeName::new(&namespace, &name).map_err(dds)?;
+        // Kept until every reader/writer is gone, so the participant is
+        // dropped last (no "Cannot remove Reader" errors) and says goodbye.
+        let context_keep = context.clone();
         let mut node = context.new_node(node_name, opts).map_err(dds)?;
         let spinner = node.spinner().map_err(dds)?;
         let spinner_task = rt.spawn(async move {
@@ -460,8 +463,12 @@ impl HgqNodeBuilder {
             "node {fqn} up: domain {}, discovery {:?}",
             env.domain_id, env.discovery_range
         ));
+        // The initial values are not a change.
+        let mut params_rx = params_rx;
+        params_rx.mark_unchanged();
         Ok(HgqNode {
             node: Some(node),
+            context: Some(context_keep),
             name,
             namespace,
             fqn,
@@ -485,6 +492,7 @@ impl HgqNodeBuilder {
 /// same and waits (bounded) until the participant has said goodbye.
 pub struct HgqNode {
     node: Option<Arc<Mutex<Node>>>,
+    context: Option<Context>,
     name: String,
     namespace: String,
     fqn: String,
@@ -688,10 +696,22 @@ impl HgqNode {
     /// Stop tasks, drop the DDS node and participant and wait (at most 2 s)
     /// for the spinner to finish, so the leaving is announced before exit.
     pub async fn close(mut self) {
+        let tasks: Vec<_> = self.tasks.drain(..).collect();
+        for t in &tasks {
+            t.abort();
+        }
+        for t in tasks {
+            let _ = tokio::time::timeout(Duration::from_secs(1), t).await;
+        }
+        let spinner = self.spinner_task.take();
         self.teardown();
-        if let Some(h) = self.spinner_task.take() {
+        if let Some(h) = spinner {
             let _ = tokio::time::timeout(Duration::from_secs(2), h).await;
         }
+        // Now the participant goes, announcing its leaving.
+        self.context.take();
+        // Give the DDS threads a moment to send the goodbye.
+        tokio::time::sleep(Duration::from_millis(50)).await;
     }
 
     fn teardown(&mut self) {
@@ -700,12 +720,9 @@ impl HgqNode {
         }
         self.logger.detach_rosout();
         uninstall_log_bridge();
-        if let Some(n) = self.node.take() {
-            if let Ok(g) = n.lock() {
-                g.stop_spinner();
-            }
-            drop(n);
-        }
+        // Dropping the ros2-client Node stops its spinner and removes it from
+        // the ROS graph.
+        self.node.take();
     }
 }
 
