@@ -208,3 +208,59 @@ def test_bad_input_is_a_clear_error(launch, binary, ros_env, env_over, args, nee
     out = proc.output()
     assert needle in out, out
     assert "panicked" not in out, out
+
+
+def _diag_values(msgs, status_name):
+    for m in reversed(msgs):
+        for s in m.status:
+            if s.name == status_name:
+                return s, {kv.key: kv.value for kv in s.values}
+    return None, None
+
+
+def test_diagnostics_and_sim_time(launch, binary, rclpy_node):
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    diags = []
+    rclpy_node.node.create_subscription(
+        DiagnosticArray, "/diagnostics", diags.append, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    clock_pub = rclpy_node.node.create_publisher(
+        Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    proc = start_demo(launch, binary, "-p", "use_sim_time:=true", "-p", "value:=6.0")
+    wait_for_node(rclpy_node, proc)
+    name = f"{NAME}: demo"
+    assert rclpy_node.spin_until(lambda: _diag_values(diags, name)[0], timeout=5), proc.output()
+    status, values = _diag_values(diags, name)
+    assert status.level == DiagnosticStatus.OK and status.hardware_id == f"{NS}/{NAME}"
+    assert values["value"] == "6" and values["sim_time"] == "true"
+    (v,) = get_params(rclpy_node, ["use_sim_time"])
+    assert v.bool_value is True
+
+    def sim_now_is(sec):
+        clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=500_000_000)))
+        _, vals = _diag_values(diags, name)
+        return vals is not None and vals["now"] == f"{sec}.500"
+
+    assert rclpy_node.spin_until(lambda: sim_now_is(1234), timeout=5), _diag_values(diags, name)
+    assert rclpy_node.spin_until(lambda: sim_now_is(1300), timeout=5), _diag_values(diags, name)
+    # Latch summary status is present and OK.
+    s, _ = _diag_values(diags, f"{NAME}: input")
+    assert s is not None and s.level == DiagnosticStatus.OK
+
+
+def test_wall_clock_without_sim_time(launch, binary, rclpy_node):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    diags = []
+    rclpy_node.node.create_subscription(
+        DiagnosticArray, "/diagnostics", diags.append, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    proc = start_demo(launch, binary)
+    name = f"{NAME}: demo"
+    assert rclpy_node.spin_until(lambda: _diag_values(diags, name)[0], timeout=10), proc.output()
+    _, values = _diag_values(diags, name)
+    assert values["sim_time"] == "false"
+    assert abs(float(values["now"]) - time.time()) < 5.0

@@ -3,7 +3,9 @@
 //! Declares the double parameter `value` (default 1.5) and publishes
 //! `std_msgs/msg/String` "value=<value>" on the relative, remappable topic
 //! `demo_out` at 10 Hz, latched (reliable, transient local, depth 1).
-//! Exits with status 0 on SIGINT/SIGTERM.
+//! Publishes /diagnostics at 5 Hz with status "<node>: demo" carrying the keys
+//! `value`, `now` (node clock, seconds; follows /clock with use_sim_time) and
+//! `sim_time`. Exits with status 0 on SIGINT/SIGTERM.
 //!
 //! ```text
 //! launch_scripts/isolated.sh cargo run -p hgq_node --example demo_node -- \
@@ -12,7 +14,7 @@
 
 use std::time::Duration;
 
-use hgq_node::{qos, ErrorLatch, HgqNode};
+use hgq_node::{qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode};
 use serde::{Deserialize, Serialize};
 
 /// Mirror of std_msgs/msg/String.
@@ -21,14 +23,20 @@ struct StringMsg {
     data: String,
 }
 
+impl hgq_msgs::RosType for StringMsg {
+    const PACKAGE: &'static str = "std_msgs";
+    const NAME: &'static str = "String";
+}
+
 async fn run() -> Result<(), hgq_node::NodeError> {
     let node = HgqNode::builder("demo_node")
         .declare("value", 1.5, "Number echoed in every message [1]")
         .declare("rate_hz", 10.0, "Publish rate [Hz]")
         .build()?;
     let log = node.logger().clone();
-    let publisher =
-        node.publisher::<StringMsg>("demo_out", "std_msgs/msg/String", qos::latched())?;
+    let publisher = node.publisher::<StringMsg>("demo_out", qos::latched())?;
+    let diagnostics = Diagnostics::new(&node)?;
+    let mut diag_tick = tokio::time::interval(Duration::from_millis(200));
     log.info(format!(
         "{} publishing on {} (domain {}); user args {:?}",
         node.fully_qualified_name(),
@@ -52,6 +60,18 @@ async fn run() -> Result<(), hgq_node::NodeError> {
                     tick = tokio::time::interval(period(hz));
                 }
             }
+            _ = diag_tick.tick() => {
+                let values = [
+                    ("value", format!("{}", node.param_f64("value")?)),
+                    ("now", format!("{:.3}", node.clock().now_secs())),
+                    ("sim_time", format!("{}", node.clock().is_sim())),
+                ];
+                let mut status = vec![diagnostics.status(DiagLevel::Ok, "demo", "running", values)];
+                status.push(diagnostics.latch_status("input", &latch));
+                if let Err(e) = diagnostics.publish(status) {
+                    latch.report("diagnostics", e);
+                }
+            }
             _ = tick.tick() => {
                 let value = node.param_f64("value")?;
                 let msg = StringMsg { data: format!("value={value}") };
@@ -64,6 +84,7 @@ async fn run() -> Result<(), hgq_node::NodeError> {
     };
     log.info(format!("{why}: shutting down"));
     drop(publisher);
+    drop(diagnostics);
     node.close().await;
     Ok(())
 }

@@ -11,7 +11,7 @@
 //!     let node = HgqNode::builder("my_node")
 //!         .declare("gain", 1.0, "Gain applied to the error [1]; 1 = paper default")
 //!         .build()?;
-//!     let publisher = node.publisher::<String>("out", "std_msgs/msg/String", qos::latched())?;
+//!     let publisher = node.publisher_with_type::<String>("out", "std_msgs/msg/String", qos::latched())?;
 //!     let mut params = node.params();
 //!     let mut tick = tokio::time::interval(std::time::Duration::from_millis(100));
 //!     loop {
@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod diagnostics;
 pub mod env;
 pub mod logging;
 pub mod names;
@@ -41,11 +42,12 @@ pub mod qos;
 pub mod shutdown;
 
 pub use args::{parse_args, RosArgs};
+pub use diagnostics::{DiagLevel, Diagnostics};
 pub use env::{DiscoveryRange, RosEnv};
 pub use logging::{ErrorLatch, LogOnce, Logger};
 pub use node::{
-    parse_type_name, Clock, ClockMsg, HgqNode, HgqNodeBuilder, IntoParameterValue, NodeError,
-    ParamSpec, Params,
+    parse_type_name, Clock, HgqNode, HgqNodeBuilder, IntoParameterValue, NodeError, ParamSpec,
+    Params,
 };
 pub use ros2_client::{
     ros2::LogLevel, ParameterValue, Publisher, QosProfile, ROSTime, Subscription,

@@ -7,6 +7,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use futures::StreamExt;
+use hgq_msgs::rosgraph_msgs::Clock as ClockMsg;
+use hgq_msgs::RosType;
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
@@ -14,7 +16,7 @@ use ros2_client::{
 };
 use rustdds::DomainParticipantBuilder;
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
@@ -163,13 +165,6 @@ impl Params {
     }
 }
 
-/// `rosgraph_msgs/msg/Clock`.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
-pub struct ClockMsg {
-    /// Simulated time.
-    pub clock: Time,
-}
-
 /// The node's time source: system time, or `/clock` when `use_sim_time` is
 /// true (zero until the first `/clock` message, as in ROS).
 #[derive(Clone, Debug)]
@@ -201,9 +196,9 @@ impl Clock {
         }
     }
 
-    /// Current time as a message stamp.
-    pub fn stamp(&self) -> Time {
-        Time::from_nanos(self.now().to_nanos())
+    /// Current time as a message stamp (`builtin_interfaces/Time`).
+    pub fn stamp(&self) -> hgq_msgs::builtin_interfaces::Time {
+        hgq_msgs::builtin_interfaces::Time::from_nanos(self.now().to_nanos())
     }
 
     /// Current time in seconds.
@@ -429,7 +424,7 @@ impl HgqNodeBuilder {
             let mut s = std::pin::pin!(clock_sub.async_stream());
             while let Some(m) = s.next().await {
                 if let Ok((m, _)) = m {
-                    c.set_sim_now(m.clock.into());
+                    c.set_sim_now(ROSTime::from_nanos(m.clock.as_nanos()));
                 }
             }
         }));
@@ -661,9 +656,28 @@ impl HgqNode {
             .map_err(dds)
     }
 
+    /// A publisher of the hgq_msgs type `T` on `topic` (remapped) with `qos`.
+    pub fn publisher<T: Serialize + RosType>(
+        &self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Publisher<T>, NodeError> {
+        self.publisher_with_type(topic, &T::ros_name(), qos)
+    }
+
+    /// A subscription to `topic` (remapped) of the hgq_msgs type `T`.
+    /// Read it with `async_stream()` / `async_take()` / `take()`.
+    pub fn subscription<T: DeserializeOwned + RosType + 'static>(
+        &self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<T>, NodeError> {
+        self.subscription_with_type(topic, &T::ros_name(), qos)
+    }
+
     /// A publisher of `T` (serde mirror of ROS type `type_name`, e.g.
     /// `std_msgs/msg/String`) on `topic` (remapped) with `qos`.
-    pub fn publisher<T: Serialize>(
+    pub fn publisher_with_type<T: Serialize>(
         &self,
         topic: &str,
         type_name: &str,
@@ -675,8 +689,7 @@ impl HgqNode {
     }
 
     /// A subscription to `topic` (remapped) carrying `type_name`, with `qos`.
-    /// Read it with `async_stream()` / `async_take()` / `take()`.
-    pub fn subscription<T: DeserializeOwned + 'static>(
+    pub fn subscription_with_type<T: DeserializeOwned + 'static>(
         &self,
         topic: &str,
         type_name: &str,
