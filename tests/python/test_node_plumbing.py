@@ -264,3 +264,12 @@ def test_wall_clock_without_sim_time(launch, binary, rclpy_node):
     _, values = _diag_values(diags, name)
     assert values["sim_time"] == "false"
     assert abs(float(values["now"]) - time.time()) < 5.0
+
+
+@pytest.mark.parametrize("range_, visible", [("LOCALHOST", True), ("OFF", False)])
+def test_discovery_range(launch, binary, rclpy_node, ros_env, range_, visible):
+    env = dict(ros_env, ROS_AUTOMATIC_DISCOVERY_RANGE=range_)
+    proc = launch([binary("demo_node"), "--ros-args", "-r", f"__ns:={NS}", "-r", f"__node:={NAME}"], env=env)
+    seen = rclpy_node.spin_until(lambda: rclpy_node.node_present(NAME, NS), timeout=5 if visible else 3)
+    assert bool(seen) == visible, proc.output()
+    assert proc.popen.poll() is None, proc.output()
