@@ -209,6 +209,7 @@ pub fn fig1_convergence(
             (FONT, 26),
         )
         .margin(20)
+        .margin_bottom(40)
         .x_label_area_size(55)
         .y_label_area_size(75)
         .build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
@@ -224,7 +225,7 @@ pub fn fig1_convergence(
         .draw()?;
 
     for (curves, color) in [(flat, FLAT_COLOR), (hier, HIER_COLOR)] {
-        let faint = color.mix(0.25).stroke_width(1);
+        let faint = color.mix(0.35).stroke_width(1);
         for c in curves {
             let mut c = c.clone();
             c.sort_by_key(|p| p.0);
@@ -246,7 +247,14 @@ pub fn fig1_convergence(
                 BLACK.stroke_width(2),
             ))?
             .label(format!("optimum ({} m)", trim(optimum)))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(2)));
+            .legend(|(x, y)| {
+                plotters::element::DashedPathElement::new(
+                    vec![(x, y), (x + 24, y)],
+                    6,
+                    4,
+                    BLACK.stroke_width(2),
+                )
+            });
     }
     for (curves, color, name) in [
         (flat, FLAT_COLOR, "flat Q-learning"),
@@ -280,7 +288,7 @@ pub fn fig1_convergence(
     let (w, h) = root.dim_in_pixel();
     root.draw(&Text::new(
         note,
-        (w as i32 / 2, h as i32 - 14),
+        (w as i32 / 2, h as i32 - 22),
         centered(15).color(&RGBColor(90, 90, 90)),
     ))?;
     root.present()?;
@@ -434,6 +442,47 @@ fn legend<'a, 'b: 'a>(
     Ok(())
 }
 
+/// The map corner with the fewest drawn points, for a legend box that hides little.
+fn emptiest_corner(d: &Fig2Data, paths: &[&[Point]]) -> SeriesLabelPosition {
+    let (sx, sy) = (d.grid.size[0], d.grid.size[1]);
+    let mut pts: Vec<(f64, f64)> = paths.iter().flat_map(|p| xy(p)).collect();
+    pts.extend(xy(&d.new_obstacles));
+    pts.extend(xy(&[d.start, d.goal]));
+    let r = d.grid.resolution;
+    pts.extend(
+        d.obstacles
+            .iter()
+            .map(|c| ((c.x as f64 + 0.5) * r, (c.y as f64 + 0.5) * r)),
+    );
+    // Preference on ties: lower right, upper left, lower left, upper right.
+    [
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerLeft, false, false),
+        (SeriesLabelPosition::UpperRight, true, true),
+    ]
+    .into_iter()
+    .min_by_key(|(_, right, upper)| {
+        pts.iter()
+            .filter(|(x, y)| {
+                let inx = if *right {
+                    *x > 0.55 * sx
+                } else {
+                    *x < 0.45 * sx
+                };
+                let iny = if *upper {
+                    *y > 0.55 * sy
+                } else {
+                    *y < 0.45 * sy
+                };
+                inx && iny
+            })
+            .count()
+    })
+    .map(|c| c.0)
+    .unwrap_or(SeriesLabelPosition::LowerRight)
+}
+
 fn line_legend(c: RGBColor, w: u32) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
     move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(w))
 }
@@ -531,18 +580,22 @@ fn fig2_path_set(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
     for (i, p) in d.path_set.iter().enumerate() {
         let w = 2 + 2 * (k - i).min(5) as u32 / 2;
         let c = TAB10[i % TAB10.len()];
-        chart
-            .draw_series(LineSeries::new(xy(p), c.stroke_width(w)))?
-            .label(format!(
-                "path {}: {} m",
-                i + 1,
-                trim(hgq_core::world::polyline_length(p))
-            ))
-            .legend(line_legend(c, 3));
+        let drawn = chart.draw_series(LineSeries::new(xy(p), c.stroke_width(w)))?;
+        // The legend lists at most 10 paths (colours repeat beyond that anyway).
+        if i < TAB10.len() {
+            drawn
+                .label(format!(
+                    "path {}: {} m",
+                    i + 1,
+                    trim(hgq_core::world::polyline_length(p))
+                ))
+                .legend(line_legend(c, 3));
+        }
     }
     draw_start_goal(&mut chart, &d.start, &d.goal)?;
     if k > 0 {
-        legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+        let paths: Vec<&[Point]> = d.path_set.iter().map(|p| p.as_slice()).collect();
+        legend(&mut chart, emptiest_corner(d, &paths))?;
     }
     Ok(())
 }
@@ -590,8 +643,9 @@ fn fig2_actual(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
     chart.draw_series(sw.iter().enumerate().map(|(i, p)| {
         Text::new(
             format!("{}", i + 1),
-            (p.0 + 0.35, p.1 + 0.35),
-            TextStyle::from((FONT, 15).into_font()).color(&RGBColor(120, 0, 200)),
+            (p.0 - 0.9, p.1 + 0.9),
+            TextStyle::from((FONT, 17).into_font().style(FontStyle::Bold))
+                .color(&RGBColor(120, 0, 200)),
         )
     }))?;
     if !d.new_obstacles.is_empty() {
@@ -603,7 +657,9 @@ fn fig2_actual(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
             });
     }
     draw_start_goal(&mut chart, &d.start, &d.goal)?;
-    legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+    let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
+    paths.push(&d.actual);
+    legend(&mut chart, emptiest_corner(d, &paths))?;
     Ok(())
 }
 
@@ -612,7 +668,7 @@ fn fig2_final(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
     let (sx, sy) = (d.grid.size[0], d.grid.size[1]);
     let title = match d.followed.last() {
         Some(p) => format!(
-            "(d) final path: {} m, {} + {} obstacles",
+            "(d) final followed path ({} m), {} known + {} new obstacles",
             trim(hgq_core::world::polyline_length(p)),
             d.obstacles.len(),
             d.new_obstacles.len()
@@ -715,6 +771,9 @@ pub fn fig3_q_field(
     let (zlo, zhi) = if zhi > zlo { (zlo, zhi) } else { (-1.0, 1.0) };
     let at = |x: usize, y: usize| values[y * nx + x];
     let cx = |x: usize| (x as f64 + 0.5) * resolution;
+    // The chart's third axis runs along -y so that the view is not mirrored.
+    let cy = |y: usize| sy - (y as f64 + 0.5) * resolution;
+    let yf = move |z: &f64| trim(sy - *z);
 
     let root = BitMapBackend::new(out, (1500, 700)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -727,7 +786,8 @@ pub fn fig3_q_field(
             .margin(20)
             .build_cartesian_3d(0.0..sx, zlo..zhi, 0.0..sy)?;
     chart.with_projection(|mut p| {
-        p.yaw = 0.75;
+        // Seen from the (0, 0) corner: the goal peak at the back, dips in front.
+        p.yaw = -0.8;
         p.pitch = 0.45;
         p.scale = 0.85;
         p.into_matrix()
@@ -738,7 +798,7 @@ pub fn fig3_q_field(
         .light_grid_style(RGBColor(235, 235, 235))
         .max_light_lines(2)
         .x_formatter(&|x| trim(*x))
-        .z_formatter(&|z| trim(*z))
+        .z_formatter(&yf)
         .y_formatter(&|y| trim(*y))
         .draw()?;
     let mut quads = vec![];
@@ -750,7 +810,7 @@ pub fn fig3_q_field(
                 let depth = chart.as_coord_spec().projected_depth(
                     &((cx(i) + cx(i + 1)) / 2.0),
                     &mean,
-                    &((cx(j) + cx(j + 1)) / 2.0),
+                    &((cy(j) + cy(j + 1)) / 2.0),
                 );
                 quads.push((depth, i, j, v, mean));
             }
@@ -760,10 +820,10 @@ pub fn fig3_q_field(
     quads.sort_by_key(|q| std::cmp::Reverse(q.0));
     for (_, i, j, v, mean) in quads {
         let corners = vec![
-            (cx(i), v[0], cx(j)),
-            (cx(i + 1), v[1], cx(j)),
-            (cx(i + 1), v[2], cx(j + 1)),
-            (cx(i), v[3], cx(j + 1)),
+            (cx(i), v[0], cy(j)),
+            (cx(i + 1), v[1], cy(j)),
+            (cx(i + 1), v[2], cy(j + 1)),
+            (cx(i), v[3], cy(j + 1)),
         ];
         let mut outline = corners.clone();
         outline.push(corners[0]);
@@ -778,7 +838,7 @@ pub fn fig3_q_field(
                 .filter(move |&i| at(i, j).is_finite())
                 .map(move |i| {
                     Circle::new(
-                        (cx(i), at(i, j), cx(j)),
+                        (cx(i), at(i, j), cy(j)),
                         3,
                         diverging(at(i, j) / lim).filled(),
                     )
@@ -797,15 +857,15 @@ pub fn fig3_q_field(
     if let Some(q) = goal_q {
         chart.draw_series(std::iter::once(Text::new(
             format!("goal ({}, {})", trim(goal.x), trim(goal.y)),
-            (goal.x, q + 0.06 * (zhi - zlo), goal.y),
+            (goal.x, q + 0.06 * (zhi - zlo), sy - goal.y),
             centered(16),
         )))?;
     }
     let lab = centered(16).color(&RGBColor(60, 60, 60));
     chart.draw_series([
-        Text::new("x (m)", (sx * 0.5, zlo, -0.14 * sy), lab.clone()),
-        Text::new("y (m)", (sx * 1.14, zlo, sy * 0.5), lab.clone()),
-        Text::new("Q", (0.0, zhi + 0.08 * (zhi - zlo), sy), lab),
+        Text::new("x (m)", (sx * 0.5, zlo, sy * 1.17), lab.clone()),
+        Text::new("y (m)", (-0.17 * sx, zlo, sy * 0.5), lab.clone()),
+        Text::new("Q", (0.0, zhi + 0.08 * (zhi - zlo), 0.0), lab),
     ])?;
 
     // Heat map with a colour bar.
@@ -885,16 +945,21 @@ fn fig4_panel(area: &Area, p: &Fig4Panel) -> Result<(), PlotError> {
         None => format!("{}: goal unreachable", p.title),
     };
     let area = area.titled(&title, (FONT, 20))?;
-    // Chart axes (x, z, y): depth z is vertical.
+    // Chart axes (x, z, sy - y): z is vertical, and y is flipped so that the view
+    // is not mirrored.
+    let m = |q: &Point| (q.x, q.z, sy - q.y);
+    let yf = move |z: &f64| trim(sy - *z);
     let mut chart =
         ChartBuilder::on(&area)
             .margin(25)
             .build_cartesian_3d(0.0..sx, 0.0..sz, 0.0..sy)?;
-    chart.with_projection(|mut m| {
-        m.yaw = 0.65;
-        m.pitch = 0.35;
-        m.scale = 0.8;
-        m.into_matrix()
+    chart.with_projection(|mut pb| {
+        // Seen from the (x max, y 0) corner, so that a start-to-goal diagonal
+        // crosses the panel instead of pointing at the viewer.
+        pb.yaw = 0.75;
+        pb.pitch = 0.4;
+        pb.scale = 0.8;
+        pb.into_matrix()
     });
     chart
         .configure_axes()
@@ -903,40 +968,36 @@ fn fig4_panel(area: &Area, p: &Fig4Panel) -> Result<(), PlotError> {
         .max_light_lines(1)
         .x_formatter(&|x| trim(*x))
         .y_formatter(&|x| trim(*x))
-        .z_formatter(&|x| trim(*x))
+        .z_formatter(&yf)
         .draw()?;
     let obs = RGBColor(60, 60, 60).mix(0.22).filled();
     chart.draw_series(
         p.obstacles
             .iter()
             .filter(|o| finite_point(o))
-            .map(|o| Circle::new((o.x, o.z, o.y), 3, obs)),
+            .map(|o| Circle::new(m(o), 3, obs)),
     )?;
     if let Some(path) = &p.path {
-        let pts: Vec<(f64, f64, f64)> = path
-            .iter()
-            .filter(|q| finite_point(q))
-            .map(|q| (q.x, q.z, q.y))
-            .collect();
+        let pts: Vec<(f64, f64, f64)> = path.iter().filter(|q| finite_point(q)).map(m).collect();
         chart.draw_series(LineSeries::new(pts, FINAL_COLOR.stroke_width(4)))?;
     }
     if finite_point(&p.start) {
         chart.draw_series([
-            Circle::new((p.start.x, p.start.z, p.start.y), 8, START_COLOR.filled()),
-            Circle::new((p.start.x, p.start.z, p.start.y), 8, BLACK.stroke_width(1)),
+            Circle::new(m(&p.start), 8, START_COLOR.filled()),
+            Circle::new(m(&p.start), 8, BLACK.stroke_width(1)),
         ])?;
     }
     if finite_point(&p.goal) {
         chart.draw_series(std::iter::once(Text::new(
             "★",
-            (p.goal.x, p.goal.z, p.goal.y),
+            m(&p.goal),
             centered(28).color(&GOAL_COLOR),
         )))?;
     }
     let lab = centered(15).color(&RGBColor(60, 60, 60));
     chart.draw_series([
-        Text::new("x (m)", (sx * 0.5, 0.0, -0.16 * sy), lab.clone()),
-        Text::new("y (m)", (sx * 1.16, 0.0, sy * 0.5), lab.clone()),
+        Text::new("x (m)", (sx * 0.5, 0.0, sy * 1.17), lab.clone()),
+        Text::new("y (m)", (sx * 1.17, 0.0, sy * 0.5), lab.clone()),
         Text::new("z (m)", (0.0, sz * 1.1, sy), lab),
     ])?;
     Ok(())
@@ -1004,42 +1065,82 @@ mod tests {
         Point::new(x, y, 0.0)
     }
 
+    /// Greedy path lengths that drop in jumps as learning goes on, with a per-seed
+    /// speed, NaN before the first path and a short relapse for some seeds.
     fn curve(seed: u64, scale: f64) -> Vec<(u64, f64)> {
+        let speed = scale * (0.5 + 0.17 * seed as f64);
         (0..40)
             .map(|k| {
                 let steps = (100.0 * 1.25f64.powi(k)) as u64;
-                let t = steps as f64 / scale;
-                let v = if t < 1.0 + seed as f64 * 0.1 {
+                let t = steps as f64 / speed;
+                let jitter = ((seed * 31 + k as u64) as f64 * 0.77).sin();
+                let v = if t < 1.0 || (seed.is_multiple_of(3) && k == 22) {
                     f64::NAN
                 } else {
-                    21.2 + 30.0 / t + (seed as f64 * 0.7 + k as f64).sin().abs() * 2.0 / t
+                    21.2 + 2.0 * ((30.0 / t + 3.0 * jitter / t.sqrt()).max(0.0) / 2.0).floor()
                 };
                 (steps, v)
             })
             .collect()
     }
 
-    pub(super) fn sample_fig1() -> (Vec<Vec<(u64, f64)>>, Vec<Vec<(u64, f64)>>) {
+    type Curves = Vec<Vec<(u64, f64)>>;
+
+    fn sample_fig1() -> (Curves, Curves) {
         let flat = (0..8).map(|s| curve(s, 3000.0)).collect();
         let hier = (0..8).map(|s| curve(s, 1000.0)).collect();
         (flat, hier)
     }
 
-    fn staircase(from: (i32, i32), to: (i32, i32), bias: i32) -> Vec<Point> {
-        let (mut x, mut y) = from;
-        let mut out = vec![p(x as f64 + 0.5, y as f64 + 0.5)];
-        while (x, y) != to {
-            if (x - y + bias).rem_euclid(3) != 0 && x < to.0 || y >= to.1 {
-                x += 1;
-            } else {
-                y += 1;
+    /// A shortest 4-connected path on a 20 x 20 map avoiding `blocked`; `seed`
+    /// shuffles the neighbour order so that different seeds give different paths.
+    fn bfs(blocked: &[Cell], from: Cell, to: Cell, seed: usize) -> Vec<Cell> {
+        let n = 20i32;
+        let idx = |c: Cell| (c.y * n + c.x) as usize;
+        let mut prev = vec![usize::MAX; (n * n) as usize];
+        let mut queue = std::collections::VecDeque::from([from]);
+        prev[idx(from)] = idx(from);
+        let dirs = [(1, 0), (0, 1), (-1, 0), (0, -1)];
+        let mut k = seed;
+        while let Some(c) = queue.pop_front() {
+            if c == to {
+                break;
             }
-            out.push(p(x as f64 + 0.5, y as f64 + 0.5));
+            k = k
+                .wrapping_mul(2654435761)
+                .wrapping_add(c.x as usize * 7 + c.y as usize);
+            for d in 0..4 {
+                let (dx, dy) = dirs[(d + k % 4) % 4];
+                let m = Cell::new2(c.x + dx, c.y + dy);
+                if m.x < 0 || m.y < 0 || m.x >= n || m.y >= n || blocked.contains(&m) {
+                    continue;
+                }
+                if prev[idx(m)] == usize::MAX {
+                    prev[idx(m)] = idx(c);
+                    queue.push_back(m);
+                }
+            }
         }
+        let mut out = vec![to];
+        let mut i = idx(to);
+        while prev[i] != i {
+            i = prev[i];
+            out.push(Cell::new2(i as i32 % n, i as i32 / n));
+        }
+        out.reverse();
         out
     }
 
-    pub(super) fn sample_fig2() -> Fig2Data {
+    fn centres(cells: &[Cell]) -> Vec<Point> {
+        cells
+            .iter()
+            .map(|c| p(c.x as f64 + 0.5, c.y as f64 + 0.5))
+            .collect()
+    }
+
+    /// A 20 x 20 map, 3 x 3 blocks, 10 paths and a run with three new obstacles,
+    /// each placed on the path being followed.
+    fn sample_fig2() -> Fig2Data {
         let grid = Grid::cells2(20, 20);
         let blocks = BlockGrid::new(&grid, &[3, 3]).unwrap();
         let mut obstacles = vec![];
@@ -1049,21 +1150,50 @@ mod tests {
         for x in 3..8 {
             obstacles.push(Cell::new2(x, 12));
         }
-        obstacles.extend([Cell::new2(5, 5), Cell::new2(14, 15), Cell::new2(16, 9)]);
-        let path_set: Vec<Vec<Point>> = (0..10).map(|b| staircase((1, 1), (15, 15), b)).collect();
-        let followed = vec![
-            path_set[0].clone(),
-            path_set[3].clone(),
-            path_set[6].clone(),
-            path_set[8].clone(),
-        ];
-        let actual: Vec<Point> = followed[3]
+        for x in 12..17 {
+            obstacles.push(Cell::new2(x, 11));
+        }
+        obstacles.extend([
+            Cell::new2(5, 5),
+            Cell::new2(14, 15),
+            Cell::new2(16, 9),
+            Cell::new2(3, 8),
+        ]);
+        let (s, g) = (Cell::new2(1, 1), Cell::new2(15, 15));
+        let path_set: Vec<Vec<Point>> = (0..10)
+            .map(|k| centres(&bfs(&obstacles, s, g, k)))
+            .collect();
+        let mut blocked = obstacles.clone();
+        let mut followed = vec![];
+        let mut new_obstacles = vec![];
+        let mut switches = vec![];
+        let mut actual_cells = vec![];
+        let mut from = s;
+        for (k, frac) in [(0usize, 0.3), (3, 0.45), (6, 0.6), (8, 1.0)] {
+            let path = bfs(&blocked, from, g, k);
+            followed.push(centres(&path));
+            if frac >= 1.0 {
+                actual_cells.extend(path);
+                break;
+            }
+            let cut = ((path.len() as f64 * frac) as usize).max(2);
+            let hit = path[cut];
+            actual_cells.extend(&path[..cut]);
+            blocked.push(hit);
+            new_obstacles.push(p(hit.x as f64 + 0.5, hit.y as f64 + 0.5));
+            switches.push(p(
+                path[cut - 1].x as f64 + 0.5,
+                path[cut - 1].y as f64 + 0.5,
+            ));
+            from = path[cut - 1];
+        }
+        let actual: Vec<Point> = centres(&actual_cells)
             .iter()
             .enumerate()
             .map(|(i, q)| {
                 q + Point::new(
-                    (i as f64 * 1.7).sin() * 0.2,
-                    (i as f64 * 2.3).cos() * 0.2,
+                    (i as f64 * 1.7).sin() * 0.25,
+                    (i as f64 * 2.3).cos() * 0.25,
                     0.0,
                 )
             })
@@ -1072,7 +1202,7 @@ mod tests {
             grid,
             blocks,
             obstacles,
-            new_obstacles: vec![p(4.5, 3.5), p(8.5, 8.5), p(12.5, 13.5)],
+            new_obstacles,
             route: vec![
                 Block::new(0, 0, 0),
                 Block::new(1, 0, 0),
@@ -1085,11 +1215,11 @@ mod tests {
             path_set,
             actual,
             followed,
-            switches: vec![p(3.5, 2.5), p(7.5, 7.5), p(11.5, 12.5)],
+            switches,
         }
     }
 
-    pub(super) fn sample_fig3() -> (usize, usize, Vec<f64>) {
+    fn sample_fig3() -> (usize, usize, Vec<f64>) {
         let (nx, ny) = (20, 20);
         let mut v = vec![0.0; nx * ny];
         let obs = [(10.0, 5.0), (5.0, 12.0), (14.0, 9.0)];
@@ -1110,7 +1240,7 @@ mod tests {
         (nx, ny, v)
     }
 
-    pub(super) fn sample_fig4() -> Vec<Fig4Panel> {
+    fn sample_fig4() -> Vec<Fig4Panel> {
         let mut rng = 12345u64;
         let mut next = move || {
             rng ^= rng << 13;
@@ -1136,16 +1266,19 @@ mod tests {
                     )
                 })
                 .collect();
+            // A staircase from (0.5, 0.5, 0.5) to (9.5, 9.5, 9.5), one axis at a time.
             let path = reach.then(|| {
-                (0..10)
-                    .map(|k| {
-                        Point::new(
-                            k as f64 + 0.5,
-                            (k as f64 * 0.8).round() + 0.5,
-                            (k / 2) as f64 + 0.5,
-                        )
-                    })
-                    .collect()
+                let mut q = [0usize; 3];
+                let mut pts = vec![Point::new(0.5, 0.5, 0.5)];
+                for k in 0..27 {
+                    q[[0, 1, 2, 1, 0, 2][k % 6]] += 1;
+                    pts.push(Point::new(
+                        q[0] as f64 + 0.5,
+                        q[1] as f64 + 0.5,
+                        q[2] as f64 + 0.5,
+                    ));
+                }
+                pts
             });
             panels.push(Fig4Panel {
                 title: format!("{n} obstacles"),
