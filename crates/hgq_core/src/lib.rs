@@ -7,15 +7,18 @@
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
 //! - [`params`]: every tunable, with the paper's defaults.
+//! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
 pub mod blocks;
+pub mod gaussian;
 pub mod obstacle;
 pub mod params;
 pub mod upper;
 pub mod world;
 
 pub use blocks::{Block, BlockError, BlockGrid};
+pub use gaussian::{Gaussian, GaussianQ, LearnStats, Region, RewardField};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
 pub use upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};

@@ -91,6 +91,21 @@ pub struct HgqParams {
 
     /// Seed of every random choice of the method.
     pub seed: u64,
+
+    // ---- lower level numerics (added with gaussian.rs) ----
+    /// Every Gaussian (reward, eq. 3; value kernel, eq. 5) is cut to 0 beyond this
+    /// many standard deviations. Default 3.0: there a Gaussian has fallen to
+    /// e^-4.5 = 1.1 % of its amplitude. With the paper's sigma^2 = 0.1 cell^2 an
+    /// exactly known obstacle then touches only its own cell (so a path may pass next
+    /// to a known wall, as the optimum does), while an uncertain one (var 1 m^2 at
+    /// 1 m cells: sigma^2 = 1.1 cell^2, radius 3.1 cells) repels paths around it.
+    pub gaussian_cutoff_sigmas: f64,
+    /// Largest block side, in cells, on which the lower level learns one sub-goal
+    /// leg. Route blocks with a longer side are split into sub-blocks for the lower
+    /// level. Default 100: a leg then spans at most two sub-blocks (about 200 steps
+    /// plus the spread of its sub-goal values), so gamma^steps = 0.5^400 ~ 1e-120
+    /// stays far from f64 underflow (0.5^1075 = 0).
+    pub leg_max_cells: usize,
 }
 
 impl Default for HgqParams {
@@ -119,6 +134,8 @@ impl Default for HgqParams {
             merge_gate_m: 1.0,
             confirm_hits: 3,
             seed: 1,
+            gaussian_cutoff_sigmas: 3.0,
+            leg_max_cells: 100,
         }
     }
 }
@@ -157,6 +174,7 @@ impl HgqParams {
             ("max_length_ratio", self.max_length_ratio),
             ("block_radius_m", self.block_radius_m),
             ("merge_gate_m", self.merge_gate_m),
+            ("gaussian_cutoff_sigmas", self.gaussian_cutoff_sigmas),
         ];
         for (k, v) in finite {
             if !v.is_finite() {
@@ -213,6 +231,12 @@ impl HgqParams {
         }
         if self.confirm_hits == 0 {
             return err("confirm_hits", "must be at least 1");
+        }
+        if self.gaussian_cutoff_sigmas <= 0.0 {
+            return err("gaussian_cutoff_sigmas", "must be positive");
+        }
+        if self.leg_max_cells < 2 {
+            return err("leg_max_cells", "must be at least 2");
         }
         Ok(())
     }
