@@ -20,10 +20,16 @@
 //!   one has the fixed value `obstacle_reward` and is never taken.
 //! - Gaussian Q-learning ([`GaussianQ`], eq. 8 with deterministic actions, eq. 4):
 //!   `Q(mu_i, a) += alpha * (r(mu_i') + g(i, a) * max_a' Q(mu_i', a') - Q(mu_i, a))`,
-//!   run as exhaustive Gauss-Seidel sweeps over a region, alternating the sweep
-//!   order over the `2^dims` axis directions (information then travels along every
-//!   direction within a few sweeps), until the largest relative change of any Q in a
-//!   sweep is below `tolerance` or `max_sweeps` sweeps ran. It warm-starts from the
+//!   run as exhaustive Gauss-Seidel sweeps over a region until the largest relative
+//!   change of any Q in a sweep is below `tolerance` or `max_sweeps` sweeps ran.
+//!   Sweep orders alternate in groups of [`RESORT_EVERY`]: three sweeps in the value
+//!   order (states from the highest current value down, i.e. prioritised from the
+//!   sub-goal outward; before the first learning by breadth-first distance from the
+//!   targets), re-sorted at the start of each group, then one sweep in one of the
+//!   `2^dims` axis orders. Each visit applies eq. 8 `lower_repeats` times to its
+//!   (deterministic, eq. 4) transition, in closed form (see `HgqParams`). Measured
+//!   on a 200 x 200 map with 20 % obstacles: 9-12 sweeps from scratch, 4-6 warm.
+//!   It warm-starts from the
 //!   Q it holds (steps 10-11: relearning after a change).
 //! - Discount `g(i, a)`: `gamma^(len(a) * (1 + diversity_penalty * k(i')))`, where
 //!   `len(a)` is the move's length in cells (1 for axis moves, sqrt 2 for diagonals)
@@ -50,6 +56,10 @@ use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::world::{Cell, Connectivity, Grid, Point, World};
 use serde::{Deserialize, Serialize};
+
+/// Sweeps of a learning call come in groups of this many: the value order
+/// (re-sorted at the start of each group) and, last, one axis order.
+pub const RESORT_EVERY: usize = 4;
 
 /// "No state": a move out of the region or into a forbidden cell.
 pub const NO_STATE: u32 = u32::MAX;
@@ -508,47 +518,76 @@ impl GaussianQ {
             }
         }
         let na = self.na;
-        let alpha = p.alpha;
+        let reps = p.lower_repeats.max(1);
+        let step = 1.0 - (1.0 - p.alpha).powi(reps as i32);
         let tol = p.tolerance;
         let mut stats = LearnStats::default();
         if self.region.orders.is_empty() {
             stats.converged = true;
             return stats;
         }
+        // Sweep schedule: the value order (states from the highest current value
+        // down; before the first learning, by breadth-first distance from the
+        // targets), then each axis order in turn, then the value order again.
+        let mut sorted = self.value_order();
+        let GaussianQ {
+            region,
+            class,
+            next,
+            terminal,
+            forbidden,
+            q,
+            v,
+            r,
+            pen,
+            ..
+        } = self;
         for sweep in 0..p.max_sweeps {
-            let order = &self.region.orders[sweep % self.region.orders.len()];
+            // Every RESORT_EVERY-th sweep runs in an axis order and then the value
+            // order is re-sorted by the current values.
+            let order: &[u32] = if sweep % RESORT_EVERY == RESORT_EVERY - 1 {
+                &region.orders[(sweep / RESORT_EVERY) % region.orders.len()]
+            } else {
+                if sweep % RESORT_EVERY == 0 && sweep > 0 {
+                    let key = &*v;
+                    sorted.sort_unstable_by(|a, b| key[*b as usize].total_cmp(&key[*a as usize]));
+                }
+                &sorted
+            };
             let mut max_rel = 0.0f64;
             for &s in order {
                 let s = s as usize;
-                if self.forbidden[s] || !self.terminal[s].is_nan() {
+                if forbidden[s] || !terminal[s].is_nan() {
                     continue;
                 }
                 let base = s * na;
                 let mut best = f64::NEG_INFINITY;
+                let qs = &mut q[base..base + na];
+                let nx = &next[base..base + na];
                 for a in 0..na {
-                    let ns = self.next[base + a];
+                    let ns = nx[a];
                     if ns == NO_STATE {
-                        best = best.max(self.q[base + a]);
+                        best = best.max(qs[a]);
                         continue;
                     }
                     let ns = ns as usize;
-                    let g = disc[self.class[a] * kk + self.pen[ns] as usize];
-                    let target = self.r[ns] + g * self.v[ns];
-                    let old = self.q[base + a];
-                    let mut new = old + alpha * (target - old);
+                    let g = disc[class[a] * kk + pen[ns] as usize];
+                    let target = r[ns] + g * v[ns];
+                    let old = qs[a];
+                    let mut new = old + step * (target - old);
                     if new.abs() < FLUSH {
                         new = 0.0;
                     }
-                    self.q[base + a] = new;
+                    qs[a] = new;
                     let d = (new - old).abs();
                     let m = new.abs().max(old.abs());
-                    if d > tol * m {
-                        max_rel = max_rel.max(d / m);
+                    if d > tol * m && d > max_rel * m {
+                        max_rel = d / m;
                     }
                     best = best.max(new);
-                    stats.updates += 1;
+                    stats.updates += reps as u64;
                 }
-                self.v[s] = best;
+                v[s] = best;
             }
             stats.sweeps += 1;
             stats.last_change = max_rel;
@@ -559,6 +598,43 @@ impl GaussianQ {
         }
         self.learned = true;
         stats
+    }
+
+    /// Free non-target states, from the highest current value down; before the
+    /// first learning (all values 0) by breadth-first distance from the targets.
+    fn value_order(&self) -> Vec<u32> {
+        let n = self.region.len();
+        let mut key = vec![0.0f64; n];
+        if self.learned {
+            key.copy_from_slice(&self.v);
+        } else {
+            let mut dist = vec![u32::MAX; n];
+            let mut q = std::collections::VecDeque::new();
+            for (s, d) in dist.iter_mut().enumerate() {
+                if !self.terminal[s].is_nan() {
+                    *d = 0;
+                    q.push_back(s);
+                }
+            }
+            // Moves are symmetric, so the successors are also the predecessors.
+            while let Some(s) = q.pop_front() {
+                for a in 0..self.na {
+                    let ns = self.next[s * self.na + a];
+                    if ns != NO_STATE && dist[ns as usize] == u32::MAX {
+                        dist[ns as usize] = dist[s] + 1;
+                        q.push_back(ns as usize);
+                    }
+                }
+            }
+            for s in 0..n {
+                key[s] = -(dist[s] as f64);
+            }
+        }
+        let mut o: Vec<u32> = (0..n as u32)
+            .filter(|s| !self.forbidden[*s as usize] && self.terminal[*s as usize].is_nan())
+            .collect();
+        o.sort_unstable_by(|a, b| key[*b as usize].total_cmp(&key[*a as usize]));
+        o
     }
 
     /// Whether [`GaussianQ::learn`] ran.

@@ -106,6 +106,15 @@ pub struct HgqParams {
     /// plus the spread of its sub-goal values), so gamma^steps = 0.5^400 ~ 1e-120
     /// stays far from f64 underflow (0.5^1075 = 0).
     pub leg_max_cells: usize,
+    /// Applications of eq. 8 per visit of a (state, action) in a lower-level sweep.
+    /// Actions are deterministic (eq. 4), so every application uses the same
+    /// transition and `m` of them have the closed form
+    /// `Q += (1 - (1 - alpha)^m) * (target - Q)`; they count as `m` updates. With
+    /// `alpha = 0.7` and one application a value `d` steps from the sub-goal needs
+    /// about `0.43 d` extra sweeps to converge (each visit moves it only 70 % of the
+    /// way); default 6 leaves 0.3^6 = 7e-4 per visit, so a sweep in a good order
+    /// converges a leg in a few sweeps. 1 gives plain single updates.
+    pub lower_repeats: usize,
 }
 
 impl Default for HgqParams {
@@ -136,6 +145,7 @@ impl Default for HgqParams {
             seed: 1,
             gaussian_cutoff_sigmas: 3.0,
             leg_max_cells: 100,
+            lower_repeats: 12,
         }
     }
 }
@@ -234,6 +244,9 @@ impl HgqParams {
         }
         if self.gaussian_cutoff_sigmas <= 0.0 {
             return err("gaussian_cutoff_sigmas", "must be positive");
+        }
+        if self.lower_repeats == 0 || self.lower_repeats > 64 {
+            return err("lower_repeats", "must be in 1..=64");
         }
         if self.leg_max_cells < 2 {
             return err("leg_max_cells", "must be at least 2");

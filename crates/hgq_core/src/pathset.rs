@@ -1,0 +1,293 @@
+//! The set of K diverse paths (paper steps 6 and 9): each path stored as samples
+//! (cell centres in metres, from the start to the goal), so the vehicle can switch
+//! to another one without computing anything new when an obstacle appears (step 8).
+//!
+//! # How the K paths are drawn ([`draw_paths`])
+//!
+//! Path 1 is the greedy policy (eq. 9) of the learned Q. Path k+1 is the greedy
+//! policy after relearning (warm start from the previous Q) with every cell used by
+//! the paths so far made "longer": entering a cell used by `n` drawn paths is
+//! discounted by `gamma^(len * (1 + diversity_penalty * n))` instead of
+//! `gamma^len` (see [`crate::gaussian`]). Q is `R * gamma^(path cost)`, so this
+//! is a penalised shortest path: each reused cell costs `diversity_penalty` extra
+//! cells. With the default 0.5 a path shares a stretch of `m` cells with an earlier
+//! one only when avoiding it costs more than `m / 2` extra cells; on open ground the
+//! next path runs beside the previous ones at (almost) no extra length, around an
+//! obstacle it takes the other side. The start and the goal cell are never
+//! penalised (every path has them). The penalty is the weak negative term the
+//! method suggests, but in the discount rather than as an additive Gaussian, so its
+//! effect does not depend on how far the goal is (an additive term is compared with
+//! values that shrink like gamma^distance).
+//!
+//! A drawn path that repeats a stored one is dropped, as is one longer than
+//! `max_length_ratio` times the shortest stored path; its cells are penalised all
+//! the same, so the next attempt differs. At most `3 * K` attempts are made.
+//!
+//! # Diversity ([`PathSet::diversity`])
+//!
+//! The distance between two paths is the symmetric mean distance
+//! `(mean_{a in A} d(a, B) + mean_{b in B} d(b, A)) / 2`, `d(x, P)` the distance from
+//! a sample to the nearest sample of `P`, in metres; the diversity of the set is the
+//! mean over all pairs (0 with fewer than two paths).
+
+use crate::params::HgqParams;
+use crate::world::{polyline_length, Cell, Grid, Point};
+use serde::{Deserialize, Serialize};
+
+/// One stored path (step 9).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidatePath {
+    /// Unique within its set, never reused.
+    pub id: usize,
+    /// Cells from the start (or the point it was joined from) to the goal.
+    pub cells: Vec<Cell>,
+    /// The cells' centres, m.
+    pub samples: Vec<Point>,
+    /// Length of the polyline through the samples, m.
+    pub length: f64,
+}
+
+impl CandidatePath {
+    /// A path with the given id through `cells`.
+    pub fn new(id: usize, grid: &Grid, cells: Vec<Cell>) -> CandidatePath {
+        let samples: Vec<Point> = cells.iter().map(|c| grid.center(*c)).collect();
+        let length = polyline_length(&samples);
+        CandidatePath {
+            id,
+            cells,
+            samples,
+            length,
+        }
+    }
+
+    /// Index of the sample nearest to `x`.
+    pub fn nearest_sample(&self, x: &Point) -> usize {
+        let mut best = (f64::INFINITY, 0);
+        for (i, s) in self.samples.iter().enumerate() {
+            let d = (s - x).norm_squared();
+            if d < best.0 {
+                best = (d, i);
+            }
+        }
+        best.1
+    }
+
+    /// Smallest distance (m) from `x` to the samples from index `from` on.
+    pub fn min_distance_from(&self, x: &Point, from: usize) -> f64 {
+        self.samples
+            .iter()
+            .skip(from)
+            .map(|s| (s - x).norm_squared())
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
+    }
+}
+
+/// Symmetric mean distance between two paths (see the module documentation).
+pub fn path_distance(a: &CandidatePath, b: &CandidatePath) -> f64 {
+    fn one_way(a: &[Point], b: &[Point]) -> f64 {
+        if a.is_empty() || b.is_empty() {
+            return 0.0;
+        }
+        let s: f64 = a
+            .iter()
+            .map(|x| {
+                b.iter()
+                    .map(|y| (x - y).norm_squared())
+                    .fold(f64::INFINITY, f64::min)
+                    .sqrt()
+            })
+            .sum();
+        s / a.len() as f64
+    }
+    0.5 * (one_way(&a.samples, &b.samples) + one_way(&b.samples, &a.samples))
+}
+
+/// The stored paths (steps 6, 9, 10).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PathSet {
+    paths: Vec<CandidatePath>,
+    next_id: usize,
+}
+
+impl PathSet {
+    /// An empty set.
+    pub fn new() -> PathSet {
+        PathSet::default()
+    }
+    /// Number of stored paths.
+    pub fn len(&self) -> usize {
+        self.paths.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.paths.is_empty()
+    }
+    /// The stored paths in the order they were added.
+    pub fn paths(&self) -> &[CandidatePath] {
+        &self.paths
+    }
+    /// The path with this id.
+    pub fn get(&self, id: usize) -> Option<&CandidatePath> {
+        self.paths.iter().find(|p| p.id == id)
+    }
+    pub(crate) fn get_mut(&mut self, id: usize) -> Option<&mut CandidatePath> {
+        self.paths.iter_mut().find(|p| p.id == id)
+    }
+    /// The shortest stored path.
+    pub fn best(&self) -> Option<&CandidatePath> {
+        self.paths
+            .iter()
+            .min_by(|a, b| a.length.total_cmp(&b.length))
+    }
+    /// Whether a stored path has exactly these cells.
+    pub fn contains_cells(&self, cells: &[Cell]) -> bool {
+        self.paths.iter().any(|p| p.cells == cells)
+    }
+    /// Stores a path through `cells`; returns its id.
+    pub fn push(&mut self, grid: &Grid, cells: Vec<Cell>) -> usize {
+        let id = self.next_id;
+        self.next_id += 1;
+        self.paths.push(CandidatePath::new(id, grid, cells));
+        id
+    }
+    /// Deletes a path (step 8); returns it.
+    pub fn remove(&mut self, id: usize) -> Option<CandidatePath> {
+        let i = self.paths.iter().position(|p| p.id == id)?;
+        Some(self.paths.remove(i))
+    }
+    /// Deletes every path.
+    pub fn clear(&mut self) {
+        self.paths.clear();
+    }
+    /// Mean pairwise [`path_distance`], m (0 with fewer than two paths).
+    pub fn diversity(&self) -> f64 {
+        let n = self.paths.len();
+        if n < 2 {
+            return 0.0;
+        }
+        let mut s = 0.0;
+        for i in 0..n {
+            for j in i + 1..n {
+                s += path_distance(&self.paths[i], &self.paths[j]);
+            }
+        }
+        s / (n * (n - 1) / 2) as f64
+    }
+}
+
+/// What [`draw_paths`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DrawStats {
+    /// Calls of the relearn-and-extract function.
+    pub attempts: usize,
+    /// Drawn paths dropped as repeats of stored ones.
+    pub duplicates: usize,
+    /// Drawn paths dropped as longer than `max_length_ratio` times the best.
+    pub too_long: usize,
+}
+
+/// Steps 6 and 9: draws up to `p.paths` diverse paths into `set` (see the module
+/// documentation). `draw(penalty)` relearns with `penalty[i]` = number of drawn paths
+/// using grid cell `i` (warm start) and returns the greedy path's cells from the
+/// start to the goal, or `None` when there is none. Stops at `p.paths` stored paths,
+/// after `3 * p.paths` attempts, or when `draw` returns `None`.
+pub fn draw_paths(
+    grid: &Grid,
+    set: &mut PathSet,
+    p: &HgqParams,
+    mut draw: impl FnMut(&[u16]) -> Option<Vec<Cell>>,
+) -> DrawStats {
+    let mut pen = vec![0u16; grid.len()];
+    let mut st = DrawStats::default();
+    let target = set.len() + p.paths;
+    while set.len() < target && st.attempts < 3 * p.paths {
+        st.attempts += 1;
+        let Some(cells) = draw(&pen) else { break };
+        if cells.len() > 2 {
+            for c in &cells[1..cells.len() - 1] {
+                let i = grid.index(*c);
+                pen[i] = pen[i].saturating_add(1);
+            }
+        }
+        if set.contains_cells(&cells) {
+            st.duplicates += 1;
+            continue;
+        }
+        let cand = CandidatePath::new(0, grid, cells);
+        if let Some(b) = set.best() {
+            if cand.length > p.max_length_ratio * b.length + 1e-9 {
+                st.too_long += 1;
+                continue;
+            }
+        }
+        set.push(grid, cand.cells);
+    }
+    st
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(y: i32, n: i32) -> Vec<Cell> {
+        (0..n).map(|x| Cell::new2(x, y)).collect()
+    }
+
+    #[test]
+    fn distances_and_diversity() {
+        let g = Grid::cells2(10, 10);
+        let mut s = PathSet::new();
+        assert_eq!(s.diversity(), 0.0);
+        let a = s.push(&g, line(0, 5));
+        let b = s.push(&g, line(2, 5));
+        assert_eq!((a, b), (0, 1));
+        assert!((s.get(a).unwrap().length - 4.0).abs() < 1e-12);
+        assert!((s.diversity() - 2.0).abs() < 1e-12);
+        assert_eq!(path_distance(s.get(a).unwrap(), s.get(a).unwrap()), 0.0);
+        s.push(&g, line(3, 5));
+        // Pairs: 2, 3, 1.
+        assert!((s.diversity() - 2.0).abs() < 1e-12);
+        assert!(s.contains_cells(&line(2, 5)));
+        assert!(s.remove(b).is_some());
+        assert!(s.get(b).is_none());
+        // Ids are never reused.
+        assert_eq!(s.push(&g, line(5, 5)), 3);
+        let p = s.get(0).unwrap();
+        assert_eq!(p.nearest_sample(&Point::new(3.4, 0.2, 0.0)), 3);
+        assert!(
+            (p.min_distance_from(&Point::new(0.5, 2.5, 0.0), 2) - (4.0f64 + 4.0).sqrt()).abs()
+                < 1e-12
+        );
+    }
+
+    #[test]
+    fn draw_drops_repeats_and_long_paths() {
+        let g = Grid::cells2(10, 10);
+        let p = HgqParams {
+            paths: 3,
+            max_length_ratio: 1.5,
+            ..Default::default()
+        };
+        let mut set = PathSet::new();
+        let mut calls = 0;
+        let st = draw_paths(&g, &mut set, &p, |pen| {
+            calls += 1;
+            match calls {
+                1 => Some(line(0, 5)),
+                2 => {
+                    // The first path's inner cells are penalised, not its ends.
+                    assert_eq!(pen[g.index(Cell::new2(2, 0))], 1);
+                    assert_eq!(pen[g.index(Cell::new2(0, 0))], 0);
+                    Some(line(0, 5))
+                }
+                3 => Some(line(1, 9)),
+                4 => Some(line(2, 5)),
+                _ => None,
+            }
+        });
+        assert_eq!(set.len(), 2);
+        assert_eq!(st.attempts, 5);
+        assert_eq!((st.duplicates, st.too_long), (1, 1));
+        assert!(set.diversity() > 0.0);
+    }
+}

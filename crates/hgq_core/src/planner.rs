@@ -1,0 +1,1537 @@
+//! The whole method as one object (paper 3.2, steps 3-11): upper level, lower level
+//! per sub-goal leg, the set of K paths and switching. Nodes and the CLI call this;
+//! they do not re-implement any of it.
+//!
+//! # Sub-goal legs (why and how)
+//!
+//! With gamma = 0.5 a value `R * gamma^d` halves at every step: it is 1e-120 after
+//! 400 steps and exactly 0 after 1075, and long before that it cannot be compared
+//! with the tail of an obstacle's Gaussian. So, as the paper's section 4 says ("the
+//! robot calculates the lower level ... to find optimal policy inside the block.
+//! Then it moves to next block"), the lower level learns one problem per block of
+//! the route, toward a sub-goal:
+//!
+//! - The route's blocks are first split into sub-blocks of at most `leg_max_cells`
+//!   cells per side (only when a block is larger; the sub-block route is the upper
+//!   level's Q-learning again, on the finer block grid, with blocks off the route
+//!   made prohibitive). Call the resulting blocks `B_0 .. B_n`.
+//! - Leg `j < n` learns on `B_j` grown by `corridor_cells` plus `B_(j+1)`; its
+//!   targets are the free cells of `B_(j+1)`, each with bootstrap value
+//!   `goal_reward * gamma^(h(c) - h_min)`, `h(c)` the open-space distance in cells
+//!   (for the world's moves) from `c` to the goal. Its Q is then
+//!   `R * gamma^(steps to c + h(c) - h_min)`: the leg enters the next block where the
+//!   rest of the way looks shortest, like a portal, and all its values stay within
+//!   `gamma^(2 * leg_max_cells + spread)` of each other.
+//! - Leg `n` learns on `B_n` grown by `corridor_cells`, toward the goal cell (the
+//!   goal Gaussian's reward, bootstrap 0).
+//! - A path follows the greedy policy of leg 0 from the start until it enters `B_1`,
+//!   then leg 1, and so on ([`crate::gaussian::GaussianQ::extract`]); loops between
+//!   legs are cut out.
+//! - If a leg cannot reach its targets inside its corridor it is relearned on the
+//!   whole map (same targets); if that fails too, one leg on the whole map toward
+//!   the goal finishes the path. The goal is reported unreachable only when a
+//!   breadth-first search on the known map cannot reach it.
+//!
+//! # Switching (steps 8-11)
+//!
+//! [`HgqPlanner::switch_path`] is the cheap part: it marks the obstacle's cell, deletes
+//! every stored path whose remaining samples come within `block_radius_m` of it, and
+//! takes, of the other stored paths, the one farthest from the obstacle that can be
+//! joined from the vehicle's cell by a short free connection (a breadth-first
+//! search in a small window around the vehicle on the known map; the join is at the
+//! sample that makes the rest of the way shortest). [`HgqPlanner::relearn`] adds the
+//! obstacle's negative Gaussian, relearns (warm start) from the vehicle's cell and
+//! adds the new policy's path to the set (steps 10, 11). [`HgqPlanner::new_obstacle`]
+//! calls both.
+
+use crate::blocks::{Block, BlockGrid};
+use crate::gaussian::{
+    assign_state, goal_gaussian, obstacle_gaussian, value_field, GaussianQ, Region, RewardField,
+};
+use crate::obstacle::ObstacleEstimate;
+use crate::params::HgqParams;
+use crate::pathset::{draw_paths, CandidatePath, PathSet};
+use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
+use crate::world::{Cell, Connectivity, Point, World};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// The result of [`HgqPlanner::plan`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum PlanOutcome {
+    /// The goal is reachable; the set holds `paths` paths and `current_id` is the
+    /// shortest, the one to follow.
+    Reachable {
+        paths: usize,
+        current_id: usize,
+        best_length: f64,
+        route_blocks: usize,
+    },
+    /// The goal cannot be reached on the known map.
+    Unreachable { reason: String },
+}
+
+/// The result of [`HgqPlanner::new_obstacle`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SwitchOutcome {
+    /// The obstacle is not near the remaining part of the current path. It is added
+    /// to the known map; `deleted` other stored paths it blocks were deleted.
+    Unaffected { deleted: usize },
+    /// The current path was blocked: it and `deleted - 1` other paths were deleted and
+    /// the vehicle switched to stored path `to_id`; the relearned path was added to
+    /// the set when `relearned_added`.
+    Switched {
+        from_id: usize,
+        to_id: usize,
+        relearned_added: bool,
+        deleted: usize,
+    },
+    /// No stored path was usable; the relearned path `new_id` is followed.
+    Relearned { new_id: usize, deleted: usize },
+    /// The goal can no longer be reached.
+    Unreachable { reason: String, deleted: usize },
+}
+
+/// What [`HgqPlanner::switch_path`] chose (the cheap part of switching).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SwitchChoice {
+    /// Whether the current path was blocked (or there was none).
+    pub affected: bool,
+    /// Stored paths deleted.
+    pub deleted: usize,
+    /// The path followed before.
+    pub from_id: Option<usize>,
+    /// The stored path switched to, if one could be joined.
+    pub to_id: Option<usize>,
+    /// Stored paths checked for a join.
+    pub checked: usize,
+}
+
+/// Work counters (no timings: the library has no clock).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct PlannerStats {
+    /// Gaussian Q-learning sweeps (eq. 8) over all legs and calls.
+    pub sweeps: u64,
+    /// Single Q(s, a) updates of the lower level.
+    pub updates: u64,
+    /// Lower-level learning calls (one leg, one call).
+    pub learn_calls: u64,
+    /// Learning calls that hit `max_sweeps` before `tolerance`.
+    pub unconverged: u64,
+    /// Upper-level episodes and environment steps (block transitions).
+    pub block_episodes: u64,
+    pub block_steps: u64,
+    /// Path draws (steps 6, 9), repeats and too long paths dropped.
+    pub draws: u64,
+    pub duplicates: u64,
+    pub too_long: u64,
+    /// Legs that had to be relearned on the whole map.
+    pub widened: u64,
+    /// Paths finished by the whole-map goal leg.
+    pub fallbacks: u64,
+    /// Switches to a stored path (step 8) and relearns (steps 10, 11).
+    pub switches: u64,
+    pub relearns: u64,
+    /// Stored paths deleted by new obstacles.
+    pub deleted: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LegKey {
+    /// From route block `from` (fine block index) into `to`.
+    Portal { from: usize, to: usize, wide: bool },
+    /// Inside block `block` toward the goal; `block == usize::MAX` is the whole-map
+    /// fallback.
+    Goal { block: usize },
+}
+
+#[derive(Debug, Clone)]
+struct Leg {
+    key: LegKey,
+    q: GaussianQ,
+    world_gen: u64,
+    learned_gen: u64,
+}
+
+/// Reward added to sub-blocks off the upper route when the route is refined.
+const OFF_ROUTE: f64 = -1e9;
+
+/// The whole HGQ-learning pipeline; see the module documentation.
+#[derive(Debug, Clone)]
+pub struct HgqPlanner {
+    params: HgqParams,
+    /// The prior map.
+    base: World,
+    /// The known map: prior cells, estimates' cells, new obstacles' cells.
+    world: World,
+    bg: BlockGrid,
+    fine: BlockGrid,
+    estimates: Vec<ObstacleEstimate>,
+    new_obstacles: Vec<ObstacleEstimate>,
+    /// New obstacles whose Gaussians are not yet in the field.
+    pending: Vec<ObstacleEstimate>,
+    field: RewardField,
+    field_valid: bool,
+    goal: Option<(Point, Cell)>,
+    route: Option<BlockRoute>,
+    /// Lower-level route (fine block indices).
+    legs_route: Vec<usize>,
+    legs: Vec<Leg>,
+    world_gen: u64,
+    learn_gen: u64,
+    set: PathSet,
+    current: Option<usize>,
+    stats: PlannerStats,
+    rng: ChaCha8Rng,
+    /// Display value of each cell (eq. 5 input), NaN where nothing was learned.
+    display: Vec<f64>,
+}
+
+impl HgqPlanner {
+    /// A planner on `map` (grid, connectivity, prior obstacle cells) split into
+    /// `blocks` blocks per axis.
+    pub fn new(map: World, blocks: &[usize], params: HgqParams) -> Result<Self, PlanError> {
+        params.validate()?;
+        if params.cluster_cells != 1 {
+            return Err(PlanError::BadInput(
+                "hgq.cluster_cells: the lower level learns on clusters of one cell; only 1 is supported"
+                    .into(),
+            ));
+        }
+        if !map.connectivity.fits(map.grid.dims) {
+            return Err(PlanError::BadInput(format!(
+                "connectivity {:?} does not fit a {}D map",
+                map.connectivity, map.grid.dims
+            )));
+        }
+        if map.occupancy().len() != map.grid.len() {
+            return Err(PlanError::BadInput(
+                "map occupancy does not match its grid".into(),
+            ));
+        }
+        let bg =
+            BlockGrid::new(&map.grid, blocks).map_err(|e| PlanError::BadInput(e.to_string()))?;
+        let mut counts = [1usize; 3];
+        for (ax, c) in counts.iter_mut().enumerate().take(map.grid.dims) {
+            let n = map.grid.shape[ax];
+            let side = n.div_ceil(bg.counts[ax]);
+            let m = side.div_ceil(params.leg_max_cells);
+            *c = (bg.counts[ax] * m).min((n / 2).max(bg.counts[ax]));
+        }
+        let fine =
+            BlockGrid::new(&map.grid, &counts[..map.grid.dims]).unwrap_or_else(|_| bg.clone());
+        let rng = ChaCha8Rng::seed_from_u64(params.seed);
+        let field = RewardField::new(&map.grid, params.gaussian_cutoff_sigmas);
+        let n = map.grid.len();
+        Ok(HgqPlanner {
+            world: map.clone(),
+            base: map,
+            bg,
+            fine,
+            estimates: Vec::new(),
+            new_obstacles: Vec::new(),
+            pending: Vec::new(),
+            field,
+            field_valid: false,
+            goal: None,
+            route: None,
+            legs_route: Vec::new(),
+            legs: Vec::new(),
+            world_gen: 1,
+            learn_gen: 1,
+            set: PathSet::new(),
+            current: None,
+            stats: PlannerStats::default(),
+            rng,
+            display: vec![f64::NAN; n],
+            params,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &HgqParams {
+        &self.params
+    }
+    /// The known map (prior cells plus the obstacles learned of).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+    /// The upper level's block split.
+    pub fn blocks(&self) -> &BlockGrid {
+        &self.bg
+    }
+
+    /// Replaces the belief's obstacle estimates (confirmed ones), merged with the
+    /// map's prior cells: each estimate's cell becomes a known obstacle (except the
+    /// cells of the start and goal of the next plan, where the vehicle is or must
+    /// go) and gets its negative Gaussian (step 4). Takes effect at the next
+    /// [`HgqPlanner::plan`].
+    pub fn set_obstacles(&mut self, obs: &[ObstacleEstimate]) {
+        self.estimates = obs.iter().copied().filter(|o| o.is_valid()).collect();
+        self.field_valid = false;
+    }
+
+    fn all_obstacles(&self) -> Vec<ObstacleEstimate> {
+        let mut v: Vec<ObstacleEstimate> = self
+            .base
+            .obstacle_cells()
+            .into_iter()
+            .map(|c| ObstacleEstimate::exact(self.base.grid.center(c)))
+            .collect();
+        v.extend(self.estimates.iter().copied());
+        v.extend(self.new_obstacles.iter().copied());
+        v
+    }
+
+    /// Rebuilds the known map and the reward field (goal and every obstacle).
+    fn rebuild_knowledge(&mut self, keep_free: &[Cell]) {
+        let mut w = self.base.clone();
+        for o in self.estimates.iter().chain(self.new_obstacles.iter()) {
+            if let Some(c) = w.grid.cell_of(&o.mean) {
+                if !keep_free.contains(&c) || self.base.is_obstacle(c) {
+                    w.set_obstacle(c, true);
+                }
+            }
+        }
+        if w.occupancy() != self.world.occupancy() {
+            self.world_gen += 1;
+        }
+        w.start = self.world.start;
+        w.goal = self.world.goal;
+        self.world = w;
+        let grid = &self.world.grid;
+        let mut f = RewardField::new(grid, self.params.gaussian_cutoff_sigmas);
+        if let Some((g, _)) = &self.goal {
+            if let Some(gg) = goal_gaussian(grid, g, &self.params) {
+                f.add(grid, &gg);
+            }
+        }
+        for o in self.all_obstacles() {
+            if let Some(og) = obstacle_gaussian(grid, &o, &self.params) {
+                f.add(grid, &og);
+            }
+        }
+        self.field = f;
+        self.field_valid = true;
+        self.pending.clear();
+        self.learn_gen += 1;
+    }
+
+    fn check_point(&self, key: &'static str, p: &Point) -> Result<Cell, PlanError> {
+        let grid = &self.world.grid;
+        let coords = grid.coords(p);
+        let finite = (0..3).all(|i| p[i].is_finite());
+        let Some(c) = grid.cell_of(p).filter(|_| finite) else {
+            return Err(PlanError::OutsideMap { key, point: coords });
+        };
+        if self.base.is_obstacle(c) {
+            return Err(PlanError::InsideObstacle { key, point: coords });
+        }
+        Ok(c)
+    }
+
+    /// Steps 3-6: block statistics and route (upper level), the lower level per
+    /// sub-goal leg and the set of K paths. `Unreachable` when the goal cannot be
+    /// reached on the known map.
+    pub fn plan(&mut self, start: Point, goal: Point) -> Result<PlanOutcome, PlanError> {
+        let sc = self.check_point("start", &start)?;
+        let gc = self.check_point("goal", &goal)?;
+        if self.goal.map(|(_, c)| c) != Some(gc) {
+            self.legs.clear();
+        }
+        self.goal = Some((goal, gc));
+        self.world.start = start;
+        self.world.goal = goal;
+        self.rebuild_knowledge(&[sc, gc]);
+        self.set.clear();
+        self.current = None;
+        self.route = None;
+        self.legs_route.clear();
+        self.display.iter_mut().for_each(|v| *v = f64::NAN);
+        if !reachable(&self.world, sc, gc) {
+            return Ok(PlanOutcome::Unreachable {
+                reason: "the goal cannot be reached on the known map".into(),
+            });
+        }
+        self.learn_routes(sc)?;
+        let grid = self.world.grid.clone();
+        let mut set = std::mem::take(&mut self.set);
+        let st = draw_paths(&grid, &mut set, &self.params.clone(), |pen| {
+            self.learn_gen += 1;
+            self.build_path(sc, pen)
+        });
+        self.set = set;
+        self.stats.draws += st.attempts as u64;
+        self.stats.duplicates += st.duplicates as u64;
+        self.stats.too_long += st.too_long as u64;
+        // Relearn once without penalty so the shown field (eq. 5) and later warm
+        // starts are the plain policy's.
+        self.learn_gen += 1;
+        let _ = self.build_path(sc, &[]);
+        self.fill_display();
+        match self.set.best() {
+            Some(b) => {
+                self.current = Some(b.id);
+                Ok(PlanOutcome::Reachable {
+                    paths: self.set.len(),
+                    current_id: b.id,
+                    best_length: b.length,
+                    route_blocks: self.route.as_ref().map_or(0, |r| r.blocks.len()),
+                })
+            }
+            None => Ok(PlanOutcome::Unreachable {
+                reason: "no path found (internal)".into(),
+            }),
+        }
+    }
+
+    /// Upper level (step 3) from `from` to the goal, and its refinement into legs.
+    fn learn_routes(&mut self, from: Cell) -> Result<(), PlanError> {
+        let Some((_, gc)) = self.goal else {
+            return Ok(());
+        };
+        let obs = self.all_obstacles();
+        let stats = block_stats(&self.bg, &obs, &self.params);
+        let sb = self.bg.block_of(from);
+        let gb = self.bg.block_of(gc);
+        let route = learn_block_route(&self.bg, &stats, sb, gb, &self.params, &mut self.rng)?;
+        self.stats.block_episodes += route.episodes as u64;
+        self.stats.block_steps += route.steps;
+        if self.fine.counts == self.bg.counts {
+            self.legs_route = route.blocks.iter().map(|b| self.bg.index(*b)).collect();
+        } else {
+            let mut fstats: Vec<BlockStats> = block_stats(&self.fine, &obs, &self.params);
+            for (i, s) in fstats.iter_mut().enumerate() {
+                let fb = self.fine.block(i);
+                let coarse = self.bg.block_of(self.fine.cell_range(fb).0);
+                if !route.blocks.contains(&coarse) {
+                    s.reward += OFF_ROUTE;
+                }
+            }
+            let fr = learn_block_route(
+                &self.fine,
+                &fstats,
+                self.fine.block_of(from),
+                self.fine.block_of(gc),
+                &self.params,
+                &mut self.rng,
+            )?;
+            self.stats.block_episodes += fr.episodes as u64;
+            self.stats.block_steps += fr.steps;
+            self.legs_route = fr.blocks.iter().map(|b| self.fine.index(*b)).collect();
+        }
+        self.route = Some(route);
+        Ok(())
+    }
+
+    fn leg_index(&mut self, key: LegKey) -> usize {
+        if let Some(i) = self.legs.iter().position(|l| l.key == key) {
+            return i;
+        }
+        let grid = &self.world.grid;
+        let (_, gc) = self.goal.expect("goal set before legs");
+        let m = self.params.corridor_cells as i32;
+        let grow = |b: Block| {
+            let (lo, hi) = self.fine.cell_range(b);
+            let mz = if grid.dims == 3 { m } else { 0 };
+            (
+                Cell::new(lo.x - m, lo.y - m, lo.z - mz),
+                Cell::new(hi.x + m, hi.y + m, hi.z + mz),
+            )
+        };
+        let (region, targets) = match key {
+            LegKey::Portal { from, to, wide } => {
+                let fb = self.fine.block(from);
+                let tb = self.fine.block(to);
+                let region = if wide {
+                    Region::whole(grid)
+                } else {
+                    Region::from_boxes(grid, &[grow(fb), self.fine.cell_range(tb)])
+                };
+                let conn = self.world.connectivity;
+                let h: Vec<(Cell, f64)> = self
+                    .fine
+                    .cells_of(tb)
+                    .filter(|c| self.world.is_free(*c))
+                    .map(|c| (c, open_distance(conn, c, gc)))
+                    .collect();
+                let hmin = h.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
+                let targets: Vec<(Cell, f64)> = h
+                    .into_iter()
+                    .map(|(c, d)| {
+                        (
+                            c,
+                            self.params.goal_reward * self.params.gamma.powf(d - hmin),
+                        )
+                    })
+                    .collect();
+                (region, targets)
+            }
+            LegKey::Goal { block } => {
+                let region = if block == usize::MAX {
+                    Region::whole(grid)
+                } else {
+                    Region::from_boxes(grid, &[grow(self.fine.block(block))])
+                };
+                (region, vec![(gc, 0.0)])
+            }
+        };
+        let q = GaussianQ::new(&self.world, region, &targets, &self.params);
+        self.legs.push(Leg {
+            key,
+            q,
+            world_gen: self.world_gen,
+            learned_gen: 0,
+        });
+        self.legs.len() - 1
+    }
+
+    /// Makes sure leg `i` is learned for the current map, field and `pen`.
+    fn ensure_learned(&mut self, i: usize, pen: &[u16]) {
+        let leg = &mut self.legs[i];
+        if leg.world_gen != self.world_gen {
+            leg.q.rebuild(&self.world);
+            leg.world_gen = self.world_gen;
+            leg.learned_gen = 0;
+        }
+        if leg.learned_gen != self.learn_gen {
+            let st = leg.q.learn(&self.field, pen, &self.params);
+            leg.learned_gen = self.learn_gen;
+            self.stats.sweeps += st.sweeps as u64;
+            self.stats.updates += st.updates;
+            self.stats.learn_calls += 1;
+            if !st.converged {
+                self.stats.unconverged += 1;
+            }
+        }
+    }
+
+    /// Learns (as needed) and follows the legs from `from` to the goal (see the module
+    /// documentation). Cells from `from` to the goal, loops cut; `None` only when the
+    /// goal is unreachable.
+    fn build_path(&mut self, from: Cell, pen: &[u16]) -> Option<Vec<Cell>> {
+        let (_, gc) = self.goal?;
+        let grid = self.world.grid.clone();
+        let mut cells = vec![from];
+        let mut cur = from;
+        let start_pos = self
+            .legs_route
+            .iter()
+            .position(|b| *b == self.fine.index(self.fine.block_of(cur)));
+        let mut done = cur == gc;
+        if let Some(k0) = start_pos {
+            let route = self.legs_route.clone();
+            for j in k0..route.len() {
+                if done {
+                    break;
+                }
+                let keys: Vec<LegKey> = if j + 1 < route.len() {
+                    vec![
+                        LegKey::Portal {
+                            from: route[j],
+                            to: route[j + 1],
+                            wide: false,
+                        },
+                        LegKey::Portal {
+                            from: route[j],
+                            to: route[j + 1],
+                            wide: true,
+                        },
+                    ]
+                } else {
+                    vec![LegKey::Goal { block: route[j] }]
+                };
+                let mut seg = None;
+                for (n, key) in keys.into_iter().enumerate() {
+                    let li = self.leg_index(key);
+                    self.ensure_learned(li, pen);
+                    seg = self.legs[li].q.extract(&grid, cur);
+                    if seg.is_some() {
+                        if n > 0 {
+                            self.stats.widened += 1;
+                        }
+                        break;
+                    }
+                }
+                let Some(seg) = seg else { break };
+                cells.extend_from_slice(&seg[1..]);
+                cur = *cells.last().unwrap();
+                if cur == gc {
+                    done = true;
+                }
+            }
+        }
+        if !done {
+            let li = self.leg_index(LegKey::Goal { block: usize::MAX });
+            self.ensure_learned(li, pen);
+            let seg = self.legs[li].q.extract(&grid, cur)?;
+            self.stats.fallbacks += 1;
+            cells.extend_from_slice(&seg[1..]);
+        }
+        Some(cut_loops(&grid, cells))
+    }
+
+    fn fill_display(&mut self) {
+        self.display.iter_mut().for_each(|v| *v = f64::NAN);
+        let route = self.legs_route.clone();
+        for (j, b) in route.iter().enumerate() {
+            let key = if j + 1 < route.len() {
+                LegKey::Portal {
+                    from: *b,
+                    to: route[j + 1],
+                    wide: false,
+                }
+            } else {
+                LegKey::Goal { block: *b }
+            };
+            let Some(leg) = self.legs.iter().find(|l| l.key == key) else {
+                continue;
+            };
+            if !leg.q.is_learned() {
+                continue;
+            }
+            for c in self.fine.cells_of(self.fine.block(*b)) {
+                let i = self.world.grid.index(c);
+                if let Some(v) = leg.q.value(i) {
+                    self.display[i] = v;
+                }
+            }
+        }
+    }
+
+    /// The upper level's block route of the last plan.
+    pub fn route(&self) -> Option<&BlockRoute> {
+        self.route.as_ref()
+    }
+    /// The stored paths.
+    pub fn path_set(&self) -> &PathSet {
+        &self.set
+    }
+    /// The path being followed.
+    pub fn current(&self) -> Option<&CandidatePath> {
+        self.current.and_then(|id| self.set.get(id))
+    }
+
+    /// Paper eq. 5: the value field at `x` (Fig. 3, /hgq/q_field), the normalised
+    /// Gaussian mixture of the learned `max_a Q` of each cell (see
+    /// [`crate::gaussian::value_field`]). Each cell shows the leg of its own route
+    /// block, whose values are relative to that leg's sub-goal (`goal_reward` on
+    /// entering it). Known obstacles show `obstacle_reward`, cells the lower level did
+    /// not learn 0; 0 outside the map.
+    pub fn q_value(&self, x: &Point) -> f64 {
+        let p = &self.params;
+        value_field(
+            &self.world.grid,
+            p.sigma2,
+            p.gaussian_cutoff_sigmas,
+            x,
+            |i| {
+                let c = self.world.grid.cell(i);
+                if self.world.is_obstacle(c) {
+                    Some(p.obstacle_reward)
+                } else if self.display[i].is_nan() {
+                    Some(0.0)
+                } else {
+                    Some(self.display[i])
+                }
+            },
+        )
+        .unwrap_or(0.0)
+    }
+
+    /// Work counters.
+    pub fn stats(&self) -> PlannerStats {
+        self.stats
+    }
+
+    /// Steps 8-11 for a newly observed obstacle while the vehicle is at `position`:
+    /// [`HgqPlanner::switch_path`], then, when the current path was blocked,
+    /// [`HgqPlanner::relearn`].
+    pub fn new_obstacle(&mut self, obs: ObstacleEstimate, position: Point) -> SwitchOutcome {
+        let choice = self.switch_path(&obs, &position);
+        if !choice.affected {
+            return SwitchOutcome::Unaffected {
+                deleted: choice.deleted,
+            };
+        }
+        let relearned = self.relearn(&position);
+        match (choice.to_id, relearned) {
+            (_, Err(reason)) => {
+                self.current = None;
+                SwitchOutcome::Unreachable {
+                    reason,
+                    deleted: choice.deleted,
+                }
+            }
+            (Some(to), Ok((_, added))) => SwitchOutcome::Switched {
+                from_id: choice.from_id.unwrap_or(usize::MAX),
+                to_id: to,
+                relearned_added: added,
+                deleted: choice.deleted,
+            },
+            (None, Ok((id, _))) => {
+                self.current = Some(id);
+                SwitchOutcome::Relearned {
+                    new_id: id,
+                    deleted: choice.deleted,
+                }
+            }
+        }
+    }
+
+    /// Step 8-9, the cheap part of switching (no learning): marks the obstacle's cell
+    /// known, deletes every stored path whose samples ahead of the vehicle come within
+    /// `block_radius_m` of it (or enter its cell) and, when the current path was among
+    /// them, switches to the remaining stored path farthest from the obstacle that can
+    /// be joined from the vehicle's cell (see the module documentation). The
+    /// obstacle's Gaussian is added by the next [`HgqPlanner::relearn`] or
+    /// [`HgqPlanner::plan`].
+    pub fn switch_path(&mut self, obs: &ObstacleEstimate, position: &Point) -> SwitchChoice {
+        let mut choice = SwitchChoice {
+            affected: false,
+            deleted: 0,
+            from_id: self.current,
+            to_id: None,
+            checked: 0,
+        };
+        if !obs.is_valid() {
+            return choice;
+        }
+        let grid = self.world.grid.clone();
+        let vc = grid.cell_of(position);
+        let oc = grid.cell_of(&obs.mean);
+        if let Some(oc) = oc {
+            if Some(oc) != vc && self.world.set_obstacle(oc, true) {
+                self.world_gen += 1;
+            }
+        }
+        self.new_obstacles.push(*obs);
+        self.pending.push(*obs);
+        let r2 = self.params.block_radius_m * self.params.block_radius_m;
+        let blocked = |p: &CandidatePath| -> bool {
+            let from = p.nearest_sample(position);
+            p.samples[from..]
+                .iter()
+                .zip(&p.cells[from..])
+                .any(|(s, c)| (s - obs.mean).norm_squared() <= r2 || Some(*c) == oc)
+        };
+        let ids: Vec<usize> = self
+            .set
+            .paths()
+            .iter()
+            .filter(|p| blocked(p))
+            .map(|p| p.id)
+            .collect();
+        choice.affected = match self.current {
+            None => true,
+            Some(id) => ids.contains(&id),
+        };
+        for id in &ids {
+            self.set.remove(*id);
+        }
+        choice.deleted = ids.len();
+        self.stats.deleted += ids.len() as u64;
+        if !choice.affected {
+            return choice;
+        }
+        self.current = None;
+        let Some(vc) = vc else { return choice };
+        // Local window search from the vehicle's cell on the known map.
+        let rad = ((2.0 * self.params.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3);
+        let win = LocalBfs::new(&self.world, vc, rad);
+        let mut best: Option<(f64, f64, usize, Vec<Cell>)> = None;
+        for p in self.set.paths() {
+            choice.checked += 1;
+            // Cumulative length from each sample to the end.
+            let n = p.samples.len();
+            let mut rest = vec![0.0; n];
+            for i in (0..n.saturating_sub(1)).rev() {
+                rest[i] = rest[i + 1] + (p.samples[i + 1] - p.samples[i]).norm();
+            }
+            let mut join: Option<(f64, usize)> = None;
+            for (i, c) in p.cells.iter().enumerate() {
+                if let Some(d) = win.dist(*c) {
+                    let total = d * grid.resolution + rest[i];
+                    if join.is_none_or(|(t, _)| total < t) {
+                        join = Some((total, i));
+                    }
+                }
+            }
+            let Some((total, i)) = join else { continue };
+            let mut cells = win.path_to(p.cells[i]);
+            cells.extend_from_slice(&p.cells[i + 1..]);
+            if cells.iter().any(|c| self.world.is_obstacle(*c)) {
+                continue;
+            }
+            let clear = cells
+                .iter()
+                .map(|c| (grid.center(*c) - obs.mean).norm())
+                .fold(f64::INFINITY, f64::min);
+            let better = match &best {
+                None => true,
+                Some((bc, bt, _, _)) => {
+                    clear > *bc + 1e-9 || ((clear - bc).abs() <= 1e-9 && total < *bt)
+                }
+            };
+            if better {
+                best = Some((clear, total, p.id, cells));
+            }
+        }
+        if let Some((_, _, id, cells)) = best {
+            if let Some(p) = self.set.get_mut(id) {
+                *p = CandidatePath::new(id, &grid, cut_loops(&grid, cells));
+            }
+            self.current = Some(id);
+            choice.to_id = Some(id);
+            self.stats.switches += 1;
+        }
+        choice
+    }
+
+    /// Steps 10-11: adds the new obstacles' negative Gaussians, relearns the lower
+    /// level from the previous Q (warm start) from the vehicle's cell and adds the new
+    /// policy's path to the set. Returns the path's id and whether it was added (it
+    /// may repeat a stored path), or why the goal cannot be reached. When no path is
+    /// being followed, the relearned one becomes the current path.
+    pub fn relearn(&mut self, position: &Point) -> Result<(usize, bool), String> {
+        let Some((_, gc)) = self.goal else {
+            return Err("no goal: plan first".into());
+        };
+        let Some(vc) = assign_state(&self.world.grid, 1, position) else {
+            return Err("the vehicle's position is outside the map".into());
+        };
+        self.stats.relearns += 1;
+        if !self.field_valid {
+            self.rebuild_knowledge(&[vc, gc]);
+        } else if !self.pending.is_empty() {
+            let grid = self.world.grid.clone();
+            for o in std::mem::take(&mut self.pending) {
+                if let Some(og) = obstacle_gaussian(&grid, &o, &self.params) {
+                    self.field.add(&grid, &og);
+                }
+            }
+            self.learn_gen += 1;
+        }
+        if !reachable(&self.world, vc, gc) {
+            return Err("the goal cannot be reached on the known map".into());
+        }
+        let on_route = self
+            .legs_route
+            .contains(&self.fine.index(self.fine.block_of(vc)));
+        if !on_route {
+            self.learn_routes(vc).map_err(|e| e.to_string())?;
+        }
+        self.learn_gen += 1;
+        let cells = self
+            .build_path(vc, &[])
+            .ok_or_else(|| "the goal cannot be reached on the known map".to_string())?;
+        self.fill_display();
+        let grid = self.world.grid.clone();
+        let (id, added) = match self.set.paths().iter().find(|p| p.cells == cells) {
+            Some(p) => (p.id, false),
+            None => (self.set.push(&grid, cells), true),
+        };
+        if self.current.is_none() {
+            self.current = Some(id);
+        }
+        Ok((id, added))
+    }
+}
+
+/// Open-space shortest distance in cells between two cells under `conn` (the
+/// sub-goal bootstrap's `h`).
+fn open_distance(conn: Connectivity, a: Cell, b: Cell) -> f64 {
+    let dx = (a.x - b.x).abs() as f64;
+    let dy = (a.y - b.y).abs() as f64;
+    let dz = (a.z - b.z).abs() as f64;
+    let oct = |p: f64, q: f64| p.max(q) + (2f64.sqrt() - 1.0) * p.min(q);
+    match conn {
+        Connectivity::Four | Connectivity::Six => dx + dy + dz,
+        Connectivity::Eight => oct(dx, dy),
+        Connectivity::Paper10 => oct(dx, dy) + dz,
+        Connectivity::TwentySix => {
+            let mut v = [dx, dy, dz];
+            v.sort_by(|a, b| b.total_cmp(a));
+            3f64.sqrt() * v[2] + 2f64.sqrt() * (v[1] - v[2]) + (v[0] - v[1])
+        }
+    }
+}
+
+/// Breadth-first reachability on the known map.
+pub fn reachable(world: &World, from: Cell, to: Cell) -> bool {
+    if world.is_obstacle(to) || !world.grid.contains(from) {
+        return false;
+    }
+    if from == to {
+        return true;
+    }
+    let g = &world.grid;
+    let mut seen = vec![false; g.len()];
+    let mut q = VecDeque::new();
+    seen[g.index(from)] = true;
+    q.push_back(from);
+    while let Some(c) = q.pop_front() {
+        for (n, _) in world.free_neighbours(c) {
+            let i = g.index(n);
+            if !seen[i] {
+                if n == to {
+                    return true;
+                }
+                seen[i] = true;
+                q.push_back(n);
+            }
+        }
+    }
+    false
+}
+
+/// Removes loops from a cell sequence (a cell seen again cuts what lies between).
+fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>) -> Vec<Cell> {
+    let mut pos = vec![u32::MAX; grid.len()];
+    let mut out: Vec<Cell> = Vec::with_capacity(cells.len());
+    for c in cells {
+        let i = grid.index(c);
+        if pos[i] != u32::MAX {
+            let keep = pos[i] as usize + 1;
+            for r in out.drain(keep..) {
+                pos[grid.index(r)] = u32::MAX;
+            }
+        } else {
+            pos[i] = out.len() as u32;
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Breadth-first search in a window of `rad` cells around a cell (the short free
+/// connection used to join a stored path).
+struct LocalBfs {
+    lo: Cell,
+    side: [i32; 3],
+    dist: Vec<u32>,
+    parent: Vec<u32>,
+}
+
+impl LocalBfs {
+    fn new(world: &World, from: Cell, rad: i32) -> LocalBfs {
+        let rz = if world.grid.dims == 3 { rad } else { 0 };
+        let lo = Cell::new(from.x - rad, from.y - rad, from.z - rz);
+        let side = [2 * rad + 1, 2 * rad + 1, 2 * rz + 1];
+        let n = (side[0] * side[1] * side[2]) as usize;
+        let mut b = LocalBfs {
+            lo,
+            side,
+            dist: vec![u32::MAX; n],
+            parent: vec![u32::MAX; n],
+        };
+        let Some(s) = b.idx(from) else { return b };
+        b.dist[s] = 0;
+        let mut q = VecDeque::new();
+        q.push_back(from);
+        while let Some(c) = q.pop_front() {
+            let dc = b.dist[b.idx(c).unwrap()];
+            for (nb, _) in world.free_neighbours(c) {
+                if let Some(i) = b.idx(nb) {
+                    if b.dist[i] == u32::MAX {
+                        b.dist[i] = dc + 1;
+                        b.parent[i] = b.idx(c).unwrap() as u32;
+                        q.push_back(nb);
+                    }
+                }
+            }
+        }
+        b
+    }
+    fn idx(&self, c: Cell) -> Option<usize> {
+        let x = c.x - self.lo.x;
+        let y = c.y - self.lo.y;
+        let z = c.z - self.lo.z;
+        if x < 0 || y < 0 || z < 0 || x >= self.side[0] || y >= self.side[1] || z >= self.side[2] {
+            return None;
+        }
+        Some((x + self.side[0] * (y + self.side[1] * z)) as usize)
+    }
+    fn cell(&self, i: usize) -> Cell {
+        let i = i as i32;
+        let x = i % self.side[0];
+        let y = (i / self.side[0]) % self.side[1];
+        let z = i / (self.side[0] * self.side[1]);
+        Cell::new(self.lo.x + x, self.lo.y + y, self.lo.z + z)
+    }
+    /// Moves from the window's centre to `c`, if reached.
+    fn dist(&self, c: Cell) -> Option<f64> {
+        let d = self.dist[self.idx(c)?];
+        (d != u32::MAX).then_some(d as f64)
+    }
+    /// Cells from the window's centre to `c` (inclusive); `c` must be reached.
+    fn path_to(&self, c: Cell) -> Vec<Cell> {
+        let mut out = vec![c];
+        let mut i = self.idx(c).unwrap();
+        while self.parent[i] != u32::MAX {
+            i = self.parent[i] as usize;
+            out.push(self.cell(i));
+        }
+        out.reverse();
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{Grid, Shape};
+    use proptest::prelude::*;
+    use std::cmp::Ordering;
+    use std::collections::BinaryHeap;
+
+    /// Reference optimum: Dijkstra on the known map with the world's move costs.
+    fn dijkstra(world: &World, from: Cell, to: Cell) -> Option<f64> {
+        #[derive(PartialEq)]
+        struct E(f64, Cell);
+        impl Eq for E {}
+        impl PartialOrd for E {
+            fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for E {
+            fn cmp(&self, o: &Self) -> Ordering {
+                o.0.total_cmp(&self.0)
+            }
+        }
+        let g = &world.grid;
+        let mut d = vec![f64::INFINITY; g.len()];
+        let mut h = BinaryHeap::new();
+        d[g.index(from)] = 0.0;
+        h.push(E(0.0, from));
+        while let Some(E(dc, c)) = h.pop() {
+            if c == to {
+                return Some(dc);
+            }
+            if dc > d[g.index(c)] {
+                continue;
+            }
+            for (n, w) in world.free_neighbours(c) {
+                let nd = dc + w;
+                if nd < d[g.index(n)] {
+                    d[g.index(n)] = nd;
+                    h.push(E(nd, n));
+                }
+            }
+        }
+        None
+    }
+
+    fn p2(x: f64, y: f64) -> Point {
+        Point::new(x, y, 0.0)
+    }
+
+    pub(super) fn paper_map_pub() -> World {
+        paper_map()
+    }
+    pub(super) fn walls_map_pub() -> World {
+        walls_map()
+    }
+
+    /// The shipped `paper_2d.yaml` (launch_scripts/scenarios), fixed obstacles.
+    fn paper_map() -> World {
+        let bx = |x0: f64, y0: f64, x1: f64, y1: f64| Shape::Box {
+            min: p2(x0, y0),
+            max: p2(x1, y1),
+        };
+        let ci = |x: f64, y: f64, r: f64| Shape::Sphere {
+            center: p2(x, y),
+            radius: r,
+        };
+        let shapes = [
+            bx(4.0, 8.0, 6.0, 12.0),
+            bx(8.0, 3.0, 9.0, 7.0),
+            ci(10.0, 10.0, 1.5),
+            ci(15.0, 6.0, 1.2),
+            bx(11.0, 15.0, 13.0, 18.0),
+            bx(16.0, 11.0, 19.0, 12.0),
+            Shape::Cell(Cell::new2(3, 15)),
+            Shape::Cell(Cell::new2(6, 2)),
+            Shape::Cell(Cell::new2(13, 8)),
+            Shape::Cell(Cell::new2(2, 11)),
+            Shape::Cell(Cell::new2(17, 2)),
+        ];
+        World::from_shapes(Grid::cells2(20, 20), &shapes, p2(1.5, 1.5), p2(15.5, 15.5)).unwrap()
+    }
+
+    /// A harder map: long walls that force the route around their ends.
+    fn walls_map() -> World {
+        let shapes = [
+            Shape::Box {
+                min: p2(10.0, 2.0),
+                max: p2(11.0, 8.0),
+            },
+            Shape::Sphere {
+                center: p2(5.0, 5.0),
+                radius: 1.0,
+            },
+            Shape::Box {
+                min: p2(3.0, 12.0),
+                max: p2(13.0, 12.9),
+            },
+            Shape::Box {
+                min: p2(14.0, 9.0),
+                max: p2(14.9, 17.0),
+            },
+            Shape::Cell(Cell::new2(7, 3)),
+        ];
+        World::from_shapes(Grid::cells2(20, 20), &shapes, p2(1.5, 1.5), p2(15.5, 15.5)).unwrap()
+    }
+
+    /// Every path: free cells, consecutive samples are moves of the world, from
+    /// `from` to `to`, length consistent.
+    fn check_path(world: &World, p: &CandidatePath, from: Cell, to: Cell) {
+        assert_eq!(p.cells.first(), Some(&from));
+        assert_eq!(p.cells.last(), Some(&to));
+        assert_eq!(p.cells.len(), p.samples.len());
+        for c in &p.cells {
+            assert!(world.is_free(*c), "path {} enters obstacle {c:?}", p.id);
+        }
+        for w in p.cells.windows(2) {
+            assert!(
+                world.free_neighbours(w[0]).any(|(n, _)| n == w[1]),
+                "path {}: {:?} -> {:?} is not a move",
+                p.id,
+                w[0],
+                w[1]
+            );
+        }
+        let len = crate::world::polyline_length(&p.samples);
+        assert!((len - p.length).abs() < 1e-9);
+    }
+
+    #[test]
+    fn paper_2d_paths_are_near_optimal_valid_and_diverse() {
+        let w = paper_map();
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        let out = pl.plan(w.start, w.goal).unwrap();
+        let PlanOutcome::Reachable {
+            paths, best_length, ..
+        } = out
+        else {
+            panic!("{out:?}")
+        };
+        let opt = dijkstra(&w, w.start_cell(), w.goal_cell()).unwrap();
+        assert!(best_length <= 1.10 * opt + 1e-9, "{best_length} vs {opt}");
+        assert_eq!(paths, pl.path_set().len());
+        assert_eq!(paths, 10, "{:?}", pl.stats());
+        for p in pl.path_set().paths() {
+            check_path(&w, p, w.start_cell(), w.goal_cell());
+            assert!(p.length <= 1.5 * best_length + 1e-9);
+        }
+        assert!(pl.path_set().diversity() > 0.0);
+        let route = pl.route().unwrap();
+        assert_eq!(route.blocks.first(), Some(&Block::new(0, 0, 0)));
+        assert_eq!(route.blocks.last(), Some(&Block::new(2, 2, 0)));
+        assert_eq!(pl.current().unwrap().length, best_length);
+        let st = pl.stats();
+        assert!(
+            st.sweeps > 0 && st.updates > 0 && st.block_steps > 0,
+            "{st:?}"
+        );
+        // Eq. 5 surface: obstacles negative, near the goal high.
+        assert_eq!(pl.q_value(&p2(8.5, 4.5)), -100.0);
+        assert!(pl.q_value(&p2(15.5, 14.5)) > 40.0);
+        assert!(pl.q_value(&p2(15.5, 15.5)) >= 100.0);
+        // Deterministic.
+        let mut pl2 = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        pl2.plan(w.start, w.goal).unwrap();
+        assert_eq!(pl.path_set(), pl2.path_set());
+    }
+
+    /// On a map whose walls make the upper level prefer obstacle-free blocks, the
+    /// route (the method's block choice, paper 3.1) costs some length; the paths are
+    /// still valid and the best stays close to the optimum.
+    #[test]
+    fn walls_map_paths_are_valid_and_close() {
+        let w = walls_map();
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        pl.plan(w.start, w.goal).unwrap();
+        let opt = dijkstra(&w, w.start_cell(), w.goal_cell()).unwrap();
+        let best = pl.path_set().best().unwrap().length;
+        assert!(best <= 1.25 * opt, "{best} vs {opt}");
+        assert!(pl.path_set().len() >= 5);
+        for p in pl.path_set().paths() {
+            check_path(&w, p, w.start_cell(), w.goal_cell());
+        }
+    }
+
+    #[test]
+    fn open_300_map_reaches_goal_near_optimally() {
+        let g = Grid::cells2(300, 300);
+        let w = World::new(g, p2(2.5, 3.5), p2(296.5, 291.5));
+        let p = HgqParams {
+            paths: 1,
+            ..Default::default()
+        };
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], p).unwrap();
+        let out = pl.plan(w.start, w.goal).unwrap();
+        let PlanOutcome::Reachable { best_length, .. } = out else {
+            panic!("{out:?}")
+        };
+        // Manhattan optimum with 4 moves.
+        let opt = (296.0 - 2.0) + (291.0 - 3.0);
+        assert!(best_length <= 1.01 * opt, "{best_length} vs {opt}");
+        check_path(&w, pl.current().unwrap(), w.start_cell(), w.goal_cell());
+        assert_eq!(pl.stats().fallbacks, 0);
+        assert_eq!(pl.stats().widened, 0);
+    }
+
+    #[test]
+    fn large_blocks_are_split_into_sub_goal_legs() {
+        let mut w = World::new(Grid::cells2(40, 40), p2(1.5, 1.5), p2(37.5, 38.5));
+        w.connectivity = Connectivity::Eight;
+        for y in 5..35 {
+            w.set_obstacle(Cell::new2(20, y), true);
+        }
+        let p = HgqParams {
+            leg_max_cells: 5,
+            paths: 3,
+            ..Default::default()
+        };
+        let mut pl = HgqPlanner::new(w.clone(), &[2, 2], p).unwrap();
+        assert_eq!(pl.fine.counts, [8, 8, 1]);
+        let PlanOutcome::Reachable { best_length, .. } = pl.plan(w.start, w.goal).unwrap() else {
+            panic!()
+        };
+        let opt = dijkstra(&w, w.start_cell(), w.goal_cell()).unwrap();
+        assert!(best_length <= 1.15 * opt, "{best_length} vs {opt}");
+        for c in pl.path_set().paths() {
+            check_path(&w, c, w.start_cell(), w.goal_cell());
+        }
+        assert!(pl.legs_route.len() > 4);
+    }
+
+    #[test]
+    fn obstacle_on_the_path_switches_to_another_stored_path() {
+        let w = paper_map();
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        pl.plan(w.start, w.goal).unwrap();
+        let cur = pl.current().unwrap().clone();
+        let pos = cur.samples[2];
+        let ob = cur.cells[12];
+        let before = pl.path_set().len();
+        let out = pl.new_obstacle(ObstacleEstimate::exact(w.grid.center(ob)), pos);
+        let SwitchOutcome::Switched {
+            from_id,
+            to_id,
+            relearned_added,
+            deleted,
+        } = out
+        else {
+            panic!("{out:?}")
+        };
+        assert_eq!(from_id, cur.id);
+        assert_ne!(to_id, cur.id);
+        assert!(deleted >= 1);
+        assert!(pl.path_set().get(cur.id).is_none());
+        let now = pl.current().unwrap();
+        assert_eq!(now.id, to_id);
+        assert!(!now.cells.contains(&ob));
+        let known = pl.world().clone();
+        assert!(known.is_obstacle(ob));
+        check_path(&known, now, w.grid.cell_of(&pos).unwrap(), w.goal_cell());
+        // The relearned policy's path joined the set (or repeats a stored one).
+        assert_eq!(
+            pl.path_set().len(),
+            before - deleted + usize::from(relearned_added)
+        );
+        for p in pl.path_set().paths() {
+            assert!(!p.cells.contains(&ob));
+        }
+        assert_eq!(pl.stats().switches, 1);
+        assert_eq!(pl.stats().relearns, 1);
+        // An obstacle far from the remaining path leaves it alone.
+        let out = pl.new_obstacle(ObstacleEstimate::exact(p2(0.5, 19.5)), pos);
+        assert!(matches!(out, SwitchOutcome::Unaffected { .. }), "{out:?}");
+        assert_eq!(pl.current().unwrap().id, to_id);
+    }
+
+    #[test]
+    fn switch_without_stored_alternative_relearns() {
+        let w = paper_map();
+        let p = HgqParams {
+            paths: 1,
+            ..Default::default()
+        };
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], p).unwrap();
+        pl.plan(w.start, w.goal).unwrap();
+        let cur = pl.current().unwrap().clone();
+        let ob = cur.cells[8];
+        let out = pl.new_obstacle(ObstacleEstimate::exact(w.grid.center(ob)), cur.samples[1]);
+        let SwitchOutcome::Relearned { new_id, deleted } = out else {
+            panic!("{out:?}")
+        };
+        assert_eq!(deleted, 1);
+        let now = pl.current().unwrap();
+        assert_eq!(now.id, new_id);
+        check_path(pl.world(), now, cur.cells[1], w.goal_cell());
+    }
+
+    #[test]
+    fn walling_off_the_goal_is_unreachable() {
+        let w = paper_map();
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        pl.plan(w.start, w.goal).unwrap();
+        let g = w.goal_cell();
+        let pos = w.start;
+        let mut last = None;
+        for o in [[1, 0], [-1, 0], [0, 1], [0, -1]] {
+            let c = g.offset([o[0], o[1], 0]);
+            last = Some(pl.new_obstacle(ObstacleEstimate::exact(w.grid.center(c)), pos));
+        }
+        assert!(
+            matches!(last, Some(SwitchOutcome::Unreachable { .. })),
+            "{last:?}"
+        );
+        assert!(pl.current().is_none());
+        // Planning again says so too.
+        let out = pl.plan(w.start, w.goal).unwrap();
+        assert!(matches!(out, PlanOutcome::Unreachable { .. }));
+    }
+
+    #[test]
+    fn uncertain_obstacles_from_the_belief_are_avoided_widely() {
+        let w = World::new(Grid::cells2(20, 20), p2(1.5, 10.5), p2(18.5, 10.5));
+        let mut pl = HgqPlanner::new(w.clone(), &[1, 1], HgqParams::default()).unwrap();
+        let est = ObstacleEstimate {
+            mean: p2(10.5, 10.5),
+            var: 2.0,
+            hits: 5,
+        };
+        pl.set_obstacles(&[est]);
+        pl.plan(w.start, w.goal).unwrap();
+        let cur = pl.current().unwrap();
+        assert!(pl.world().is_obstacle(Cell::new2(10, 10)));
+        let clear = cur
+            .samples
+            .iter()
+            .map(|s| (s - est.mean).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(clear >= 2.0, "clearance {clear}");
+        // The Gaussian is visible in the value field around the obstacle.
+        assert!(pl.q_value(&p2(11.5, 10.5)) < pl.q_value(&p2(11.5, 16.5)));
+    }
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let w = paper_map();
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        assert!(matches!(
+            pl.plan(p2(-1.0, 1.0), w.goal),
+            Err(PlanError::OutsideMap { key: "start", .. })
+        ));
+        assert!(matches!(
+            pl.plan(w.start, p2(f64::NAN, 1.0)),
+            Err(PlanError::OutsideMap { key: "goal", .. })
+        ));
+        assert!(matches!(
+            pl.plan(p2(8.5, 4.5), w.goal),
+            Err(PlanError::InsideObstacle { key: "start", .. })
+        ));
+        let bad = HgqParams {
+            alpha: 0.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            HgqPlanner::new(w.clone(), &[3, 3], bad),
+            Err(PlanError::Params(_))
+        ));
+        assert!(matches!(
+            HgqPlanner::new(w.clone(), &[3], HgqParams::default()),
+            Err(PlanError::BadInput(_))
+        ));
+        assert!(matches!(
+            HgqPlanner::new(w.clone(), &[30, 3], HgqParams::default()),
+            Err(PlanError::BadInput(_))
+        ));
+        // Nothing planned: no route, no path; obstacles are still accepted.
+        assert!(pl.route().is_none() && pl.current().is_none());
+        let out = pl.new_obstacle(ObstacleEstimate::exact(p2(3.5, 3.5)), w.start);
+        assert!(matches!(out, SwitchOutcome::Unreachable { .. }), "{out:?}");
+    }
+
+    #[test]
+    fn three_d_plans_with_the_papers_ten_actions() {
+        let mut w = World::new(
+            Grid::cells3(10, 10, 10),
+            Point::new(0.5, 0.5, 0.5),
+            Point::new(9.5, 9.5, 9.5),
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        use rand::Rng;
+        for _ in 0..300 {
+            let c = Cell::new(
+                rng.gen_range(0..10),
+                rng.gen_range(0..10),
+                rng.gen_range(0..10),
+            );
+            if c != w.start_cell() && c != w.goal_cell() {
+                w.set_obstacle(c, true);
+            }
+        }
+        let mut pl = HgqPlanner::new(w.clone(), &[2, 2, 2], HgqParams::default()).unwrap();
+        let out = pl.plan(w.start, w.goal).unwrap();
+        let reach = reachable(&w, w.start_cell(), w.goal_cell());
+        assert_eq!(matches!(out, PlanOutcome::Reachable { .. }), reach);
+        if reach {
+            let opt = dijkstra(&w, w.start_cell(), w.goal_cell()).unwrap();
+            let best = pl.path_set().best().unwrap();
+            assert!(best.length <= 1.2 * opt, "{} vs {opt}", best.length);
+            for p in pl.path_set().paths() {
+                check_path(&w, p, w.start_cell(), w.goal_cell());
+            }
+        }
+    }
+
+    fn random_world(n: usize, m: usize, density: f64, seed: u64, eight: bool) -> World {
+        use rand::Rng;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut w = World::new(Grid::cells2(n, m), p2(0.5, 0.5), p2(0.5, 0.5));
+        if eight {
+            w.connectivity = Connectivity::Eight;
+        }
+        for c in w.grid.cells().collect::<Vec<_>>() {
+            if rng.gen::<f64>() < density {
+                w.set_obstacle(c, true);
+            }
+        }
+        w
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
+        #[test]
+        fn random_worlds_give_valid_paths_iff_reachable(
+            n in 6usize..25, m in 6usize..25, density in 0.0f64..0.4, seed in 0u64..10_000,
+            bx in 1usize..4, by in 1usize..4, eight in any::<bool>(),
+            sx in 0.0f64..1.0, sy in 0.0f64..1.0, gx in 0.0f64..1.0, gy in 0.0f64..1.0,
+        ) {
+            let mut w = random_world(n, m, density, seed, eight);
+            let cell = |fx: f64, fy: f64| Cell::new2(((fx * n as f64) as i32).min(n as i32 - 1), ((fy * m as f64) as i32).min(m as i32 - 1));
+            let (sc, gc) = (cell(sx, sy), cell(gx, gy));
+            w.set_obstacle(sc, false);
+            w.set_obstacle(gc, false);
+            let bx = bx.min(n / 2);
+            let by = by.min(m / 2);
+            let p = HgqParams { paths: 4, ..Default::default() };
+            let mut pl = HgqPlanner::new(w.clone(), &[bx, by], p).unwrap();
+            let out = pl.plan(w.grid.center(sc), w.grid.center(gc)).unwrap();
+            let reach = reachable(&w, sc, gc);
+            prop_assert_eq!(matches!(out, PlanOutcome::Reachable { .. }), reach);
+            if reach {
+                let route = pl.route().unwrap();
+                prop_assert_eq!(route.blocks[0], pl.blocks().block_of(sc));
+                prop_assert_eq!(*route.blocks.last().unwrap(), pl.blocks().block_of(gc));
+                for b in route.blocks.windows(2) {
+                    prop_assert!(b[0].is_adjacent(b[1]));
+                }
+                prop_assert!(!pl.path_set().is_empty());
+                for c in pl.path_set().paths() {
+                    check_path(&w, c, sc, gc);
+                }
+                let opt = dijkstra(&w, sc, gc).unwrap();
+                prop_assert!(pl.path_set().best().unwrap().length >= opt - 1e-9);
+            }
+        }
+    }
+
+    /// Timing printout, not an assertion: `cargo test --release -p hgq_core timing -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn timing_200x200_20_percent() {
+        use std::time::Instant;
+        let mut w = random_world(200, 200, 0.2, 42, false);
+        let (sc, gc) = (Cell::new2(2, 2), Cell::new2(196, 197));
+        for c in [sc, gc] {
+            w.set_obstacle(c, false);
+        }
+        for conn in [Connectivity::Four, Connectivity::Eight] {
+            w.connectivity = conn;
+            let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+            let t = Instant::now();
+            let out = pl.plan(w.grid.center(sc), w.grid.center(gc)).unwrap();
+            let dt = t.elapsed();
+            let opt = dijkstra(&w, sc, gc);
+            println!(
+                "{conn:?}: plan {:?}  {:?}  opt {:?}  stats {:?}",
+                dt,
+                out,
+                opt,
+                pl.stats()
+            );
+            println!(
+                "  lengths {:?} diversity {:.2}",
+                pl.path_set()
+                    .paths()
+                    .iter()
+                    .map(|p| p.length)
+                    .collect::<Vec<_>>(),
+                pl.path_set().diversity()
+            );
+            let cur = pl.current().unwrap().clone();
+            let pos = cur.samples[5];
+            let ob = ObstacleEstimate::exact(cur.samples[40]);
+            let mut pl2 = pl.clone();
+            let t = Instant::now();
+            let ch = pl2.switch_path(&ob, &pos);
+            let dt_switch = t.elapsed();
+            let t = Instant::now();
+            let rl = pl2.relearn(&pos);
+            let dt_relearn = t.elapsed();
+            println!(
+                "  switch_path {:?} {:?}; relearn {:?} {:?}",
+                dt_switch,
+                ch,
+                dt_relearn,
+                rl.map(|r| r.1)
+            );
+        }
+    }
+}
+#[cfg(test)]
+mod debug_print {
+    use super::*;
+    #[test]
+    #[ignore]
+    fn show_paper() {
+        let w = if std::env::var("WALLS").is_ok() {
+            super::tests::walls_map_pub()
+        } else {
+            super::tests::paper_map_pub()
+        };
+        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        let out = pl.plan(w.start, w.goal).unwrap();
+        println!(
+            "{out:?} route {:?} legs {:?}",
+            pl.route().unwrap().blocks,
+            pl.legs_route
+        );
+        for p in pl.path_set().paths() {
+            println!("path {} len {}", p.id, p.length);
+            for y in (0..20).rev() {
+                let mut s = String::new();
+                for x in 0..20 {
+                    let c = Cell::new2(x, y);
+                    s.push(if w.is_obstacle(c) {
+                        '#'
+                    } else if p.cells.contains(&c) {
+                        '*'
+                    } else {
+                        '.'
+                    });
+                }
+                println!("{s}");
+            }
+        }
+        println!("{:?}", pl.stats());
+    }
+}
