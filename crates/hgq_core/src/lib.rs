@@ -2,7 +2,6 @@
 //!
 //! The method of the paper (`shared/paper`, section 3) as a library: no I/O, no DDS,
 //! no clocks; every random choice comes from a caller-supplied seed.
-//!
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
@@ -14,6 +13,9 @@
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
+//! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
+//! - [`pathset`]: the set of K diverse stored paths (steps 6, 9).
+//! - [`planner`]: the whole pipeline with switching (steps 3-11).
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
 pub mod astar;
@@ -22,10 +24,13 @@ pub mod blocks;
 pub mod convergence;
 pub mod dstar_lite;
 pub mod flat_q;
+pub mod gaussian;
 pub mod guidance;
 pub mod kalman;
 pub mod obstacle;
 pub mod params;
+pub mod pathset;
+pub mod planner;
 pub mod upper;
 pub mod world;
 
@@ -36,7 +41,10 @@ pub use convergence::{
     ConvergenceSummary,
 };
 pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
+pub use gaussian::{Gaussian, GaussianQ, LearnStats, Region, RewardField};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
+pub use pathset::{CandidatePath, PathSet};
+pub use planner::{HgqPlanner, PlanOutcome, PlannerStats, SwitchChoice, SwitchOutcome};
 pub use upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};
