@@ -312,6 +312,14 @@ impl ObstacleBelief {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// These tests were written for a 1 m gate (noise up to 0.5 m per axis).
+    fn gate_1m() -> HgqParams {
+        HgqParams {
+            merge_gate_m: 1.0,
+            ..Default::default()
+        }
+    }
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -334,7 +342,7 @@ mod tests {
 
     #[test]
     fn repeated_detections_converge_with_shrinking_var() {
-        let p = HgqParams::default();
+        let p = gate_1m();
         let mut b = ObstacleBelief::new(&p);
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let truth = Point::new(5.0, 7.0, 0.0);
@@ -370,7 +378,7 @@ mod tests {
 
     #[test]
     fn information_weighting_prefers_the_sharper_detection() {
-        let mut b = ObstacleBelief::new(&HgqParams::default());
+        let mut b = ObstacleBelief::new(&gate_1m());
         b.observe(Point::new(0.0, 0.0, 0.0), iso(1.0)).unwrap();
         b.observe(Point::new(0.9, 0.0, 0.0), iso(0.01)).unwrap();
         let t = &b.tracks()[0];
@@ -381,7 +389,7 @@ mod tests {
 
     #[test]
     fn two_obstacles_three_metres_apart_stay_separate() {
-        let mut b = ObstacleBelief::new(&HgqParams::default());
+        let mut b = ObstacleBelief::new(&gate_1m());
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let a = Point::new(4.0, 4.0, 0.0);
         let c = Point::new(7.0, 4.0, 0.0);
@@ -399,7 +407,7 @@ mod tests {
 
     #[test]
     fn single_false_positive_is_dropped_never_confirmed() {
-        let mut b = ObstacleBelief::new(&HgqParams::default());
+        let mut b = ObstacleBelief::new(&gate_1m());
         let real = Point::new(2.0, 2.0, 0.0);
         let ghost = Point::new(10.0, 10.0, 0.0);
         let ev = b.observe(ghost, iso(0.04)).unwrap();
@@ -414,7 +422,7 @@ mod tests {
         assert_eq!(b.len(), 1);
         assert!(b.track(0).is_none());
         // Seen in round 0, then dropped when the ttl-th silent round closes.
-        let mut b = ObstacleBelief::new(&HgqParams::default());
+        let mut b = ObstacleBelief::new(&gate_1m());
         b.observe(ghost, iso(0.04)).unwrap();
         for r in 0..=DEFAULT_TENTATIVE_TTL {
             let d = b.end_scan();
@@ -425,7 +433,7 @@ mod tests {
 
     #[test]
     fn confirmed_is_reported_exactly_once() {
-        let p = HgqParams::default();
+        let p = gate_1m();
         let mut b = ObstacleBelief::new(&p);
         let x = Point::new(3.0, 3.0, 0.0);
         let events: Vec<BeliefEvent> = (0..8).map(|_| b.observe(x, iso(0.1)).unwrap()).collect();
@@ -460,7 +468,7 @@ mod tests {
 
     #[test]
     fn bad_observations_are_rejected_and_never_poison_a_track() {
-        let mut b = ObstacleBelief::new(&HgqParams::default());
+        let mut b = ObstacleBelief::new(&gate_1m());
         let x = Point::new(3.0, 3.0, 0.0);
         b.observe(x, iso(0.1)).unwrap();
         let before = b.clone();
@@ -487,7 +495,7 @@ mod tests {
 
     #[test]
     fn zero_covariance_and_3d_are_finite() {
-        let mut b = ObstacleBelief::new(&HgqParams::default());
+        let mut b = ObstacleBelief::new(&gate_1m());
         let x = Point::new(1.0, 2.0, 3.0);
         b.observe(x, Matrix3::zeros()).unwrap();
         b.observe(x + Point::new(0.1, 0.0, 0.0), Matrix3::zeros())
@@ -500,7 +508,7 @@ mod tests {
     #[test]
     fn deterministic() {
         let run = || {
-            let mut b = ObstacleBelief::new(&HgqParams::default());
+            let mut b = ObstacleBelief::new(&gate_1m());
             let mut rng = ChaCha8Rng::seed_from_u64(11);
             let mut ev = Vec::new();
             for i in 0..30 {

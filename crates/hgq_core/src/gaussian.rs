@@ -379,6 +379,9 @@ pub struct GaussianQ {
     v: Vec<f64>,
     r: Vec<f64>,
     pen: Vec<u16>,
+    /// Whether a local state's cell touches a known obstacle (Chebyshev distance 1):
+    /// moves into it cost `1 + clearance_penalty` times their length.
+    near: Vec<bool>,
     obstacle_reward: f64,
     /// Whether [`GaussianQ::learn`] ran at least once.
     learned: bool,
@@ -427,6 +430,7 @@ impl GaussianQ {
             v: vec![0.0; n],
             r: vec![0.0; n],
             pen: vec![0; n],
+            near: vec![false; n],
             obstacle_reward: p.obstacle_reward,
             learned: false,
         };
@@ -444,6 +448,23 @@ impl GaussianQ {
             if self.forbidden[s] {
                 self.terminal[s] = f64::NAN;
             }
+        }
+        let d3 = if grid.dims == 3 { 1 } else { 0 };
+        for s in 0..self.region.len() {
+            let c = grid.cell(self.region.cell_index(s));
+            let mut near = false;
+            'n: for dz in -d3..=d3 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let n = c.offset([dx, dy, dz]);
+                        if grid.contains(n) && world.is_obstacle(n) && n != c {
+                            near = true;
+                            break 'n;
+                        }
+                    }
+                }
+            }
+            self.near[s] = near;
         }
         for s in 0..self.region.len() {
             let c = grid.cell(self.region.cell_index(s));
@@ -509,12 +530,18 @@ impl GaussianQ {
                 self.v[s] = self.terminal[s];
             }
         }
-        // disc[class * (maxk + 1) + k] = gamma^(len * (1 + lambda * k)).
+        // disc[(class * (maxk + 1) + k) * 2 + near] =
+        //     gamma^(len * (1 + lambda * k + mu * near)), lambda the diversity penalty,
+        //     mu the clearance penalty.
         let kk = maxk + 1;
-        let mut disc = vec![0.0; self.class_len.len() * kk];
+        let mut disc = vec![0.0; self.class_len.len() * kk * 2];
         for (ci, l) in self.class_len.iter().enumerate() {
             for k in 0..kk {
-                disc[ci * kk + k] = p.gamma.powf(l * (1.0 + p.diversity_penalty * k as f64));
+                for near in 0..2 {
+                    let cost =
+                        1.0 + p.diversity_penalty * k as f64 + p.clearance_penalty * near as f64;
+                    disc[(ci * kk + k) * 2 + near] = p.gamma.powf(l * cost);
+                }
             }
         }
         let na = self.na;
@@ -540,6 +567,7 @@ impl GaussianQ {
             v,
             r,
             pen,
+            near,
             ..
         } = self;
         for sweep in 0..p.max_sweeps {
@@ -571,7 +599,7 @@ impl GaussianQ {
                         continue;
                     }
                     let ns = ns as usize;
-                    let g = disc[class[a] * kk + pen[ns] as usize];
+                    let g = disc[(class[a] * kk + pen[ns] as usize) * 2 + near[ns] as usize];
                     let target = r[ns] + g * v[ns];
                     let old = qs[a];
                     let mut new = old + step * (target - old);
@@ -899,7 +927,11 @@ mod tests {
         for y in 0..8 {
             w.set_obstacle(Cell::new2(5, y), true);
         }
-        let p = HgqParams::default();
+        // Shortest paths: no extra cost next to obstacles.
+        let p = HgqParams {
+            clearance_penalty: 0.0,
+            ..Default::default()
+        };
         let goal = Cell::new2(8, 1);
         let mut f = RewardField::new(&w.grid, p.gaussian_cutoff_sigmas);
         f.add(

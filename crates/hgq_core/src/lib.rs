@@ -12,6 +12,7 @@
 //! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
+//! - [`mission`]: the two planning nodes' logic as pure state machines.
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
 //! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
 //! - [`pathset`]: the set of K diverse stored paths (steps 6, 9).
@@ -27,6 +28,7 @@ pub mod flat_q;
 pub mod gaussian;
 pub mod guidance;
 pub mod kalman;
+pub mod mission;
 pub mod obstacle;
 pub mod params;
 pub mod pathset;

@@ -73,6 +73,13 @@ pub struct HgqParams {
     /// the set when the next one is drawn: larger gives more diverse, longer paths.
     /// Default 0.5.
     pub diversity_penalty: f64,
+    /// Extra cost, per metre, of moving through a cell that touches a known
+    /// obstacle: with 1.0 such a cell costs twice its length, so paths keep a cell of
+    /// clearance where that costs little and still squeeze through narrow passages.
+    /// Default 1.0: a vehicle of 0.3 m radius following a path along an obstacle's
+    /// edge has only 0.2 m for cross-track error and odometry drift. 0 gives the
+    /// shortest paths (A*'s lengths).
+    pub clearance_penalty: f64,
     /// Paths longer than this factor times the best path are dropped from the set.
     /// Default 1.5.
     pub max_length_ratio: f64,
@@ -83,7 +90,9 @@ pub struct HgqParams {
     pub block_radius_m: f64,
 
     // ---- obstacle belief ----
-    /// Detections this close (m) to an estimate merge into it. Default 1.0.
+    /// Detections this close (m) to an estimate merge into it. Default 0.5: half a
+    /// cell at 1 m resolution, so the returns of two neighbouring obstacle cells stay
+    /// two estimates while the same cell's returns (sonar noise 0.1-0.26 m) merge.
     pub merge_gate_m: f64,
     /// Detections needed before an estimate is trusted (false positives are rarely
     /// seen twice in the same place). Default 3.
@@ -139,9 +148,10 @@ impl Default for HgqParams {
             tolerance: 1e-9,
             paths: 10,
             diversity_penalty: 0.5,
+            clearance_penalty: 1.0,
             max_length_ratio: 1.5,
             block_radius_m: 1.0,
-            merge_gate_m: 1.0,
+            merge_gate_m: 0.5,
             confirm_hits: 3,
             seed: 1,
             gaussian_cutoff_sigmas: 3.0,
@@ -182,6 +192,7 @@ impl HgqParams {
             ("width_gain", self.width_gain),
             ("tolerance", self.tolerance),
             ("diversity_penalty", self.diversity_penalty),
+            ("clearance_penalty", self.clearance_penalty),
             ("max_length_ratio", self.max_length_ratio),
             ("block_radius_m", self.block_radius_m),
             ("merge_gate_m", self.merge_gate_m),
@@ -230,6 +241,9 @@ impl HgqParams {
         }
         if self.diversity_penalty < 0.0 {
             return err("diversity_penalty", "must not be negative");
+        }
+        if self.clearance_penalty < 0.0 {
+            return err("clearance_penalty", "must not be negative");
         }
         if self.max_length_ratio < 1.0 {
             return err("max_length_ratio", "must be at least 1");

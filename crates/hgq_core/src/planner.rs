@@ -336,6 +336,50 @@ impl HgqPlanner {
     /// sub-goal leg and the set of K paths. `Unreachable` when the goal cannot be
     /// reached on the known map.
     pub fn plan(&mut self, start: Point, goal: Point) -> Result<PlanOutcome, PlanError> {
+        self.plan_inner(start, goal, None)
+    }
+
+    /// Steps 4-6 on a block route given by the upper level (the block_planner
+    /// node's /hgq/block_route): like [`HgqPlanner::plan`], but the route is taken
+    /// as it is instead of being learned here. The route must be an adjacent
+    /// sequence of blocks; when it does not start in the start's block or end in
+    /// the goal's block, the planner learns its own route instead (the vehicle or
+    /// the goal moved since the route was made).
+    pub fn plan_on_route(
+        &mut self,
+        start: Point,
+        goal: Point,
+        route: &[Block],
+    ) -> Result<PlanOutcome, PlanError> {
+        if let Some(b) = route.iter().find(|b| !self.bg.contains(**b)) {
+            return Err(PlanError::NoSuchBlock {
+                key: "route",
+                block: *b,
+            });
+        }
+        if route.windows(2).any(|w| !w[0].is_adjacent(w[1])) {
+            return Err(PlanError::BadInput(
+                "route: consecutive blocks are not adjacent".into(),
+            ));
+        }
+        self.plan_inner(start, goal, Some(route))
+    }
+
+    /// Adds an obstacle to the known map without switching (before any plan, or
+    /// while not following); its Gaussian enters the field at the next plan.
+    pub fn add_obstacle(&mut self, obs: ObstacleEstimate) {
+        if obs.is_valid() {
+            self.new_obstacles.push(obs);
+            self.field_valid = false;
+        }
+    }
+
+    fn plan_inner(
+        &mut self,
+        start: Point,
+        goal: Point,
+        given_route: Option<&[Block]>,
+    ) -> Result<PlanOutcome, PlanError> {
         let sc = self.check_point("start", &start)?;
         let gc = self.check_point("goal", &goal)?;
         if self.goal.map(|(_, c)| c) != Some(gc) {
@@ -355,7 +399,10 @@ impl HgqPlanner {
                 reason: "the goal cannot be reached on the known map".into(),
             });
         }
-        self.learn_routes(sc)?;
+        let usable = given_route.filter(|r| {
+            r.first() == Some(&self.bg.block_of(sc)) && r.last() == Some(&self.bg.block_of(gc))
+        });
+        self.learn_routes(sc, usable)?;
         let grid = self.world.grid.clone();
         let mut set = std::mem::take(&mut self.set);
         let st = draw_paths(&grid, &mut set, &self.params.clone(), |pen| {
@@ -388,7 +435,9 @@ impl HgqPlanner {
     }
 
     /// Upper level (step 3) from `from` to the goal, and its refinement into legs.
-    fn learn_routes(&mut self, from: Cell) -> Result<(), PlanError> {
+    /// With `given`, that route is used as the upper level's (it comes from the
+    /// block_planner node); otherwise it is learned here.
+    fn learn_routes(&mut self, from: Cell, given: Option<&[Block]>) -> Result<(), PlanError> {
         let Some((_, gc)) = self.goal else {
             return Ok(());
         };
@@ -396,9 +445,20 @@ impl HgqPlanner {
         let stats = block_stats(&self.bg, &obs, &self.params);
         let sb = self.bg.block_of(from);
         let gb = self.bg.block_of(gc);
-        let route = learn_block_route(&self.bg, &stats, sb, gb, &self.params, &mut self.rng)?;
-        self.stats.block_episodes += route.episodes as u64;
-        self.stats.block_steps += route.steps;
+        let route = match given {
+            Some(blocks) => BlockRoute {
+                blocks: blocks.to_vec(),
+                episodes: 0,
+                steps: 0,
+                q: Vec::new(),
+            },
+            None => {
+                let r = learn_block_route(&self.bg, &stats, sb, gb, &self.params, &mut self.rng)?;
+                self.stats.block_episodes += r.episodes as u64;
+                self.stats.block_steps += r.steps;
+                r
+            }
+        };
         if self.fine.counts == self.bg.counts {
             self.legs_route = route.blocks.iter().map(|b| self.bg.index(*b)).collect();
         } else {
@@ -821,7 +881,7 @@ impl HgqPlanner {
             .legs_route
             .contains(&self.fine.index(self.fine.block_of(vc)));
         if !on_route {
-            self.learn_routes(vc).map_err(|e| e.to_string())?;
+            self.learn_routes(vc, None).map_err(|e| e.to_string())?;
         }
         self.learn_gen += 1;
         let cells = self

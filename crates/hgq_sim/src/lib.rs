@@ -11,6 +11,7 @@
 //! - [`scenario`]: the scenario YAML format of ARCHITECTURE "Files".
 
 pub mod collision;
+pub mod mission;
 pub mod params;
 pub mod scenario;
 pub mod sonar;

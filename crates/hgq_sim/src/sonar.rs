@@ -116,15 +116,9 @@ impl SonarParams {
     }
 }
 
-/// One sonar return.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Detection {
-    /// Position in `base_link` (x forward, y left, z up), m; z = 0 in 2D.
-    pub point: Point,
-    /// Standard deviation of the position per axis, m (the noise model's value at
-    /// this range).
-    pub sigma: f64,
-}
+/// One sonar return: the type the upper level consumes (`hgq_core::mission`),
+/// so the simulated sonar and a real one feed the same call.
+pub use hgq_core::mission::Detection;
 
 /// A point in `base_link` of a vehicle at `position`, `yaw` to the map frame.
 pub fn base_link_to_map(position: &Point, yaw: f64, p: &Point) -> Point {

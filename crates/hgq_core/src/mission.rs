@@ -1,0 +1,697 @@
+//! What the two planning nodes do with each message, as pure state machines, so
+//! that `block_planner`, `path_selector` and the one-process `hgq sim` make the
+//! same library calls and nothing is implemented twice.
+//!
+//! - [`BlockPlannerCore`]: the upper level's node: obstacle belief from sonar
+//!   detections, the exploration phase (paper step 2), block statistics and the
+//!   block route (step 3), replanned when the statistics change or the goal does.
+//! - [`PathSelectorCore`]: the lower level's node: the Kalman filter (step 12),
+//!   Gaussian Q-learning over the route and the path set (steps 4-7), following one
+//!   path with line-of-sight guidance, switching on new obstacles (steps 8-11).
+
+use crate::belief::{BeliefEvent, ObstacleBelief};
+use crate::blocks::{Block, BlockGrid};
+use crate::guidance::{GuidanceParams, LosGuidance};
+use crate::kalman::{KalmanFilter, KalmanParams};
+use crate::obstacle::ObstacleEstimate;
+use crate::params::HgqParams;
+use crate::planner::{HgqPlanner, PlanOutcome, SwitchOutcome};
+use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
+use crate::world::{Point, World};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why a message was refused. Every variant names what was wrong, for a log line.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum MissionError {
+    #[error("goal {0:?} is not finite")]
+    GoalNotFinite([f64; 3]),
+    #[error("goal {point:?} is outside the map [0, {size:?}]")]
+    GoalOutsideMap { point: Vec<f64>, size: Vec<f64> },
+    #[error("goal {0:?} lies inside a known obstacle")]
+    GoalInObstacle(Vec<f64>),
+    #[error("odometry is not finite: {0}")]
+    OdometryNotFinite(String),
+    #[error("odometry covariance is unusable: {0}")]
+    OdometryCovariance(String),
+    #[error("detection is not finite: {0:?}")]
+    DetectionNotFinite([f64; 3]),
+    #[error("block route is unusable: {0}")]
+    BadRoute(String),
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    #[error("{0}")]
+    Setup(String),
+}
+
+/// A frame transform of the vehicle's pose: `base_link` -> `map`
+/// (REP-103: x forward, y left, z up; yaw about z).
+pub fn body_to_map(position: &Point, yaw: f64, p_body: &Point) -> Point {
+    position + Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * p_body
+}
+
+/// `map` -> `base_link` for a vector (no translation), e.g. a velocity command.
+pub fn map_vector_to_body(yaw: f64, v_map: &Vector3<f64>) -> Vector3<f64> {
+    Rotation3::from_axis_angle(&Vector3::z_axis(), -yaw) * v_map
+}
+
+/// Checks a goal against the map and the known obstacles.
+pub fn check_goal(map: &World, goal: &Point) -> Result<(), MissionError> {
+    if !goal.iter().all(|v| v.is_finite()) {
+        return Err(MissionError::GoalNotFinite([goal.x, goal.y, goal.z]));
+    }
+    match map.grid.cell_of(goal) {
+        None => Err(MissionError::GoalOutsideMap {
+            point: map.grid.coords(goal),
+            size: map.grid.size[..map.grid.dims].to_vec(),
+        }),
+        Some(c) if map.is_obstacle(c) => Err(MissionError::GoalInObstacle(map.grid.coords(goal))),
+        Some(_) => Ok(()),
+    }
+}
+
+/// One sonar detection (return) in the vehicle frame `base_link`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// Position in `base_link` (x forward, y left, z up), m; z = 0 in 2D.
+    pub point: Point,
+    /// Standard deviation of the position per axis, m.
+    pub sigma: f64,
+}
+
+/// Settings of the upper level's node that are not the method's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UpperConfig {
+    /// Exploration phase (paper step 2) before the first route, s. Default 0: with a
+    /// prior chart the route can be planned at once; set it for an unknown map.
+    pub exploration_s: f64,
+    /// Replan the route when any block's reward changes by more than this fraction
+    /// of the largest block reward magnitude (or by one obstacle's reward when all
+    /// are 0). Default 0.25.
+    pub replan_threshold: f64,
+}
+
+impl Default for UpperConfig {
+    fn default() -> Self {
+        UpperConfig {
+            exploration_s: 0.0,
+            replan_threshold: 0.25,
+        }
+    }
+}
+
+/// The upper level's phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum UpperPhase {
+    /// No vehicle position yet.
+    WaitingForPosition,
+    /// Exploring (paper step 2) for this many more seconds.
+    Exploring { remaining_s: f64 },
+    /// A route is published.
+    Routed,
+}
+
+/// The block_planner node's logic (paper 3.1, steps 2-3).
+#[derive(Debug, Clone)]
+pub struct BlockPlannerCore {
+    map: World,
+    blocks: BlockGrid,
+    params: HgqParams,
+    cfg: UpperConfig,
+    belief: ObstacleBelief,
+    goal: Point,
+    position: Option<Point>,
+    t_first: Option<f64>,
+    route: Option<BlockRoute>,
+    route_stats: Vec<BlockStats>,
+    route_goal: Option<Point>,
+    rng: ChaCha8Rng,
+    routes_planned: u64,
+}
+
+impl BlockPlannerCore {
+    /// `map` holds the prior chart (its obstacle cells) and the goal.
+    pub fn new(
+        map: World,
+        block_counts: &[usize],
+        params: HgqParams,
+        cfg: UpperConfig,
+    ) -> Result<Self, MissionError> {
+        params.validate().map_err(PlanError::from)?;
+        let blocks = BlockGrid::new(&map.grid, block_counts)
+            .map_err(|e| MissionError::Setup(e.to_string()))?;
+        let goal = map.goal;
+        check_goal(&map, &goal)?;
+        Ok(BlockPlannerCore {
+            belief: ObstacleBelief::new(&params),
+            rng: ChaCha8Rng::seed_from_u64(params.seed),
+            map,
+            blocks,
+            params,
+            cfg,
+            goal,
+            position: None,
+            t_first: None,
+            route: None,
+            route_stats: Vec::new(),
+            route_goal: None,
+            routes_planned: 0,
+        })
+    }
+
+    /// The block split.
+    pub fn blocks(&self) -> &BlockGrid {
+        &self.blocks
+    }
+    /// The current goal.
+    pub fn goal(&self) -> Point {
+        self.goal
+    }
+    /// The current route, if planned.
+    pub fn route(&self) -> Option<&BlockRoute> {
+        self.route.as_ref()
+    }
+    /// Routes planned so far.
+    pub fn routes_planned(&self) -> u64 {
+        self.routes_planned
+    }
+    /// The obstacle belief.
+    pub fn belief(&self) -> &ObstacleBelief {
+        &self.belief
+    }
+
+    /// A new goal (RViz "2D Goal Pose"); refused when outside the map, not finite or
+    /// inside a known obstacle, and then the mission carries on with the old goal.
+    pub fn set_goal(&mut self, goal: Point) -> Result<(), MissionError> {
+        check_goal(&self.map, &goal)?;
+        self.goal = goal;
+        Ok(())
+    }
+
+    /// The vehicle's position estimate (from odometry).
+    pub fn on_position(&mut self, t: f64, position: Point) -> Result<(), MissionError> {
+        if !position.iter().all(|v| v.is_finite()) || !t.is_finite() {
+            return Err(MissionError::OdometryNotFinite(format!(
+                "t {t}, position {:?}",
+                [position.x, position.y, position.z]
+            )));
+        }
+        self.t_first.get_or_insert(t);
+        self.position = Some(position);
+        Ok(())
+    }
+
+    /// One sonar scan in `base_link`, taken at the vehicle pose (`position`, `yaw`)
+    /// with `position_var` (m^2) of pose uncertainty. Detections are moved to `map`
+    /// and merged into the belief (paper step 2). Returns the tracks confirmed by
+    /// this scan: new obstacles. Non-finite detections are skipped and counted in
+    /// the error, the rest are used.
+    pub fn on_detections(
+        &mut self,
+        position: &Point,
+        yaw: f64,
+        position_var: f64,
+        detections: &[Detection],
+    ) -> (Vec<u64>, Option<MissionError>) {
+        let mut confirmed = Vec::new();
+        let mut error = None;
+        if !position.iter().all(|v| v.is_finite()) || !yaw.is_finite() {
+            return (
+                confirmed,
+                Some(MissionError::OdometryNotFinite(format!(
+                    "pose {:?} yaw {yaw}",
+                    [position.x, position.y, position.z]
+                ))),
+            );
+        }
+        let pv = if position_var.is_finite() && position_var >= 0.0 {
+            position_var
+        } else {
+            0.0
+        };
+        for d in detections {
+            if !d.point.iter().all(|v| v.is_finite()) || !d.sigma.is_finite() {
+                error = Some(MissionError::DetectionNotFinite([
+                    d.point.x, d.point.y, d.point.z,
+                ]));
+                continue;
+            }
+            let p = body_to_map(position, yaw, &d.point);
+            let mut var = d.sigma * d.sigma + pv;
+            if self.map.grid.dims == 2 {
+                var = var.max(1e-9);
+            }
+            let mut cov = Matrix3::identity() * var.max(1e-9);
+            if self.map.grid.dims == 2 {
+                cov[(2, 2)] = 1e-9;
+            }
+            let p = if self.map.grid.dims == 2 {
+                Point::new(p.x, p.y, 0.0)
+            } else {
+                p
+            };
+            if !self.map.grid.contains_point(&p) {
+                continue; // beyond the map: nothing to plan around
+            }
+            if let Ok(BeliefEvent::Confirmed { id }) = self.belief.observe(p, cov) {
+                confirmed.push(id);
+            }
+        }
+        self.belief.end_scan();
+        (confirmed, error)
+    }
+
+    /// Confirmed obstacles of the belief that the prior chart does not already
+    /// hold (a detection of a charted rock is no news to the planners).
+    pub fn obstacles(&self) -> Vec<ObstacleEstimate> {
+        self.belief
+            .confirmed()
+            .into_iter()
+            .filter(|o| {
+                !self
+                    .map
+                    .grid
+                    .cell_of(&o.mean)
+                    .is_some_and(|c| self.map.is_obstacle(c))
+            })
+            .collect()
+    }
+
+    /// Every obstacle the upper level weighs: the chart's cells and the belief's.
+    fn all_obstacles(&self) -> Vec<ObstacleEstimate> {
+        let mut v: Vec<ObstacleEstimate> = self
+            .map
+            .obstacle_cells()
+            .into_iter()
+            .map(|c| ObstacleEstimate::exact(self.map.grid.center(c)))
+            .collect();
+        v.extend(self.obstacles());
+        v
+    }
+
+    /// The phase at time `t`.
+    pub fn phase(&self, t: f64) -> UpperPhase {
+        match (self.position, self.t_first) {
+            (Some(_), Some(t0)) if t - t0 < self.cfg.exploration_s => UpperPhase::Exploring {
+                remaining_s: self.cfg.exploration_s - (t - t0),
+            },
+            (Some(_), Some(_)) if self.route.is_some() => UpperPhase::Routed,
+            (Some(_), Some(_)) => UpperPhase::Exploring { remaining_s: 0.0 },
+            _ => UpperPhase::WaitingForPosition,
+        }
+    }
+
+    /// Plans the block route (paper step 3) when due: after exploration, on a new
+    /// goal, or when block statistics changed past the threshold. Returns the new
+    /// route when one was planned.
+    pub fn update(&mut self, t: f64) -> Result<Option<&BlockRoute>, MissionError> {
+        let Some(position) = self.position else {
+            return Ok(None);
+        };
+        if matches!(self.phase(t), UpperPhase::Exploring { remaining_s } if remaining_s > 0.0) {
+            return Ok(None);
+        }
+        let stats = block_stats(&self.blocks, &self.all_obstacles(), &self.params);
+        let due = self.route.is_none()
+            || self.route_goal != Some(self.goal)
+            || stats_changed(
+                &self.route_stats,
+                &stats,
+                self.cfg.replan_threshold,
+                &self.params,
+            );
+        if !due {
+            return Ok(None);
+        }
+        let start = self
+            .blocks
+            .block_of_point(&clamp_into(&self.map, &position))
+            .ok_or_else(|| MissionError::Setup("vehicle outside the map".into()))?;
+        let goal = self
+            .blocks
+            .block_of_point(&self.goal)
+            .ok_or_else(|| MissionError::Setup("goal outside the map".into()))?;
+        let route = learn_block_route(
+            &self.blocks,
+            &stats,
+            start,
+            goal,
+            &self.params,
+            &mut self.rng,
+        )?;
+        self.route = Some(route);
+        self.route_stats = stats;
+        self.route_goal = Some(self.goal);
+        self.routes_planned += 1;
+        Ok(self.route.as_ref())
+    }
+}
+
+/// Whether any block reward moved by more than `threshold` of the scale.
+fn stats_changed(old: &[BlockStats], new: &[BlockStats], threshold: f64, p: &HgqParams) -> bool {
+    if old.len() != new.len() {
+        return true;
+    }
+    let scale = old
+        .iter()
+        .chain(new)
+        .map(|s| s.reward.abs())
+        .fold(p.obstacle_reward.abs(), f64::max);
+    old.iter()
+        .zip(new)
+        .any(|(a, b)| (a.reward - b.reward).abs() > threshold * scale)
+}
+
+/// A point moved into the map (odometry noise can put it just outside).
+fn clamp_into(map: &World, p: &Point) -> Point {
+    let mut q = *p;
+    for i in 0..map.grid.dims {
+        q[i] = q[i].clamp(0.0, map.grid.size[i]);
+    }
+    q
+}
+
+/// Settings of the lower level's node that are not the method's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct SelectorConfig {
+    pub kalman: KalmanParams,
+    pub guidance: GuidanceParams,
+}
+
+/// The lower level's phase, as /diagnostics reports it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Phase {
+    WaitingForOdometry,
+    WaitingForRoute,
+    Following,
+    Reached,
+    Unreachable(String),
+}
+
+impl Phase {
+    /// A short name for logs and diagnostics.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Phase::WaitingForOdometry => "waiting_for_odometry",
+            Phase::WaitingForRoute => "waiting_for_route",
+            Phase::Following => "following",
+            Phase::Reached => "reached",
+            Phase::Unreachable(_) => "unreachable",
+        }
+    }
+}
+
+/// What one control tick decided.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tick {
+    /// Velocity command in `map`, m/s.
+    pub velocity: Vector3<f64>,
+    pub phase: Phase,
+    /// Increases every time the followed path changes (plan, switch, relearn).
+    pub path_version: u64,
+}
+
+/// The path_selector node's logic (paper 3.2, steps 4-12).
+#[derive(Debug, Clone)]
+pub struct PathSelectorCore {
+    planner: HgqPlanner,
+    map: World,
+    cfg: SelectorConfig,
+    kalman: Option<KalmanFilter>,
+    guidance: LosGuidance,
+    goal: Point,
+    route: Option<Vec<Block>>,
+    known: Vec<ObstacleEstimate>,
+    gate_m: f64,
+    phase: Phase,
+    last_t: Option<f64>,
+    last_tick: Option<f64>,
+    last_cmd: Vector3<f64>,
+    path_version: u64,
+    planned_version: u64,
+    switches: u64,
+    relearns: u64,
+}
+
+impl PathSelectorCore {
+    /// `map` holds the prior chart and the goal; `block_counts` the upper split.
+    pub fn new(
+        map: World,
+        block_counts: &[usize],
+        params: HgqParams,
+        cfg: SelectorConfig,
+    ) -> Result<Self, MissionError> {
+        let gate_m = params.merge_gate_m;
+        let planner = HgqPlanner::new(map.clone(), block_counts, params)?;
+        let goal = map.goal;
+        check_goal(&map, &goal)?;
+        Ok(PathSelectorCore {
+            guidance: LosGuidance::new(cfg.guidance),
+            planner,
+            map,
+            cfg,
+            kalman: None,
+            goal,
+            route: None,
+            known: Vec::new(),
+            gate_m,
+            phase: Phase::WaitingForOdometry,
+            last_t: None,
+            last_tick: None,
+            last_cmd: Vector3::zeros(),
+            path_version: 0,
+            planned_version: 0,
+            switches: 0,
+            relearns: 0,
+        })
+    }
+
+    /// The planner (path set, route, Q field).
+    pub fn planner(&self) -> &HgqPlanner {
+        &self.planner
+    }
+    pub fn phase(&self) -> &Phase {
+        &self.phase
+    }
+    pub fn goal(&self) -> Point {
+        self.goal
+    }
+    pub fn switches(&self) -> u64 {
+        self.switches
+    }
+    pub fn relearns(&self) -> u64 {
+        self.relearns
+    }
+    pub fn path_version(&self) -> u64 {
+        self.path_version
+    }
+    /// Obstacles taken in as new so far.
+    pub fn known_obstacles(&self) -> &[ObstacleEstimate] {
+        &self.known
+    }
+    /// The Kalman estimate (position, velocity) once odometry has arrived.
+    pub fn estimate(&self) -> Option<(Point, Vector3<f64>, Matrix3<f64>)> {
+        self.kalman
+            .as_ref()
+            .map(|k| (k.position(), k.velocity(), k.position_covariance()))
+    }
+    /// The samples of the followed path.
+    pub fn current_path(&self) -> Option<Vec<Point>> {
+        self.planner.current().map(|p| p.samples.clone())
+    }
+
+    /// Odometry (paper step 12): position with covariance at time `t`. The first
+    /// message starts the filter; later ones predict with the last command and
+    /// update.
+    pub fn on_odometry(
+        &mut self,
+        t: f64,
+        position: Point,
+        cov: Matrix3<f64>,
+    ) -> Result<(), MissionError> {
+        if !t.is_finite() || !position.iter().all(|v| v.is_finite()) {
+            return Err(MissionError::OdometryNotFinite(format!(
+                "t {t}, position {:?}",
+                [position.x, position.y, position.z]
+            )));
+        }
+        let position = if self.map.grid.dims == 2 {
+            Point::new(position.x, position.y, 0.0)
+        } else {
+            position
+        };
+        match &mut self.kalman {
+            None => {
+                let k = KalmanFilter::new(self.map.grid.dims, position, self.cfg.kalman)
+                    .map_err(|e| MissionError::Setup(e.to_string()))?;
+                self.kalman = Some(k);
+                self.last_t = Some(t);
+                if self.phase == Phase::WaitingForOdometry {
+                    self.phase = Phase::WaitingForRoute;
+                }
+            }
+            Some(k) => {
+                let dt = (t - self.last_t.unwrap_or(t)).max(0.0);
+                if dt > 0.0 {
+                    k.predict(dt, Some(self.last_cmd))
+                        .map_err(|e| MissionError::OdometryCovariance(e.to_string()))?;
+                }
+                self.last_t = Some(t);
+                let mut c = cov;
+                if self.map.grid.dims == 2 {
+                    c[(2, 2)] = c[(2, 2)].max(1e-9);
+                }
+                k.update_position(position, c)
+                    .map_err(|e| MissionError::OdometryCovariance(e.to_string()))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A new block route from the upper level: plan the lower level on it (steps
+    /// 4-6) from the current estimate.
+    pub fn on_route(&mut self, route: Vec<Block>) -> Result<(), MissionError> {
+        if route.is_empty() {
+            return Err(MissionError::BadRoute("empty".into()));
+        }
+        let bg = self.planner.blocks();
+        if let Some(b) = route.iter().find(|b| !bg.contains(**b)) {
+            return Err(MissionError::BadRoute(format!(
+                "block {b:?} is not on the map"
+            )));
+        }
+        if route.windows(2).any(|w| !w[0].is_adjacent(w[1])) {
+            return Err(MissionError::BadRoute("blocks are not adjacent".into()));
+        }
+        if self.route.as_ref() == Some(&route) && self.planned_version > 0 {
+            return Ok(());
+        }
+        self.route = Some(route);
+        self.replan()
+    }
+
+    /// A new goal; refused like [`check_goal`].
+    pub fn set_goal(&mut self, goal: Point) -> Result<(), MissionError> {
+        check_goal(&self.map, &goal)?;
+        self.goal = goal;
+        // The route for the old goal no longer applies; wait for the new one.
+        self.route = None;
+        self.guidance.reset();
+        self.phase = if self.kalman.is_some() {
+            Phase::WaitingForRoute
+        } else {
+            Phase::WaitingForOdometry
+        };
+        Ok(())
+    }
+
+    fn replan(&mut self) -> Result<(), MissionError> {
+        let (Some(k), Some(route)) = (&self.kalman, &self.route) else {
+            return Ok(());
+        };
+        let start = clamp_into(&self.map, &k.position());
+        match self.planner.plan_on_route(start, self.goal, route)? {
+            PlanOutcome::Reachable { .. } => {
+                self.phase = Phase::Following;
+                self.guidance.reset();
+                self.path_version += 1;
+                self.planned_version = self.path_version;
+            }
+            PlanOutcome::Unreachable { reason } => {
+                self.phase = Phase::Unreachable(reason);
+                self.path_version += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// The upper level's obstacle list: those not yet known are new obstacles
+    /// (steps 8-11) and may switch the followed path. Returns what each did.
+    pub fn on_obstacles(&mut self, obstacles: &[ObstacleEstimate]) -> Vec<SwitchOutcome> {
+        let mut out = Vec::new();
+        for o in obstacles {
+            if !o.is_valid() {
+                continue;
+            }
+            let known_cell = self
+                .map
+                .grid
+                .cell_of(&o.mean)
+                .is_some_and(|c| self.map.is_obstacle(c));
+            let seen = self
+                .known
+                .iter()
+                .any(|k| (k.mean - o.mean).norm() <= self.gate_m);
+            if known_cell || seen {
+                continue;
+            }
+            self.known.push(*o);
+            let position = self
+                .kalman
+                .as_ref()
+                .map(|k| clamp_into(&self.map, &k.position()));
+            let Some(position) = position else {
+                self.planner.add_obstacle(*o);
+                continue;
+            };
+            if !matches!(self.phase, Phase::Following) {
+                self.planner.add_obstacle(*o);
+                continue;
+            }
+            let outcome = self.planner.new_obstacle(*o, position);
+            match &outcome {
+                SwitchOutcome::Unaffected { .. } => {}
+                SwitchOutcome::Switched { .. } => {
+                    self.switches += 1;
+                    self.path_version += 1;
+                    self.guidance.reset();
+                }
+                SwitchOutcome::Relearned { .. } => {
+                    self.relearns += 1;
+                    self.switches += 1;
+                    self.path_version += 1;
+                    self.guidance.reset();
+                }
+                SwitchOutcome::Unreachable { reason, .. } => {
+                    self.phase = Phase::Unreachable(reason.clone());
+                    self.path_version += 1;
+                }
+            }
+            out.push(outcome);
+        }
+        out
+    }
+
+    /// One control tick at time `t`: the velocity command in `map` along the
+    /// followed path (line-of-sight guidance), zero when not following.
+    pub fn tick(&mut self, t: f64) -> Tick {
+        let dt = match self.last_tick {
+            Some(l) if t > l => (t - l).min(1.0),
+            _ => 0.0,
+        };
+        self.last_tick = Some(t);
+        let mut velocity = Vector3::zeros();
+        if let (Phase::Following, Some(k)) = (&self.phase, &self.kalman) {
+            let pos = k.position();
+            if let Some(path) = self.planner.current() {
+                let cmd = self.guidance.command(&path.samples, pos, dt.max(1e-3));
+                if cmd.done || (pos - self.goal).norm() <= self.cfg.guidance.goal_tolerance_m {
+                    self.phase = Phase::Reached;
+                } else {
+                    velocity = cmd.velocity;
+                }
+            }
+        }
+        self.last_cmd = velocity;
+        Tick {
+            velocity,
+            phase: self.phase.clone(),
+            path_version: self.path_version,
+        }
+    }
+}
