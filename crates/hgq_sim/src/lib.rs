@@ -8,15 +8,19 @@
 //! - [`sonar`]: range / field-of-view / line-of-sight sonar with noise, misses and
 //!   false positives; detections in `base_link`.
 //! - [`collision`]: collision and clearance against the true world.
+//! - [`live`]: the running mission's true world, collision counting, command
+//!   timeout and sim-time rates, for the simulation nodes.
 //! - [`scenario`]: the scenario YAML format of ARCHITECTURE "Files".
 
 pub mod collision;
+pub mod live;
 pub mod params;
 pub mod scenario;
 pub mod sonar;
 pub mod vehicle;
 
 pub use collision::{clearance, clearance_within, collides};
+pub use live::{spawn_cells, CollisionMonitor, CommandHold, Every, SpawnError, TrueWorld};
 pub use params::SimParamError;
 pub use scenario::{
     DynamicObstacle, DynamicSchedule, RandomObstacles, Scenario, ScenarioError, Trigger,

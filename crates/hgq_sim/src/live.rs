@@ -1,0 +1,414 @@
+//! The pieces a running simulation (the `auv_sim` and `obstacle_sensor` nodes) needs
+//! besides the vehicle and sonar models, kept here so they are tested without DDS:
+//!
+//! - [`TrueWorld`]: the scenario's true world as the mission goes: the world at t = 0
+//!   plus every dynamic obstacle released so far plus obstacles spawned by users.
+//!   Two nodes that poll it with the same sim times and positions hold the same
+//!   world.
+//! - [`spawn_cells`]: the cells an obstacle spawned at a point blocks.
+//! - [`CollisionMonitor`]: counts collision events and tracks the minimum clearance.
+//! - [`CommandHold`]: the last valid velocity command, zeroed after a timeout.
+//! - [`Every`]: a periodic event in sim time (odometry, sonar, diagnostics rates).
+
+use crate::collision::{clearance_within, collides};
+use crate::scenario::{DynamicSchedule, Scenario};
+use crate::vehicle::Twist;
+use hgq_core::{Cell, Grid, Point, Shape, World};
+
+/// Why a spawn request was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpawnError {
+    /// A coordinate is NaN or infinite.
+    #[error("spawn point has a non-finite coordinate ({0:?})")]
+    NotFinite([f64; 3]),
+    /// The point lies outside the map `[0, size]`.
+    #[error("spawn point ({0:?}) is outside the map [0, {1:?}]")]
+    OutsideMap([f64; 3], Vec<f64>),
+    /// The radius is NaN, infinite or negative.
+    #[error("spawn radius {0} must be finite and >= 0")]
+    BadRadius(f64),
+}
+
+/// The cells an obstacle spawned at `point` with `radius` m blocks: every cell whose
+/// centre lies within `radius` (a circle in 2D, a sphere in 3D), and always the cell
+/// holding the point itself, so a small radius still blocks something. In 2D z is
+/// ignored.
+pub fn spawn_cells(grid: &Grid, point: &Point, radius: f64) -> Result<Vec<Cell>, SpawnError> {
+    let arr = [point.x, point.y, point.z];
+    let used = &arr[..grid.dims];
+    if !used.iter().all(|v| v.is_finite()) {
+        return Err(SpawnError::NotFinite(arr));
+    }
+    if !(radius.is_finite() && radius >= 0.0) {
+        return Err(SpawnError::BadRadius(radius));
+    }
+    let mut p = *point;
+    if grid.dims == 2 {
+        p.z = 0.0;
+    }
+    let Some(own) = grid.cell_of(&p) else {
+        return Err(SpawnError::OutsideMap(arr, grid.size[..grid.dims].to_vec()));
+    };
+    let mut cells = Shape::Sphere { center: p, radius }.cells(grid);
+    if !cells.contains(&own) {
+        cells.push(own);
+    }
+    Ok(cells)
+}
+
+/// The true world during a mission.
+#[derive(Debug, Clone)]
+pub struct TrueWorld {
+    world: World,
+    schedule: DynamicSchedule,
+    version: u64,
+}
+
+impl TrueWorld {
+    /// The scenario's world at t = 0 with its dynamic obstacles pending.
+    pub fn new(scenario: &Scenario) -> TrueWorld {
+        TrueWorld {
+            world: scenario.world(),
+            schedule: scenario.schedule(),
+            version: 0,
+        }
+    }
+
+    /// The current true world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Incremented whenever a cell becomes an obstacle.
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// Dynamic obstacles not released yet.
+    pub fn pending(&self) -> usize {
+        self.schedule.pending()
+    }
+
+    /// Releases the dynamic obstacles due at mission time `time` s with the vehicle
+    /// at `position`; returns the cells that became obstacles.
+    pub fn poll(&mut self, time: f64, position: &Point) -> Vec<Cell> {
+        let mut new = Vec::new();
+        for shape in self.schedule.poll(time, position) {
+            new.extend(self.world.add_shape(&shape));
+        }
+        if !new.is_empty() {
+            self.version += 1;
+        }
+        new
+    }
+
+    /// Adds an obstacle of `radius` m at `point` (see [`spawn_cells`]); returns the
+    /// cells that became obstacles (possibly none, if already blocked).
+    pub fn spawn(&mut self, point: &Point, radius: f64) -> Result<Vec<Cell>, SpawnError> {
+        let cells = spawn_cells(&self.world.grid, point, radius)?;
+        let new: Vec<Cell> = cells
+            .into_iter()
+            .filter(|c| self.world.set_obstacle(*c, true))
+            .collect();
+        if !new.is_empty() {
+            self.version += 1;
+        }
+        Ok(new)
+    }
+
+    /// Centres of every obstacle cell, m.
+    pub fn obstacle_centres(&self) -> Vec<Point> {
+        self.world
+            .obstacle_cells()
+            .into_iter()
+            .map(|c| self.world.grid.center(c))
+            .collect()
+    }
+}
+
+/// Counts collisions of a vehicle of `radius` m with the true world and tracks the
+/// smallest clearance seen.
+///
+/// A collision is an EVENT: the vehicle going from not colliding to colliding (see
+/// [`collides`]); staying in contact does not count again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollisionMonitor {
+    radius: f64,
+    horizon: f64,
+    colliding: bool,
+    collisions: u64,
+    min_clearance: f64,
+}
+
+impl CollisionMonitor {
+    /// Clearances are measured up to this many metres (beyond, the horizon is
+    /// reported): a bound on the per-step cost.
+    pub const DEFAULT_HORIZON_M: f64 = 10.0;
+
+    /// A monitor for a vehicle of `radius` m.
+    pub fn new(radius: f64) -> CollisionMonitor {
+        CollisionMonitor {
+            radius: radius.max(0.0),
+            horizon: Self::DEFAULT_HORIZON_M,
+            colliding: false,
+            collisions: 0,
+            min_clearance: Self::DEFAULT_HORIZON_M,
+        }
+    }
+
+    /// Checks the vehicle at `position`; returns true when a new collision began.
+    pub fn update(&mut self, world: &World, position: &Point) -> bool {
+        let c = clearance_within(world, position, self.horizon);
+        if c < self.min_clearance {
+            self.min_clearance = c;
+        }
+        let now = collides(world, position, self.radius);
+        let started = now && !self.colliding;
+        if started {
+            self.collisions += 1;
+        }
+        self.colliding = now;
+        started
+    }
+
+    /// Collision events so far.
+    pub fn collisions(&self) -> u64 {
+        self.collisions
+    }
+
+    /// Whether the vehicle is in collision now.
+    pub fn colliding(&self) -> bool {
+        self.colliding
+    }
+
+    /// The smallest distance from the vehicle's centre to an obstacle cell seen
+    /// (capped at the horizon, 10 m), m.
+    pub fn min_clearance(&self) -> f64 {
+        self.min_clearance
+    }
+}
+
+/// The last valid velocity command and when it came (sim time); zero once it is
+/// older than the timeout, so a vehicle stops when its commander goes quiet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandHold {
+    timeout_s: f64,
+    cmd: Twist,
+    at: Option<f64>,
+}
+
+impl CommandHold {
+    /// A hold with `timeout_s` sim seconds (non-positive or non-finite: never expire).
+    pub fn new(timeout_s: f64) -> CommandHold {
+        CommandHold {
+            timeout_s,
+            cmd: Twist::default(),
+            at: None,
+        }
+    }
+
+    /// Changes the timeout.
+    pub fn set_timeout(&mut self, timeout_s: f64) {
+        self.timeout_s = timeout_s;
+    }
+
+    /// Takes a command received at sim time `now`. A command with a NaN or infinite
+    /// component is refused (the previous one stays) and false is returned.
+    pub fn set(&mut self, cmd: Twist, now: f64) -> bool {
+        let finite = cmd.linear.iter().all(|v| v.is_finite()) && cmd.angular_z.is_finite();
+        if finite {
+            self.cmd = cmd;
+            self.at = Some(now);
+        }
+        finite
+    }
+
+    /// The command to apply at sim time `now`.
+    pub fn current(&self, now: f64) -> Twist {
+        match self.at {
+            None => Twist::default(),
+            Some(at) => {
+                let expires = self.timeout_s.is_finite() && self.timeout_s > 0.0;
+                if expires && now - at > self.timeout_s {
+                    Twist::default()
+                } else {
+                    self.cmd
+                }
+            }
+        }
+    }
+}
+
+/// A periodic event in sim time: `due(t)` is true at most once per period, the first
+/// time at or after each multiple of the period (no drift, no burst after a pause:
+/// the next event is the first multiple after `t`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Every {
+    period: f64,
+    next: f64,
+}
+
+impl Every {
+    /// Every `period` s, the first event at t = 0. A non-positive or non-finite
+    /// period is due on every call.
+    pub fn new(period: f64) -> Every {
+        Every { period, next: 0.0 }
+    }
+
+    /// Every 1 / `hz` s.
+    pub fn hz(hz: f64) -> Every {
+        Every::new(1.0 / hz)
+    }
+
+    /// Whether the event is due at `t`; if so the next one is scheduled.
+    pub fn due(&mut self, t: f64) -> bool {
+        if !(self.period.is_finite() && self.period > 0.0) {
+            return true;
+        }
+        // A tiny tolerance so that t = k * dt lands on the multiple it means.
+        if t + 1e-9 < self.next {
+            return false;
+        }
+        let k = ((t + 1e-9) / self.period).floor() + 1.0;
+        self.next = k * self.period;
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario() -> Scenario {
+        Scenario::from_yaml_str(
+            r#"
+name: t
+dims: 2
+size: [10.0, 10.0]
+resolution: 1.0
+blocks: [2, 2]
+start: [0.5, 0.5]
+goal: [9.5, 9.5]
+obstacles:
+  - cell: [5, 0]
+dynamic_obstacles:
+  - {at_s: 2.0, cell: [3, 3]}
+  - {near_m: 1.0, cell: [7, 7]}
+"#,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn spawn_always_blocks_the_point_cell() {
+        let g = Grid::cells2(10, 10);
+        // On a cell corner no centre is within 0.5 m, but its own cell is taken.
+        let c = spawn_cells(&g, &Point::new(7.0, 7.0, 0.0), 0.5).unwrap();
+        assert_eq!(c, vec![Cell::new2(7, 7)]);
+        // A radius of 1 around a centre takes the 4-neighbourhood too.
+        let mut c = spawn_cells(&g, &Point::new(4.5, 4.5, 3.0), 1.0).unwrap();
+        c.sort_by_key(|c| (c.x, c.y));
+        assert_eq!(c.len(), 5);
+        assert!(c.contains(&Cell::new2(4, 4)) && c.contains(&Cell::new2(3, 4)));
+    }
+
+    #[test]
+    fn spawn_refuses_bad_points() {
+        let g = Grid::cells2(10, 10);
+        assert!(matches!(
+            spawn_cells(&g, &Point::new(f64::NAN, 1.0, 0.0), 0.5),
+            Err(SpawnError::NotFinite(_))
+        ));
+        assert!(matches!(
+            spawn_cells(&g, &Point::new(11.0, 1.0, 0.0), 0.5),
+            Err(SpawnError::OutsideMap(..))
+        ));
+        assert!(matches!(
+            spawn_cells(&g, &Point::new(-0.1, 1.0, 0.0), 0.5),
+            Err(SpawnError::OutsideMap(..))
+        ));
+        assert!(matches!(
+            spawn_cells(&g, &Point::new(1.0, 1.0, 0.0), -1.0),
+            Err(SpawnError::BadRadius(_))
+        ));
+        // z does not matter in 2D, even NaN.
+        assert!(spawn_cells(&g, &Point::new(1.0, 1.0, f64::NAN), 0.5).is_ok());
+    }
+
+    #[test]
+    fn true_world_releases_and_spawns_identically_in_two_copies() {
+        let s = scenario();
+        let (mut a, mut b) = (TrueWorld::new(&s), TrueWorld::new(&s));
+        assert_eq!(a.world().obstacle_count(), 1);
+        let far = Point::new(0.5, 0.5, 0.0);
+        assert!(a.poll(1.9, &far).is_empty());
+        assert_eq!(a.poll(2.0, &far), vec![Cell::new2(3, 3)]);
+        assert!(a.poll(2.1, &far).is_empty(), "released once");
+        assert_eq!(a.version(), 1);
+        assert_eq!(a.poll(3.0, &Point::new(6.5, 7.5, 0.0)), vec![Cell::new2(7, 7)]);
+        assert_eq!(a.pending(), 0);
+        // The other copy, polled at other times but the same events, agrees.
+        b.poll(2.5, &Point::new(6.5, 7.5, 0.0));
+        assert_eq!(a.world(), b.world());
+        let new = a.spawn(&Point::new(1.5, 8.5, 0.0), 0.5).unwrap();
+        assert_eq!(new, vec![Cell::new2(1, 8)]);
+        assert!(a.spawn(&Point::new(1.5, 8.5, 0.0), 0.5).unwrap().is_empty());
+        assert_eq!(a.version(), 3);
+        assert!(a.spawn(&Point::new(1.5, f64::INFINITY, 0.0), 0.5).is_err());
+        assert_eq!(a.obstacle_centres().len(), 4);
+        assert!(a.obstacle_centres().contains(&Point::new(1.5, 8.5, 0.0)));
+    }
+
+    #[test]
+    fn collisions_are_counted_as_events() {
+        let mut w = World::new(Grid::cells2(10, 10), Point::zeros(), Point::zeros());
+        w.set_obstacle(Cell::new2(5, 5), true);
+        let mut m = CollisionMonitor::new(0.3);
+        assert!(!m.update(&w, &Point::new(2.0, 5.5, 0.0)));
+        assert!((m.min_clearance() - 3.0).abs() < 1e-9);
+        assert!(m.update(&w, &Point::new(4.8, 5.5, 0.0)), "0.2 m < radius");
+        assert!(!m.update(&w, &Point::new(4.9, 5.5, 0.0)), "still the same contact");
+        assert!(m.colliding());
+        assert!(!m.update(&w, &Point::new(4.0, 5.5, 0.0)));
+        assert!(m.update(&w, &Point::new(5.5, 5.5, 0.0)));
+        assert_eq!(m.collisions(), 2);
+        assert_eq!(m.min_clearance(), 0.0);
+        // Leaving the map is a collision too.
+        let mut m = CollisionMonitor::new(0.3);
+        assert!(m.update(&w, &Point::new(-1.0, 1.0, 0.0)));
+    }
+
+    #[test]
+    fn command_hold_times_out_and_refuses_non_finite() {
+        let mut h = CommandHold::new(0.5);
+        assert_eq!(h.current(0.0), Twist::default());
+        let fwd = Twist::new(0.5, 0.0, 0.0, 0.1);
+        assert!(h.set(fwd, 1.0));
+        assert_eq!(h.current(1.5), fwd);
+        assert_eq!(h.current(1.51), Twist::default());
+        assert!(h.set(fwd, 2.0));
+        assert!(!h.set(Twist::new(f64::NAN, 0.0, 0.0, 0.0), 2.1));
+        assert!(!h.set(Twist::new(0.0, 0.0, 0.0, f64::INFINITY), 2.1));
+        assert_eq!(h.current(2.4), fwd, "a bad command neither replaces nor refreshes");
+        assert_eq!(h.current(2.6), Twist::default());
+        let mut never = CommandHold::new(0.0);
+        never.set(fwd, 0.0);
+        assert_eq!(never.current(1e6), fwd);
+    }
+
+    #[test]
+    fn every_fires_once_per_period_without_drift() {
+        let mut e = Every::hz(20.0);
+        let dt = 1.0 / 50.0;
+        let fired = (0..500).filter(|k| e.due(*k as f64 * dt)).count();
+        assert_eq!(fired, 200, "10 s at 20 Hz, stepped at 50 Hz");
+        let mut e = Every::new(1.0);
+        assert!(e.due(0.0));
+        assert!(!e.due(0.99));
+        assert!(e.due(5.3), "after a pause: one event, no burst");
+        assert!(!e.due(5.9));
+        assert!(e.due(6.0));
+        let mut always = Every::new(0.0);
+        assert!(always.due(1.0) && always.due(1.0));
+    }
+}
