@@ -1,1 +1,268 @@
-fn main() {}
+//! `auv_sim`: the simulated AUV as a ROS 2 node (wiring: topics <-> hgq_sim).
+//!
+//! Steps [`hgq_sim::Auv`] at `rate_hz` (sim time) under the body-frame command on
+//! `/auv/cmd_vel`, running `real_time_factor` times faster than wall time, and is
+//! the clock of the simulation: sim time starts at 0 and goes out on `/clock`.
+//!
+//! | topic | type | QoS | |
+//! |---|---|---|---|
+//! | `/auv/cmd_vel` (in) | geometry_msgs/Twist | reliable, depth 1 | zeroed after `cmd_timeout_s` |
+//! | `/sim/spawn_obstacle` (in) | geometry_msgs/PointStamped | reliable | added to the true world |
+//! | `/auv/odom` | nav_msgs/Odometry | best effort, 5 | noisy, odom -> base_link |
+//! | `/auv/ground_truth` | nav_msgs/Odometry | best effort, 5 | truth, map -> base_link |
+//! | `/tf` | tf2_msgs/TFMessage | reliable | map -> odom (identity), odom -> base_link |
+//! | `/clock` | rosgraph_msgs/Clock | best effort, 1 | when `publish_clock` |
+//! | `/diagnostics` | diagnostic_msgs/DiagnosticArray | reliable | status `auv_sim`: `collisions`, `min_clearance_m` |
+//!
+//! Stamps are sim time when `publish_clock` is true; otherwise the node's clock at
+//! start plus sim time. Collisions are checked every step against the scenario's true
+//! world: the dynamic obstacles are released by the same schedule obstacle_sensor
+//! polls, and spawned obstacles are added with the same `spawn_radius_m`.
+//! Non-finite commands are ignored (logged once). Exits 0 on SIGINT/SIGTERM, 1 on a
+//! bad parameter or scenario.
+
+mod convert;
+
+use std::time::Duration;
+
+use futures::StreamExt;
+use hgq_msgs::builtin_interfaces::Time;
+use hgq_msgs::diagnostic_msgs::DiagnosticArray;
+use hgq_msgs::geometry_msgs::{PointStamped, Twist as TwistMsg};
+use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
+use hgq_msgs::rosgraph_msgs::Clock;
+use hgq_msgs::tf2_msgs::TFMessage;
+use hgq_msgs::RosType;
+use hgq_node::{qos, ErrorLatch, HgqNode};
+use hgq_sim::{
+    default_roots, resolve_path, CollisionMonitor, CommandHold, Every, Scenario, TrueWorld,
+};
+use tokio::time::{interval, Interval, MissedTickBehavior};
+
+type BoxError = Box<dyn std::error::Error>;
+
+const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
+
+fn step_interval(dt: f64, rtf: f64) -> Interval {
+    let mut i = interval(Duration::from_secs_f64(dt / rtf));
+    i.set_missed_tick_behavior(MissedTickBehavior::Delay);
+    i
+}
+
+fn positive(name: &str, v: f64) -> Result<f64, BoxError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("parameter {name} must be > 0, got {v}").into())
+    }
+}
+
+async fn run() -> Result<(), BoxError> {
+    let node = HgqNode::builder("auv_sim")
+        .declare(
+            "scenario",
+            DEFAULT_SCENARIO,
+            "Scenario file; absolute, or relative to the working directory, $HGQ_ROOT or the repository",
+        )
+        .declare("seed", 1i64, "Seed of the vehicle's process and odometry noise (>= 0)")
+        .declare("rate_hz", 50.0, "Simulation step rate, sim time [Hz] (read at start)")
+        .declare(
+            "real_time_factor",
+            1.0,
+            "Sim seconds per wall second [1]; 5 runs five times faster than real time",
+        )
+        .declare(
+            "cmd_timeout_s",
+            0.5,
+            "The command is zeroed when /auv/cmd_vel is silent this long, sim time [s]; <= 0: never",
+        )
+        .declare("publish_clock", true, "Publish sim time on /clock (stamps are sim time from 0)")
+        .declare("odom_rate_hz", 20.0, "Rate of /auv/odom, /auv/ground_truth and /tf, sim time [Hz] (read at start)")
+        .declare(
+            "spawn_radius_m",
+            0.5,
+            "Radius of an obstacle requested on /sim/spawn_obstacle [m]; same as obstacle_sensor's",
+        )
+        .build()?;
+    let log = node.logger().clone();
+
+    let path = resolve_path(&node.param_str("scenario")?, &default_roots());
+    let scenario =
+        Scenario::load(&path).map_err(|e| format!("scenario {}: {e}", path.display()))?;
+    let seed = node.param_i64("seed")?;
+    let seed =
+        u64::try_from(seed).map_err(|_| format!("parameter seed must be >= 0, got {seed}"))?;
+    let rate_hz = positive("rate_hz", node.param_f64("rate_hz")?)?;
+    let odom_hz = positive("odom_rate_hz", node.param_f64("odom_rate_hz")?)?;
+    let mut rtf = positive("real_time_factor", node.param_f64("real_time_factor")?)?;
+    let publish_clock = node.param_bool("publish_clock")?;
+    let dt = 1.0 / rate_hz;
+
+    let mut auv = scenario.auv(seed);
+    let mut truth_world = TrueWorld::new(&scenario);
+    let mut monitor = CollisionMonitor::new(scenario.vehicle.radius_m);
+    let mut hold = CommandHold::new(node.param_f64("cmd_timeout_s")?);
+    let mut odom_every = Every::hz(odom_hz);
+    let origin_ns = if publish_clock {
+        0
+    } else {
+        node.clock().now().to_nanos()
+    };
+    let stamp = |t: f64| Time::from_nanos(origin_ns + (t * 1e9).round() as i64);
+
+    let odom_pub =
+        node.publisher::<OdometryMsg>("/auv/odom", &OdometryMsg::ros_name(), qos::sensor_data())?;
+    let truth_pub = node.publisher::<OdometryMsg>(
+        "/auv/ground_truth",
+        &OdometryMsg::ros_name(),
+        qos::sensor_data(),
+    )?;
+    let tf_pub = node.publisher::<TFMessage>("/tf", &TFMessage::ros_name(), qos::reliable(100))?;
+    let clock_pub = if publish_clock {
+        Some(node.publisher::<Clock>("/clock", &Clock::ros_name(), qos::clock())?)
+    } else {
+        None
+    };
+    let diag_pub = node.publisher::<DiagnosticArray>(
+        "/diagnostics",
+        &DiagnosticArray::ros_name(),
+        qos::diagnostics(),
+    )?;
+    let cmd_sub =
+        node.subscription::<TwistMsg>("/auv/cmd_vel", &TwistMsg::ros_name(), qos::reliable(1))?;
+    let spawn_sub = node.subscription::<PointStamped>(
+        "/sim/spawn_obstacle",
+        &PointStamped::ros_name(),
+        qos::reliable(10),
+    )?;
+    let mut cmds = Box::pin(cmd_sub.async_stream());
+    let mut spawns = Box::pin(spawn_sub.async_stream());
+
+    log.info(format!(
+        "{}: scenario {} ({}), seed {seed}, {rate_hz} Hz x{rtf}, odometry {odom_hz} Hz, clock {}",
+        node.fully_qualified_name(),
+        scenario.name,
+        path.display(),
+        if publish_clock {
+            "on /clock from 0"
+        } else {
+            "not published"
+        },
+    ));
+
+    let latch = ErrorLatch::new(log.clone());
+    let mut params = node.params();
+    let mut step = step_interval(dt, rtf);
+    let mut diag_tick = interval(Duration::from_secs(1));
+    let (mut spawned, mut bad_commands) = (0u64, 0u64);
+    let publish_diag = |monitor: &CollisionMonitor, t: f64, pending, spawned, bad| {
+        let msg = convert::diagnostics(monitor, t, pending, spawned, bad, stamp(t));
+        if let Err(e) = diag_pub.publish(msg) {
+            latch.report(
+                "publish_diagnostics",
+                format!("publishing /diagnostics failed: {e:?}"),
+            );
+        }
+    };
+
+    let why = loop {
+        tokio::select! {
+            why = node.shutdown().wait() => break why,
+            r = params.changed() => {
+                if r.is_err() { break "parameter channel closed"; }
+                let p = params.borrow_and_update().clone();
+                match p.f64("real_time_factor") {
+                    Ok(v) if v.is_finite() && v > 0.0 => {
+                        if v != rtf { rtf = v; step = step_interval(dt, rtf); log.info(format!("real_time_factor {rtf}")); }
+                    }
+                    Ok(v) => log.error(format!("real_time_factor must be > 0, got {v}; keeping {rtf}")),
+                    Err(e) => log.error(e),
+                }
+                if let Ok(v) = p.f64("cmd_timeout_s") { hold.set_timeout(v); }
+            }
+            Some(m) = cmds.next() => match m {
+                Ok((m, _)) => {
+                    if hold.set(convert::command(&m), auv.time()) {
+                        latch.clear("cmd_vel");
+                    } else {
+                        bad_commands += 1;
+                        latch.report("cmd_vel", format!("ignoring /auv/cmd_vel with a non-finite component: {m:?}"));
+                    }
+                }
+                Err(e) => { latch.report("cmd_vel_read", format!("reading /auv/cmd_vel: {e:?}")); }
+            },
+            Some(m) = spawns.next() => match m {
+                Ok((m, _)) => {
+                    if !convert::spawn_frame_ok(&m.header.frame_id) {
+                        log.error(format!("refusing spawn in frame {:?} (use map)", m.header.frame_id));
+                        continue;
+                    }
+                    let p = hgq_core::Point::new(m.point.x, m.point.y, m.point.z);
+                    match truth_world.spawn(&p, node.param_f64("spawn_radius_m")?) {
+                        Ok(cells) => {
+                            spawned += 1;
+                            log.info(format!("spawned obstacle at ({:.2}, {:.2}, {:.2}): {} new cell(s)", p.x, p.y, p.z, cells.len()));
+                        }
+                        Err(e) => log.error(format!("refusing spawn: {e}")),
+                    }
+                }
+                Err(e) => { latch.report("spawn_read", format!("reading /sim/spawn_obstacle: {e:?}")); }
+            },
+            _ = diag_tick.tick() => {
+                publish_diag(&monitor, auv.time(), truth_world.pending(), spawned, bad_commands);
+            }
+            _ = step.tick() => {
+                let cmd = hold.current(auv.time());
+                auv.step(&cmd, dt);
+                let t = auv.time();
+                let truth = auv.truth();
+                let released = truth_world.poll(t, &truth.position);
+                if !released.is_empty() {
+                    log.info(format!("t={t:.2}s: dynamic obstacle appeared ({} cells)", released.len()));
+                }
+                if monitor.update(truth_world.world(), &truth.position) {
+                    log.error(format!(
+                        "t={t:.2}s: COLLISION #{} at ({:.2}, {:.2}, {:.2})",
+                        monitor.collisions(), truth.position.x, truth.position.y, truth.position.z
+                    ));
+                    publish_diag(&monitor, t, truth_world.pending(), spawned, bad_commands);
+                }
+                if let Some(c) = &clock_pub {
+                    if let Err(e) = c.publish(Clock { clock: stamp(t) }) {
+                        latch.report("publish_clock", format!("publishing /clock failed: {e:?}"));
+                    }
+                }
+                if odom_every.due(t) {
+                    let odom = auv.odometry();
+                    let s = stamp(t);
+                    let r1 = odom_pub.publish(convert::odometry(&odom, s)).map_err(|e| format!("{e:?}"));
+                    let r2 = truth_pub.publish(convert::ground_truth(&truth, s)).map_err(|e| format!("{e:?}"));
+                    let r3 = tf_pub.publish(convert::tf(&odom, s)).map_err(|e| format!("{e:?}"));
+                    if let Err(e) = r1.and(r2).and(r3) {
+                        latch.report("publish_odom", format!("publishing odometry failed: {e}"));
+                    }
+                }
+            }
+        }
+    };
+    log.info(format!(
+        "{why}: stopping at sim time {:.2}s ({} collision(s), min clearance {:.2} m)",
+        auv.time(),
+        monitor.collisions(),
+        monitor.min_clearance()
+    ));
+    drop((odom_pub, truth_pub, tf_pub, clock_pub, diag_pub));
+    drop(cmds);
+    drop(spawns);
+    drop((cmd_sub, spawn_sub));
+    node.close().await;
+    Ok(())
+}
+
+#[tokio::main]
+async fn main() {
+    if let Err(e) = run().await {
+        eprintln!("auv_sim: {e}");
+        std::process::exit(1);
+    }
+}

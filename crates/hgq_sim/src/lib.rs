@@ -20,7 +20,10 @@ pub mod sonar;
 pub mod vehicle;
 
 pub use collision::{clearance, clearance_within, collides};
-pub use live::{spawn_cells, CollisionMonitor, CommandHold, Every, SpawnError, TrueWorld};
+pub use live::{
+    default_roots, resolve_path, spawn_cells, CollisionMonitor, CommandHold, Every, SpawnError,
+    TrueWorld,
+};
 pub use params::SimParamError;
 pub use scenario::{
     DynamicObstacle, DynamicSchedule, RandomObstacles, Scenario, ScenarioError, Trigger,

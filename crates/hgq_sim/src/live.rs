@@ -14,6 +14,23 @@ use crate::collision::{clearance_within, collides};
 use crate::scenario::{DynamicSchedule, Scenario};
 use crate::vehicle::Twist;
 use hgq_core::{Cell, Grid, Point, Shape, World};
+use std::path::{Path, PathBuf};
+
+/// Where a scenario path given on a node's command line points: an absolute path as
+/// is; a relative one under the first of `roots` where it exists (nodes pass the
+/// working directory, `$HGQ_ROOT` and the repository they were built from), else
+/// as given (so the load error names it).
+pub fn resolve_path(path: &str, roots: &[PathBuf]) -> PathBuf {
+    let p = Path::new(path);
+    if p.is_absolute() {
+        return p.to_path_buf();
+    }
+    roots
+        .iter()
+        .map(|r| r.join(p))
+        .find(|c| c.is_file())
+        .unwrap_or_else(|| p.to_path_buf())
+}
 
 /// Why a spawn request was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -27,6 +44,20 @@ pub enum SpawnError {
     /// The radius is NaN, infinite or negative.
     #[error("spawn radius {0} must be finite and >= 0")]
     BadRadius(f64),
+}
+
+/// The roots nodes resolve a relative scenario path under: the working directory,
+/// `$HGQ_ROOT` when set, and the repository this crate was built from.
+pub fn default_roots() -> Vec<PathBuf> {
+    let mut roots = Vec::new();
+    if let Ok(cwd) = std::env::current_dir() {
+        roots.push(cwd);
+    }
+    if let Some(root) = std::env::var_os("HGQ_ROOT") {
+        roots.push(PathBuf::from(root));
+    }
+    roots.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    roots
 }
 
 /// The cells an obstacle spawned at `point` with `radius` m blocks: every cell whose
@@ -300,6 +331,20 @@ dynamic_obstacles:
     }
 
     #[test]
+    fn relative_paths_resolve_under_the_first_root_that_has_them() {
+        let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let rel = "launch_scripts/scenarios/paper_2d.yaml";
+        let got = resolve_path(rel, &[PathBuf::from("/nonexistent"), repo.clone()]);
+        assert_eq!(got, repo.join(rel));
+        assert!(Scenario::load(&got).is_ok());
+        assert_eq!(
+            resolve_path("/abs/x.yaml", &[repo]),
+            PathBuf::from("/abs/x.yaml")
+        );
+        assert_eq!(resolve_path("nope.yaml", &[]), PathBuf::from("nope.yaml"));
+    }
+
+    #[test]
     fn spawn_always_blocks_the_point_cell() {
         let g = Grid::cells2(10, 10);
         // On a cell corner no centre is within 0.5 m, but its own cell is taken.
@@ -345,7 +390,10 @@ dynamic_obstacles:
         assert_eq!(a.poll(2.0, &far), vec![Cell::new2(3, 3)]);
         assert!(a.poll(2.1, &far).is_empty(), "released once");
         assert_eq!(a.version(), 1);
-        assert_eq!(a.poll(3.0, &Point::new(6.5, 7.5, 0.0)), vec![Cell::new2(7, 7)]);
+        assert_eq!(
+            a.poll(3.0, &Point::new(6.5, 7.5, 0.0)),
+            vec![Cell::new2(7, 7)]
+        );
         assert_eq!(a.pending(), 0);
         // The other copy, polled at other times but the same events, agrees.
         b.poll(2.5, &Point::new(6.5, 7.5, 0.0));
@@ -367,7 +415,10 @@ dynamic_obstacles:
         assert!(!m.update(&w, &Point::new(2.0, 5.5, 0.0)));
         assert!((m.min_clearance() - 3.0).abs() < 1e-9);
         assert!(m.update(&w, &Point::new(4.8, 5.5, 0.0)), "0.2 m < radius");
-        assert!(!m.update(&w, &Point::new(4.9, 5.5, 0.0)), "still the same contact");
+        assert!(
+            !m.update(&w, &Point::new(4.9, 5.5, 0.0)),
+            "still the same contact"
+        );
         assert!(m.colliding());
         assert!(!m.update(&w, &Point::new(4.0, 5.5, 0.0)));
         assert!(m.update(&w, &Point::new(5.5, 5.5, 0.0)));
@@ -389,7 +440,11 @@ dynamic_obstacles:
         assert!(h.set(fwd, 2.0));
         assert!(!h.set(Twist::new(f64::NAN, 0.0, 0.0, 0.0), 2.1));
         assert!(!h.set(Twist::new(0.0, 0.0, 0.0, f64::INFINITY), 2.1));
-        assert_eq!(h.current(2.4), fwd, "a bad command neither replaces nor refreshes");
+        assert_eq!(
+            h.current(2.4),
+            fwd,
+            "a bad command neither replaces nor refreshes"
+        );
         assert_eq!(h.current(2.6), Twist::default());
         let mut never = CommandHold::new(0.0);
         never.set(fwd, 0.0);

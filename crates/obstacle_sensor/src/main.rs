@@ -1,1 +1,191 @@
-fn main() {}
+//! `obstacle_sensor`: the simulated sonar as a ROS 2 node (wiring: topics <-> hgq_sim).
+//!
+//! Keeps the scenario's true world (fixed obstacles, dynamic obstacles released by
+//! [`hgq_sim::TrueWorld`] as mission time and the true position say, and obstacles
+//! requested on `/sim/spawn_obstacle`) and scans it with [`hgq_sim::Sonar`] from
+//! the true pose.
+//!
+//! | topic | type | QoS | |
+//! |---|---|---|---|
+//! | `/auv/ground_truth` (in) | nav_msgs/Odometry | best effort, 5 | pose and mission time (stamp) |
+//! | `/sim/spawn_obstacle` (in) | geometry_msgs/PointStamped (map) | reliable | a circle/sphere of `spawn_radius_m`, at least the point's cell |
+//! | `/sonar/detections` | sensor_msgs/PointCloud2 (base_link; x y z sigma float32) | best effort, 5 | stamp = truth stamp |
+//! | `/sim/obstacles` | visualization_msgs/MarkerArray | reliable, transient local | one CUBE_LIST of the true cells, on every change |
+//!
+//! Mission time is the ground-truth stamp when `use_sim_time` is true (auv_sim's sim
+//! time starts at 0), else the time since the first ground truth received.
+//! Scans happen at `rate_hz` of mission time, on ground-truth messages (so at most
+//! at auv_sim's odometry rate). Exits 0 on SIGINT/SIGTERM, 1 on a bad parameter or
+//! scenario.
+
+mod convert;
+
+use futures::StreamExt;
+use hgq_msgs::builtin_interfaces::Time;
+use hgq_msgs::geometry_msgs::PointStamped;
+use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
+use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_msgs::visualization_msgs::MarkerArray;
+use hgq_msgs::RosType;
+use hgq_node::{qos, ErrorLatch, HgqNode};
+use hgq_sim::{default_roots, resolve_path, Every, Scenario, Sonar, TrueWorld};
+
+type BoxError = Box<dyn std::error::Error>;
+
+const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
+
+async fn run() -> Result<(), BoxError> {
+    let node = HgqNode::builder("obstacle_sensor")
+        .declare(
+            "scenario",
+            DEFAULT_SCENARIO,
+            "Scenario file; absolute, or relative to the working directory, $HGQ_ROOT or the repository",
+        )
+        .declare("seed", 1i64, "Seed of the sonar's noise, misses and false positives (>= 0)")
+        .declare(
+            "spawn_radius_m",
+            0.5,
+            "Radius of an obstacle requested on /sim/spawn_obstacle [m]; the point's cell is always taken",
+        )
+        .declare(
+            "rate_hz",
+            0.0,
+            "Scan rate in mission time [Hz]; 0 = the scenario's sonar.rate_hz (read at start)",
+        )
+        .build()?;
+    let log = node.logger().clone();
+
+    let path = resolve_path(&node.param_str("scenario")?, &default_roots());
+    let scenario =
+        Scenario::load(&path).map_err(|e| format!("scenario {}: {e}", path.display()))?;
+    let seed = node.param_i64("seed")?;
+    let seed =
+        u64::try_from(seed).map_err(|_| format!("parameter seed must be >= 0, got {seed}"))?;
+    let rate = node.param_f64("rate_hz")?;
+    let rate = if rate == 0.0 {
+        scenario.sonar.rate_hz
+    } else {
+        rate
+    };
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(
+            format!("parameter rate_hz must be > 0 (or 0 for the scenario's), got {rate}").into(),
+        );
+    }
+
+    let mut sonar = Sonar::new(scenario.sonar.clone(), seed);
+    let mut truth_world = TrueWorld::new(&scenario);
+    let mut scan_every = Every::hz(rate);
+
+    let cloud_pub = node.publisher::<PointCloud2>(
+        "/sonar/detections",
+        &PointCloud2::ros_name(),
+        qos::sensor_data(),
+    )?;
+    let marker_pub =
+        node.publisher::<MarkerArray>("/sim/obstacles", &MarkerArray::ros_name(), qos::latched())?;
+    let truth_sub = node.subscription::<OdometryMsg>(
+        "/auv/ground_truth",
+        &OdometryMsg::ros_name(),
+        qos::sensor_data(),
+    )?;
+    let spawn_sub = node.subscription::<PointStamped>(
+        "/sim/spawn_obstacle",
+        &PointStamped::ros_name(),
+        qos::reliable(10),
+    )?;
+    let mut truths = Box::pin(truth_sub.async_stream());
+    let mut spawns = Box::pin(spawn_sub.async_stream());
+
+    let latch = ErrorLatch::new(log.clone());
+    let publish_markers = |w: &TrueWorld, stamp: Time| {
+        if let Err(e) = marker_pub.publish(convert::obstacle_markers(w.world(), stamp)) {
+            latch.report(
+                "publish_markers",
+                format!("publishing /sim/obstacles failed: {e:?}"),
+            );
+        }
+    };
+    publish_markers(&truth_world, Time::default());
+    log.info(format!(
+        "{}: scenario {} ({}), {} true obstacle cells, sonar {rate} Hz, range {} m, seed {seed}",
+        node.fully_qualified_name(),
+        scenario.name,
+        path.display(),
+        truth_world.world().obstacle_count(),
+        scenario.sonar.range_m,
+    ));
+
+    let use_sim_time = node.clock().is_sim();
+    let mut origin: Option<f64> = use_sim_time.then_some(0.0);
+    let mut last_stamp = Time::default();
+    let why = loop {
+        tokio::select! {
+            why = node.shutdown().wait() => break why,
+            Some(m) = truths.next() => {
+                let m = match m {
+                    Ok((m, _)) => m,
+                    Err(e) => { latch.report("truth_read", format!("reading /auv/ground_truth: {e:?}")); continue; }
+                };
+                let state = match convert::truth(&m) {
+                    Ok(s) => { latch.clear("truth"); s }
+                    Err(e) => { latch.report("truth", e); continue; }
+                };
+                let stamp_s = m.header.stamp.as_secs_f64();
+                let t = stamp_s - *origin.get_or_insert(stamp_s);
+                last_stamp = m.header.stamp;
+                let released = truth_world.poll(t, &state.position);
+                if !released.is_empty() {
+                    log.info(format!("t={t:.2}s: dynamic obstacle appeared ({} cells)", released.len()));
+                    publish_markers(&truth_world, last_stamp);
+                }
+                if scan_every.due(t) {
+                    let d = sonar.scan(truth_world.world(), &state);
+                    match convert::detections(&d, m.header.stamp) {
+                        Ok(cloud) => if let Err(e) = cloud_pub.publish(cloud) {
+                            latch.report("publish_cloud", format!("publishing /sonar/detections failed: {e:?}"));
+                        },
+                        Err(e) => { latch.report("cloud", format!("building the detection cloud: {e}")); }
+                    }
+                }
+            }
+            Some(m) = spawns.next() => match m {
+                Ok((m, _)) => {
+                    let f = m.header.frame_id.trim_start_matches('/');
+                    if !(f.is_empty() || f == "map" || f == "odom") {
+                        log.error(format!("refusing spawn in frame {:?} (use map)", m.header.frame_id));
+                        continue;
+                    }
+                    let p = hgq_core::Point::new(m.point.x, m.point.y, m.point.z);
+                    match truth_world.spawn(&p, node.param_f64("spawn_radius_m")?) {
+                        Ok(cells) => {
+                            log.info(format!("spawned obstacle at ({:.2}, {:.2}, {:.2}): {} new cell(s)", p.x, p.y, p.z, cells.len()));
+                            publish_markers(&truth_world, last_stamp);
+                        }
+                        Err(e) => log.error(format!("refusing spawn: {e}")),
+                    }
+                }
+                Err(e) => { latch.report("spawn_read", format!("reading /sim/spawn_obstacle: {e:?}")); }
+            },
+        }
+    };
+    log.info(format!(
+        "{why}: stopping ({} true obstacle cells, {} dynamic pending)",
+        truth_world.world().obstacle_count(),
+        truth_world.pending()
+    ));
+    drop((cloud_pub, marker_pub));
+    drop(truths);
+    drop(spawns);
+    drop((truth_sub, spawn_sub));
+    node.close().await;
+    Ok(())
+}
+
+#[tokio::main]
+async fn main() {
+    if let Err(e) = run().await {
+        eprintln!("obstacle_sensor: {e}");
+        std::process::exit(1);
+    }
+}

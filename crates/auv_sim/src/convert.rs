@@ -1,0 +1,243 @@
+//! hgq_sim values <-> ROS messages for auv_sim (pure; unit tested).
+
+use hgq_msgs::builtin_interfaces::Time;
+use hgq_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+use hgq_msgs::geometry_msgs::{
+    Point as PointMsg, Pose, PoseWithCovariance, Quaternion, Transform, TransformStamped,
+    Twist as TwistMsg, TwistWithCovariance, Vector3 as Vector3Msg,
+};
+use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
+use hgq_msgs::std_msgs::Header;
+use hgq_msgs::tf2_msgs::TFMessage;
+use hgq_sim::vehicle::rotate_z;
+use hgq_sim::{CollisionMonitor, Odometry, Twist, VehicleState};
+
+/// Frame names (REP-105; our odom frame coincides with map).
+pub const MAP: &str = "map";
+pub const ODOM: &str = "odom";
+pub const BASE_LINK: &str = "base_link";
+
+/// The status name of auv_sim on /diagnostics (see hgq_monitor's contract).
+pub const DIAG_NAME: &str = "auv_sim";
+
+fn point(p: &hgq_core::Point) -> PointMsg {
+    PointMsg::new(p.x, p.y, p.z)
+}
+
+/// The noisy odometry: frame `odom`, child `base_link`, twist in `base_link`,
+/// covariances from the model.
+pub fn odometry(o: &Odometry, stamp: Time) -> OdometryMsg {
+    OdometryMsg {
+        header: Header::new(ODOM, stamp),
+        child_frame_id: BASE_LINK.into(),
+        pose: PoseWithCovariance {
+            pose: Pose {
+                position: point(&o.position),
+                orientation: Quaternion::from_yaw(o.yaw),
+            },
+            covariance: o.cov_pose,
+        },
+        twist: TwistWithCovariance {
+            twist: TwistMsg {
+                linear: Vector3Msg::new(o.velocity_body.x, o.velocity_body.y, o.velocity_body.z),
+                angular: Vector3Msg::new(0.0, 0.0, o.yaw_rate),
+            },
+            covariance: o.cov_twist,
+        },
+    }
+}
+
+/// The true state: frame `map`, child `base_link`, twist (over ground) in
+/// `base_link`, zero covariance.
+pub fn ground_truth(s: &VehicleState, stamp: Time) -> OdometryMsg {
+    let v = rotate_z(&s.velocity, -s.yaw);
+    OdometryMsg {
+        header: Header::new(MAP, stamp),
+        child_frame_id: BASE_LINK.into(),
+        pose: PoseWithCovariance {
+            pose: Pose {
+                position: point(&s.position),
+                orientation: Quaternion::from_yaw(s.yaw),
+            },
+            covariance: [0.0; 36],
+        },
+        twist: TwistWithCovariance {
+            twist: TwistMsg {
+                linear: Vector3Msg::new(v.x, v.y, v.z),
+                angular: Vector3Msg::new(0.0, 0.0, s.yaw_rate),
+            },
+            covariance: [0.0; 36],
+        },
+    }
+}
+
+/// `/tf`: map -> odom (identity) and odom -> base_link (the odometry pose).
+pub fn tf(o: &Odometry, stamp: Time) -> TFMessage {
+    TFMessage {
+        transforms: vec![
+            TransformStamped {
+                header: Header::new(MAP, stamp),
+                child_frame_id: ODOM.into(),
+                transform: Transform::default(),
+            },
+            TransformStamped {
+                header: Header::new(ODOM, stamp),
+                child_frame_id: BASE_LINK.into(),
+                transform: Transform {
+                    translation: Vector3Msg::new(o.position.x, o.position.y, o.position.z),
+                    rotation: Quaternion::from_yaw(o.yaw),
+                },
+            },
+        ],
+    }
+}
+
+/// A body-frame command from `cmd_vel` (x forward, y left, z up, angular.z yaw
+/// rate; roll and pitch rates are ignored: the vehicle has 4 DOF).
+pub fn command(m: &TwistMsg) -> Twist {
+    Twist::new(m.linear.x, m.linear.y, m.linear.z, m.angular.z)
+}
+
+/// The auv_sim status: level ERROR once a collision happened, key-values
+/// `collisions`, `min_clearance_m`, `colliding`, `sim_time_s`, `pending_obstacles`,
+/// `spawned_obstacles`, `bad_commands`.
+pub fn diagnostics(
+    monitor: &CollisionMonitor,
+    sim_time: f64,
+    pending: usize,
+    spawned: u64,
+    bad_commands: u64,
+    stamp: Time,
+) -> DiagnosticArray {
+    let n = monitor.collisions();
+    let (level, message) = if n > 0 {
+        (DiagnosticStatus::ERROR, format!("{n} collision(s)"))
+    } else if bad_commands > 0 {
+        (
+            DiagnosticStatus::WARN,
+            format!("no collision; {bad_commands} non-finite command(s) ignored"),
+        )
+    } else {
+        (DiagnosticStatus::OK, "no collision".to_string())
+    };
+    DiagnosticArray {
+        header: Header::new("", stamp),
+        status: vec![DiagnosticStatus {
+            level,
+            name: DIAG_NAME.into(),
+            message,
+            hardware_id: "hgq_sim".into(),
+            values: vec![
+                KeyValue::new("collisions", n.to_string()),
+                KeyValue::new("min_clearance_m", format!("{:.3}", monitor.min_clearance())),
+                KeyValue::new("colliding", monitor.colliding().to_string()),
+                KeyValue::new("sim_time_s", format!("{sim_time:.3}")),
+                KeyValue::new("pending_obstacles", pending.to_string()),
+                KeyValue::new("spawned_obstacles", spawned.to_string()),
+                KeyValue::new("bad_commands", bad_commands.to_string()),
+            ],
+        }],
+    }
+}
+
+/// Whether a spawn request's frame is one we can place in the map (`map`, `odom`,
+/// which coincides with it, or empty).
+pub fn spawn_frame_ok(frame: &str) -> bool {
+    let f = frame.trim_start_matches('/');
+    f.is_empty() || f == MAP || f == ODOM
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hgq_core::{Cell, Grid, Point, World};
+
+    fn odo() -> Odometry {
+        let mut cov = [0.0; 36];
+        cov[0] = 0.1;
+        cov[35] = 0.02;
+        Odometry {
+            time: 1.0,
+            position: Point::new(1.0, 2.0, 0.0),
+            yaw: 0.5,
+            velocity_body: Point::new(0.3, -0.1, 0.0),
+            yaw_rate: 0.2,
+            cov_pose: cov,
+            cov_twist: cov,
+        }
+    }
+
+    #[test]
+    fn odometry_frames_and_covariance() {
+        let m = odometry(&odo(), Time::new(1, 0));
+        assert_eq!(m.header.frame_id, "odom");
+        assert_eq!(m.child_frame_id, "base_link");
+        assert_eq!(m.pose.covariance[0], 0.1);
+        assert_eq!(m.twist.covariance[35], 0.02);
+        assert!((m.pose.pose.orientation.yaw() - 0.5).abs() < 1e-12);
+        assert_eq!(m.twist.twist.linear.x, 0.3);
+        assert_eq!(m.twist.twist.angular.z, 0.2);
+    }
+
+    #[test]
+    fn ground_truth_twist_is_in_base_link() {
+        let s = VehicleState {
+            position: Point::new(3.0, 4.0, 0.0),
+            yaw: std::f64::consts::FRAC_PI_2,
+            velocity: Point::new(0.0, 1.0, 0.0), // moving north = forward
+            yaw_rate: 0.0,
+        };
+        let m = ground_truth(&s, Time::default());
+        assert_eq!(m.header.frame_id, "map");
+        assert!((m.twist.twist.linear.x - 1.0).abs() < 1e-12);
+        assert!(m.twist.twist.linear.y.abs() < 1e-12);
+        assert_eq!(m.pose.pose.position.x, 3.0);
+    }
+
+    #[test]
+    fn tf_chain() {
+        let t = tf(&odo(), Time::new(2, 0));
+        assert_eq!(t.transforms.len(), 2);
+        assert_eq!(
+            (
+                t.transforms[0].header.frame_id.as_str(),
+                t.transforms[0].child_frame_id.as_str()
+            ),
+            ("map", "odom")
+        );
+        assert_eq!(t.transforms[0].transform.rotation, Quaternion::IDENTITY);
+        assert_eq!(t.transforms[1].child_frame_id, "base_link");
+        assert_eq!(t.transforms[1].transform.translation.y, 2.0);
+    }
+
+    #[test]
+    fn diagnostics_keys() {
+        let mut w = World::new(Grid::cells2(10, 10), Point::zeros(), Point::zeros());
+        w.set_obstacle(Cell::new2(5, 5), true);
+        let mut mon = CollisionMonitor::new(0.3);
+        mon.update(&w, &Point::new(2.0, 5.5, 0.0));
+        let d = diagnostics(&mon, 3.0, 2, 0, 0, Time::default());
+        let s = &d.status[0];
+        assert_eq!(s.name, "auv_sim");
+        assert_eq!(s.level, DiagnosticStatus::OK);
+        let get = |k: &str| {
+            s.values
+                .iter()
+                .find(|v| v.key == k)
+                .map(|v| v.value.clone())
+        };
+        assert_eq!(get("collisions").as_deref(), Some("0"));
+        assert_eq!(get("min_clearance_m").as_deref(), Some("3.000"));
+        mon.update(&w, &Point::new(5.5, 5.5, 0.0));
+        let d = diagnostics(&mon, 3.0, 2, 0, 1, Time::default());
+        assert_eq!(d.status[0].level, DiagnosticStatus::ERROR);
+        assert_eq!(d.status[0].values[0].value, "1");
+    }
+
+    #[test]
+    fn frames_for_spawn() {
+        assert!(spawn_frame_ok("map") && spawn_frame_ok("/map") && spawn_frame_ok(""));
+        assert!(spawn_frame_ok("odom"));
+        assert!(!spawn_frame_ok("base_link"));
+    }
+}

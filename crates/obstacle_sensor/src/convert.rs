@@ -1,0 +1,144 @@
+//! ROS messages <-> hgq_sim values for obstacle_sensor (pure; unit tested).
+
+use hgq_core::{Point, World};
+use hgq_msgs::builtin_interfaces::Time;
+use hgq_msgs::geometry_msgs::{Point as PointMsg, Pose, Vector3 as Vector3Msg};
+use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
+use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::visualization_msgs::{Marker, MarkerArray};
+use hgq_msgs::CloudError;
+use hgq_sim::vehicle::rotate_z;
+use hgq_sim::{Detection, VehicleState};
+
+/// Fields of `/sonar/detections`, FLOAT32 each.
+pub const FIELDS: [&str; 4] = ["x", "y", "z", "sigma"];
+
+/// The true state from `/auv/ground_truth` (frame map; twist in base_link), or why
+/// it is unusable.
+pub fn truth(m: &OdometryMsg) -> Result<VehicleState, String> {
+    let p = &m.pose.pose.position;
+    let q = &m.pose.pose.orientation;
+    let v = &m.twist.twist.linear;
+    let all = [
+        p.x,
+        p.y,
+        p.z,
+        q.x,
+        q.y,
+        q.z,
+        q.w,
+        v.x,
+        v.y,
+        v.z,
+        m.twist.twist.angular.z,
+    ];
+    if !all.iter().all(|x| x.is_finite()) {
+        return Err(format!(
+            "ground truth with a non-finite value at {:?}",
+            m.header.stamp
+        ));
+    }
+    let yaw = q.yaw();
+    Ok(VehicleState {
+        position: Point::new(p.x, p.y, p.z),
+        yaw,
+        velocity: rotate_z(&Point::new(v.x, v.y, v.z), yaw),
+        yaw_rate: m.twist.twist.angular.z,
+    })
+}
+
+/// Detections (base_link) as a cloud with fields x y z sigma in `base_link`.
+pub fn detections(d: &[Detection], stamp: Time) -> Result<PointCloud2, CloudError> {
+    let rows: Vec<Vec<f32>> = d
+        .iter()
+        .map(|d| {
+            vec![
+                d.point.x as f32,
+                d.point.y as f32,
+                d.point.z as f32,
+                d.sigma as f32,
+            ]
+        })
+        .collect();
+    PointCloud2::from_points(Header::new("base_link", stamp), &FIELDS, &rows)
+}
+
+/// `/sim/obstacles`: one CUBE_LIST marker (ns `true_obstacles`, id 0, frame map) of
+/// every true obstacle cell, cubes of the cell size.
+pub fn obstacle_markers(world: &World, stamp: Time) -> MarkerArray {
+    let g = &world.grid;
+    let r = g.resolution;
+    let points = world
+        .obstacle_cells()
+        .into_iter()
+        .map(|c| {
+            let p = g.center(c);
+            PointMsg::new(p.x, p.y, p.z)
+        })
+        .collect();
+    MarkerArray {
+        markers: vec![Marker {
+            header: Header::new("map", stamp),
+            ns: "true_obstacles".into(),
+            id: 0,
+            marker_type: Marker::CUBE_LIST,
+            action: Marker::ADD,
+            pose: Pose::default(),
+            scale: Vector3Msg::new(r, r, r),
+            color: ColorRGBA::new(0.45, 0.3, 0.2, 0.9),
+            points,
+            ..Marker::default()
+        }],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hgq_core::{Cell, Grid};
+    use hgq_msgs::geometry_msgs::Quaternion;
+
+    #[test]
+    fn truth_from_ground_truth() {
+        let mut m = OdometryMsg::default();
+        m.pose.pose.position = PointMsg::new(1.0, 2.0, 0.0);
+        m.pose.pose.orientation = Quaternion::from_yaw(std::f64::consts::FRAC_PI_2);
+        m.twist.twist.linear.x = 1.0; // forward = north
+        let s = truth(&m).unwrap();
+        assert!((s.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!(s.velocity.x.abs() < 1e-12 && (s.velocity.y - 1.0).abs() < 1e-12);
+        m.pose.pose.position.x = f64::NAN;
+        assert!(truth(&m).is_err());
+    }
+
+    #[test]
+    fn cloud_fields_and_frame() {
+        let d = [Detection {
+            point: Point::new(2.0, -0.5, 0.0),
+            sigma: 0.14,
+        }];
+        let c = detections(&d, Time::new(3, 0)).unwrap();
+        assert_eq!(c.header.frame_id, "base_link");
+        let names: Vec<_> = c.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, FIELDS);
+        let rows = c.decode(&FIELDS).unwrap();
+        assert_eq!(rows, vec![vec![2.0, -0.5, 0.0, 0.14]]);
+        assert!(detections(&[], Time::default()).unwrap().is_empty());
+    }
+
+    #[test]
+    fn one_cube_list_of_all_cells() {
+        let mut w = World::new(Grid::cells2(5, 5), Point::zeros(), Point::zeros());
+        w.set_obstacle(Cell::new2(1, 2), true);
+        w.set_obstacle(Cell::new2(3, 3), true);
+        let m = obstacle_markers(&w, Time::default());
+        assert_eq!(m.markers.len(), 1);
+        let k = &m.markers[0];
+        assert_eq!(k.marker_type, Marker::CUBE_LIST);
+        assert_eq!(k.header.frame_id, "map");
+        assert_eq!(k.points.len(), 2);
+        assert!(k.points.contains(&PointMsg::new(1.5, 2.5, 0.0)));
+        assert_eq!(k.scale.x, 1.0);
+    }
+}
