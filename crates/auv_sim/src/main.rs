@@ -23,7 +23,7 @@
 
 mod convert;
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use futures::StreamExt;
 use hgq_msgs::builtin_interfaces::Time;
@@ -35,7 +35,7 @@ use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::RosType;
 use hgq_node::{qos, ErrorLatch, HgqNode};
 use hgq_sim::{
-    default_roots, resolve_path, CollisionMonitor, CommandHold, Every, Scenario, TrueWorld,
+    default_roots, resolve_path, CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld,
 };
 use tokio::time::{interval, Interval, MissedTickBehavior};
 
@@ -43,11 +43,16 @@ type BoxError = Box<dyn std::error::Error>;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 
+/// Wakes about once per step (at least every 1 ms); the [`Pacer`] decides how many
+/// steps each wake-up takes, so timer overhead does not slow sim time down.
 fn step_interval(dt: f64, rtf: f64) -> Interval {
-    let mut i = interval(Duration::from_secs_f64(dt / rtf));
-    i.set_missed_tick_behavior(MissedTickBehavior::Delay);
+    let mut i = interval(Duration::from_secs_f64((dt / rtf).max(1e-3)));
+    i.set_missed_tick_behavior(MissedTickBehavior::Skip);
     i
 }
+
+/// Most steps one wake-up takes before sim time is allowed to fall behind.
+const MAX_CATCH_UP_STEPS: usize = 50;
 
 fn positive(name: &str, v: f64) -> Result<f64, BoxError> {
     if v.is_finite() && v > 0.0 {
@@ -94,13 +99,14 @@ async fn run() -> Result<(), BoxError> {
         u64::try_from(seed).map_err(|_| format!("parameter seed must be >= 0, got {seed}"))?;
     let rate_hz = positive("rate_hz", node.param_f64("rate_hz")?)?;
     let odom_hz = positive("odom_rate_hz", node.param_f64("odom_rate_hz")?)?;
-    let mut rtf = positive("real_time_factor", node.param_f64("real_time_factor")?)?;
+    let rtf = positive("real_time_factor", node.param_f64("real_time_factor")?)?;
     let publish_clock = node.param_bool("publish_clock")?;
     let dt = 1.0 / rate_hz;
 
     let mut auv = scenario.auv(seed);
     let mut truth_world = TrueWorld::new(&scenario);
     let mut monitor = CollisionMonitor::new(scenario.vehicle.radius_m);
+    monitor.update(truth_world.world(), &auv.truth().position);
     let mut hold = CommandHold::new(node.param_f64("cmd_timeout_s")?);
     let mut odom_every = Every::hz(odom_hz);
     let origin_ns = if publish_clock {
@@ -152,6 +158,9 @@ async fn run() -> Result<(), BoxError> {
 
     let latch = ErrorLatch::new(log.clone());
     let mut params = node.params();
+    let wall0 = Instant::now();
+    let wall = || wall0.elapsed().as_secs_f64();
+    let mut pacer = Pacer::new(rtf, wall(), auv.time(), MAX_CATCH_UP_STEPS);
     let mut step = step_interval(dt, rtf);
     let mut diag_tick = interval(Duration::from_secs(1));
     let (mut spawned, mut bad_commands) = (0u64, 0u64);
@@ -173,9 +182,13 @@ async fn run() -> Result<(), BoxError> {
                 let p = params.borrow_and_update().clone();
                 match p.f64("real_time_factor") {
                     Ok(v) if v.is_finite() && v > 0.0 => {
-                        if v != rtf { rtf = v; step = step_interval(dt, rtf); log.info(format!("real_time_factor {rtf}")); }
+                        if v != pacer.rtf() {
+                            pacer.set_rtf(v, wall(), auv.time());
+                            step = step_interval(dt, v);
+                            log.info(format!("real_time_factor {v}"));
+                        }
                     }
-                    Ok(v) => log.error(format!("real_time_factor must be > 0, got {v}; keeping {rtf}")),
+                    Ok(v) => log.error(format!("real_time_factor must be > 0, got {v}; keeping {}", pacer.rtf())),
                     Err(e) => log.error(e),
                 }
                 if let Ok(v) = p.f64("cmd_timeout_s") { hold.set_timeout(v); }
@@ -212,6 +225,8 @@ async fn run() -> Result<(), BoxError> {
                 publish_diag(&monitor, auv.time(), truth_world.pending(), spawned, bad_commands);
             }
             _ = step.tick() => {
+              let n = pacer.steps(wall(), auv.time(), dt);
+              for _ in 0..n {
                 let cmd = hold.current(auv.time());
                 auv.step(&cmd, dt);
                 let t = auv.time();
@@ -227,11 +242,6 @@ async fn run() -> Result<(), BoxError> {
                     ));
                     publish_diag(&monitor, t, truth_world.pending(), spawned, bad_commands);
                 }
-                if let Some(c) = &clock_pub {
-                    if let Err(e) = c.publish(Clock { clock: stamp(t) }) {
-                        latch.report("publish_clock", format!("publishing /clock failed: {e:?}"));
-                    }
-                }
                 if odom_every.due(t) {
                     let odom = auv.odometry();
                     let s = stamp(t);
@@ -242,6 +252,12 @@ async fn run() -> Result<(), BoxError> {
                         latch.report("publish_odom", format!("publishing odometry failed: {e}"));
                     }
                 }
+              }
+              if let (Some(c), true) = (&clock_pub, n > 0) {
+                  if let Err(e) = c.publish(Clock { clock: stamp(auv.time()) }) {
+                      latch.report("publish_clock", format!("publishing /clock failed: {e:?}"));
+                  }
+              }
             }
         }
     };

@@ -21,8 +21,8 @@ pub mod vehicle;
 
 pub use collision::{clearance, clearance_within, collides};
 pub use live::{
-    default_roots, resolve_path, spawn_cells, CollisionMonitor, CommandHold, Every, SpawnError,
-    TrueWorld,
+    default_roots, resolve_path, spawn_cells, CollisionMonitor, CommandHold, Every, Pacer,
+    SpawnError, TrueWorld,
 };
 pub use params::SimParamError;
 pub use scenario::{

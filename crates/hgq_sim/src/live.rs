@@ -306,6 +306,58 @@ impl Every {
     }
 }
 
+/// Keeps sim time at `real_time_factor` times wall time: asked at any wall time, it
+/// says how many steps of `dt` to take now so that sim time catches up with
+/// `rtf * wall elapsed`. When the simulation cannot keep up (more than `max_steps`
+/// behind) it takes `max_steps` and forgets the rest of the backlog, so sim time
+/// runs slower rather than in bursts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pacer {
+    rtf: f64,
+    wall0: f64,
+    sim0: f64,
+    max_steps: usize,
+}
+
+impl Pacer {
+    /// A pacer at `rtf` starting at wall time `wall_now` s and sim time `sim_now` s.
+    pub fn new(rtf: f64, wall_now: f64, sim_now: f64, max_steps: usize) -> Pacer {
+        Pacer {
+            rtf,
+            wall0: wall_now,
+            sim0: sim_now,
+            max_steps: max_steps.max(1),
+        }
+    }
+
+    /// The real-time factor.
+    pub fn rtf(&self) -> f64 {
+        self.rtf
+    }
+
+    /// Changes the factor from now on.
+    pub fn set_rtf(&mut self, rtf: f64, wall_now: f64, sim_now: f64) {
+        *self = Pacer::new(rtf, wall_now, sim_now, self.max_steps);
+    }
+
+    /// Steps of `dt` to take at wall time `wall_now` with the sim at `sim_now`.
+    pub fn steps(&mut self, wall_now: f64, sim_now: f64, dt: f64) -> usize {
+        let target = self.sim0 + (wall_now - self.wall0) * self.rtf;
+        let behind = target - sim_now;
+        if !(behind.is_finite() && dt > 0.0) || behind < dt - 1e-9 {
+            return 0;
+        }
+        let n = ((behind + 1e-9) / dt).floor() as usize;
+        if n > self.max_steps {
+            let m = self.max_steps;
+            self.wall0 = wall_now;
+            self.sim0 = sim_now + m as f64 * dt;
+            return m;
+        }
+        n
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -449,6 +501,30 @@ dynamic_obstacles:
         let mut never = CommandHold::new(0.0);
         never.set(fwd, 0.0);
         assert_eq!(never.current(1e6), fwd);
+    }
+
+    #[test]
+    fn pacer_tracks_rtf_times_wall_time() {
+        let dt = 0.02;
+        let mut p = Pacer::new(5.0, 100.0, 0.0, 50);
+        let mut sim = 0.0;
+        // Ticks every 3 ms of wall time for 2 s: sim time ends at 10 s (+- one step).
+        let mut wall = 100.0;
+        while wall < 102.0 {
+            wall += 0.003;
+            sim += p.steps(wall, sim, dt) as f64 * dt;
+        }
+        assert!((sim - 10.0).abs() <= dt + 1e-9, "{sim}");
+        // A 1 s stall: at most 50 steps, then the backlog is forgotten.
+        assert_eq!(p.steps(wall + 1.0, sim, dt), 50);
+        sim += 50.0 * dt;
+        assert_eq!(p.steps(wall + 1.0, sim, dt), 0);
+        assert_eq!(p.steps(wall + 1.01, sim, dt), 2);
+        sim += 2.0 * dt;
+        p.set_rtf(1.0, wall + 1.01, sim);
+        assert_eq!(p.rtf(), 1.0);
+        assert_eq!(p.steps(wall + 1.02, sim, dt), 0);
+        assert_eq!(p.steps(wall + 1.03, sim, dt), 1);
     }
 
     #[test]
