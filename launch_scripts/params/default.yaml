@@ -1,0 +1,36 @@
+# Parameters of the hgq node suite in the ROS 2 params-file layout. sim.sh and
+# hgq.launch.py pass this file to every node with `--ros-args --params-file`;
+# later `-p name:=value` on the command line override it. Each value here is the
+# node's built-in default, so the file documents them; change a copy, not the code.
+
+/**:
+  ros__parameters:
+    # Scenario file (launch_scripts/scenarios/*.yaml); relative paths resolve under
+    # the working directory, $HGQ_ROOT, then the repository.
+    scenario: launch_scripts/scenarios/paper_2d.yaml
+    # Every node follows auv_sim's /clock (sim time starts at 0).
+    use_sim_time: true
+
+auv_sim:
+  ros__parameters:
+    seed: 1                  # vehicle process and odometry noise
+    rate_hz: 50.0            # simulation step rate, sim time [Hz]
+    real_time_factor: 1.0    # sim seconds per wall second
+    cmd_timeout_s: 0.5       # zero the command when /auv/cmd_vel is silent this long [sim s]
+    publish_clock: true      # /clock with sim time
+    odom_rate_hz: 20.0       # /auv/odom, /auv/ground_truth, /tf [Hz, sim time]
+    spawn_radius_m: 0.5      # obstacles requested on /sim/spawn_obstacle [m]
+
+obstacle_sensor:
+  ros__parameters:
+    seed: 1                  # sonar noise, misses, false positives
+    spawn_radius_m: 0.5      # must equal auv_sim's, so both hold the same true world
+    rate_hz: 0.0             # scan rate [Hz, sim time]; 0 = the scenario's sonar.rate_hz
+
+# The planners' own parameters (hgq section of the scenario, rates, ...) are
+# documented in their crates; their sections go here.
+block_planner:
+  ros__parameters: {}
+
+path_selector:
+  ros__parameters: {}

@@ -1,0 +1,170 @@
+#!/usr/bin/env bash
+# Run the hgq suite on a scenario and report how the mission ended.
+#
+#   launch_scripts/sim.sh [--scenario FILE] [--rtf X] [--isolated] [--no-sim]
+#                         [--forever] [--timeout S]
+#
+#   --scenario FILE  scenario YAML (default launch_scripts/scenarios/paper_2d.yaml;
+#                    relative to the working directory, else to the repository)
+#   --rtf X          real-time factor of auv_sim (default 1.0; 5 = five times faster)
+#   --isolated       re-run inside launch_scripts/isolated.sh (loopback-only netns)
+#   --no-sim         start only block_planner and path_selector (+ the monitor), for a
+#                    real driver publishing /auv/odom and /sonar/detections; wall time
+#   --forever        keep running after the verdict until Ctrl-C
+#   --timeout S      mission time limit in (sim) seconds (default 600; 0 = none)
+#
+# Builds the release binaries first (`cargo build --release --bins`) unless
+# HGQ_PREBUILT=1; binaries come from $HGQ_TARGET_DIR, $CARGO_TARGET_DIR or ./target.
+# Starts auv_sim, obstacle_sensor, block_planner and path_selector (a planner
+# whose binary is not built is skipped with a warning), each logging to
+# $HGQ_LOG_DIR (default log/sim-<date>/<node>.log), with
+#   --ros-args --params-file launch_scripts/params/default.yaml
+#              -p scenario:=<abs path> -p use_sim_time:=true   (+ real_time_factor for auv_sim)
+# and runs hgq_monitor in the foreground for progress and verdict.
+#
+# Exit status: hgq_monitor's (0 goal reached, 2 unreachable, 3 collision,
+# 4 timeout, 5 no data; see crates/hgq_node/src/bin/hgq_monitor.rs), 6 when a node
+# died, 1 on a usage or build error, 130/143 on SIGINT/SIGTERM. Every process it
+# started is stopped on exit (SIGTERM, then SIGKILL after 5 s).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/.." && pwd)"
+ORIG_ARGS=("$@")
+
+usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
+die() { echo "sim.sh: $*" >&2; exit 1; }
+
+scenario="launch_scripts/scenarios/paper_2d.yaml"
+rtf="1.0"
+isolated=0
+no_sim=0
+forever=0
+timeout_s="600"
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        --scenario) [[ $# -ge 2 ]] || die "--scenario needs a file"; scenario="$2"; shift 2 ;;
+        --rtf) [[ $# -ge 2 ]] || die "--rtf needs a number"; rtf="$2"; shift 2 ;;
+        --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; timeout_s="$2"; shift 2 ;;
+        --isolated) isolated=1; shift ;;
+        --no-sim) no_sim=1; shift ;;
+        --forever) forever=1; shift ;;
+        -h|--help) usage; exit 0 ;;
+        *) usage >&2; die "unknown argument: $1" ;;
+    esac
+done
+is_number() { [[ "$1" =~ ^[0-9]+([.][0-9]*)?$|^[.][0-9]+$ ]]; }
+is_number "$rtf" || die "--rtf wants a positive number, got '$rtf'"
+[[ "$rtf" =~ [1-9] ]] || die "--rtf must be > 0"
+is_number "$timeout_s" || die "--timeout wants seconds, got '$timeout_s'"
+
+if [[ "$isolated" == 1 && "${HGQ_ISOLATED:-}" != "1" ]]; then
+    exec "$ROOT/launch_scripts/isolated.sh" "$(readlink -f "$0")" "${ORIG_ARGS[@]}"
+fi
+
+# The scenario as an absolute path, so every node reads the same file.
+if [[ "$scenario" != /* ]]; then
+    if [[ -f "$PWD/$scenario" ]]; then scenario="$PWD/$scenario"; else scenario="$ROOT/$scenario"; fi
+fi
+[[ -f "$scenario" ]] || die "scenario not found: $scenario"
+
+target="${HGQ_TARGET_DIR:-${CARGO_TARGET_DIR:-$ROOT/target}}"
+bin="$target/release"
+if [[ "${HGQ_PREBUILT:-}" != "1" ]]; then
+    echo "sim.sh: building release binaries (HGQ_PREBUILT=1 skips this)"
+    (cd "$ROOT" && CARGO_TARGET_DIR="$target" cargo build --release --bins) || die "build failed"
+fi
+[[ -x "$bin/hgq_monitor" ]] || die "hgq_monitor not built in $bin"
+
+logdir="${HGQ_LOG_DIR:-$ROOT/log/sim-$(date +%Y%m%d-%H%M%S)}"
+mkdir -p "$logdir"
+echo "sim.sh: scenario $scenario, rtf $rtf, logs in $logdir"
+
+params="$ROOT/launch_scripts/params/default.yaml"
+sim_time=true
+[[ "$no_sim" == 1 ]] && sim_time=false
+common=(--ros-args --params-file "$params" -p "scenario:=$scenario" -p "use_sim_time:=$sim_time")
+
+pids=()
+names=()
+cleanup() {
+    trap - EXIT INT TERM
+    local i
+    for i in "${!pids[@]}"; do
+        kill -TERM "${pids[$i]}" 2>/dev/null || true
+    done
+    local deadline=$((SECONDS + 5))
+    for i in "${!pids[@]}"; do
+        while kill -0 "${pids[$i]}" 2>/dev/null && [[ $SECONDS -lt $deadline ]]; do sleep 0.1; done
+        if kill -0 "${pids[$i]}" 2>/dev/null; then
+            echo "sim.sh: ${names[$i]} did not stop; killing it" >&2
+            kill -KILL "${pids[$i]}" 2>/dev/null || true
+        fi
+        wait "${pids[$i]}" 2>/dev/null || true
+    done
+}
+trap cleanup EXIT
+trap 'echo "sim.sh: interrupted"; cleanup; exit 130' INT
+trap 'echo "sim.sh: terminated"; cleanup; exit 143' TERM
+
+start() {  # start NAME CMD...: background, output to $logdir/NAME.log
+    local name="$1"; shift
+    "$@" >"$logdir/$name.log" 2>&1 &
+    pids+=("$!")
+    names+=("$name")
+    echo "sim.sh: started $name (pid $!, log $logdir/$name.log)"
+}
+
+if [[ "$no_sim" == 0 ]]; then
+    for n in auv_sim obstacle_sensor; do
+        [[ -x "$bin/$n" ]] || die "$n not built in $bin"
+    done
+    start auv_sim "$bin/auv_sim" "${common[@]}" -p "real_time_factor:=$rtf"
+    start obstacle_sensor "$bin/obstacle_sensor" "${common[@]}"
+fi
+planners=0
+for n in block_planner path_selector; do
+    if [[ -x "$bin/$n" ]]; then
+        start "$n" "$bin/$n" "${common[@]}"
+        planners=$((planners + 1))
+    else
+        echo "sim.sh: warning: $n not built in $bin; not started" >&2
+    fi
+done
+[[ "$no_sim" == 0 || "$planners" -gt 0 ]] || die "--no-sim and no planner built: nothing to run"
+
+monitor_args=(--timeout-s "$timeout_s")
+# The scenario's goal for the distance shown (flow style `goal: [x, y(, z)]`); the
+# monitor otherwise takes the last pose of /hgq/path.
+goal="$(sed -n 's/^goal:[[:space:]]*\[\([^]]*\)\].*/\1/p' "$scenario" | tr -d ' ' | head -n 1)"
+[[ -n "$goal" ]] && monitor_args+=(--goal "$goal")
+[[ "$forever" == 1 ]] && monitor_args+=(--forever)
+"$bin/hgq_monitor" "${monitor_args[@]}" --ros-args -p "use_sim_time:=$sim_time" &
+monitor=$!
+pids+=("$monitor")
+names+=("hgq_monitor")
+
+# Wait for the monitor's verdict, or for a node to die first.
+while true; do
+    if ! kill -0 "$monitor" 2>/dev/null; then
+        code=0
+        wait "$monitor" || code=$?
+        if [[ "$code" == 0 ]]; then
+            echo "sim.sh: goal reached"
+        else
+            echo "sim.sh: mission failed (hgq_monitor exit $code)" >&2
+        fi
+        exit "$code"
+    fi
+    for i in "${!pids[@]}"; do
+        pid="${pids[$i]}"
+        [[ "$pid" == "$monitor" ]] && continue
+        if ! kill -0 "$pid" 2>/dev/null; then
+            code=0
+            wait "$pid" || code=$?
+            echo "sim.sh: node ${names[$i]} died (exit $code); last lines of $logdir/${names[$i]}.log:" >&2
+            tail -n 15 "$logdir/${names[$i]}.log" >&2 || true
+            exit 6
+        fi
+    done
+    sleep 0.5
+done
