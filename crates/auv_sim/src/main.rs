@@ -32,7 +32,6 @@ use hgq_msgs::geometry_msgs::{PointStamped, Twist as TwistMsg};
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::rosgraph_msgs::Clock;
 use hgq_msgs::tf2_msgs::TFMessage;
-use hgq_msgs::RosType;
 use hgq_node::{qos, ErrorLatch, HgqNode};
 use hgq_sim::{
     default_roots, resolve_path, CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld,
@@ -116,31 +115,17 @@ async fn run() -> Result<(), BoxError> {
     };
     let stamp = |t: f64| Time::from_nanos(origin_ns + (t * 1e9).round() as i64);
 
-    let odom_pub =
-        node.publisher::<OdometryMsg>("/auv/odom", &OdometryMsg::ros_name(), qos::sensor_data())?;
-    let truth_pub = node.publisher::<OdometryMsg>(
-        "/auv/ground_truth",
-        &OdometryMsg::ros_name(),
-        qos::sensor_data(),
-    )?;
-    let tf_pub = node.publisher::<TFMessage>("/tf", &TFMessage::ros_name(), qos::reliable(100))?;
+    let odom_pub = node.publisher::<OdometryMsg>("/auv/odom", qos::sensor_data())?;
+    let truth_pub = node.publisher::<OdometryMsg>("/auv/ground_truth", qos::sensor_data())?;
+    let tf_pub = node.publisher::<TFMessage>("/tf", qos::reliable(100))?;
     let clock_pub = if publish_clock {
-        Some(node.publisher::<Clock>("/clock", &Clock::ros_name(), qos::clock())?)
+        Some(node.publisher::<Clock>("/clock", qos::clock())?)
     } else {
         None
     };
-    let diag_pub = node.publisher::<DiagnosticArray>(
-        "/diagnostics",
-        &DiagnosticArray::ros_name(),
-        qos::diagnostics(),
-    )?;
-    let cmd_sub =
-        node.subscription::<TwistMsg>("/auv/cmd_vel", &TwistMsg::ros_name(), qos::reliable(1))?;
-    let spawn_sub = node.subscription::<PointStamped>(
-        "/sim/spawn_obstacle",
-        &PointStamped::ros_name(),
-        qos::reliable(10),
-    )?;
+    let diag_pub = node.publisher::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
+    let cmd_sub = node.subscription::<TwistMsg>("/auv/cmd_vel", qos::reliable(1))?;
+    let spawn_sub = node.subscription::<PointStamped>("/sim/spawn_obstacle", qos::reliable(10))?;
     let mut cmds = Box::pin(cmd_sub.async_stream());
     let mut spawns = Box::pin(spawn_sub.async_stream());
 

@@ -26,7 +26,6 @@ use hgq_msgs::geometry_msgs::PointStamped;
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::visualization_msgs::MarkerArray;
-use hgq_msgs::RosType;
 use hgq_node::{qos, ErrorLatch, HgqNode};
 use hgq_sim::{default_roots, resolve_path, Every, Scenario, Sonar, TrueWorld};
 
@@ -77,23 +76,10 @@ async fn run() -> Result<(), BoxError> {
     let mut truth_world = TrueWorld::new(&scenario);
     let mut scan_every = Every::hz(rate);
 
-    let cloud_pub = node.publisher::<PointCloud2>(
-        "/sonar/detections",
-        &PointCloud2::ros_name(),
-        qos::sensor_data(),
-    )?;
-    let marker_pub =
-        node.publisher::<MarkerArray>("/sim/obstacles", &MarkerArray::ros_name(), qos::latched())?;
-    let truth_sub = node.subscription::<OdometryMsg>(
-        "/auv/ground_truth",
-        &OdometryMsg::ros_name(),
-        qos::sensor_data(),
-    )?;
-    let spawn_sub = node.subscription::<PointStamped>(
-        "/sim/spawn_obstacle",
-        &PointStamped::ros_name(),
-        qos::reliable(10),
-    )?;
+    let cloud_pub = node.publisher::<PointCloud2>("/sonar/detections", qos::sensor_data())?;
+    let marker_pub = node.publisher::<MarkerArray>("/sim/obstacles", qos::latched())?;
+    let truth_sub = node.subscription::<OdometryMsg>("/auv/ground_truth", qos::sensor_data())?;
+    let spawn_sub = node.subscription::<PointStamped>("/sim/spawn_obstacle", qos::reliable(10))?;
     let mut truths = Box::pin(truth_sub.async_stream());
     let mut spawns = Box::pin(spawn_sub.async_stream());
 
