@@ -2,15 +2,17 @@
 //!
 //! No DDS, no clocks, no I/O except [`Scenario::load`]; every random draw comes from
 //! a caller-supplied seed, so a run is reproducible.
-//!
-//! - [`vehicle`]: the 4-DOF AUV (surge, sway, heave, yaw; paper section 5) with
 //!   current, gusts, drifting thrust and INS-like odometry.
-//! - [`sonar`]: range / field-of-view / line-of-sight sonar with noise, misses and
 //!   false positives; detections in `base_link`.
+//!   timeout and sim-time rates, for the simulation nodes.
+//! - [`vehicle`]: the 4-DOF AUV (surge, sway, heave, yaw; paper section 5) with
+//! - [`sonar`]: range / field-of-view / line-of-sight sonar with noise, misses and
 //! - [`collision`]: collision and clearance against the true world.
+//! - [`live`]: the running mission's true world, collision counting, command
 //! - [`scenario`]: the scenario YAML format of ARCHITECTURE "Files".
 
 pub mod collision;
+pub mod live;
 pub mod mission;
 pub mod params;
 pub mod scenario;
@@ -18,6 +20,10 @@ pub mod sonar;
 pub mod vehicle;
 
 pub use collision::{clearance, clearance_within, collides};
+pub use live::{
+    default_roots, resolve_path, spawn_cells, CollisionMonitor, CommandHold, Every, Pacer,
+    SpawnError, TrueWorld,
+};
 pub use params::SimParamError;
 pub use scenario::{
     DynamicObstacle, DynamicSchedule, RandomObstacles, Scenario, ScenarioError, Trigger,
