@@ -1,1 +1,50 @@
-fn main() {}
+//! `hgq`: HGQ-learning offline, without DDS. See `docs/cli.md`.
+//!
+//! Exit status: 0 on success (an unreachable goal included), 2 for bad arguments or
+//! a bad scenario file, 1 for other failures.
+
+use clap::{Parser, Subcommand};
+use hgq_cli::{cmd_plan, cmd_reproduce, cmd_sim, common::CliResult};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "hgq",
+    version,
+    about = "Hierarchical Gaussian Q-learning path planning, offline (no DDS)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// One variant per subcommand, each handled by its own module.
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Plan once on a scenario's chart at t = 0 and print the result as JSON.
+    Plan(cmd_plan::PlanArgs),
+    /// Run closed-loop missions (simulated AUV, sonar and both planning levels).
+    Sim(cmd_sim::SimArgs),
+    /// Reproduce the paper's experiments: DIR/results.json and the four figures.
+    Reproduce(cmd_reproduce::ReproduceArgs),
+}
+
+fn dispatch(cli: &Cli) -> CliResult<()> {
+    match &cli.command {
+        Command::Plan(a) => cmd_plan::run(a),
+        Command::Sim(a) => cmd_sim::run(a),
+        Command::Reproduce(a) => cmd_reproduce::run(a),
+    }
+}
+
+fn main() {
+    // A panic is a bug in hgq; say so in one line instead of a bare backtrace hint.
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("hgq: internal error (please report): {info}");
+    }));
+    // clap prints usage errors to stderr and exits with status 2 (0 for --help).
+    let cli = Cli::parse();
+    if let Err(e) = dispatch(&cli) {
+        eprintln!("hgq: error: {}", e.message);
+        std::process::exit(e.code);
+    }
+}

@@ -1,0 +1,235 @@
+//! `hgq sim --scenario FILE [--seed N] [--seeds N] [--no-noise] [--json FILE]`:
+//! closed-loop missions in one process (`hgq_sim::mission::run_mission`: the
+//! simulated AUV and sonar against the scenario's true world, the two planning
+//! levels making the nodes' library calls).
+//!
+//! Prints a human summary on stdout. `--json FILE` (`-` for stdout) writes
+//! `{"reached_goal", "collisions", "switches", "path_length", "min_clearance",
+//! "mission_s", ...}`. With `--seeds N` (seeds `seed .. seed + N`) the top-level
+//! keys summarise all runs (reached_goal: every run reached it; collisions: total;
+//! switches, path_length, mission_s: medians; min_clearance: the smallest), with
+//! `"aggregate"` and the per-seed `"runs"` beside them.
+
+use crate::common::{
+    bar, load_scenario, median, num, point_json, points_json, print_stdout, write_json, CliError,
+    CliResult,
+};
+use clap::Args;
+use hgq_core::Grid;
+use hgq_sim::mission::{run_mission, MissionConfig, MissionReport};
+use hgq_sim::Scenario;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+
+/// Arguments of `hgq sim`.
+#[derive(Debug, Clone, Args)]
+pub struct SimArgs {
+    /// Scenario YAML (ARCHITECTURE "Files").
+    #[arg(long, value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Seed of the vehicle's and the sonar's noise (the first seed with --seeds).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Run this many missions, seeds `seed .. seed + N`, and aggregate them.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub seeds: Option<u64>,
+    /// Noise-free vehicle and sonar (no current, drift, misses, false positives).
+    #[arg(long)]
+    pub no_noise: bool,
+    /// Give up after this much simulated time, s.
+    #[arg(long, value_name = "S", default_value_t = 600.0)]
+    pub max_time: f64,
+    /// Write the results as JSON to FILE (`-`: stdout).
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Leave the decimated trajectory and the followed paths out of the JSON.
+    #[arg(long)]
+    pub brief: bool,
+}
+
+/// The mission settings of `hgq sim` for one seed.
+pub fn mission_config(seed: u64, noise: bool, max_time_s: f64) -> MissionConfig {
+    MissionConfig {
+        seed,
+        noise,
+        max_time_s,
+        ..MissionConfig::default()
+    }
+}
+
+/// Runs one mission with a progress bar over simulated time.
+pub fn run_one(sc: &Scenario, cfg: &MissionConfig, label: &str) -> CliResult<MissionReport> {
+    let pb = bar(cfg.max_time_s.ceil().max(1.0) as u64, label);
+    let r = run_mission(sc, cfg, &mut |t, d| {
+        pb.set_position(t as u64);
+        pb.set_message(format!("t {t:.0} s, {d:.1} m to goal"));
+    });
+    pb.finish_and_clear();
+    r.map_err(|e| CliError::failure(format!("mission on {} (seed {}): {e}", sc.name, cfg.seed)))
+}
+
+/// The JSON of one mission report: the summary keys, then the geometry unless
+/// `brief`.
+pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
+    let mut v = json!({
+        "scenario": r.scenario,
+        "seed": r.seed,
+        "reached_goal": r.reached_goal,
+        "phase": r.phase,
+        "reason": r.reason,
+        "collisions": r.collisions,
+        "switches": r.switches,
+        "relearns": r.relearns,
+        "new_obstacles": r.new_obstacles,
+        "path_length": r.path_length,
+        "min_clearance": num(r.min_clearance),
+        "mission_s": r.mission_s,
+        "astar_length": r.astar_length.map(num),
+        "routes": r.routes,
+    });
+    if !brief {
+        let dims = grid.dims;
+        v["route"] = r
+            .route
+            .iter()
+            .map(|b| crate::common::block_json(dims, b))
+            .collect();
+        v["trajectory"] = points_json(grid, &r.trajectory);
+        v["followed"] = r.followed.iter().map(|p| points_json(grid, p)).collect();
+        v["switch_points"] = r
+            .switch_points
+            .iter()
+            .map(|p| point_json(grid, p))
+            .collect();
+        v["new_obstacle_points"] = r
+            .new_obstacle_points
+            .iter()
+            .map(|p| point_json(grid, p))
+            .collect();
+        v["path_set"] = r.path_set.iter().map(|p| points_json(grid, p)).collect();
+    }
+    v
+}
+
+/// The human summary of one mission.
+pub fn summary_line(r: &MissionReport) -> String {
+    format!(
+        "seed {:>3}: {}  t {:.1} s  path {:.1} m  switches {}  collisions {}  min clearance {}{}",
+        r.seed,
+        if r.reached_goal {
+            "reached goal"
+        } else {
+            "NOT reached "
+        },
+        r.mission_s,
+        r.path_length,
+        r.switches,
+        r.collisions,
+        if r.min_clearance.is_finite() {
+            format!("{:.2} m", r.min_clearance)
+        } else {
+            "none in range".into()
+        },
+        r.reason
+            .as_ref()
+            .map(|s| format!("  ({s})"))
+            .unwrap_or_default(),
+    )
+}
+
+/// Aggregate over several missions.
+pub fn aggregate_json(runs: &[MissionReport]) -> Value {
+    let n = runs.len();
+    let reached = runs.iter().filter(|r| r.reached_goal).count();
+    let f = |get: fn(&MissionReport) -> f64| runs.iter().map(get).collect::<Vec<_>>();
+    let switches = f(|r| r.switches as f64);
+    let min_or_nan = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let max_or_nan = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    json!({
+        "runs": n,
+        "reached": reached,
+        "success_rate": if n == 0 { 0.0 } else { reached as f64 / n as f64 },
+        "collisions_total": runs.iter().map(|r| r.collisions as u64).sum::<u64>(),
+        "runs_with_collisions": runs.iter().filter(|r| r.collisions > 0).count(),
+        "switches_min": num(min_or_nan(&switches)),
+        "switches_median": num(median(&switches)),
+        "switches_max": num(max_or_nan(&switches)),
+        "path_length_median": num(median(&f(|r| r.path_length))),
+        "mission_s_median": num(median(&f(|r| r.mission_s))),
+        "min_clearance_min": num(min_or_nan(&f(|r| r.min_clearance))),
+    })
+}
+
+/// Runs `hgq sim`.
+pub fn run(args: &SimArgs) -> CliResult<()> {
+    if !(args.max_time.is_finite() && args.max_time > 0.0) {
+        return Err(CliError::usage(format!(
+            "--max-time must be a positive number of seconds, got {}",
+            args.max_time
+        )));
+    }
+    let sc = load_scenario(&args.scenario)?;
+    let noise = !args.no_noise;
+    let n = args.seeds.unwrap_or(1);
+    let mut runs = Vec::with_capacity(n as usize);
+    let outer = (n > 1).then(|| bar(n, "missions"));
+    for k in 0..n {
+        let seed = args.seed.wrapping_add(k);
+        let cfg = mission_config(seed, noise, args.max_time);
+        let r = run_one(&sc, &cfg, &format!("{} seed {seed}", sc.name))?;
+        if let Some(pb) = &outer {
+            pb.inc(1);
+            pb.println(summary_line(&r));
+        }
+        runs.push(r);
+    }
+    if let Some(pb) = outer {
+        pb.finish_and_clear();
+    }
+    let mut text = format!(
+        "scenario {} ({}), {} noise, {} mission(s)\n",
+        sc.name,
+        args.scenario.display(),
+        if noise { "with" } else { "without" },
+        runs.len()
+    );
+    for r in &runs {
+        text.push_str(&summary_line(r));
+        text.push('\n');
+    }
+    let agg = aggregate_json(&runs);
+    if runs.len() > 1 {
+        text.push_str(&format!(
+            "reached goal {}/{} ({:.0} %), collisions {} in total, switches min/median/max {}/{}/{}",
+            agg["reached"],
+            agg["runs"],
+            100.0 * agg["success_rate"].as_f64().unwrap_or(0.0),
+            agg["collisions_total"],
+            agg["switches_min"],
+            agg["switches_median"],
+            agg["switches_max"],
+        ));
+    }
+    print_stdout(text.trim_end())?;
+    if let Some(path) = &args.json {
+        let v = if runs.len() == 1 {
+            report_json(&sc.grid, &runs[0], args.brief)
+        } else {
+            let f = |get: fn(&MissionReport) -> f64| runs.iter().map(get).collect::<Vec<_>>();
+            json!({
+                "scenario": sc.name,
+                "noise": noise,
+                "reached_goal": runs.iter().all(|r| r.reached_goal),
+                "collisions": runs.iter().map(|r| r.collisions as u64).sum::<u64>(),
+                "switches": num(median(&f(|r| r.switches as f64))),
+                "path_length": num(median(&f(|r| r.path_length))),
+                "min_clearance": agg["min_clearance_min"].clone(),
+                "mission_s": num(median(&f(|r| r.mission_s))),
+                "aggregate": agg,
+                "runs": runs.iter().map(|r| report_json(&sc.grid, r, args.brief)).collect::<Vec<_>>(),
+            })
+        };
+        write_json(path, &v)?;
+    }
+    Ok(())
+}
