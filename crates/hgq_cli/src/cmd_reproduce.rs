@@ -372,17 +372,11 @@ fn three_d(
         let obstacles = world.obstacle_count();
         let g = &world.grid;
         panels.push(Fig4Panel {
-            title: format!(
-                "{obstacles} obstacles: {}",
-                match &path {
-                    Some(p) if reached => format!(
-                        "path {:.1} m (A* {:.1} m)",
-                        p.length,
-                        astar.unwrap_or(f64::NAN)
-                    ),
-                    _ => "goal unreachable".into(),
-                }
-            ),
+            // fig4 appends the path's length, or "goal unreachable".
+            title: match astar {
+                Some(a) if reached => format!("{obstacles} obstacles (A* {a:.1} m)"),
+                _ => format!("{obstacles} obstacles"),
+            },
             size: g.size,
             obstacles: world
                 .obstacle_cells()

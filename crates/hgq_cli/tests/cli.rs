@@ -1,0 +1,343 @@
+//! The `hgq` binary end to end: arguments, exit codes, JSON outputs and figures.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hgq(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hgq"))
+        .args(args)
+        .output()
+        .expect("hgq runs")
+}
+
+fn scenario(name: &str) -> String {
+    format!(
+        "{}/../../launch_scripts/scenarios/{name}.yaml",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hgq_cli_test_{}_{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stdout_json(o: &Output) -> Value {
+    assert!(
+        o.status.success(),
+        "status {:?}, stderr: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not JSON ({e}): {}",
+            String::from_utf8_lossy(&o.stdout)
+        )
+    })
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn point(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn plan_paper_2d_gives_ten_connected_paths_from_start_to_goal() {
+    let v = stdout_json(&hgq(&["plan", "--scenario", &scenario("paper_2d")]));
+    assert_eq!(v["reachable"], true);
+    assert!(v.get("reason").is_none());
+    let astar = v["astar_length"].as_f64().unwrap();
+    assert!(astar > 0.0);
+    let route = v["block_route"].as_array().unwrap();
+    assert!(!route.is_empty());
+    assert!(route.iter().all(|b| b.as_array().unwrap().len() == 2));
+    assert_eq!(route[0], serde_json::json!([0, 0]));
+    assert_eq!(route.last().unwrap(), &serde_json::json!([2, 2]));
+    let paths = v["paths"].as_array().unwrap();
+    assert_eq!(paths.len(), 10);
+    for p in paths {
+        let pts: Vec<Vec<f64>> = p["points"].as_array().unwrap().iter().map(point).collect();
+        assert_eq!(pts.first().unwrap(), &vec![1.5, 1.5]);
+        assert_eq!(pts.last().unwrap(), &vec![15.5, 15.5]);
+        for w in pts.windows(2) {
+            let d = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
+            assert!((d - 1.0).abs() < 1e-9, "step {d} between {:?}", w);
+        }
+        let len = p["length"].as_f64().unwrap();
+        assert!((len - (pts.len() - 1) as f64).abs() < 1e-9);
+        assert!(len >= astar - 1e-9, "path {len} shorter than A* {astar}");
+    }
+    assert!(v["diversity_m"].as_f64().unwrap() > 0.0);
+    assert!(v["stats"].is_object());
+}
+
+#[test]
+fn plan_json_out_writes_the_same_json() {
+    let d = tmpdir("plan_out");
+    let f = d.join("plan.json");
+    let v = stdout_json(&hgq(&[
+        "plan",
+        "--scenario",
+        &scenario("paper_2d"),
+        "--json-out",
+        f.to_str().unwrap(),
+    ]));
+    let w: Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+    assert_eq!(v, w);
+}
+
+#[test]
+fn plan_paper_3d_800_is_unreachable_with_a_reason_and_exit_0() {
+    let v = stdout_json(&hgq(&["plan", "--scenario", &scenario("paper_3d_800")]));
+    assert_eq!(v["reachable"], false);
+    assert!(!v["reason"].as_str().unwrap().is_empty());
+    assert!(v["paths"].as_array().unwrap().is_empty());
+    assert!(v["block_route"].is_array());
+    assert!(v.get("astar_length").is_some());
+}
+
+#[test]
+fn plan_paper_3d_300_gives_3d_points() {
+    let v = stdout_json(&hgq(&["plan", "--scenario", &scenario("paper_3d_300")]));
+    assert_eq!(v["reachable"], true);
+    assert!(v["block_route"][0].as_array().unwrap().len() == 3);
+    let p = &v["paths"][0]["points"];
+    assert_eq!(point(&p[0]), vec![0.5, 0.5, 0.5]);
+}
+
+#[test]
+fn plan_bad_scenario_unknown_key_names_the_key() {
+    let d = tmpdir("bad_key");
+    let text = std::fs::read_to_string(scenario("paper_2d"))
+        .unwrap()
+        .replace("vehicle: {}", "vehicle: {max_sped: 1.0}");
+    let f = d.join("bad.yaml");
+    std::fs::write(&f, text).unwrap();
+    let o = hgq(&["plan", "--scenario", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "stderr: {}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("max_sped"), "stderr: {e}");
+    assert!(e.contains("bad.yaml"), "stderr: {e}");
+    assert!(!e.contains("panicked"), "stderr: {e}");
+    assert!(o.stdout.is_empty());
+}
+
+#[test]
+fn plan_bad_scenario_top_level_key_and_range() {
+    let d = tmpdir("bad_top");
+    let base = std::fs::read_to_string(scenario("paper_2d")).unwrap();
+    let f = d.join("top.yaml");
+    std::fs::write(
+        &f,
+        base.replace("resolution: 1.0", "resolution: 1.0\ncolour: red"),
+    )
+    .unwrap();
+    let o = hgq(&["plan", "--scenario", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("colour"), "stderr: {}", stderr(&o));
+    let f = d.join("goal.yaml");
+    std::fs::write(&f, base.replace("goal: [15.5, 15.5]", "goal: [25.5, 15.5]")).unwrap();
+    let o = hgq(&["plan", "--scenario", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("goal"), "stderr: {}", stderr(&o));
+}
+
+#[test]
+fn plan_missing_file_names_the_file() {
+    let o = hgq(&[
+        "plan",
+        "--scenario",
+        "/nonexistent/dir/missing_scenario.yaml",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("missing_scenario.yaml"), "stderr: {e}");
+    assert!(!e.contains("panicked"), "stderr: {e}");
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    for args in [
+        vec!["plan"],
+        vec!["frobnicate"],
+        vec!["sim", "--scenario", "x.yaml", "--seeds", "0"],
+        vec!["sim", "--scenario", "x.yaml", "--seed", "minus one"],
+        vec!["reproduce"],
+    ] {
+        let o = hgq(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).is_empty());
+    }
+    let o = hgq(&["sim", "--scenario", &scenario("paper_2d"), "--max-time=-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--max-time"));
+    assert!(hgq(&["--help"]).status.success());
+}
+
+#[test]
+fn sim_no_noise_json_reaches_the_goal() {
+    let d = tmpdir("sim");
+    let f = d.join("sim.json");
+    let o = hgq(&[
+        "sim",
+        "--scenario",
+        &scenario("paper_2d"),
+        "--no-noise",
+        "--json",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("reached goal"), "stdout: {out}");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+    assert_eq!(v["reached_goal"], true);
+    assert!(v["collisions"].is_u64());
+    assert!(v["switches"].is_u64());
+    assert!(v["path_length"].as_f64().unwrap() > 0.0);
+    assert!(v["min_clearance"].is_number());
+    assert!(v["mission_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["new_obstacles"], 3);
+    assert!(!v["trajectory"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn sim_seeds_aggregates() {
+    let d = tmpdir("sim_seeds");
+    let f = d.join("sim.json");
+    let o = hgq(&[
+        "sim",
+        "--scenario",
+        &scenario("paper_2d"),
+        "--seeds",
+        "2",
+        "--brief",
+        "--json",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+    for k in [
+        "reached_goal",
+        "collisions",
+        "switches",
+        "path_length",
+        "min_clearance",
+        "mission_s",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    let a = &v["aggregate"];
+    assert_eq!(a["runs"], 2);
+    assert!(a["success_rate"].is_number());
+    assert!(a["collisions_total"].is_u64());
+    for k in ["switches_min", "switches_median", "switches_max"] {
+        assert!(a[k].is_number(), "{k}");
+    }
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    assert_eq!(runs[0]["seed"], 1);
+    assert_eq!(runs[1]["seed"], 2);
+    assert!(runs[0].get("trajectory").is_none());
+}
+
+fn check_png(path: &Path) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let img = image::load_from_memory(&bytes).unwrap().to_rgb8();
+    assert!(img.width() >= 400 && img.height() >= 400);
+    let inked = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    let share = inked as f64 / (img.width() * img.height()) as f64;
+    assert!(share > 0.03, "{}: only {share:.3} inked", path.display());
+}
+
+fn is_int(v: &Value) -> bool {
+    v.is_u64()
+}
+fn is_float(v: &Value) -> bool {
+    v.is_number()
+}
+
+#[test]
+fn reproduce_quick_writes_every_key_and_the_four_figures() {
+    let d = tmpdir("repro");
+    let o = hgq(&["reproduce", "--out", d.to_str().unwrap(), "--quick"]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("results.json")).unwrap()).unwrap();
+
+    let c = &v["convergence"];
+    for l in ["flat", "hierarchical"] {
+        assert!(is_int(&c[l]["steps_median"]), "{l}.steps_median");
+        assert!(c[l]["steps_median"].as_u64().unwrap() > 0);
+        assert!(is_float(&c[l]["seconds_median"]), "{l}.seconds_median");
+    }
+    assert!(c["ratio_steps"].as_f64().unwrap() > 0.0);
+    assert!(is_int(&c["seeds"]));
+    assert!(c["seeds"].as_u64().unwrap() >= 1);
+    let u = &c["upper_step_as_block_cells"];
+    assert_eq!(u["upper_step_cost"], 7);
+    assert!(u["ratio_steps"].as_f64().unwrap() > 0.0);
+
+    let p = &v["paths_2d"];
+    assert_eq!(p["count"], 10);
+    let lengths = p["lengths"].as_array().unwrap();
+    assert_eq!(lengths.len(), 10);
+    assert!(lengths.iter().all(|l| l.is_number()));
+    let astar = p["astar_length"].as_f64().unwrap();
+    assert!(astar > 0.0);
+    assert!(p["best_ratio"].as_f64().unwrap() >= 1.0 - 1e-9);
+    assert_eq!(p["touches_obstacle"], false);
+    assert!(p["diversity_m"].is_number());
+
+    let s = &v["switching"];
+    assert!(is_int(&s["new_obstacles"]));
+    assert_eq!(s["new_obstacles"], 3);
+    assert!(is_int(&s["switches"]));
+    assert!(s["reached_goal"].is_boolean());
+    assert!(is_int(&s["collisions"]));
+
+    let t = v["three_d"].as_array().unwrap();
+    assert_eq!(t.len(), 2);
+    let counts: Vec<u64> = t.iter().map(|i| i["obstacles"].as_u64().unwrap()).collect();
+    assert_eq!(counts, vec![300, 800]);
+    for i in t {
+        assert!(i["reached_goal"].is_boolean());
+        assert!(is_float(&i["path_length"]));
+        assert!(is_float(&i["astar_length"]));
+    }
+    assert_eq!(t[0]["reached_goal"], true);
+    assert!(t[0]["path_length"].as_f64().unwrap() >= t[0]["astar_length"].as_f64().unwrap());
+    assert_eq!(t[1]["reached_goal"], false);
+    assert_eq!(t[1]["reachable"], false);
+    assert!(t[1]["reason"].is_string());
+
+    for f in [
+        "fig1_convergence.png",
+        "fig2_paths.png",
+        "fig3_q_field.png",
+        "fig4_3d.png",
+    ] {
+        check_png(&d.join(f));
+    }
+}
+
+#[test]
+fn reproduce_into_an_unwritable_place_fails_cleanly() {
+    let d = tmpdir("unwritable");
+    let file = d.join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    let out = file.join("sub");
+    let o = hgq(&["reproduce", "--out", out.to_str().unwrap(), "--quick"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("a_file"), "stderr: {}", stderr(&o));
+}
