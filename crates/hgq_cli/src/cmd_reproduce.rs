@@ -341,7 +341,7 @@ fn switching(sc: &Scenario, seeds: u64, pb: &ProgressBar, out: &Path) -> CliResu
     v["scenario"] = Value::from(sc.name.clone());
     v["followed_paths"] = Value::from(r.followed.len());
     v["path_set"] = Value::from(r.path_set.len());
-    v["route"] = r.route.iter().map(|b| block_json(2, b)).collect();
+    v["route"] = r.route.iter().map(|b| block_json(sc.dims(), b)).collect();
     v["over_seeds"] = json!({
         "seeds": format!("1..={seeds}"),
         "aggregate": aggregate_json(&runs),
