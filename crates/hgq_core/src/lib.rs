@@ -14,6 +14,7 @@
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
+//! - [`viz`]: plain geometry the planning nodes publish (block borders, route, Q-field slice, heading).
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
 pub mod astar;
@@ -27,6 +28,7 @@ pub mod kalman;
 pub mod obstacle;
 pub mod params;
 pub mod upper;
+pub mod viz;
 pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
