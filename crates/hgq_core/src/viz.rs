@@ -120,12 +120,10 @@ pub fn route_from_points(blocks: &BlockGrid, points: &[Point]) -> Result<Vec<Blo
         if blocks.grid.dims == 2 {
             q.z = 0.0;
         }
-        let b = blocks
-            .block_of_point(&q)
-            .ok_or(RouteError::Outside {
-                index,
-                point: [p.x, p.y, p.z],
-            })?;
+        let b = blocks.block_of_point(&q).ok_or(RouteError::Outside {
+            index,
+            point: [p.x, p.y, p.z],
+        })?;
         match out.last() {
             Some(&last) if last == b => {}
             Some(&last) if !last.is_adjacent(b) => {
@@ -207,7 +205,9 @@ pub fn field_slice(grid: &Grid, z: f64, field: impl Fn(&Point) -> f64) -> FieldS
             } else if max - min <= f64::EPSILON * max.abs().max(1.0) {
                 50
             } else {
-                (((v - min) / (max - min)) * 100.0).round().clamp(0.0, 100.0) as i8
+                (((v - min) / (max - min)) * 100.0)
+                    .round()
+                    .clamp(0.0, 100.0) as i8
             }
         })
         .collect();
@@ -236,7 +236,13 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// `velocity` (so a forward-looking sonar looks where the vehicle goes):
 /// `gain * wrap(atan2(vy, vx) - yaw)`, clamped to `max_rate`. Zero when the
 /// horizontal speed is below `min_speed` or anything is not finite.
-pub fn heading_rate(yaw: f64, velocity: &Vector3<f64>, gain: f64, max_rate: f64, min_speed: f64) -> f64 {
+pub fn heading_rate(
+    yaw: f64,
+    velocity: &Vector3<f64>,
+    gain: f64,
+    max_rate: f64,
+    min_speed: f64,
+) -> f64 {
     let speed = velocity.x.hypot(velocity.y);
     if !(speed.is_finite() && yaw.is_finite() && gain.is_finite()) || speed < min_speed {
         return 0.0;
@@ -319,11 +325,17 @@ mod tests {
             Err(RouteError::Outside { index: 0, .. })
         ));
         assert!(matches!(
-            route_from_points(&bg, &[Point::new(1.0, 1.0, 0.0), Point::new(30.0, 1.0, 0.0)]),
+            route_from_points(
+                &bg,
+                &[Point::new(1.0, 1.0, 0.0), Point::new(30.0, 1.0, 0.0)]
+            ),
             Err(RouteError::Outside { index: 1, .. })
         ));
         assert!(matches!(
-            route_from_points(&bg, &[Point::new(1.0, 1.0, 0.0), Point::new(18.0, 18.0, 0.0)]),
+            route_from_points(
+                &bg,
+                &[Point::new(1.0, 1.0, 0.0), Point::new(18.0, 18.0, 0.0)]
+            ),
             Err(RouteError::NotAdjacent { .. })
         ));
     }

@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod convert;
 pub mod diagnostics;
 pub mod env;
 pub mod logging;
