@@ -2,7 +2,6 @@
 //!
 //! The method of the paper (`shared/paper`, section 3) as a library: no I/O, no DDS,
 //! no clocks; every random choice comes from a caller-supplied seed.
-//!
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
 //! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
@@ -13,7 +12,11 @@
 //! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
+//! - [`mission`]: the two planning nodes' logic as pure state machines.
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
+//! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
+//! - [`pathset`]: the set of K diverse stored paths (steps 6, 9).
+//! - [`planner`]: the whole pipeline with switching (steps 3-11).
 //! - [`viz`]: plain geometry the planning nodes publish (block borders, route, Q-field slice, heading).
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
@@ -23,10 +26,14 @@ pub mod blocks;
 pub mod convergence;
 pub mod dstar_lite;
 pub mod flat_q;
+pub mod gaussian;
 pub mod guidance;
 pub mod kalman;
+pub mod mission;
 pub mod obstacle;
 pub mod params;
+pub mod pathset;
+pub mod planner;
 pub mod upper;
 pub mod viz;
 pub mod world;
@@ -38,7 +45,10 @@ pub use convergence::{
     ConvergenceSummary,
 };
 pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
+pub use gaussian::{Gaussian, GaussianQ, LearnStats, Region, RewardField};
 pub use obstacle::ObstacleEstimate;
 pub use params::{HgqParams, ParamError};
+pub use pathset::{CandidatePath, PathSet};
+pub use planner::{HgqPlanner, PlanOutcome, PlannerStats, SwitchChoice, SwitchOutcome};
 pub use upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 pub use world::{Cell, Connectivity, Grid, Point, Shape, World, WorldError};

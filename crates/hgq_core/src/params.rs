@@ -73,6 +73,13 @@ pub struct HgqParams {
     /// the set when the next one is drawn: larger gives more diverse, longer paths.
     /// Default 0.5.
     pub diversity_penalty: f64,
+    /// Extra cost, per metre, of moving through a cell that touches a known
+    /// obstacle: with 1.0 such a cell costs twice its length, so paths keep a cell of
+    /// clearance where that costs little and still squeeze through narrow passages.
+    /// Default 1.0: a vehicle of 0.3 m radius following a path along an obstacle's
+    /// edge has only 0.2 m for cross-track error and odometry drift. 0 gives the
+    /// shortest paths (A*'s lengths).
+    pub clearance_penalty: f64,
     /// Paths longer than this factor times the best path are dropped from the set.
     /// Default 1.5.
     pub max_length_ratio: f64,
@@ -83,7 +90,9 @@ pub struct HgqParams {
     pub block_radius_m: f64,
 
     // ---- obstacle belief ----
-    /// Detections this close (m) to an estimate merge into it. Default 1.0.
+    /// Detections this close (m) to an estimate merge into it. Default 0.5: half a
+    /// cell at 1 m resolution, so the returns of two neighbouring obstacle cells stay
+    /// two estimates while the same cell's returns (sonar noise 0.1-0.26 m) merge.
     pub merge_gate_m: f64,
     /// Detections needed before an estimate is trusted (false positives are rarely
     /// seen twice in the same place). Default 3.
@@ -91,6 +100,31 @@ pub struct HgqParams {
 
     /// Seed of every random choice of the method.
     pub seed: u64,
+
+    // ---- lower level numerics (added with gaussian.rs) ----
+    /// Every Gaussian (reward, eq. 3; value kernel, eq. 5) is cut to 0 beyond this
+    /// many standard deviations. Default 3.0: there a Gaussian has fallen to
+    /// e^-4.5 = 1.1 % of its amplitude. With the paper's sigma^2 = 0.1 cell^2 an
+    /// exactly known obstacle then touches only its own cell (so a path may pass next
+    /// to a known wall, as the optimum does), while an uncertain one (var 1 m^2 at
+    /// 1 m cells: sigma^2 = 1.1 cell^2, radius 3.1 cells) repels paths around it.
+    pub gaussian_cutoff_sigmas: f64,
+    /// Largest block side, in cells, on which the lower level learns one sub-goal
+    /// leg. Route blocks with a longer side are split into sub-blocks for the lower
+    /// level. Default 100: a leg then spans at most two sub-blocks (about 200 steps
+    /// plus the spread of its sub-goal values), so gamma^steps = 0.5^400 ~ 1e-120
+    /// stays far from f64 underflow (0.5^1075 = 0).
+    pub leg_max_cells: usize,
+    /// Applications of eq. 8 per visit of a (state, action) in a lower-level sweep.
+    /// Actions are deterministic (eq. 4), so every application uses the same
+    /// transition and `m` of them have the closed form
+    /// `Q += (1 - (1 - alpha)^m) * (target - Q)`; they count as `m` updates. With
+    /// `alpha = 0.7` and one application a value `d` steps from the sub-goal needs
+    /// about `0.43 d` extra sweeps to converge (each visit moves it only 70 % of the
+    /// way); default 12 leaves 0.3^12 = 5e-7 per visit (measured: 9-12 sweeps from
+    /// scratch, 4-6 warm on a 200 x 200 map; 6 needed about 2x the sweeps). 1 gives
+    /// plain single updates.
+    pub lower_repeats: usize,
 }
 
 impl Default for HgqParams {
@@ -114,11 +148,15 @@ impl Default for HgqParams {
             tolerance: 1e-9,
             paths: 10,
             diversity_penalty: 0.5,
+            clearance_penalty: 1.0,
             max_length_ratio: 1.5,
             block_radius_m: 1.0,
-            merge_gate_m: 1.0,
+            merge_gate_m: 0.5,
             confirm_hits: 3,
             seed: 1,
+            gaussian_cutoff_sigmas: 3.0,
+            leg_max_cells: 100,
+            lower_repeats: 12,
         }
     }
 }
@@ -154,9 +192,11 @@ impl HgqParams {
             ("width_gain", self.width_gain),
             ("tolerance", self.tolerance),
             ("diversity_penalty", self.diversity_penalty),
+            ("clearance_penalty", self.clearance_penalty),
             ("max_length_ratio", self.max_length_ratio),
             ("block_radius_m", self.block_radius_m),
             ("merge_gate_m", self.merge_gate_m),
+            ("gaussian_cutoff_sigmas", self.gaussian_cutoff_sigmas),
         ];
         for (k, v) in finite {
             if !v.is_finite() {
@@ -202,6 +242,9 @@ impl HgqParams {
         if self.diversity_penalty < 0.0 {
             return err("diversity_penalty", "must not be negative");
         }
+        if self.clearance_penalty < 0.0 {
+            return err("clearance_penalty", "must not be negative");
+        }
         if self.max_length_ratio < 1.0 {
             return err("max_length_ratio", "must be at least 1");
         }
@@ -213,6 +256,15 @@ impl HgqParams {
         }
         if self.confirm_hits == 0 {
             return err("confirm_hits", "must be at least 1");
+        }
+        if self.gaussian_cutoff_sigmas <= 0.0 {
+            return err("gaussian_cutoff_sigmas", "must be positive");
+        }
+        if self.lower_repeats == 0 || self.lower_repeats > 64 {
+            return err("lower_repeats", "must be in 1..=64");
+        }
+        if self.leg_max_cells < 2 {
+            return err("leg_max_cells", "must be at least 2");
         }
         Ok(())
     }
