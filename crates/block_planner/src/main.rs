@@ -1,1 +1,521 @@
-fn main() {}
+//! `block_planner`: the upper level of HGQ-learning (paper 3.1) as a ROS 2 node.
+//! Wiring only: topics <-> `hgq_core::mission::BlockPlannerCore`.
+//!
+//! Parameters: `scenario` (map geometry, blocks, goal, prior chart and the hgq
+//! defaults), `exploration_s`, `replan_threshold`, `a`, `b`, `gamma`, `alpha`
+//! (set from the scenario unless given on the command line; a `ros2 param set`
+//! takes effect at once by replanning), `publish_rate_hz`.
+//!
+//! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map).
+//! Publishes /hgq/obstacles, /hgq/block_route, /hgq/blocks (all latched) and
+//! /diagnostics (status `block_planner`: phase, known_obstacles, routes, reason).
+
+use std::pin::pin;
+use std::time::Duration;
+
+use futures::StreamExt;
+use hgq_core::blocks::Block;
+use hgq_core::mission::{BlockPlannerCore, Detection, MissionError, UpperConfig, UpperPhase};
+use hgq_core::params::HgqParams;
+use hgq_core::viz;
+use hgq_core::world::Point;
+use hgq_msgs::geometry_msgs::PoseStamped;
+use hgq_msgs::nav_msgs::{Odometry, Path};
+use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::visualization_msgs::MarkerArray;
+use hgq_node::convert::{self, OdomState};
+use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
+use hgq_node::{qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, Publisher};
+use hgq_sim::scenario::Scenario;
+
+const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
+
+/// The method's parameters exposed as ROS parameters (name, getter).
+const HGQ_PARAMS: [&str; 4] = ["a", "b", "gamma", "alpha"];
+
+fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeError> {
+    let mut p = base.clone();
+    p.a = node.param_f64("a")?;
+    p.b = node.param_f64("b")?;
+    p.gamma = node.param_f64("gamma")?;
+    p.alpha = node.param_f64("alpha")?;
+    Ok(p)
+}
+
+fn upper_from_node(node: &HgqNode) -> Result<UpperConfig, NodeError> {
+    Ok(UpperConfig {
+        exploration_s: node.param_f64("exploration_s")?,
+        replan_threshold: node.param_f64("replan_threshold")?,
+    })
+}
+
+struct Outputs {
+    obstacles: Publisher<PointCloud2>,
+    route: Publisher<Path>,
+    blocks: Publisher<MarkerArray>,
+    diagnostics: Diagnostics,
+}
+
+struct Planner {
+    node: HgqNode,
+    scenario: Scenario,
+    core: BlockPlannerCore,
+    out: Outputs,
+    latch: ErrorLatch,
+    odom: Option<OdomState>,
+    published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
+    params_dirty: bool,
+    last_error: Option<String>,
+}
+
+impl Planner {
+    fn header(&self) -> Header {
+        Header::new("map", self.node.clock().stamp())
+    }
+
+    fn build_core(
+        scenario: &Scenario,
+        params: HgqParams,
+        cfg: UpperConfig,
+    ) -> Result<BlockPlannerCore, MissionError> {
+        BlockPlannerCore::new(scenario.world(), &scenario.blocks, params, cfg)
+    }
+
+    /// Applies changed parameters: a new core with them, the goal and position
+    /// kept, so the route is planned again at once.
+    fn apply_params(&mut self) {
+        self.params_dirty = false;
+        let rebuilt = hgq_from_node(&self.node, &self.scenario.hgq)
+            .map_err(|e| e.to_string())
+            .and_then(|p| {
+                let cfg = upper_from_node(&self.node).map_err(|e| e.to_string())?;
+                let confirm = p.confirm_hits.max(1);
+                Self::build_core(&self.scenario, p, cfg)
+                    .map(|c| (c, confirm))
+                    .map_err(|e| e.to_string())
+            });
+        match rebuilt {
+            Ok((mut core, confirm)) => {
+                let goal = self.core.goal();
+                if let Err(e) = core.set_goal(goal) {
+                    self.node
+                        .logger()
+                        .error(format!("parameters: goal kept at the scenario's: {e}"));
+                }
+                // Obstacles found so far stay known: fed again as exact scans.
+                for o in self.core.obstacles() {
+                    let d = Detection {
+                        point: Point::zeros(),
+                        sigma: o.var.max(0.0).sqrt(),
+                    };
+                    for _ in 0..o.hits.clamp(confirm, confirm.max(20)) {
+                        let _ = core.on_detections(&o.mean, 0.0, 0.0, &[d]);
+                    }
+                }
+                if let Some(s) = self.odom {
+                    let _ = core.on_position(self.node.clock().now_secs(), s.position);
+                }
+                self.core = core;
+                self.node
+                    .logger()
+                    .info("parameters changed: replanning with the new values");
+            }
+            Err(e) => self
+                .node
+                .logger()
+                .error(format!("parameters refused, keeping the old ones: {e}")),
+        }
+    }
+
+    fn on_odometry(&mut self, m: &Odometry) {
+        match convert::odometry_from_msg(m) {
+            Ok(s) => {
+                let t = self.node.clock().now_secs();
+                match self.core.on_position(t, s.position) {
+                    Ok(()) => {
+                        self.latch.clear("odometry");
+                        self.odom = Some(s);
+                    }
+                    Err(e) => {
+                        self.latch
+                            .report("odometry", format!("odometry ignored: {e}"));
+                    }
+                }
+            }
+            Err(e) => {
+                self.latch
+                    .report("odometry", format!("odometry ignored: {e}"));
+            }
+        }
+    }
+
+    fn on_detections(&mut self, m: &PointCloud2) {
+        let frame = m.header.frame_id.as_str();
+        if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
+            self.latch.report(
+                "detections_frame",
+                format!("sonar detections ignored: frame {frame:?} is not base_link"),
+            );
+            return;
+        }
+        let raw = match convert::cloud_to_detections(m) {
+            Ok(r) => r,
+            Err(e) => {
+                self.latch.report(
+                    &format!("detections_{}", e.key()),
+                    format!("sonar detections ignored: {e}"),
+                );
+                return;
+            }
+        };
+        let Some(s) = self.odom else {
+            self.latch.report(
+                "detections_before_odometry",
+                "sonar detections ignored: no odometry yet",
+            );
+            return;
+        };
+        let dets: Vec<Detection> = raw
+            .into_iter()
+            .map(|(point, sigma)| Detection { point, sigma })
+            .collect();
+        let var = s.position_var(self.scenario.dims());
+        let (confirmed, err) = self.core.on_detections(&s.position, s.yaw, var, &dets);
+        if let Some(e) = err {
+            self.latch
+                .report("detections_values", format!("some detections skipped: {e}"));
+        }
+        if !confirmed.is_empty() {
+            self.node.logger().info(format!(
+                "{} new obstacle(s) confirmed, {} known",
+                confirmed.len(),
+                self.core.obstacles().len()
+            ));
+            self.publish_obstacles();
+        }
+    }
+
+    fn on_goal(&mut self, m: &PoseStamped) -> bool {
+        let frame = m.header.frame_id.as_str();
+        if !(frame.is_empty() || frame == "map") {
+            self.node.logger().error(format!(
+                "goal refused: frame {frame:?} is not map; keeping goal {:?}",
+                coords(&self.core.goal())
+            ));
+            return false;
+        }
+        let mut g = match convert::pose_position(m) {
+            Ok(g) => g,
+            Err(e) => {
+                self.node.logger().error(format!(
+                    "goal refused: {e}; keeping goal {:?}",
+                    coords(&self.core.goal())
+                ));
+                return false;
+            }
+        };
+        if self.scenario.dims() == 2 {
+            g.z = 0.0;
+        }
+        match self.core.set_goal(g) {
+            Ok(()) => {
+                self.node
+                    .logger()
+                    .info(format!("new goal {:?}", coords(&g)));
+                true
+            }
+            Err(e) => {
+                self.node.logger().error(format!(
+                    "goal refused: {e}; keeping goal {:?}",
+                    coords(&self.core.goal())
+                ));
+                false
+            }
+        }
+    }
+
+    /// Plans when due and publishes a new route.
+    fn update(&mut self) {
+        if self.params_dirty {
+            self.apply_params();
+        }
+        let t = self.node.clock().now_secs();
+        match self.core.update(t) {
+            Ok(Some(route)) => {
+                let blocks = route.blocks.clone();
+                self.last_error = None;
+                self.latch.clear("plan");
+                self.node.logger().info(format!(
+                    "block route {} (route {})",
+                    fmt_route(&blocks),
+                    self.core.routes_planned()
+                ));
+                self.publish_route(&blocks);
+            }
+            Ok(None) => {}
+            Err(e) => {
+                self.last_error = Some(e.to_string());
+                self.latch.report("plan", format!("no block route: {e}"));
+            }
+        }
+        let now = self.core.obstacles();
+        if self.published_obstacles.as_ref() != Some(&now) {
+            self.publish_obstacles();
+        }
+    }
+
+    fn publish_obstacles(&mut self) {
+        let obstacles = self.core.obstacles();
+        let msg = convert::obstacles_to_cloud(self.header(), &obstacles);
+        if let Err(e) = self.out.obstacles.publish(msg) {
+            self.latch.report(
+                "publish_obstacles",
+                format!("publish /hgq/obstacles: {e:?}"),
+            );
+        }
+        self.published_obstacles = Some(obstacles);
+    }
+
+    fn publish_route(&self, route: &[Block]) {
+        let bg = self.core.blocks();
+        let h = self.header();
+        let path = convert::path_to_msg(h.clone(), &viz::route_centres(bg, route));
+        if let Err(e) = self.out.route.publish(path) {
+            self.latch
+                .report("publish_route", format!("publish /hgq/block_route: {e:?}"));
+        }
+        self.publish_blocks(route);
+    }
+
+    fn publish_blocks(&self, route: &[Block]) {
+        let bg = self.core.blocks();
+        let h = self.header();
+        let mut markers = vec![
+            convert::delete_all_marker(&h),
+            convert::line_list_marker(
+                &h,
+                "block_borders",
+                0,
+                &viz::block_border_segments(bg),
+                0.05,
+                ColorRGBA::new(0.8, 0.8, 0.8, 1.0),
+            ),
+        ];
+        for (i, b) in route.iter().enumerate() {
+            let (c, s) = viz::block_box(bg, *b, 0.05);
+            markers.push(convert::cube_marker(
+                &h,
+                "block_route",
+                i as i32,
+                &c,
+                &s,
+                ColorRGBA::new(0.1, 0.8, 0.2, 0.2),
+            ));
+        }
+        if let Err(e) = self.out.blocks.publish(MarkerArray { markers }) {
+            self.latch
+                .report("publish_blocks", format!("publish /hgq/blocks: {e:?}"));
+        }
+    }
+
+    fn publish_diagnostics(&self) {
+        let t = self.node.clock().now_secs();
+        let (phase, remaining) = match self.core.phase(t) {
+            UpperPhase::WaitingForPosition => ("waiting_for_position", 0.0),
+            UpperPhase::Exploring { remaining_s } => ("exploring", remaining_s),
+            UpperPhase::Routed => ("routed", 0.0),
+        };
+        let route = self
+            .core
+            .route()
+            .map(|r| fmt_route(&r.blocks))
+            .unwrap_or_default();
+        let reason = self.last_error.clone().unwrap_or_default();
+        let level = if self.last_error.is_some() {
+            DiagLevel::Error
+        } else if phase == "routed" {
+            DiagLevel::Ok
+        } else {
+            DiagLevel::Warn
+        };
+        let values = [
+            ("phase", phase.to_string()),
+            ("known_obstacles", self.core.obstacles().len().to_string()),
+            ("routes", self.core.routes_planned().to_string()),
+            ("route", route),
+            ("goal", format!("{:?}", coords(&self.core.goal()))),
+            ("exploration_remaining_s", format!("{remaining:.1}")),
+            ("reason", reason.clone()),
+        ];
+        let message = if reason.is_empty() { phase } else { &reason };
+        let mut main = self
+            .out
+            .diagnostics
+            .status(level, "planner", message, values);
+        main.name = self.node.name().to_string();
+        let input = self.out.diagnostics.latch_status("input", &self.latch);
+        if let Err(e) = self.out.diagnostics.publish(vec![main, input]) {
+            self.latch.report("publish_diagnostics", e);
+        }
+    }
+}
+
+fn coords(p: &Point) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+fn fmt_route(route: &[Block]) -> String {
+    let parts: Vec<String> = route
+        .iter()
+        .map(|b| format!("({},{},{})", b.x, b.y, b.z))
+        .collect();
+    parts.join(" ")
+}
+
+async fn run() -> Result<(), String> {
+    let d = HgqParams::default();
+    let cfg = UpperConfig::default();
+    let node = HgqNode::builder("block_planner")
+        .args(std::env::args())
+        .declare(
+            "scenario",
+            DEFAULT_SCENARIO,
+            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd)",
+        )
+        .declare(
+            "exploration_s",
+            cfg.exploration_s,
+            "Exploration before the first route [s] (paper step 2); 0 = plan at once on the prior chart",
+        )
+        .declare(
+            "replan_threshold",
+            cfg.replan_threshold,
+            "Replan when a block reward moves by more than this fraction of the largest [1]",
+        )
+        .declare("a", d.a, "Weight of h1 (sum of rewards in a block) in r = a*h1 + b*(h2+h3) [1]; default: the scenario's")
+        .declare("b", d.b, "Weight of h2+h3 (obstacle position variances) in r [1/m^2]; default: the scenario's")
+        .declare("gamma", d.gamma, "Discount factor (paper: 0.5); default: the scenario's")
+        .declare("alpha", d.alpha, "Learning rate (paper: 0.7); default: the scenario's")
+        .declare("publish_rate_hz", 2.0, "Planning / publishing rate [Hz]")
+        .build()
+        .map_err(|e| e.to_string())?;
+    let log = node.logger().clone();
+
+    let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
+    let scenario_path = resolve_data_path(&scenario_param);
+    let scenario = Scenario::load(&scenario_path)
+        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
+    let h = &scenario.hgq;
+    for (name, v) in HGQ_PARAMS.iter().zip([h.a, h.b, h.gamma, h.alpha]) {
+        seed_param(&node, &overridden, name, v).map_err(|e| e.to_string())?;
+    }
+    let params = hgq_from_node(&node, &scenario.hgq).map_err(|e| e.to_string())?;
+    let cfg = upper_from_node(&node).map_err(|e| e.to_string())?;
+    let core = Planner::build_core(&scenario, params, cfg)
+        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+
+    let out = Outputs {
+        obstacles: node
+            .publisher("/hgq/obstacles", qos::latched())
+            .map_err(|e| e.to_string())?,
+        route: node
+            .publisher("/hgq/block_route", qos::latched())
+            .map_err(|e| e.to_string())?,
+        blocks: node
+            .publisher("/hgq/blocks", qos::latched())
+            .map_err(|e| e.to_string())?,
+        diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
+    };
+    let odom_sub = node
+        .subscription::<Odometry>("/auv/odom", qos::best_effort(5))
+        .map_err(|e| e.to_string())?;
+    let det_sub = node
+        .subscription::<PointCloud2>("/sonar/detections", qos::best_effort(5))
+        .map_err(|e| e.to_string())?;
+    let goal_sub = node
+        .subscription::<PoseStamped>("/goal_pose", qos::reliable(10))
+        .map_err(|e| e.to_string())?;
+
+    log.info(format!(
+        "{} on scenario {} ({}D, blocks {:?}, goal {:?})",
+        node.fully_qualified_name(),
+        scenario_path.display(),
+        scenario.dims(),
+        scenario.blocks,
+        coords(&scenario.goal)
+    ));
+    let latch = ErrorLatch::new(log.clone()).with_level(LogLevel::Error);
+    let mut params_rx = node.params();
+    params_rx.borrow_and_update();
+    let rate = |hz: f64| Duration::from_secs_f64(1.0 / hz.clamp(0.1, 100.0));
+    let mut tick = tokio::time::interval(rate(node.param_f64("publish_rate_hz").unwrap_or(2.0)));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+
+    let mut p = Planner {
+        node,
+        scenario,
+        core,
+        out,
+        latch,
+        odom: None,
+        published_obstacles: None,
+        params_dirty: false,
+        last_error: None,
+    };
+    p.publish_obstacles();
+    p.publish_blocks(&[]);
+
+    let mut odom = pin!(odom_sub.async_stream());
+    let mut dets = pin!(det_sub.async_stream());
+    let mut goals = pin!(goal_sub.async_stream());
+    let why = loop {
+        tokio::select! {
+            why = p.node.shutdown().wait() => break why,
+            r = params_rx.changed() => {
+                if r.is_err() { break "parameter channel closed"; }
+                let v = params_rx.borrow_and_update().clone();
+                if let Ok(hz) = v.f64("publish_rate_hz") {
+                    tick = tokio::time::interval(rate(hz));
+                    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+                }
+                p.params_dirty = true;
+                p.update();
+            }
+            Some(m) = odom.next() => match m {
+                Ok((m, _)) => {
+                    let first = p.odom.is_none();
+                    p.on_odometry(&m);
+                    if first && p.odom.is_some() { p.update(); }
+                }
+                Err(e) => { p.latch.report("odometry_read", format!("/auv/odom: {e:?}")); }
+            },
+            Some(m) = dets.next() => match m {
+                Ok((m, _)) => p.on_detections(&m),
+                Err(e) => { p.latch.report("detections_read", format!("/sonar/detections: {e:?}")); }
+            },
+            Some(m) = goals.next() => match m {
+                Ok((m, _)) => { if p.on_goal(&m) { p.update(); } }
+                Err(e) => { p.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+            },
+            _ = tick.tick() => {
+                p.update();
+                p.publish_diagnostics();
+            }
+        }
+    };
+    log.info(format!("{why}: shutting down"));
+    let Planner { node, out, .. } = p;
+    drop(out);
+    node.close().await;
+    Ok(())
+}
+
+#[tokio::main]
+async fn main() {
+    if let Err(e) = run().await {
+        eprintln!("block_planner: {e}");
+        std::process::exit(1);
+    }
+}

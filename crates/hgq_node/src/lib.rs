@@ -39,6 +39,7 @@ pub mod logging;
 pub mod names;
 mod node;
 pub mod params;
+pub mod paths;
 pub mod qos;
 pub mod shutdown;
 

@@ -1,1 +1,565 @@
-fn main() {}
+//! `path_selector`: the lower level of HGQ-learning (paper 3.2, steps 4-12) as a
+//! ROS 2 node. Wiring only: topics <-> `hgq_core::mission::PathSelectorCore`.
+//!
+//! Parameters: `scenario`, `control_rate_hz`, the method's `a`, `b`, `gamma`,
+//! `alpha`, `sigma2`, `paths` (from the scenario unless given on the command
+//! line), guidance `max_speed`, `lookahead_m`, `goal_tolerance_m`, and the
+//! heading loop `heading_gain`, `max_yaw_rate`. All are read at start.
+//!
+//! Subscribes /auv/odom, /hgq/obstacles, /hgq/block_route, /goal_pose.
+//! Publishes /auv/cmd_vel (body frame), /hgq/path, /hgq/candidates,
+//! /hgq/q_field (latched), /hgq/estimate and /diagnostics (status
+//! `path_selector`: phase, switches, distance_to_goal_m, reason).
+
+use std::pin::pin;
+use std::time::Duration;
+
+use futures::StreamExt;
+use hgq_core::blocks::Block;
+use hgq_core::mission::{map_vector_to_body, PathSelectorCore, Phase, SelectorConfig};
+use hgq_core::params::HgqParams;
+use hgq_core::planner::SwitchOutcome;
+use hgq_core::viz;
+use hgq_core::world::Point;
+use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
+use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
+use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::visualization_msgs::MarkerArray;
+use hgq_node::convert::{self, OdomState};
+use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
+use hgq_node::{qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, Publisher};
+use hgq_sim::scenario::Scenario;
+use nalgebra::Vector3;
+
+const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
+/// Odometry without a covariance gets this variance per axis, m^2.
+const ODOM_VAR_FLOOR: f64 = 1e-4;
+
+fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeError> {
+    let mut p = base.clone();
+    p.a = node.param_f64("a")?;
+    p.b = node.param_f64("b")?;
+    p.gamma = node.param_f64("gamma")?;
+    p.alpha = node.param_f64("alpha")?;
+    p.sigma2 = node.param_f64("sigma2")?;
+    p.paths = node.param_i64("paths")?.max(0) as usize;
+    Ok(p)
+}
+
+fn selector_from_node(node: &HgqNode) -> Result<SelectorConfig, NodeError> {
+    let mut c = SelectorConfig::default();
+    c.guidance.max_speed = node.param_f64("max_speed")?;
+    c.guidance.lookahead_m = node.param_f64("lookahead_m")?;
+    c.guidance.goal_tolerance_m = node.param_f64("goal_tolerance_m")?;
+    Ok(c)
+}
+
+struct Outputs {
+    cmd: Publisher<Twist>,
+    path: Publisher<Path>,
+    candidates: Publisher<MarkerArray>,
+    q_field: Publisher<OccupancyGrid>,
+    estimate: Publisher<Odometry>,
+    diagnostics: Diagnostics,
+}
+
+struct Selector {
+    node: HgqNode,
+    dims: usize,
+    core: PathSelectorCore,
+    out: Outputs,
+    latch: ErrorLatch,
+    odom: Option<OdomState>,
+    /// The last block route received (applied when it leads to the goal).
+    pending_route: Option<Vec<Block>>,
+    /// (route, goal) last handed to the core, so a failing one is not retried.
+    tried: Option<(Vec<Block>, Point)>,
+    published_version: Option<u64>,
+    last_phase: &'static str,
+    last_error: Option<String>,
+    heading_gain: f64,
+    max_yaw_rate: f64,
+}
+
+impl Selector {
+    fn header(&self) -> Header {
+        Header::new("map", self.node.clock().stamp())
+    }
+
+    fn on_odometry(&mut self, m: &Odometry) {
+        let s = match convert::odometry_from_msg(m) {
+            Ok(s) => s,
+            Err(e) => {
+                self.latch
+                    .report("odometry", format!("odometry ignored: {e}"));
+                return;
+            }
+        };
+        let t = self.node.clock().now_secs();
+        let cov = s.position_cov_floored(ODOM_VAR_FLOOR);
+        match self.core.on_odometry(t, s.position, cov) {
+            Ok(()) => {
+                self.latch.clear("odometry");
+                self.odom = Some(s);
+                self.try_route();
+            }
+            Err(e) => {
+                self.latch
+                    .report("odometry", format!("odometry ignored: {e}"));
+            }
+        }
+    }
+
+    fn on_route_msg(&mut self, m: &Path) {
+        let route = convert::path_points(m)
+            .map_err(|e| e.to_string())
+            .and_then(|pts| {
+                viz::route_from_points(self.core.planner().blocks(), &pts)
+                    .map_err(|e| e.to_string())
+            });
+        match route {
+            Ok(r) => {
+                self.latch.clear("route");
+                self.pending_route = Some(r);
+                self.try_route();
+            }
+            Err(e) => {
+                self.latch
+                    .report("route", format!("block route ignored: {e}"));
+            }
+        }
+    }
+
+    /// Hands the last route to the core when it is waiting for one, has a
+    /// position, and the route leads to the current goal's block.
+    fn try_route(&mut self) {
+        if !matches!(self.core.phase(), Phase::WaitingForRoute) || self.core.estimate().is_none() {
+            return;
+        }
+        let Some(route) = self.pending_route.clone() else {
+            return;
+        };
+        let goal = self.core.goal();
+        if !viz::route_ends_at(self.core.planner().blocks(), &route, &goal) {
+            return; // planned for another goal; the new one is on its way
+        }
+        let attempt = (route.clone(), goal);
+        if self.tried.as_ref() == Some(&attempt) {
+            return;
+        }
+        self.tried = Some(attempt);
+        let t0 = std::time::Instant::now();
+        match self.core.on_route(route) {
+            Ok(()) => {
+                self.last_error = None;
+                self.latch.clear("plan");
+                let n = self.core.planner().path_set().len();
+                self.node.logger().info(format!(
+                    "planned on the block route: {} ({n} stored path(s), {:.0} ms)",
+                    self.core.phase().name(),
+                    t0.elapsed().as_secs_f64() * 1e3
+                ));
+            }
+            Err(e) => {
+                self.last_error = Some(e.to_string());
+                self.latch.report("plan", format!("planning failed: {e}"));
+            }
+        }
+    }
+
+    fn on_obstacles(&mut self, m: &PointCloud2) {
+        let (obstacles, dropped) = match convert::cloud_to_obstacles(m) {
+            Ok(v) => v,
+            Err(e) => {
+                self.latch.report(
+                    &format!("obstacles_{}", e.key()),
+                    format!("/hgq/obstacles ignored: {e}"),
+                );
+                return;
+            }
+        };
+        if dropped > 0 {
+            self.latch.report(
+                "obstacles_values",
+                format!("{dropped} obstacle(s) with non-finite values or negative sigma skipped"),
+            );
+        }
+        for o in self.core.on_obstacles(&obstacles) {
+            match o {
+                SwitchOutcome::Unaffected { .. } => {}
+                SwitchOutcome::Switched { from_id, to_id, .. } => self.node.logger().info(format!(
+                    "new obstacle blocks path {from_id}: switched to stored path {to_id} (switch {})",
+                    self.core.switches()
+                )),
+                SwitchOutcome::Relearned { new_id, .. } => self.node.logger().info(format!(
+                    "new obstacle blocks every stored path: relearned, following path {new_id} (switch {})",
+                    self.core.switches()
+                )),
+                SwitchOutcome::Unreachable { reason, .. } => self
+                    .node
+                    .logger()
+                    .error(format!("goal unreachable after a new obstacle: {reason}")),
+            }
+        }
+    }
+
+    fn on_goal(&mut self, m: &PoseStamped) {
+        let frame = m.header.frame_id.as_str();
+        let old = self.core.goal();
+        let refuse = |s: &Self, why: String| {
+            s.node.logger().error(format!(
+                "goal refused: {why}; keeping goal [{:.2}, {:.2}, {:.2}]",
+                old.x, old.y, old.z
+            ))
+        };
+        if !(frame.is_empty() || frame == "map") {
+            refuse(self, format!("frame {frame:?} is not map"));
+            return;
+        }
+        let mut g = match convert::pose_position(m) {
+            Ok(g) => g,
+            Err(e) => return refuse(self, e.to_string()),
+        };
+        if self.dims == 2 {
+            g.z = 0.0;
+        }
+        match self.core.set_goal(g) {
+            Ok(()) => {
+                self.node.logger().info(format!(
+                    "new goal [{:.2}, {:.2}, {:.2}]: waiting for its block route",
+                    g.x, g.y, g.z
+                ));
+                self.tried = None;
+                self.try_route();
+            }
+            Err(e) => refuse(self, e.to_string()),
+        }
+    }
+
+    fn control(&mut self) {
+        let t = self.node.clock().now_secs();
+        let tick = self.core.tick(t);
+        let yaw = self.odom.map(|o| o.yaw).unwrap_or(0.0);
+        let following = matches!(tick.phase, Phase::Following);
+        let (linear, rate) = if following {
+            let v = tick.velocity;
+            (
+                map_vector_to_body(yaw, &v),
+                viz::heading_rate(yaw, &v, self.heading_gain, self.max_yaw_rate, 0.05),
+            )
+        } else {
+            (Vector3::zeros(), 0.0)
+        };
+        if let Err(e) = self.out.cmd.publish(convert::twist(&linear, rate)) {
+            self.latch
+                .report("publish_cmd", format!("publish /auv/cmd_vel: {e:?}"));
+        }
+        let phase = tick.phase.name();
+        if phase != self.last_phase {
+            match &tick.phase {
+                Phase::Reached => {
+                    let d = self.distance_to_goal();
+                    let g = self.core.goal();
+                    self.node.logger().info(format!(
+                        "goal reached at [{:.2}, {:.2}, {:.2}] (distance {d:.2} m, {} switch(es))",
+                        g.x,
+                        g.y,
+                        g.z,
+                        self.core.switches()
+                    ));
+                }
+                Phase::Unreachable(reason) => self
+                    .node
+                    .logger()
+                    .error(format!("goal unreachable: {reason}")),
+                _ => {}
+            }
+            self.last_phase = phase;
+        }
+        if self.published_version != Some(tick.path_version) {
+            self.published_version = Some(tick.path_version);
+            self.publish_plan();
+        }
+        self.publish_estimate(yaw);
+    }
+
+    fn distance_to_goal(&self) -> f64 {
+        match self.core.estimate() {
+            Some((p, _, _)) => (p - self.core.goal()).norm(),
+            None => f64::NAN,
+        }
+    }
+
+    fn publish_plan(&self) {
+        let h = self.header();
+        let samples = self.core.current_path().unwrap_or_default();
+        if let Err(e) = self
+            .out
+            .path
+            .publish(convert::path_to_msg(h.clone(), &samples))
+        {
+            self.latch
+                .report("publish_path", format!("publish /hgq/path: {e:?}"));
+        }
+        let planner = self.core.planner();
+        let current = planner.current().map(|c| c.id);
+        let mut markers = vec![convert::delete_all_marker(&h)];
+        for p in planner.path_set().paths() {
+            let (w, color) = if Some(p.id) == current {
+                (0.12, ColorRGBA::new(0.1, 0.9, 0.1, 1.0))
+            } else {
+                (0.05, ColorRGBA::new(0.3, 0.5, 1.0, 0.7))
+            };
+            markers.push(convert::line_strip_marker(
+                &h,
+                "candidates",
+                p.id as i32,
+                &p.samples,
+                w,
+                color,
+            ));
+        }
+        if let Err(e) = self.out.candidates.publish(MarkerArray { markers }) {
+            self.latch.report(
+                "publish_candidates",
+                format!("publish /hgq/candidates: {e:?}"),
+            );
+        }
+        if planner.current().is_some() {
+            let z = self.core.estimate().map(|(p, _, _)| p.z).unwrap_or(0.0);
+            let slice = viz::field_slice(&planner.world().grid, z, |x| planner.q_value(x));
+            let grid = convert::occupancy_grid(h.clone(), &slice, h.stamp);
+            if let Err(e) = self.out.q_field.publish(grid) {
+                self.latch
+                    .report("publish_q_field", format!("publish /hgq/q_field: {e:?}"));
+            }
+        }
+    }
+
+    fn publish_estimate(&self, yaw: f64) {
+        let Some((p, v, cov)) = self.core.estimate() else {
+            return;
+        };
+        let s = OdomState {
+            position: p,
+            yaw,
+            position_cov: cov,
+            velocity_body: map_vector_to_body(yaw, &v),
+            yaw_rate: self.odom.map(|o| o.yaw_rate).unwrap_or(0.0),
+        };
+        let msg = convert::odometry_to_msg(self.header(), "base_link", &s);
+        if let Err(e) = self.out.estimate.publish(msg) {
+            self.latch
+                .report("publish_estimate", format!("publish /hgq/estimate: {e:?}"));
+        }
+    }
+
+    fn publish_diagnostics(&self) {
+        let phase = self.core.phase();
+        let reason = match phase {
+            Phase::Unreachable(r) => r.clone(),
+            _ => self.last_error.clone().unwrap_or_default(),
+        };
+        let level = match phase {
+            Phase::Unreachable(_) => DiagLevel::Error,
+            _ if self.last_error.is_some() => DiagLevel::Error,
+            Phase::Following | Phase::Reached => DiagLevel::Ok,
+            _ => DiagLevel::Warn,
+        };
+        let g = self.core.goal();
+        let values = [
+            ("phase", phase.name().to_string()),
+            ("switches", self.core.switches().to_string()),
+            ("relearns", self.core.relearns().to_string()),
+            (
+                "distance_to_goal_m",
+                format!("{:.3}", self.distance_to_goal()),
+            ),
+            ("path_version", self.core.path_version().to_string()),
+            (
+                "stored_paths",
+                self.core.planner().path_set().len().to_string(),
+            ),
+            (
+                "known_obstacles",
+                self.core.known_obstacles().len().to_string(),
+            ),
+            ("goal", format!("[{:.2}, {:.2}, {:.2}]", g.x, g.y, g.z)),
+            ("reason", reason.clone()),
+        ];
+        let message = if reason.is_empty() {
+            phase.name()
+        } else {
+            &reason
+        };
+        let mut main = self
+            .out
+            .diagnostics
+            .status(level, "selector", message, values);
+        main.name = self.node.name().to_string();
+        let input = self.out.diagnostics.latch_status("input", &self.latch);
+        if let Err(e) = self.out.diagnostics.publish(vec![main, input]) {
+            self.latch.report("publish_diagnostics", e);
+        }
+    }
+}
+
+async fn run() -> Result<(), String> {
+    let d = HgqParams::default();
+    let gd = SelectorConfig::default().guidance;
+    let node = HgqNode::builder("path_selector")
+        .args(std::env::args())
+        .declare(
+            "scenario",
+            DEFAULT_SCENARIO,
+            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd)",
+        )
+        .declare("control_rate_hz", 10.0, "Control (cmd_vel) rate [Hz]")
+        .declare("a", d.a, "Upper-level weight a (read at start); default: the scenario's")
+        .declare("b", d.b, "Upper-level weight b (read at start); default: the scenario's")
+        .declare("gamma", d.gamma, "Discount factor (paper: 0.5; read at start); default: the scenario's")
+        .declare("alpha", d.alpha, "Learning rate (paper: 0.7; read at start); default: the scenario's")
+        .declare("sigma2", d.sigma2, "Gaussian variance sigma^2 [cells^2] (paper: 0.1; read at start); default: the scenario's")
+        .declare("paths", d.paths as i64, "Stored paths K (paper: 10; read at start); default: the scenario's")
+        .declare("max_speed", gd.max_speed, "Largest commanded speed [m/s] (read at start)")
+        .declare("lookahead_m", gd.lookahead_m, "Line-of-sight lookahead [m] (read at start)")
+        .declare("goal_tolerance_m", gd.goal_tolerance_m, "Goal reached within this distance [m] (read at start)")
+        .declare("heading_gain", 1.0, "Yaw rate per rad of heading error towards the velocity [1/s]")
+        .declare("max_yaw_rate", 0.8, "Largest commanded yaw rate [rad/s]")
+        .build()
+        .map_err(|e| e.to_string())?;
+    let log = node.logger().clone();
+    let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
+    let scenario_path = resolve_data_path(&scenario_param);
+    let scenario = Scenario::load(&scenario_path)
+        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
+    let h = &scenario.hgq;
+    for (name, v) in ["a", "b", "gamma", "alpha", "sigma2"]
+        .iter()
+        .zip([h.a, h.b, h.gamma, h.alpha, h.sigma2])
+    {
+        seed_param(&node, &overridden, name, v).map_err(|e| e.to_string())?;
+    }
+    seed_param(&node, &overridden, "paths", h.paths as i64).map_err(|e| e.to_string())?;
+    let params = hgq_from_node(&node, &scenario.hgq).map_err(|e| e.to_string())?;
+    let cfg = selector_from_node(&node).map_err(|e| e.to_string())?;
+    let core = PathSelectorCore::new(scenario.world(), &scenario.blocks, params, cfg)
+        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+
+    let out = Outputs {
+        cmd: node
+            .publisher("/auv/cmd_vel", qos::reliable(1))
+            .map_err(|e| e.to_string())?,
+        path: node
+            .publisher("/hgq/path", qos::latched())
+            .map_err(|e| e.to_string())?,
+        candidates: node
+            .publisher("/hgq/candidates", qos::latched())
+            .map_err(|e| e.to_string())?,
+        q_field: node
+            .publisher("/hgq/q_field", qos::latched())
+            .map_err(|e| e.to_string())?,
+        estimate: node
+            .publisher("/hgq/estimate", qos::best_effort(5))
+            .map_err(|e| e.to_string())?,
+        diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
+    };
+    let odom_sub = node
+        .subscription::<Odometry>("/auv/odom", qos::best_effort(5))
+        .map_err(|e| e.to_string())?;
+    let obstacles_sub = node
+        .subscription::<PointCloud2>("/hgq/obstacles", qos::latched())
+        .map_err(|e| e.to_string())?;
+    let route_sub = node
+        .subscription::<Path>("/hgq/block_route", qos::latched())
+        .map_err(|e| e.to_string())?;
+    let goal_sub = node
+        .subscription::<PoseStamped>("/goal_pose", qos::reliable(10))
+        .map_err(|e| e.to_string())?;
+    log.info(format!(
+        "{} on scenario {} ({}D, goal [{:.2}, {:.2}, {:.2}])",
+        node.fully_qualified_name(),
+        scenario_path.display(),
+        scenario.dims(),
+        scenario.goal.x,
+        scenario.goal.y,
+        scenario.goal.z
+    ));
+    let rate = |hz: f64| Duration::from_secs_f64(1.0 / hz.clamp(0.5, 200.0));
+    let mut control =
+        tokio::time::interval(rate(node.param_f64("control_rate_hz").unwrap_or(10.0)));
+    control.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut diag_tick = tokio::time::interval(Duration::from_millis(500));
+    let mut params_rx = node.params();
+    params_rx.borrow_and_update();
+
+    let mut s = Selector {
+        dims: scenario.dims(),
+        heading_gain: node.param_f64("heading_gain").unwrap_or(1.0),
+        max_yaw_rate: node.param_f64("max_yaw_rate").unwrap_or(0.8),
+        node,
+        core,
+        out,
+        latch: ErrorLatch::new(log.clone()).with_level(LogLevel::Error),
+        odom: None,
+        pending_route: None,
+        tried: None,
+        published_version: None,
+        last_phase: "waiting_for_odometry",
+        last_error: None,
+    };
+    let mut odom = pin!(odom_sub.async_stream());
+    let mut obstacles = pin!(obstacles_sub.async_stream());
+    let mut routes = pin!(route_sub.async_stream());
+    let mut goals = pin!(goal_sub.async_stream());
+    let why = loop {
+        tokio::select! {
+            why = s.node.shutdown().wait() => break why,
+            r = params_rx.changed() => {
+                if r.is_err() { break "parameter channel closed"; }
+                let v = params_rx.borrow_and_update().clone();
+                if let Ok(hz) = v.f64("control_rate_hz") {
+                    control = tokio::time::interval(rate(hz));
+                    control.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+                }
+                if let Ok(g) = v.f64("heading_gain") { s.heading_gain = g; }
+                if let Ok(m) = v.f64("max_yaw_rate") { s.max_yaw_rate = m; }
+            }
+            Some(m) = odom.next() => match m {
+                Ok((m, _)) => s.on_odometry(&m),
+                Err(e) => { s.latch.report("odometry_read", format!("/auv/odom: {e:?}")); }
+            },
+            Some(m) = obstacles.next() => match m {
+                Ok((m, _)) => s.on_obstacles(&m),
+                Err(e) => { s.latch.report("obstacles_read", format!("/hgq/obstacles: {e:?}")); }
+            },
+            Some(m) = routes.next() => match m {
+                Ok((m, _)) => s.on_route_msg(&m),
+                Err(e) => { s.latch.report("route_read", format!("/hgq/block_route: {e:?}")); }
+            },
+            Some(m) = goals.next() => match m {
+                Ok((m, _)) => s.on_goal(&m),
+                Err(e) => { s.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+            },
+            _ = control.tick() => s.control(),
+            _ = diag_tick.tick() => s.publish_diagnostics(),
+        }
+    };
+    log.info(format!("{why}: shutting down"));
+    // Leave the vehicle stopped.
+    let _ = s.out.cmd.publish(Twist::default());
+    let Selector { node, out, .. } = s;
+    drop(out);
+    node.close().await;
+    Ok(())
+}
+
+#[tokio::main]
+async fn main() {
+    if let Err(e) = run().await {
+        eprintln!("path_selector: {e}");
+        std::process::exit(1);
+    }
+}
