@@ -67,6 +67,8 @@ struct Planner {
     published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
     params_dirty: bool,
     last_error: Option<String>,
+    /// Routes planned by cores replaced after parameter changes.
+    routes_before: u64,
 }
 
 impl Planner {
@@ -116,6 +118,7 @@ impl Planner {
                 if let Some(s) = self.odom {
                     let _ = core.on_position(self.node.clock().now_secs(), s.position);
                 }
+                self.routes_before += self.core.routes_planned();
                 self.core = core;
                 self.node
                     .logger()
@@ -249,7 +252,7 @@ impl Planner {
                 self.node.logger().info(format!(
                     "block route {} (route {})",
                     fmt_route(&blocks),
-                    self.core.routes_planned()
+                    self.routes()
                 ));
                 self.publish_route(&blocks);
             }
@@ -342,7 +345,7 @@ impl Planner {
         let values = [
             ("phase", phase.to_string()),
             ("known_obstacles", self.core.obstacles().len().to_string()),
-            ("routes", self.core.routes_planned().to_string()),
+            ("routes", self.routes().to_string()),
             ("route", route),
             ("goal", format!("{:?}", coords(&self.core.goal()))),
             ("exploration_remaining_s", format!("{remaining:.1}")),
@@ -358,6 +361,13 @@ impl Planner {
         if let Err(e) = self.out.diagnostics.publish(vec![main, input]) {
             self.latch.report("publish_diagnostics", e);
         }
+    }
+}
+
+impl Planner {
+    /// Routes planned since start.
+    fn routes(&self) -> u64 {
+        self.routes_before + self.core.routes_planned()
     }
 }
 
@@ -463,6 +473,7 @@ async fn run() -> Result<(), String> {
         published_obstacles: None,
         params_dirty: false,
         last_error: None,
+        routes_before: 0,
     };
     p.publish_obstacles();
     p.publish_blocks(&[]);

@@ -36,6 +36,10 @@ pub enum ConvertError {
     /// The point cloud is malformed.
     #[error("point cloud: {0}")]
     Cloud(#[from] CloudError),
+    /// The point cloud declares no fields at all (e.g. a default-constructed
+    /// message).
+    #[error("point cloud has no fields (expected {0})")]
+    NoFields(&'static str),
     /// A value is out of its range (e.g. a negative variance).
     #[error("{0}")]
     Range(String),
@@ -48,6 +52,7 @@ impl ConvertError {
         match self {
             ConvertError::NotFinite { what, .. } => what,
             ConvertError::Range(_) => "range",
+            ConvertError::NoFields(_) => "cloud_no_fields",
             ConvertError::Cloud(c) => match c {
                 CloudError::MissingField(_) => "cloud_missing_field",
                 CloudError::UnsupportedDatatype { .. } => "cloud_datatype",
@@ -290,6 +295,9 @@ pub fn detections_to_cloud(header: Header, detections: &[RawDetection]) -> Point
 /// fields, truncated data, ...) are errors; points with non-finite values are
 /// KEPT (the planner counts and skips them).
 pub fn cloud_to_detections(cloud: &PointCloud2) -> Result<Vec<RawDetection>, ConvertError> {
+    if cloud.fields.is_empty() {
+        return Err(ConvertError::NoFields("x y z sigma"));
+    }
     let rows = cloud.decode(&DETECTION_FIELDS)?;
     Ok(rows
         .into_iter()
@@ -327,6 +335,9 @@ pub fn obstacles_to_cloud(header: Header, obstacles: &[ObstacleEstimate]) -> Poi
 pub fn cloud_to_obstacles(
     cloud: &PointCloud2,
 ) -> Result<(Vec<ObstacleEstimate>, usize), ConvertError> {
+    if cloud.fields.is_empty() {
+        return Err(ConvertError::NoFields("x y z sigma hits"));
+    }
     let rows = cloud.decode(&OBSTACLE_FIELDS)?;
     let mut dropped = 0;
     let mut out = Vec::with_capacity(rows.len());
@@ -565,7 +576,7 @@ mod tests {
         assert!(cloud_to_detections(&empty).unwrap().is_empty());
         // No fields at all (a default message).
         let e = cloud_to_detections(&PointCloud2::default()).unwrap_err();
-        assert_eq!(e.key(), "cloud_missing_field");
+        assert_eq!(e.key(), "cloud_no_fields");
         // Wrong fields.
         let wrong =
             PointCloud2::from_points(h("base_link"), &["a", "b"], &[vec![1.0, 2.0]]).unwrap();
