@@ -451,3 +451,37 @@ def test_sigint_sigterm_exit_zero(launch, binary, rclpy_node):
     gone = rclpy_node.spin_until(lambda: not rclpy_node.node_present("path_selector", "/")
                                  and not rclpy_node.node_present("block_planner", "/"), timeout=5)
     assert gone, rclpy_node.node.get_node_names_and_namespaces()
+
+
+def test_new_obstacle_on_path_switches(launch, binary, rclpy_node):
+    procs = start_planners(launch, binary)
+    io = Planners(rclpy_node)
+    from sensor_msgs.msg import PointCloud2
+
+    obstacles = []
+    rclpy_node.node.create_subscription(PointCloud2, "/hgq/obstacles", obstacles.append, qos_latched())
+    assert io.spin_until(lambda: io.paths and io.paths[-1].poses and obstacles, timeout=PLAN_TIMEOUT), \
+        outputs(*procs)
+    assert obstacles[-1].width == 0 and [f.name for f in obstacles[-1].fields] == ["x", "y", "z", "sigma", "hits"]
+    old = pts(io.paths[-1])
+    ox, oy = old[4]
+    # The vehicle stands at the start with yaw 0: base_link = map shifted by the start.
+    scan = cloud(["x", "y", "z", "sigma"], [(ox - START[0], oy - START[1], 0.0, 0.1)])
+    n_paths = len(io.paths)
+    for _ in range(6):
+        io.sonar_pub.publish(scan)
+        io.spin(0.2)
+    assert io.spin_until(lambda: obstacles[-1].width == 1, timeout=5), outputs(*procs)
+    o = obstacles[-1]
+    assert o.header.frame_id == "map"
+    x, y, z, sigma, hits = struct.unpack_from("<5f", bytes(o.data))
+    assert math.dist((x, y), (ox, oy)) < 0.3 and sigma > 0 and hits >= 3, (x, y, sigma, hits)
+    assert io.spin_until(lambda: len(io.paths) > n_paths, timeout=10), outputs(*procs)
+    new = pts(io.paths[-1])
+    assert min(math.dist(p, (ox, oy)) for p in new) >= 0.9, new
+    check_path(io.paths[-1], START, GOAL)
+    assert io.spin_until(lambda: io.infos("path_selector", "switch"), timeout=5), \
+        [m.msg for m in io.logs if m.name == "path_selector"]
+    assert io.spin_until(lambda: (io.diag("path_selector") or {}).get("switches") == "1", timeout=5), \
+        io.diag("path_selector")
+    assert io.spin_until(lambda: (io.diag("block_planner") or {}).get("known_obstacles") == "1", timeout=5)
