@@ -33,6 +33,19 @@ use hgq_sim::scenario::Scenario;
 use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
+/// Parameters the core is built from once, at start.
+const READ_AT_START: [&str; 10] = [
+    "scenario",
+    "a",
+    "b",
+    "gamma",
+    "alpha",
+    "sigma2",
+    "paths",
+    "max_speed",
+    "lookahead_m",
+    "goal_tolerance_m",
+];
 /// Odometry without a covariance gets this variance per axis, m^2.
 const ODOM_VAR_FLOOR: f64 = 1e-4;
 
@@ -494,6 +507,17 @@ async fn run() -> Result<(), String> {
     let mut diag_tick = tokio::time::interval(Duration::from_millis(500));
     let mut params_rx = node.params();
     params_rx.borrow_and_update();
+    // Values the core was built with; changing them needs a restart.
+    let read_at_start: Vec<(&str, String)> = READ_AT_START
+        .iter()
+        .map(|n| {
+            (
+                *n,
+                node.param(n).map(|v| format!("{v:?}")).unwrap_or_default(),
+            )
+        })
+        .collect();
+    let mut restart_noted: Vec<String> = Vec::new();
 
     let mut s = Selector {
         dims: scenario.dims(),
@@ -523,6 +547,16 @@ async fn run() -> Result<(), String> {
                 if let Ok(hz) = v.f64("control_rate_hz") {
                     control = tokio::time::interval(rate(hz));
                     control.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+                }
+                for (name, was) in &read_at_start {
+                    let now = v.get(name).map(|x| format!("{x:?}")).unwrap_or_default();
+                    let note = format!("{name}={now}");
+                    if &now != was && !restart_noted.contains(&note) {
+                        s.node.logger().warn(format!(
+                            "parameter {name} changed to {now}: path_selector reads it at start; restart to apply"
+                        ));
+                        restart_noted.push(note);
+                    }
                 }
                 if let Ok(g) = v.f64("heading_gain") { s.heading_gain = g; }
                 if let Ok(m) = v.f64("max_yaw_rate") { s.max_yaw_rate = m; }
