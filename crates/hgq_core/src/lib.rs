@@ -17,6 +17,7 @@
 //! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
 //! - [`pathset`]: the set of K diverse stored paths (steps 6, 9).
 //! - [`planner`]: the whole pipeline with switching (steps 3-11).
+//! - [`viz`]: plain geometry the planning nodes publish (block borders, route, Q-field slice, heading).
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
 pub mod astar;
@@ -34,6 +35,7 @@ pub mod params;
 pub mod pathset;
 pub mod planner;
 pub mod upper;
+pub mod viz;
 pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};

@@ -32,12 +32,14 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod convert;
 pub mod diagnostics;
 pub mod env;
 pub mod logging;
 pub mod names;
 mod node;
 pub mod params;
+pub mod paths;
 pub mod qos;
 pub mod shutdown;
 
