@@ -240,11 +240,18 @@ def run_one(o, path, poses, sub_mode, flood, run_index, env, bin_dir, logdir, ch
         raise RuntimeError(f"{tag}: subscriber did not finish:\n{sub.output()}\n{pub.output()}")
     if rc != 0 or not out.is_file():
         raise RuntimeError(f"{tag}: subscriber failed (rc {rc}):\n{sub.output()}")
-    data = json.loads(out.read_text())
     done = parse_done(pub.output())
     if done is None:
         raise RuntimeError(f"{tag}: publisher did not finish (rc {pub_rc}):\n{pub.output()}")
+    return analyse(json.loads(out.read_text()), done, path, poses, sub_mode, flood, sched,
+                   run_index)
 
+
+def analyse(data, done, path, poses, sub_mode, flood, sched, run_index):
+    """Figures of one run from the subscriber's JSON and the publisher's done line."""
+    mode = "throughput" if flood else "latency"
+    rate, warmup, count = sched
+    expect = warmup + count
     seqs = data["seq"]
     result = {
         "run": run_index, "path": path, "label": LABELS[path], "poses": poses,
@@ -314,34 +321,43 @@ def ratios(results):
     return out
 
 
+def _drop_run_column(lines):
+    return ["|" + ln.split("|", 2)[2] for ln in lines]
+
+
 def markdown(results, rats):
+    """Two markdown tables: latency (with ratios) and throughput."""
     key_of = lambda r: (r["run"], r["sub_mode"], r["path"], r["poses"])  # noqa: E731
     rat = {key_of(x): x for x in rats}
-    thr = {key_of(r): r for r in results if r["mode"] == "throughput"}
-    runs = sorted({r["run"] for r in results})
-    lines = [
+    one_run = len({r["run"] for r in results}) == 1
+    lat = [
         "| run | subscriber | path | poses | rate Hz | p50 ms | p95 ms | p99 ms "
-        "| p50 / rclpy | p95 / rclpy | lost (latency) | throughput msg/s | lost (flood) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| p50 / rclpy->rclpy | p95 / rclpy->rclpy | lost |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    thr = [
+        "| run | subscriber | path | poses | sent msg/s | received msg/s | received "
+        "| first-to-last receive s |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
-        if r["mode"] != "latency":
+        head = f"| {r['run']} | {r['sub_mode']} | {r['label']} | {r['poses']} |"
+        if r["mode"] == "throughput":
+            thr.append(f"{head} {r['sent_per_s']:.0f} | {r['received_per_s']:.1f} "
+                       f"| {r['unique']}/{r['expected']} | {r['receive_span_s']:.3f} |")
             continue
-        key = key_of(r)
-        x = rat.get(key)
-        t = thr.get(key)
-        lines.append("| {} | {} | {} | {} | {:g} | {:.3f} | {:.3f} | {:.3f} | {} | {} | {}/{} "
-                     "| {} | {} |".format(
-            r["run"], r["sub_mode"], r["label"], r["poses"], r["rate_hz"],
-            r["p50_ms"], r["p95_ms"], r["p99_ms"],
-            f"{x['p50_ratio']:.2f}" if x else "1 (baseline)" if r["path"] == BASELINE else "-",
-            f"{x['p95_ratio']:.2f}" if x else "1 (baseline)" if r["path"] == BASELINE else "-",
-            r["lost"], r["expected"],
-            f"{t['received_per_s']:.0f}" if t else "-",
-            f"{t['lost']}/{t['expected']}" if t else "-"))
-    if len(runs) == 1:
-        lines = [ln.split("|", 2)[0] + "|" + ln.split("|", 2)[2] for ln in lines]
-    return "\n".join(lines)
+        x = rat.get(key_of(r))
+        base = "1" if r["path"] == BASELINE else "-"
+        p50r = f"{x['p50_ratio']:.2f}" if x else base
+        p95r = f"{x['p95_ratio']:.2f}" if x else base
+        lat.append(f"{head} {r['rate_hz']:g} | {r['p50_ms']:.3f} | {r['p95_ms']:.3f} "
+                   f"| {r['p99_ms']:.3f} | {p50r} | {p95r} | {r['lost']}/{r['expected']} |")
+    if one_run:
+        lat, thr = _drop_run_column(lat), _drop_run_column(thr)
+    out = "\n".join(lat)
+    if len(thr) > 2:
+        out += "\n\n" + "\n".join(thr)
+    return out
 
 
 def progress(r):
@@ -372,6 +388,10 @@ def main(argv=None):
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
     env["PYTHONUNBUFFERED"] = "1"
 
+    if o.json:
+        # Fail now, not after the whole benchmark.
+        Path(o.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(o.json).touch()
     tmp = None
     if o.logdir:
         logdir = Path(o.logdir)

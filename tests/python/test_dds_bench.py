@@ -1,5 +1,6 @@
 """bench/dds_bench.py in a tiny mode: both main paths (ros2-client -> rclpy and
-rclpy -> rclpy), 100 poses, 20 samples, a short flood. Checks that every
+rclpy -> rclpy), 100 poses, both subscriber modes (transport: 20 samples,
+decoded: 5 samples), a short flood. Checks that every
 latency message arrived and that latencies are finite and positive; no timed
 assertions on the values (the machine may be busy)."""
 
@@ -20,6 +21,8 @@ def test_dds_bench_tiny(ros_env, domain_id, tmp_path, binary):
         sys.executable, str(ROOT / "bench" / "dds_bench.py"),
         "--paths", "rust-rclpy,rclpy-rclpy", "--poses", "100",
         "--samples", "20", "--warmup", "5", "--rate", "50", "--flood-count", "30",
+        "--sub-modes", "transport,decoded", "--decoded-samples", "5", "--decoded-warmup", "2",
+        "--decoded-rate", "10",
         "--domain-id", str(domain_id), "--bin-dir", str(bin_dir),
         "--python", sys.executable, "--logdir", str(tmp_path / "logs"),
         "--json", str(out), "--quiet",
@@ -32,12 +35,14 @@ def test_dds_bench_tiny(ros_env, domain_id, tmp_path, binary):
     results = report["results"]
     latency = [r for r in results if r["mode"] == "latency"]
     flood = [r for r in results if r["mode"] == "throughput"]
-    assert {r["path"] for r in latency} == {"rust-rclpy", "rclpy-rclpy"}
-    assert {r["path"] for r in flood} == {"rust-rclpy", "rclpy-rclpy"}
+    both = {(p, m) for p in ("rust-rclpy", "rclpy-rclpy") for m in ("transport", "decoded")}
+    assert {(r["path"], r["sub_mode"]) for r in latency} == both
+    assert {(r["path"], r["sub_mode"]) for r in flood} == both
     for r in latency:
-        assert r["sent"] == r["expected"] == 25, r
-        assert r["lost"] == 0 and r["unique"] == 25, r
-        assert r["samples"] == 20, r
+        expected, samples = (25, 20) if r["sub_mode"] == "transport" else (7, 5)
+        assert r["sent"] == r["expected"] == expected, r
+        assert r["lost"] == 0 and r["unique"] == expected, r
+        assert r["samples"] == samples, r
         for k in ("p50_ms", "p95_ms", "p99_ms", "min_ms", "max_ms"):
             assert math.isfinite(r[k]) and r[k] > 0, (k, r)
         assert r["p50_ms"] <= r["p95_ms"] <= r["max_ms"]
@@ -46,8 +51,9 @@ def test_dds_bench_tiny(ros_env, domain_id, tmp_path, binary):
         # reliable writer always arrives.
         assert r["sent"] == 30 and r["unique"] >= 1 and r["last_arrived"], r
         assert math.isfinite(r["received_per_s"]) and r["received_per_s"] > 0, r
-    assert len(report["ratios"]) == 1
-    assert math.isfinite(report["ratios"][0]["p50_ratio"]) and report["ratios"][0]["p50_ratio"] > 0
+    assert len(report["ratios"]) == 2
+    for x in report["ratios"]:
+        assert math.isfinite(x["p50_ratio"]) and x["p50_ratio"] > 0, x
 
 
 def test_dds_bench_refuses_outside_isolation(tmp_path):

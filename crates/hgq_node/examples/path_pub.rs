@@ -136,14 +136,17 @@ async fn run(o: Opts) -> Result<(), NodeError> {
         }
     ));
 
-    // Wait (bounded) for a matched subscription, then let discovery settle.
-    // (ros2-client logs an error when asked about a writer its graph does not
-    // know yet, so give the spinner a moment to register ours first.)
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    // Wait (bounded) for a subscription: first discovered on the topic, then
+    // matched to our writer (ros2-client logs an error when asked about the
+    // matches of a writer it has no match record for yet), then settle.
+    let fq_topic = node.resolve_topic(&o.topic)?;
     let deadline = Instant::now() + Duration::from_secs_f64(o.wait_s);
+    let mut discovered = false;
     loop {
-        let n = node.with_ros2_node(|n| publisher.get_subscription_count(n))?;
-        if n > 0 {
+        if !discovered {
+            discovered = node.with_ros2_node(|n| n.subscription_count(&fq_topic))? > 0;
+        }
+        if discovered && node.with_ros2_node(|n| publisher.get_subscription_count(n))? > 0 {
             break;
         }
         if Instant::now() > deadline || node.shutdown().requested().is_some() {
