@@ -58,6 +58,20 @@ pub struct GuidanceParams {
     /// The path counts as done within this distance of its last point, m. Default 0.5:
     /// half a cell of the paper's 1 m grid.
     pub goal_tolerance_m: f64,
+    /// The vehicle's velocity time constant, s (how long it takes to follow a change
+    /// of the command), used by the turn-aware speed. Default 1.0: hgq_sim's vehicle.
+    pub vehicle_lag_s: f64,
+    /// Turn-aware speed: the lateral overshoot allowed at a corner of the path, m.
+    /// A first-order vehicle that meets a turn of angle `theta` at speed `v` keeps
+    /// drifting sideways by about `v * lag * sin(theta)` (for `theta` <= 90 degrees;
+    /// the full `v * lag` beyond), so the speed at a corner is limited to
+    /// `corner_tolerance_m / (lag * sin(min(theta, 90 deg)))` (within
+    /// [`min_speed`, `max_speed`]) and ramps up linearly from there over
+    /// `slowdown_distance_m` before the corner and `lookahead_m` after it.
+    /// Default 0.25 m: with a 0.3 m vehicle on cell-centre paths 0.5 m from a cell's
+    /// face, a 90 degree grid corner is taken at 0.25 m/s, a 45 degree one at
+    /// 0.35 m/s, a 15 degree kink at full speed. 0 disables the limit.
+    pub corner_tolerance_m: f64,
 }
 
 impl Default for GuidanceParams {
@@ -70,6 +84,8 @@ impl Default for GuidanceParams {
             integral_gain: 0.1,
             max_integral_speed: 0.7,
             goal_tolerance_m: 0.5,
+            vehicle_lag_s: 1.0,
+            corner_tolerance_m: 0.25,
         }
     }
 }
@@ -86,6 +102,8 @@ pub struct GuidanceCommand {
     pub cross_track_error: f64,
     /// Whether the vehicle is within `goal_tolerance_m` of the path's last point.
     pub done: bool,
+    /// The LOS aim point, `map` (the position itself when done or on bad input).
+    pub target: Point,
 }
 
 /// Integral line-of-sight guidance. Keeps the progress along the path and the integral
@@ -135,6 +153,25 @@ impl LosGuidance {
     /// freezes it). A NaN/inf `position` yields a zero command and changes no state. An
     /// empty path yields a zero command with `done == true`.
     pub fn command(&mut self, path: &[Point], position: Point, dt: f64) -> GuidanceCommand {
+        self.command_with(path, position, dt, &|_: &Point, _: &Point| true)
+    }
+
+    /// [`LosGuidance::command`] with a visibility test for the aim point: `clear(from,
+    /// to)` says whether the straight line from the vehicle's `position` to the LOS
+    /// target keeps the clearance the caller wants (e.g. from the known obstacles, see
+    /// [`crate::smoothing`]). When it does not, the lookahead is shortened (bisection,
+    /// down to 5 % of `lookahead_m`) to the farthest target whose line is clear, and
+    /// when even that is not, the vehicle aims at its foot point on the path (the path
+    /// itself keeps the clearance): at a corner next to an obstacle it turns late
+    /// instead of cutting the corner. A shortened lookahead also lowers the speed (see
+    /// [`GuidanceParams::vehicle_lag_s`]). Stays pure: the caller owns the map.
+    pub fn command_with(
+        &mut self,
+        path: &[Point],
+        position: Point,
+        dt: f64,
+        clear: &dyn Fn(&Point, &Point) -> bool,
+    ) -> GuidanceCommand {
         let zero = Vector3::zeros();
         if path.is_empty() {
             return GuidanceCommand {
@@ -142,6 +179,7 @@ impl LosGuidance {
                 progress_index: 0,
                 cross_track_error: 0.0,
                 done: true,
+                target: position,
             };
         }
         if !position.iter().all(|v| v.is_finite()) || !path.iter().flatten().all(|v| v.is_finite())
@@ -151,6 +189,7 @@ impl LosGuidance {
                 progress_index: self.progress,
                 cross_track_error: f64::NAN,
                 done: false,
+                target: position,
             };
         }
         if self.path.as_slice() != path {
@@ -170,7 +209,12 @@ impl LosGuidance {
             } else {
                 0.0
             };
-            if s >= len {
+            // Past the segment's end, or nearer the next segment than this one (a
+            // turn of more than 90 degrees is rounded without ever passing the end's
+            // perpendicular; staying on the old segment there would wind up the
+            // integral against the turn).
+            let next = point_segment_distance(&position, &b, &path[self.progress + 2]);
+            if s >= len || next < point_segment_distance(&position, &a, &b) {
                 self.progress += 1;
             } else {
                 break;
@@ -200,6 +244,7 @@ impl LosGuidance {
                 progress_index: self.progress,
                 cross_track_error: e,
                 done: true,
+                target: end,
             };
         }
 
@@ -218,14 +263,50 @@ impl LosGuidance {
             }
         }
 
-        // LOS: towards the point `lookahead` beyond the projection, clamped at the end.
-        let target = point_along(path, self.progress, s + p.lookahead_m);
+        // LOS: towards the point `lookahead` beyond the projection, clamped at the end,
+        // pulled back while the chord from the foot point to it is not clear.
+        let s_foot = s.clamp(0.0, len);
+        let foot = point_along(path, self.progress, s_foot);
+        let mut target = point_along(path, self.progress, s + p.lookahead_m);
+        let mut look = p.lookahead_m;
+        if nseg > 0 && !clear(&position, &target) {
+            let (mut lo, mut hi) = (0.05 * p.lookahead_m, p.lookahead_m);
+            let lo_target = point_along(path, self.progress, s_foot + lo);
+            if clear(&position, &lo_target) {
+                for _ in 0..10 {
+                    let mid = 0.5 * (lo + hi);
+                    if clear(&position, &point_along(path, self.progress, s_foot + mid)) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                target = point_along(path, self.progress, s_foot + lo);
+            } else {
+                target = foot;
+            }
+            look = lo;
+        }
         let dir = target - position;
         // Speed: ramps down over the remaining distance (along the path from the
-        // projection, at least the straight line to the end).
+        // projection, at least the straight line to the end), and before and after
+        // corners (turn-aware speed).
         let remaining = remaining_length(path, self.progress, s).max(to_end);
         let ramp = p.max_speed * remaining / p.slowdown_distance_m;
-        let mut speed = ramp.clamp(p.min_speed, p.max_speed);
+        // A shortened lookahead stiffens the cross-track loop; with the vehicle's lag
+        // `tau` the linearised loop `tau e'' + e' + (U / Delta) e = 0` keeps a damping
+        // ratio of at least 0.7 for U <= Delta / (2 tau), so the speed follows the
+        // lookahead actually used (at the defaults, 2 m / (2 * 1 s) = 1 m/s, the top
+        // speed).
+        let damping = if p.vehicle_lag_s > 0.0 {
+            look / (2.0 * p.vehicle_lag_s)
+        } else {
+            f64::INFINITY
+        };
+        let mut speed = ramp
+            .min(corner_speed_limit(path, self.progress, s_foot, p))
+            .min(damping)
+            .clamp(p.min_speed, p.max_speed);
         let n = dir.norm();
         let los = if n > 1e-12 { dir / n } else { zero };
         // The bias has priority; the LOS speed gets what is left under max_speed:
@@ -240,23 +321,86 @@ impl LosGuidance {
             progress_index: self.progress,
             cross_track_error: e,
             done: false,
+            target,
         }
     }
+}
+
+/// The turn angle at vertex `k` (between segments `k - 1` and `k`), radians in
+/// [0, pi]; 0 for an end point or a zero-length neighbour segment.
+fn turn_angle(path: &[Point], k: usize) -> f64 {
+    if k == 0 || k + 1 >= path.len() {
+        return 0.0;
+    }
+    let (u, v) = (path[k] - path[k - 1], path[k + 1] - path[k]);
+    let (nu, nv) = (u.norm(), v.norm());
+    if nu < 1e-12 || nv < 1e-12 {
+        return 0.0;
+    }
+    (u.dot(&v) / (nu * nv)).clamp(-1.0, 1.0).acos()
+}
+
+/// The speed allowed at a corner of turn angle `theta` (see
+/// [`GuidanceParams::corner_tolerance_m`]).
+fn corner_speed(theta: f64, p: &GuidanceParams) -> f64 {
+    let lateral = p.vehicle_lag_s * theta.min(std::f64::consts::FRAC_PI_2).sin();
+    if p.corner_tolerance_m <= 0.0 || lateral <= 1e-9 {
+        return p.max_speed;
+    }
+    (p.corner_tolerance_m / lateral).clamp(p.min_speed, p.max_speed)
+}
+
+/// The turn-aware speed limit at along-track `s` on segment `k`: for the corner
+/// behind (at the segment's start, `s` metres back) and every corner ahead within
+/// `slowdown_distance_m`, the corner's speed plus a linear ramp in the distance to
+/// it (over `lookahead_m` after, `slowdown_distance_m` before it).
+fn corner_speed_limit(path: &[Point], k: usize, s: f64, p: &GuidanceParams) -> f64 {
+    let mut limit = p.max_speed;
+    if path.len() < 3 || p.corner_tolerance_m <= 0.0 {
+        return limit;
+    }
+    let ramp = |vc: f64, d: f64, over: f64| {
+        if over <= 0.0 {
+            p.max_speed
+        } else {
+            vc + (p.max_speed - vc) * (d.max(0.0) / over).min(1.0)
+        }
+    };
+    // The corner just passed.
+    let behind = corner_speed(turn_angle(path, k), p);
+    limit = limit.min(ramp(behind, s, p.lookahead_m));
+    // Corners ahead. The vehicle answers a command `lag` seconds late, i.e. about
+    // `lag * max_speed` metres further on, so the ramp ends that much before the
+    // corner.
+    let lead = p.vehicle_lag_s.max(0.0) * p.max_speed;
+    let mut d = (path[k + 1] - path[k]).norm() - s;
+    let mut i = k + 1;
+    while i + 1 < path.len() && d < p.slowdown_distance_m + lead {
+        let vc = corner_speed(turn_angle(path, i), p);
+        limit = limit.min(ramp(vc, d - lead, p.slowdown_distance_m));
+        d += (path[i + 1] - path[i]).norm();
+        i += 1;
+    }
+    limit
+}
+
+/// Distance from `p` to the line segment `a -> b`.
+fn point_segment_distance(p: &Point, a: &Point, b: &Point) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let u = if l2 > 0.0 {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + u * ab - p).norm()
 }
 
 /// The segment whose line segment is closest to `p` (first on ties).
 fn nearest_segment(path: &[Point], p: &Point) -> usize {
     let mut best = (f64::INFINITY, 0usize);
     for k in 0..path.len().saturating_sub(1) {
-        let (a, b) = (path[k], path[k + 1]);
-        let ab = b - a;
-        let l2 = ab.norm_squared();
-        let u = if l2 > 0.0 {
-            ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let d = (a + u * ab - p).norm();
+        let d = point_segment_distance(p, &path[k], &path[k + 1]);
         if d < best.0 {
             best = (d, k);
         }

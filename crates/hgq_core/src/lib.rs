@@ -17,6 +17,7 @@
 //! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
 //! - [`pathset`]: the set of K diverse stored paths (steps 6, 9).
 //! - [`planner`]: the whole pipeline with switching (steps 3-11).
+//! - [`smoothing`]: clearance of segments on the known map, string-pulling paths for following.
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
 pub mod astar;
@@ -33,6 +34,7 @@ pub mod obstacle;
 pub mod params;
 pub mod pathset;
 pub mod planner;
+pub mod smoothing;
 pub mod upper;
 pub mod world;
 

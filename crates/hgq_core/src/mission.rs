@@ -16,6 +16,7 @@ use crate::kalman::{KalmanFilter, KalmanParams};
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::planner::{HgqPlanner, PlanOutcome, SwitchOutcome};
+use crate::smoothing::{close_narrow_passages, segment_clearance, segment_is_clear, string_pull};
 use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 use crate::world::{Point, World};
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -56,6 +57,30 @@ pub fn body_to_map(position: &Point, yaw: f64, p_body: &Point) -> Point {
 /// `map` -> `base_link` for a vector (no translation), e.g. a velocity command.
 pub fn map_vector_to_body(yaw: f64, v_map: &Vector3<f64>) -> Vector3<f64> {
     Rotation3::from_axis_angle(&Vector3::z_axis(), -yaw) * v_map
+}
+
+/// The body-frame command (`cmd_vel`) that realises the velocity `v_map` on a vehicle
+/// whose water-relative body velocity follows its command with a first-order lag
+/// `lag_s` while it yaws at `yaw_rate` (rad/s, measured). The lag acts in the body
+/// frame, so a yawing body carries its lagging velocity round with it: in `map`,
+/// `v' = w x v + (R u - v) / lag`, and holding `v = v_map` needs
+/// `R u = v_map - lag * (w x v_map)`. Without this the vehicle swings into every
+/// turn by about `lag * yaw_rate * speed` (0.5 m/s at 1 m/s, 0.5 rad/s, 1 s lag), i.e.
+/// it cuts corners whatever the guidance asks. The result keeps `v_map`'s speed
+/// (the compensation only turns it), so `max_speed` still holds.
+pub fn velocity_to_body(yaw: f64, yaw_rate: f64, lag_s: f64, v_map: &Vector3<f64>) -> Vector3<f64> {
+    let w_x_v = Vector3::new(-yaw_rate * v_map.y, yaw_rate * v_map.x, 0.0);
+    let mut u = v_map - lag_s.max(0.0) * w_x_v;
+    let (n0, n1) = (v_map.xy().norm(), u.xy().norm());
+    if n1 > n0 && n1 > 1e-12 {
+        let k = n0 / n1;
+        u.x *= k;
+        u.y *= k;
+    }
+    if !u.iter().all(|c| c.is_finite()) {
+        return map_vector_to_body(yaw, v_map);
+    }
+    map_vector_to_body(yaw, &u)
 }
 
 /// Checks a goal against the map and the known obstacles.
@@ -366,6 +391,22 @@ fn stats_changed(old: &[BlockStats], new: &[BlockStats], threshold: f64, p: &Hgq
         .any(|(a, b)| (a.reward - b.reward).abs() > threshold * scale)
 }
 
+/// `p`, or when it lies in a known obstacle cell (drift, a closed passage, a new
+/// obstacle on the vehicle) the centre of the nearest free cell.
+fn free_start(map: &World, p: &Point) -> Point {
+    let g = &map.grid;
+    let Some(c) = g.cell_of(p) else { return *p };
+    if !map.is_obstacle(c) {
+        return *p;
+    }
+    let best = g.cells().filter(|n| !map.is_obstacle(*n)).min_by(|a, b| {
+        (g.center(*a) - p)
+            .norm_squared()
+            .total_cmp(&(g.center(*b) - p).norm_squared())
+    });
+    best.map(|n| g.center(n)).unwrap_or(*p)
+}
+
 /// A point moved into the map (odometry noise can put it just outside).
 fn clamp_into(map: &World, p: &Point) -> Point {
     let mut q = *p;
@@ -376,11 +417,79 @@ fn clamp_into(map: &World, p: &Point) -> Point {
 }
 
 /// Settings of the lower level's node that are not the method's parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SelectorConfig {
     pub kalman: KalmanParams,
     pub guidance: GuidanceParams,
+    /// The vehicle's radius, m. Default 0.3 (hgq_sim's vehicle).
+    pub vehicle_radius_m: f64,
+    /// Extra clearance kept from known obstacles beyond the radius, m. Default 0.2:
+    /// the followed line then keeps `vehicle_radius_m + clearance_margin_m` = 0.5 m,
+    /// exactly what a cell-centre path along a wall of the paper's 1 m grid has, so a
+    /// shortcut never comes closer to an obstacle than the grid path itself, and the
+    /// 0.2 m cover tracking error, lag and odometry drift.
+    pub clearance_margin_m: f64,
+    /// Follow the path string-pulled with that clearance (see
+    /// [`crate::smoothing::string_pull`]) and keep the LOS aim point's chord clear
+    /// of known obstacles. Default true; false follows the raw cell-centre samples
+    /// with plain LOS (which cuts corners).
+    pub smooth_path: bool,
+    /// Extra clearance a shortcut of the string-pulling must keep beyond
+    /// [`SelectorConfig::clearance_m`], m. Default 0.3 (so 0.8 m): a shortcut is
+    /// taken only where it leaves room for what the vehicle cannot see, odometry
+    /// drift (hgq_sim: 0.02 m/sqrt(s), 0.13 m after 40 s) and the lag's overshoot;
+    /// elsewhere the grid path's own cell-centre steps (0.5 m from a wall) are kept
+    /// and taken slowly (turn-aware speed).
+    pub shortcut_margin_m: f64,
+    /// Plan on the chart with its one-cell passages closed
+    /// ([`crate::smoothing::close_narrow_passages`]) when the goal stays reachable:
+    /// a 0.6 m vehicle in a 1 m gap has 0.2 m a side, less than odometry drift and
+    /// tracking error need. Default true.
+    pub close_narrow_passages: bool,
+    /// Proximity speed regulation (as Nav2's regulated pure pursuit does): the
+    /// guidance's speed is scaled by `(c - vehicle_radius_m) / proximity_slowdown_m`
+    /// (within [0.15, 1]), `c` the clearance of the vehicle and of its line of sight
+    /// to the aim point from the known obstacles. Default 0.5 m: full speed with
+    /// 0.8 m of clearance, 0.4 of it in a one-cell gap (0.5 m clearance), where the
+    /// lag's overshoot and odometry drift have 0.2 m to live in. 0 disables it.
+    pub proximity_slowdown_m: f64,
+    /// Time constant of the water-current observer, s: the current is estimated as
+    /// the low-passed difference between the Kalman filter's velocity over ground and
+    /// the commanded velocity passed through the vehicle's lag
+    /// (`guidance.vehicle_lag_s`), and fed forward (subtracted from the command).
+    /// Pure LOS with lookahead `Delta` at speed `U` leaves a cross-track offset of
+    /// `Delta * current / U` (0.2 m for hgq_sim's 0.1 m/s cross current), which the
+    /// guidance's slow integral removes only after ~20 s, i.e. never on a path that
+    /// turns every few metres. Default 3.0 s (averages odometry noise, follows gusts
+    /// of 10 s). 0 disables the feed-forward.
+    pub current_observer_s: f64,
+    /// Largest current estimate fed forward, m/s. Default 0.5.
+    pub max_current_mps: f64,
+}
+
+impl Default for SelectorConfig {
+    fn default() -> Self {
+        SelectorConfig {
+            kalman: KalmanParams::default(),
+            guidance: GuidanceParams::default(),
+            vehicle_radius_m: 0.3,
+            clearance_margin_m: 0.2,
+            smooth_path: true,
+            shortcut_margin_m: 0.0,
+            proximity_slowdown_m: 0.0,
+            close_narrow_passages: true,
+            current_observer_s: 3.0,
+            max_current_mps: 0.5,
+        }
+    }
+}
+
+impl SelectorConfig {
+    /// The clearance the followed line keeps from known obstacles, m.
+    pub fn clearance_m(&self) -> f64 {
+        (self.vehicle_radius_m + self.clearance_margin_m).max(0.0)
+    }
 }
 
 /// The lower level's phase, as /diagnostics reports it.
@@ -436,6 +545,16 @@ pub struct PathSelectorCore {
     planned_version: u64,
     switches: u64,
     relearns: u64,
+    /// The line the guidance follows: the current path string-pulled on the known
+    /// map, with the path version and the known-obstacle count it was made for.
+    followed: Vec<Point>,
+    followed_key: (u64, usize),
+    /// The commanded velocity through the vehicle's lag (what the water-relative
+    /// velocity should be) and the current estimate, m/s, `map`.
+    lagged_cmd: Vector3<f64>,
+    current: Vector3<f64>,
+    /// Whether the planner's map has the chart's narrow passages closed.
+    passages_closed: bool,
 }
 
 impl PathSelectorCore {
@@ -447,7 +566,13 @@ impl PathSelectorCore {
         cfg: SelectorConfig,
     ) -> Result<Self, MissionError> {
         let gate_m = params.merge_gate_m;
-        let planner = HgqPlanner::new(map.clone(), block_counts, params)?;
+        let plan_map = if cfg.close_narrow_passages {
+            close_narrow_passages(&map)
+        } else {
+            map.clone()
+        };
+        let passages_closed = plan_map.occupancy() != map.occupancy();
+        let planner = HgqPlanner::new(plan_map, block_counts, params)?;
         let goal = map.goal;
         check_goal(&map, &goal)?;
         Ok(PathSelectorCore {
@@ -468,6 +593,11 @@ impl PathSelectorCore {
             planned_version: 0,
             switches: 0,
             relearns: 0,
+            followed: Vec::new(),
+            followed_key: (u64::MAX, 0),
+            lagged_cmd: Vector3::zeros(),
+            current: Vector3::zeros(),
+            passages_closed,
         })
     }
 
@@ -500,9 +630,34 @@ impl PathSelectorCore {
             .as_ref()
             .map(|k| (k.position(), k.velocity(), k.position_covariance()))
     }
+    /// The water current estimated by the observer, m/s, `map` (see
+    /// [`SelectorConfig::current_observer_s`]).
+    pub fn current_estimate(&self) -> Vector3<f64> {
+        self.current
+    }
+
     /// The samples of the followed path.
     pub fn current_path(&self) -> Option<Vec<Point>> {
         self.planner.current().map(|p| p.samples.clone())
+    }
+
+    /// The line the guidance steers along: the current path's samples string-pulled
+    /// with [`SelectorConfig::clearance_m`] on the known map (the samples themselves
+    /// when `smooth_path` is off). Empty when no path is followed.
+    pub fn followed_line(&mut self) -> &[Point] {
+        let key = (self.path_version, self.known.len());
+        if key != self.followed_key {
+            self.followed_key = key;
+            self.followed = match self.planner.current() {
+                None => Vec::new(),
+                Some(p) if self.cfg.smooth_path => {
+                    let c = self.cfg.clearance_m() + self.cfg.shortcut_margin_m.max(0.0);
+                    string_pull(self.planner.world(), &p.samples, c)
+                }
+                Some(p) => p.samples.clone(),
+            };
+        }
+        &self.followed
     }
 
     /// Odometry (paper step 12): position with covariance at time `t`. The first
@@ -590,17 +745,38 @@ impl PathSelectorCore {
         Ok(())
     }
 
+    /// When the planner runs on the chart with its narrow passages closed, rebuilds
+    /// it on the chart itself (with every obstacle taken in so far) and returns true;
+    /// false when the passages were open already.
+    fn reopen_passages(&mut self) -> Result<bool, MissionError> {
+        if !self.passages_closed {
+            return Ok(false);
+        }
+        self.passages_closed = false;
+        let params = self.planner.params().clone();
+        let counts = self.planner.blocks().counts;
+        let mut planner = HgqPlanner::new(self.map.clone(), &counts[..self.map.grid.dims], params)?;
+        for o in &self.known {
+            planner.add_obstacle(*o);
+        }
+        self.planner = planner;
+        Ok(true)
+    }
+
     fn replan(&mut self) -> Result<(), MissionError> {
         let (Some(k), Some(route)) = (&self.kalman, &self.route) else {
             return Ok(());
         };
-        let start = clamp_into(&self.map, &k.position());
+        let start = free_start(self.planner.world(), &clamp_into(&self.map, &k.position()));
         match self.planner.plan_on_route(start, self.goal, route)? {
             PlanOutcome::Reachable { .. } => {
                 self.phase = Phase::Following;
                 self.guidance.reset();
                 self.path_version += 1;
                 self.planned_version = self.path_version;
+            }
+            PlanOutcome::Unreachable { .. } if self.reopen_passages()? => {
+                return self.replan();
             }
             PlanOutcome::Unreachable { reason } => {
                 self.phase = Phase::Unreachable(reason);
@@ -657,6 +833,14 @@ impl PathSelectorCore {
                     self.path_version += 1;
                     self.guidance.reset();
                 }
+                SwitchOutcome::Unreachable { .. } if self.reopen_passages().unwrap_or(false) => {
+                    // Without the closed passages the goal may still be reachable.
+                    if self.replan().is_err() {
+                        self.phase = Phase::Unreachable("replanning failed".into());
+                    }
+                    self.switches += 1;
+                    self.relearns += 1;
+                }
                 SwitchOutcome::Unreachable { reason, .. } => {
                     self.phase = Phase::Unreachable(reason.clone());
                     self.path_version += 1;
@@ -667,6 +851,38 @@ impl PathSelectorCore {
         out
     }
 
+    /// The current observer's step over `dt` s (before this tick's command).
+    fn observe_current(&mut self, dt: f64) {
+        let (Some(k), true) = (&self.kalman, dt > 0.0) else {
+            return;
+        };
+        let lag = self.cfg.guidance.vehicle_lag_s;
+        let a = if lag > 0.0 {
+            1.0 - (-dt / lag).exp()
+        } else {
+            1.0
+        };
+        self.lagged_cmd += (self.last_cmd - self.lagged_cmd) * a;
+        let tc = self.cfg.current_observer_s;
+        if !(tc > 0.0 && tc.is_finite()) {
+            self.current = Vector3::zeros();
+            return;
+        }
+        let residual = k.velocity() - self.lagged_cmd;
+        if !residual.iter().all(|v| v.is_finite()) {
+            return;
+        }
+        self.current += (residual - self.current) * (1.0 - (-dt / tc).exp());
+        if self.map.grid.dims == 2 {
+            self.current.z = 0.0;
+        }
+        let n = self.current.norm();
+        let top = self.cfg.max_current_mps.max(0.0);
+        if n > top {
+            self.current *= top / n;
+        }
+    }
+
     /// One control tick at time `t`: the velocity command in `map` along the
     /// followed path (line-of-sight guidance), zero when not following.
     pub fn tick(&mut self, t: f64) -> Tick {
@@ -675,19 +891,55 @@ impl PathSelectorCore {
             _ => 0.0,
         };
         self.last_tick = Some(t);
+        self.observe_current(dt);
         let mut velocity = Vector3::zeros();
-        if let (Phase::Following, Some(k)) = (&self.phase, &self.kalman) {
-            let pos = k.position();
-            if let Some(path) = self.planner.current() {
-                let cmd = self.guidance.command(&path.samples, pos, dt.max(1e-3));
+        if let (Phase::Following, Some(pos)) =
+            (&self.phase, self.kalman.as_ref().map(|k| k.position()))
+        {
+            if self.planner.current().is_some() {
+                let line = self.followed_line().to_vec();
+                let world = self.planner.world();
+                let clearance = self.cfg.clearance_m();
+                let cmd = if self.cfg.smooth_path {
+                    // Never aim closer to a known obstacle than the clearance or, when
+                    // the vehicle is already nearer than that, than it is now.
+                    let here = segment_clearance(world, &pos, &pos, clearance);
+                    let need = clearance.min(here - 0.02).max(0.0);
+                    let clear = |a: &Point, b: &Point| segment_is_clear(world, a, b, need);
+                    self.guidance.command_with(&line, pos, dt.max(1e-3), &clear)
+                } else {
+                    self.guidance.command(&line, pos, dt.max(1e-3))
+                };
                 if cmd.done || (pos - self.goal).norm() <= self.cfg.guidance.goal_tolerance_m {
                     self.phase = Phase::Reached;
                 } else {
-                    velocity = cmd.velocity;
+                    let mut scale = 1.0;
+                    let prox = self.cfg.proximity_slowdown_m;
+                    if self.cfg.smooth_path && prox > 0.0 {
+                        let look = (cmd.target - pos).norm().max(1e-6);
+                        let reach: Point = pos
+                            + (cmd.target - pos) * (look.min(self.cfg.guidance.lookahead_m) / look);
+                        let c = segment_clearance(
+                            world,
+                            &pos,
+                            &reach,
+                            self.cfg.vehicle_radius_m + prox,
+                        );
+                        scale = ((c - self.cfg.vehicle_radius_m) / prox).clamp(0.15, 1.0);
+                    }
+                    velocity = cmd.velocity * scale - self.current;
+                    let top = self.cfg.guidance.max_speed;
+                    let n = velocity.norm();
+                    if n > top {
+                        velocity *= top / n;
+                    }
                 }
             }
         }
         self.last_cmd = velocity;
+        if self.map.grid.dims == 2 {
+            self.last_cmd.z = 0.0;
+        }
         Tick {
             velocity,
             phase: self.phase.clone(),

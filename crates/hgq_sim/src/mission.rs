@@ -8,7 +8,7 @@ use crate::scenario::Scenario;
 use crate::sonar::{Sonar, SonarParams};
 use crate::vehicle::{wrap_angle, Twist, VehicleParams};
 use hgq_core::mission::{
-    map_vector_to_body, BlockPlannerCore, MissionError, PathSelectorCore, Phase, SelectorConfig,
+    velocity_to_body, BlockPlannerCore, MissionError, PathSelectorCore, Phase, SelectorConfig,
     UpperConfig,
 };
 use hgq_core::planner::SwitchOutcome;
@@ -90,6 +90,11 @@ pub struct MissionReport {
     pub switch_points: Vec<Point>,
     /// Where new obstacles appeared (centres of their first cell).
     pub new_obstacle_points: Vec<Point>,
+    /// Where each collision began (true position).
+    pub collision_points: Vec<Point>,
+    /// Means of the obstacles the lower level took in as new (belief estimates
+    /// of uncharted obstacles, false ones included).
+    pub known_obstacles: Vec<Point>,
     /// The first block route.
     pub route: Vec<Block>,
     /// The first path set.
@@ -155,6 +160,8 @@ pub fn run_mission(
         followed: Vec::new(),
         switch_points: Vec::new(),
         new_obstacle_points: Vec::new(),
+        collision_points: Vec::new(),
+        known_obstacles: Vec::new(),
         route: Vec::new(),
         path_set: Vec::new(),
     };
@@ -214,7 +221,12 @@ pub fn run_mission(
         if t + 1e-9 >= next_control {
             next_control += cfg.control_period_s;
             let tick = selector.tick(t);
-            let v_body = map_vector_to_body(odo.yaw, &tick.velocity);
+            let v_body = velocity_to_body(
+                odo.yaw,
+                odo.yaw_rate,
+                cfg.selector.guidance.vehicle_lag_s,
+                &tick.velocity,
+            );
             let speed = tick.velocity.xy().norm();
             let yaw_rate = if speed > 0.05 {
                 cfg.heading_gain * wrap_angle(tick.velocity.y.atan2(tick.velocity.x) - odo.yaw)
@@ -258,6 +270,7 @@ pub fn run_mission(
         let hit = collides(&truth_world, &p, radius);
         if hit && !in_collision {
             report.collisions += 1;
+            report.collision_points.push(p);
         }
         in_collision = hit;
         report.min_clearance = report
@@ -279,6 +292,7 @@ pub fn run_mission(
     }
     report.switches = selector.switches();
     report.relearns = selector.relearns();
+    report.known_obstacles = selector.known_obstacles().iter().map(|o| o.mean).collect();
     report.routes = upper.routes_planned();
     report.astar_length = hgq_core::astar::astar_length(
         &truth_world,

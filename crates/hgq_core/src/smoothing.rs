@@ -1,0 +1,336 @@
+//! Clearance geometry on the known map, for following a grid path with a vehicle of
+//! non-zero size: the distance from a straight segment to the known obstacle cells,
+//! and string-pulling (line-of-sight shortcutting) of a path's samples that never
+//! brings a shortcut closer to a known obstacle than a required clearance.
+//!
+//! Why: the lower level's paths are chains of cell centres (4-connected in 2D), so
+//! they turn by 90 degrees at every step of a staircase. A path follower that rounds
+//! those corners (any LOS law with a lookahead does) cuts the inside of the corner,
+//! and next to an obstacle's corner that is a collision. Shortcutting the staircase
+//! only where the straight line keeps its clearance, and limiting the follower's aim
+//! point the same way ([`crate::guidance::LosGuidance::command_with`]), keeps the
+//! followed line at least `clearance` from every known obstacle cell.
+//!
+//! An obstacle cell is a solid axis-aligned box of `resolution` metres (as in
+//! `hgq_sim::collision`); the map's edge is not a wall.
+
+use crate::world::{Cell, Point, World};
+
+/// Distance from `p` to the box of cell `c` (0 inside), over the world's dims.
+fn point_box_distance(world: &World, c: Cell, p: &Point) -> f64 {
+    let g = &world.grid;
+    let r = g.resolution;
+    let idx = [c.x, c.y, c.z];
+    let mut d2 = 0.0;
+    for i in 0..g.dims {
+        let lo = idx[i] as f64 * r;
+        let hi = lo + r;
+        let e = if p[i] < lo {
+            lo - p[i]
+        } else if p[i] > hi {
+            p[i] - hi
+        } else {
+            0.0
+        };
+        d2 += e * e;
+    }
+    d2.sqrt()
+}
+
+/// Distance from the segment `a -> b` to the box of cell `c`. The distance from a
+/// point moving linearly to a convex set is convex in the parameter, so a golden
+/// section search finds the minimum (to about 1e-9 of the segment's length).
+fn segment_box_distance(world: &World, c: Cell, a: &Point, b: &Point) -> f64 {
+    let f = |t: f64| point_box_distance(world, c, &(a + (b - a) * t));
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let phi = 0.618_033_988_749_895;
+    let mut x1 = hi - phi * (hi - lo);
+    let mut x2 = lo + phi * (hi - lo);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..48 {
+        if f1 <= f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - phi * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + phi * (hi - lo);
+            f2 = f(x2);
+        }
+        if f1 == 0.0 || f2 == 0.0 {
+            return 0.0;
+        }
+    }
+    f(0.0).min(f(1.0)).min(f1).min(f2)
+}
+
+/// The smallest distance from the segment `a -> b` to a known obstacle cell of
+/// `world`, looking no farther than `max_m`: returns `min(clearance, max_m)`.
+/// Non-finite input gives 0.
+pub fn segment_clearance(world: &World, a: &Point, b: &Point, max_m: f64) -> f64 {
+    if !(a.iter().chain(b.iter()).all(|v| v.is_finite()) && max_m.is_finite()) {
+        return 0.0;
+    }
+    let g = &world.grid;
+    let r = g.resolution;
+    let mut lo = [0i32; 3];
+    let mut hi = [0i32; 3];
+    for i in 0..g.dims {
+        let (mn, mx) = (a[i].min(b[i]) - max_m, a[i].max(b[i]) + max_m);
+        lo[i] = ((mn / r).floor() as i64).clamp(0, g.shape[i] as i64 - 1) as i32;
+        hi[i] = ((mx / r).floor() as i64).clamp(0, g.shape[i] as i64 - 1) as i32;
+    }
+    let mut best = max_m;
+    for z in lo[2]..=hi[2] {
+        for y in lo[1]..=hi[1] {
+            for x in lo[0]..=hi[0] {
+                let c = Cell::new(x, y, z);
+                if !world.is_obstacle(c) {
+                    continue;
+                }
+                best = best.min(segment_box_distance(world, c, a, b));
+                if best <= 0.0 {
+                    return 0.0;
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Whether the segment `a -> b` keeps at least `clearance` m from every known
+/// obstacle cell (1e-9 m of rounding allowed, so a line along cell centres next to
+/// a wall passes a clearance of half a cell).
+pub fn segment_is_clear(world: &World, a: &Point, b: &Point, clearance: f64) -> bool {
+    segment_clearance(world, a, b, clearance) >= clearance - 1e-9
+}
+
+/// String-pulls `samples`: from each kept point, the farthest following sample that
+/// can be reached in a straight line keeping `clearance` from the known obstacles
+/// (extending one sample at a time, so it never shortcuts past a sample it could not
+/// see) becomes the next kept point. Consecutive samples are always kept connected,
+/// so the result is never worse than the input; first and last points are kept.
+pub fn string_pull(world: &World, samples: &[Point], clearance: f64) -> Vec<Point> {
+    if samples.len() <= 2 {
+        return samples.to_vec();
+    }
+    let mut out = vec![samples[0]];
+    let mut i = 0;
+    while i + 1 < samples.len() {
+        let mut j = i + 1;
+        while j + 1 < samples.len()
+            && segment_is_clear(world, &samples[i], &samples[j + 1], clearance)
+        {
+            j += 1;
+        }
+        out.push(samples[j]);
+        i = j;
+    }
+    out
+}
+
+/// Free cells that are one-cell passages: two obstacle cells of the cell's
+/// neighbourhood (26 in 3D, 8 in 2D) lie on opposite sides of it (their offsets
+/// point away from each other, `o1 . o2 < 0`) with at most one cell of water
+/// between their boxes. A vehicle of `2 r` passing there has `0.5 - r` m on each
+/// side (0.2 m for hgq_sim's 0.3 m vehicle on the 1 m grid), which odometry drift
+/// alone can use up; the diagonal squeeze between the paper map's (13, 8) and the
+/// rock at (15, 6) is one. Cells of `keep` (start, goal) are never reported.
+pub fn narrow_passages(world: &World, keep: &[Cell]) -> Vec<Cell> {
+    let g = &world.grid;
+    let zr = if g.dims == 3 { 1 } else { 0 };
+    let mut offs = Vec::new();
+    for dz in -zr..=zr {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                if (dx, dy, dz) != (0, 0, 0) {
+                    offs.push([dx, dy, dz]);
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for c in g.cells() {
+        if world.is_obstacle(c) || keep.contains(&c) {
+            continue;
+        }
+        let occ: Vec<[i32; 3]> = offs
+            .iter()
+            .copied()
+            .filter(|o| {
+                let n = c.offset(*o);
+                g.contains(n) && world.is_obstacle(n)
+            })
+            .collect();
+        let narrow = occ.iter().enumerate().any(|(i, a)| {
+            occ[i + 1..].iter().any(|b| {
+                let dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+                // Gap between the boxes, in cells, per axis: |a - b| - 1.
+                let gap2: i32 = (0..3)
+                    .map(|k| ((a[k] - b[k]).abs() - 1).max(0).pow(2))
+                    .sum();
+                dot < 0 && gap2 <= 1
+            })
+        });
+        if narrow {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// The map with its one-cell passages ([`narrow_passages`]) closed, when the goal
+/// stays reachable from the start that way; otherwise the map itself. What a path
+/// planner for a vehicle of non-zero size should plan on (configuration-space
+/// inflation, as a costmap's inscribed radius does, at the grid's resolution).
+pub fn close_narrow_passages(world: &World) -> World {
+    let (s, g) = (world.start_cell(), world.goal_cell());
+    let cells = narrow_passages(world, &[s, g]);
+    if cells.is_empty() {
+        return world.clone();
+    }
+    let mut w = world.clone();
+    for c in &cells {
+        w.set_obstacle(*c, true);
+    }
+    if crate::planner::reachable(&w, s, g) {
+        w
+    } else {
+        world.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::Grid;
+
+    fn world_with(cells: &[(i32, i32)]) -> World {
+        let grid = Grid::cells2(10, 10);
+        let mut w = World::new(grid, Point::new(0.5, 0.5, 0.0), Point::new(9.5, 9.5, 0.0));
+        for &(x, y) in cells {
+            w.set_obstacle(Cell::new(x, y, 0), true);
+        }
+        w
+    }
+
+    #[test]
+    fn segment_clearance_is_the_exact_distance_to_the_nearest_box() {
+        let w = world_with(&[(5, 5)]);
+        // Horizontal line at y = 4.5, the box spans y in [5, 6]: 0.5 m.
+        let d = segment_clearance(
+            &w,
+            &Point::new(0.5, 4.5, 0.0),
+            &Point::new(9.5, 4.5, 0.0),
+            5.0,
+        );
+        assert!((d - 0.5).abs() < 1e-6, "{d}");
+        // The diagonal through the box's corner (5, 5): 0.
+        let d = segment_clearance(
+            &w,
+            &Point::new(4.5, 4.5, 0.0),
+            &Point::new(5.5, 5.5, 0.0),
+            5.0,
+        );
+        assert_eq!(d, 0.0);
+        // Toward the corner from below-left, stopping 1 m short along x and y.
+        let d = segment_clearance(
+            &w,
+            &Point::new(1.0, 1.0, 0.0),
+            &Point::new(4.0, 4.0, 0.0),
+            5.0,
+        );
+        assert!((d - 2f64.sqrt()).abs() < 1e-6, "{d}");
+        // Capped at max_m, and no obstacle gives max_m.
+        let far = segment_clearance(
+            &w,
+            &Point::new(0.5, 0.5, 0.0),
+            &Point::new(1.5, 0.5, 0.0),
+            1.0,
+        );
+        assert_eq!(far, 1.0);
+        assert_eq!(
+            segment_clearance(
+                &world_with(&[]),
+                &Point::zeros(),
+                &Point::new(3.0, 3.0, 0.0),
+                2.0
+            ),
+            2.0
+        );
+        let nan = Point::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(segment_clearance(&w, &nan, &Point::zeros(), 2.0), 0.0);
+    }
+
+    #[test]
+    fn string_pull_shortcuts_open_staircases_but_not_obstacle_corners() {
+        let c = |x: f64, y: f64| Point::new(x + 0.5, y + 0.5, 0.0);
+        // A staircase in open water becomes one straight line.
+        let stair = vec![
+            c(0., 0.),
+            c(1., 0.),
+            c(1., 1.),
+            c(2., 1.),
+            c(2., 2.),
+            c(3., 2.),
+            c(3., 3.),
+        ];
+        let open = string_pull(&world_with(&[]), &stair, 0.5);
+        assert_eq!(open, vec![c(0., 0.), c(3., 3.)]);
+        // (13,7) -> (14,7) -> (14,8) around the obstacle cell (13,8) (here (3,7) ->
+        // (4,7) -> (4,8) around (3,8)): the corner stays, the straight runs merge.
+        let w = world_with(&[(3, 8)]);
+        let l = vec![
+            c(1., 7.),
+            c(2., 7.),
+            c(3., 7.),
+            c(4., 7.),
+            c(4., 8.),
+            c(4., 9.),
+        ];
+        let pulled = string_pull(&w, &l, 0.5);
+        assert_eq!(pulled, vec![c(1., 7.), c(4., 7.), c(4., 9.)]);
+        for s in pulled.windows(2) {
+            assert!(segment_is_clear(&w, &s[0], &s[1], 0.5));
+        }
+        // With a small clearance the corner may be cut, but never through the box.
+        let loose = string_pull(&w, &l, 0.2);
+        for s in loose.windows(2) {
+            assert!(segment_clearance(&w, &s[0], &s[1], 1.0) >= 0.2 - 1e-9);
+        }
+        assert!(loose.len() <= pulled.len());
+        // Too few points: unchanged.
+        assert_eq!(string_pull(&w, &l[..2], 0.5), l[..2].to_vec());
+    }
+
+    #[test]
+    fn narrow_passages_are_one_cell_gaps_between_opposite_obstacles() {
+        // (3, 7) is between (3, 8) above and (4, 6) below-right: 1 m of water.
+        let w = world_with(&[(3, 8), (4, 6)]);
+        let n = narrow_passages(&w, &[]);
+        assert!(n.contains(&Cell::new(3, 7, 0)));
+        assert!(n.contains(&Cell::new(4, 7, 0)));
+        // An L corner (obstacles at right angles) is not a passage, nor open water.
+        let l = world_with(&[(3, 8), (4, 7)]);
+        assert!(!narrow_passages(&l, &[]).contains(&Cell::new(3, 7, 0)));
+        assert!(!n.contains(&Cell::new(0, 0, 0)));
+        // A diagonal gap (1.41 m between the boxes' corners) stays open.
+        let d = world_with(&[(4, 4), (6, 6)]);
+        assert!(!narrow_passages(&d, &[]).contains(&Cell::new(5, 5, 0)));
+        // Kept cells are never closed, and a wall with a one-cell door stays open
+        // when the door is the only way.
+        assert!(!narrow_passages(&w, &[Cell::new(3, 7, 0)]).contains(&Cell::new(3, 7, 0)));
+        let mut wall: Vec<(i32, i32)> = (0..10).filter(|y| *y != 5).map(|y| (5, y)).collect();
+        wall.push((4, 9));
+        let door = world_with(&wall);
+        assert!(narrow_passages(&door, &[]).contains(&Cell::new(5, 5, 0)));
+        let closed = close_narrow_passages(&door);
+        assert!(closed.is_free(Cell::new(5, 5, 0)));
+        let shut = close_narrow_passages(&w);
+        assert!(shut.is_obstacle(Cell::new(3, 7, 0)));
+    }
+}
