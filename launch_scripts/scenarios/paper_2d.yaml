@@ -23,13 +23,16 @@ obstacles:
   - cell: [17, 2]
 random_obstacles: {count: 0, seed: 1}
 dynamic_obstacles:
-  # On the diagonal early on: at 4 s the vehicle (<= ~1.1 m/s with current) is
-  # still more than 2 m short of it.
-  - {at_s: 4.0, circle: {center: [7.0, 7.0], radius: 0.8}}
+  # Each appears when the vehicle comes this close to it (m, to the shape), so it
+  # lies ahead of the vehicle with time to confirm it (sonar range 8 m, 3 hits at
+  # 5 Hz) and to switch before the lag (1 s at up to 1 m/s) carries the vehicle
+  # into it; a timed obstacle appeared where the vehicle happened to be.
+  # In the gap between the two walls south-west of the centre, on the diagonal.
+  - {near_m: 4.5, circle: {center: [7.0, 7.0], radius: 0.8}}
   # Just past the rock at (10, 10), on the straight route.
-  - {near_m: 3.0, box: {min: [11.0, 11.0], max: [13.0, 12.0]}}
+  - {near_m: 4.0, box: {min: [11.0, 11.0], max: [13.0, 12.0]}}
   # In front of the goal.
-  - {near_m: 2.5, circle: {center: [14.0, 14.0], radius: 0.8}}
+  - {near_m: 3.5, circle: {center: [14.0, 14.0], radius: 0.8}}
 vehicle: {}
 sonar: {}
 hgq: {}

@@ -33,9 +33,14 @@ use crate::world::Point;
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GuidanceParams {
-    /// Lookahead distance `Delta` along the path, m. Default 2.0: two cells of the
-    /// paper's 1 m grid, so corners of the grid path are smoothed but not cut through an
-    /// obstacle cell; LOS practice is 1.5-2.5 vehicle lengths.
+    /// Lookahead distance `Delta` along the path, m. Default 2.0: with the vehicle's
+    /// 1 s velocity lag the linearised cross-track loop `tau e'' + e' + (U / Delta) e = 0`
+    /// has a damping ratio of 0.71 at U = Delta / (2 tau) = 1 m/s, the top speed (a
+    /// shorter lookahead at that speed oscillates, a longer one drifts off under a
+    /// current: the steady LOS offset is `Delta * cross current / U`); LOS practice is
+    /// 1.5-2.5 vehicle lengths. Corners next to obstacles are not cut because the
+    /// caller's visibility test ([`LosGuidance::command_with`]) shortens it there, and
+    /// the speed follows the shortened lookahead.
     pub lookahead_m: f64,
     /// Largest commanded speed, m/s. Default 1.0 (the scenario's vehicle speed).
     pub max_speed: f64,
@@ -67,7 +72,9 @@ pub struct GuidanceParams {
     /// the full `v * lag` beyond), so the speed at a corner is limited to
     /// `corner_tolerance_m / (lag * sin(min(theta, 90 deg)))` (within
     /// [`min_speed`, `max_speed`]) and ramps up linearly from there over
-    /// `slowdown_distance_m` before the corner and `lookahead_m` after it.
+    /// `slowdown_distance_m` before the corner (ending `vehicle_lag_s * max_speed`
+    /// before it, where the lagging vehicle still answers earlier commands) and over
+    /// `lookahead_m` after it.
     /// Default 0.25 m: with a 0.3 m vehicle on cell-centre paths 0.5 m from a cell's
     /// face, a 90 degree grid corner is taken at 0.25 m/s, a 45 degree one at
     /// 0.35 m/s, a 15 degree kink at full speed. 0 disables the limit.
@@ -568,5 +575,110 @@ mod tests {
         let turn = [Point::new(5.0, 1.0, 0.0), Point::new(5.0, 50.0, 0.0)];
         g.command(&turn, Point::new(5.0, 2.0, 0.0), 0.0);
         assert!(g.integral_bias().y.abs() < 1e-12);
+    }
+
+    #[test]
+    fn slows_before_and_after_a_corner() {
+        let p = GuidanceParams::default();
+        let path = [
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(10.0, 0.0, 0.0),
+            Point::new(10.0, 10.0, 0.0),
+        ];
+        let speed = |x: f64, y: f64| {
+            let mut g = LosGuidance::new(p);
+            g.command(&path, Point::new(x, y, 0.0), 0.0).velocity.norm()
+        };
+        // Far from the corner: full speed; at it: corner_tolerance / (lag * sin 90).
+        assert!((speed(2.0, 0.0) - 1.0).abs() < 1e-12);
+        assert!((speed(9.9, 0.0) - 0.25).abs() < 1e-9, "{}", speed(9.9, 0.0));
+        // The ramp starts lag * max_speed + slowdown = 3 m before the corner.
+        assert!((speed(7.0, 0.0) - 1.0).abs() < 1e-12);
+        assert!((speed(8.0, 0.0) - (0.25 + 0.75 * 0.5)).abs() < 1e-9);
+        // After the corner it ramps up over the lookahead.
+        assert!((speed(10.0, 1.0) - (0.25 + 0.75 * 0.5)).abs() < 1e-9);
+        assert!((speed(10.0, 3.0) - 1.0).abs() < 1e-12);
+        // A gentle kink is taken at full speed; 0 tolerance disables the limit.
+        let kink = [
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(10.0, 0.0, 0.0),
+            Point::new(20.0, 1.0, 0.0),
+        ];
+        let mut g = LosGuidance::new(p);
+        let v = g
+            .command(&kink, Point::new(9.9, 0.0, 0.0), 0.0)
+            .velocity
+            .norm();
+        assert!((v - 1.0).abs() < 1e-9, "{v}");
+        let mut g = LosGuidance::new(GuidanceParams {
+            corner_tolerance_m: 0.0,
+            ..p
+        });
+        let v = g
+            .command(&path, Point::new(9.9, 0.0, 0.0), 0.0)
+            .velocity
+            .norm();
+        assert!((v - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_blocked_line_of_sight_shortens_the_lookahead_and_the_speed() {
+        let p = GuidanceParams {
+            corner_tolerance_m: 0.0,
+            ..GuidanceParams::default()
+        };
+        let path = [
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(10.0, 0.0, 0.0),
+            Point::new(10.0, 10.0, 0.0),
+        ];
+        // Inside corner at (10, 0): only targets on the first segment are "clear".
+        let clear = |_: &Point, b: &Point| b.y <= 1e-9;
+        let mut g = LosGuidance::new(p);
+        let c = g.command_with(&path, Point::new(9.5, 0.0, 0.0), 0.0, &clear);
+        // Aim at (10, 0): 0.5 m ahead, speed 0.5 m / (2 * 1 s) = 0.25 m/s, no cut.
+        assert!(
+            (c.target - Point::new(10.0, 0.0, 0.0)).norm() < 3e-3,
+            "{:?}",
+            c.target
+        );
+        assert!((c.velocity.norm() - 0.25).abs() < 2e-3);
+        assert!(c.velocity.y.abs() < 1e-9);
+        // Nothing clear at all: aim at the foot point on the path.
+        let never = |_: &Point, _: &Point| false;
+        let mut g = LosGuidance::new(p);
+        let c = g.command_with(&path, Point::new(5.0, 0.5, 0.0), 0.0, &never);
+        assert!((c.target - Point::new(5.0, 0.0, 0.0)).norm() < 1e-12);
+        assert!(c.velocity.y < 0.0 && c.velocity.x.abs() < 1e-9);
+        // The plain command is command_with an always-clear test.
+        let mut a = LosGuidance::new(p);
+        let mut b = LosGuidance::new(p);
+        let always = |_: &Point, _: &Point| true;
+        assert_eq!(
+            a.command(&path, Point::new(3.0, 0.4, 0.0), 0.1),
+            b.command_with(&path, Point::new(3.0, 0.4, 0.0), 0.1, &always)
+        );
+    }
+
+    #[test]
+    fn progress_advances_on_a_rounded_sharp_turn() {
+        // A 135 degree turn: the vehicle rounding it never passes the first
+        // segment's end perpendicular, but is nearer the second segment.
+        let path = [
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(5.0, 0.0, 0.0),
+            Point::new(1.0, 4.0, 0.0),
+        ];
+        let mut g = LosGuidance::new(GuidanceParams::default());
+        assert_eq!(
+            g.command(&path, Point::new(3.0, 0.0, 0.0), 0.1)
+                .progress_index,
+            0
+        );
+        assert_eq!(
+            g.command(&path, Point::new(4.2, 1.0, 0.0), 0.1)
+                .progress_index,
+            1
+        );
     }
 }

@@ -947,3 +947,335 @@ impl PathSelectorCore {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{Cell, Grid};
+    use std::f64::consts::FRAC_PI_2;
+
+    /// 12 x 12 m, 1 m cells, start (0.5, 0.5), goal (10.5, 10.5), a charted wall
+    /// x = 6, y = 2..7.
+    fn map() -> World {
+        let mut w = World::new(
+            Grid::cells2(12, 12),
+            Point::new(0.5, 0.5, 0.0),
+            Point::new(10.5, 10.5, 0.0),
+        );
+        for y in 2..8 {
+            w.set_obstacle(Cell::new(6, y, 0), true);
+        }
+        w
+    }
+
+    fn upper(cfg: UpperConfig) -> BlockPlannerCore {
+        BlockPlannerCore::new(map(), &[2, 2], HgqParams::default(), cfg).unwrap()
+    }
+
+    fn det(x: f64, y: f64) -> Detection {
+        Detection {
+            point: Point::new(x, y, 0.0),
+            sigma: 0.05,
+        }
+    }
+
+    /// Feeds `n` identical scans from the pose.
+    fn scans(u: &mut BlockPlannerCore, pos: Point, yaw: f64, d: &[Detection], n: usize) {
+        for _ in 0..n {
+            let (_, err) = u.on_detections(&pos, yaw, 0.0, d);
+            assert!(err.is_none());
+        }
+    }
+
+    #[test]
+    fn detections_in_base_link_land_in_map_for_a_rotated_vehicle() {
+        let mut u = upper(UpperConfig::default());
+        // Facing +y (yaw 90 deg): 2 m ahead and 1 m to the left is (-1, +2) in map.
+        let pos = Point::new(3.5, 3.5, 0.0);
+        scans(&mut u, pos, FRAC_PI_2, &[det(2.0, 1.0)], 3);
+        let obs = u.obstacles();
+        assert_eq!(obs.len(), 1, "{obs:?}");
+        assert!((obs[0].mean - Point::new(2.5, 5.5, 0.0)).norm() < 1e-9);
+        assert_eq!(obs[0].hits, 3);
+        // Two scans are not enough to confirm (confirm_hits 3).
+        let mut u = upper(UpperConfig::default());
+        scans(&mut u, pos, FRAC_PI_2, &[det(2.0, 1.0)], 2);
+        assert!(u.obstacles().is_empty());
+        // Non-finite detections are skipped and reported, the rest used.
+        let bad = Detection {
+            point: Point::new(f64::NAN, 0.0, 0.0),
+            sigma: 0.1,
+        };
+        let (_, err) = u.on_detections(&pos, FRAC_PI_2, 0.0, &[bad, det(2.0, 1.0)]);
+        assert!(matches!(err, Some(MissionError::DetectionNotFinite(_))));
+        assert_eq!(u.obstacles().len(), 1);
+        // A non-finite pose is refused.
+        let (c, err) = u.on_detections(&pos, f64::NAN, 0.0, &[det(1.0, 0.0)]);
+        assert!(c.is_empty() && matches!(err, Some(MissionError::OdometryNotFinite(_))));
+    }
+
+    #[test]
+    fn charted_obstacles_are_not_reported_as_new() {
+        let mut u = upper(UpperConfig::default());
+        // The wall cell (6, 4) seen from (3.5, 4.5) facing +x: 3 m ahead.
+        scans(&mut u, Point::new(3.5, 4.5, 0.0), 0.0, &[det(3.0, 0.0)], 5);
+        assert_eq!(u.belief().confirmed().len(), 1);
+        assert!(u.obstacles().is_empty());
+    }
+
+    #[test]
+    fn route_after_exploration_and_replans_on_goal_and_stats_not_on_noise() {
+        let mut u = upper(UpperConfig {
+            exploration_s: 5.0,
+            ..Default::default()
+        });
+        assert_eq!(u.phase(0.0), UpperPhase::WaitingForPosition);
+        assert!(u.update(0.0).unwrap().is_none());
+        u.on_position(0.0, Point::new(0.5, 0.5, 0.0)).unwrap();
+        assert!(
+            matches!(u.phase(1.0), UpperPhase::Exploring { remaining_s } if (remaining_s - 4.0).abs() < 1e-9)
+        );
+        assert!(u.update(1.0).unwrap().is_none());
+        let route = u
+            .update(5.0)
+            .unwrap()
+            .expect("route after exploration")
+            .clone();
+        assert_eq!(route.blocks.first(), Some(&Block::new(0, 0, 0)));
+        assert_eq!(route.blocks.last(), Some(&Block::new(1, 1, 0)));
+        assert_eq!(u.phase(5.0), UpperPhase::Routed);
+        assert_eq!(u.routes_planned(), 1);
+        // Nothing changed: no replan.
+        assert!(u.update(6.0).unwrap().is_none());
+        // Noise: one tentative detection (unconfirmed) changes no statistics.
+        scans(&mut u, Point::new(0.5, 0.5, 0.0), 0.0, &[det(2.0, 8.0)], 1);
+        assert!(u.update(7.0).unwrap().is_none());
+        assert_eq!(u.routes_planned(), 1);
+        // A new goal: replanned.
+        u.set_goal(Point::new(10.5, 1.5, 0.0)).unwrap();
+        let r = u
+            .update(8.0)
+            .unwrap()
+            .expect("replanned on a new goal")
+            .clone();
+        assert_eq!(r.blocks.last(), Some(&Block::new(1, 0, 0)));
+        assert_eq!(u.routes_planned(), 2);
+        // A cluster of confirmed obstacles in block (0, 1) changes its reward past the
+        // threshold: replanned.
+        let dets: Vec<Detection> = (0..4)
+            .flat_map(|i| (0..3).map(move |j| det(1.0 + i as f64, 6.0 + j as f64)))
+            .collect();
+        scans(&mut u, Point::new(0.5, 0.5, 0.0), 0.0, &dets, 3);
+        assert!(u.obstacles().len() >= 10);
+        assert!(u.update(9.0).unwrap().is_some());
+        assert_eq!(u.routes_planned(), 3);
+    }
+
+    #[test]
+    fn bad_goals_are_refused_and_the_old_goal_kept() {
+        let mut u = upper(UpperConfig::default());
+        let old = u.goal();
+        assert!(matches!(
+            u.set_goal(Point::new(f64::NAN, 1.0, 0.0)),
+            Err(MissionError::GoalNotFinite(_))
+        ));
+        assert!(matches!(
+            u.set_goal(Point::new(13.0, 1.0, 0.0)),
+            Err(MissionError::GoalOutsideMap { .. })
+        ));
+        assert!(matches!(
+            u.set_goal(Point::new(6.5, 3.5, 0.0)),
+            Err(MissionError::GoalInObstacle(_))
+        ));
+        assert_eq!(u.goal(), old);
+        let mut s = selector();
+        assert!(s.set_goal(Point::new(6.5, 3.5, 0.0)).is_err());
+        assert_eq!(s.goal(), old);
+    }
+
+    fn selector() -> PathSelectorCore {
+        PathSelectorCore::new(
+            map(),
+            &[2, 2],
+            HgqParams::default(),
+            SelectorConfig::default(),
+        )
+        .unwrap()
+    }
+
+    fn route() -> Vec<Block> {
+        vec![
+            Block::new(0, 0, 0),
+            Block::new(0, 1, 0),
+            Block::new(1, 1, 0),
+        ]
+    }
+
+    const COV: f64 = 1e-4;
+
+    /// Drives a kinematic vehicle (velocity = command) for up to `steps` ticks of
+    /// 0.1 s; returns the last tick and the positions.
+    fn drive(s: &mut PathSelectorCore, p: &mut Point, t: &mut f64, steps: usize) -> Tick {
+        let mut last = s.tick(*t);
+        for _ in 0..steps {
+            *p += last.velocity * 0.1;
+            *t += 0.1;
+            s.on_odometry(*t, *p, Matrix3::identity() * COV).unwrap();
+            last = s.tick(*t);
+            if last.phase != Phase::Following {
+                break;
+            }
+        }
+        last
+    }
+
+    #[test]
+    fn waits_for_odometry_then_route_then_follows_to_the_goal() {
+        let mut s = selector();
+        let tick = s.tick(0.0);
+        assert_eq!(tick.phase, Phase::WaitingForOdometry);
+        assert_eq!(tick.velocity, Vector3::zeros());
+        // A route before odometry is kept but not planned on.
+        s.on_route(route()).unwrap();
+        assert_eq!(s.path_version(), 0);
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+        assert_eq!(s.phase(), &Phase::WaitingForRoute);
+        s.on_route(route()).unwrap();
+        assert_eq!(s.phase(), &Phase::Following);
+        assert_eq!(s.path_version(), 1);
+        let path = s.current_path().unwrap();
+        assert_eq!(path.first(), Some(&Point::new(0.5, 0.5, 0.0)));
+        assert_eq!(path.last(), Some(&Point::new(10.5, 10.5, 0.0)));
+        // The followed line is the path string-pulled: fewer points, same ends,
+        // every segment clear of the wall by the clearance.
+        let line = s.followed_line().to_vec();
+        assert!(line.len() < path.len());
+        assert_eq!(
+            (line[0], line[line.len() - 1]),
+            (path[0], path[path.len() - 1])
+        );
+        for w in line.windows(2) {
+            assert!(segment_is_clear(s.planner().world(), &w[0], &w[1], 0.5));
+        }
+        // The same route again changes nothing.
+        s.on_route(route()).unwrap();
+        assert_eq!(s.path_version(), 1);
+        let mut t = 0.0;
+        let mut min_clear = f64::INFINITY;
+        let mut last = s.tick(t);
+        for _ in 0..600 {
+            assert!(last.velocity.norm() <= 1.0 + 1e-9);
+            p += last.velocity * 0.1;
+            t += 0.1;
+            min_clear = min_clear.min(segment_clearance(&map(), &p, &p, 5.0));
+            s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+            last = s.tick(t);
+            if last.phase == Phase::Reached {
+                break;
+            }
+        }
+        assert_eq!(last.phase, Phase::Reached, "at {p:?}");
+        assert_eq!(last.velocity, Vector3::zeros());
+        assert!((p - Point::new(10.5, 10.5, 0.0)).norm() <= 0.5 + 1e-9);
+        assert!(min_clear >= 0.45, "clearance {min_clear}");
+        // Reached stays reached with a zero command.
+        assert_eq!(s.tick(t + 0.1).velocity, Vector3::zeros());
+        assert!(t < 40.0, "took {t} s");
+    }
+
+    #[test]
+    fn a_new_obstacle_on_the_path_switches_it() {
+        let mut s = selector();
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        let mut t = 0.0;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        s.on_route(route()).unwrap();
+        drive(&mut s, &mut p, &mut t, 10);
+        let v0 = s.path_version();
+        // An obstacle on a sample 3 samples ahead of the vehicle.
+        let path = s.current_path().unwrap();
+        let k = path
+            .iter()
+            .position(|q| (q - p).norm() > 2.5)
+            .expect("a sample ahead");
+        let o = ObstacleEstimate::exact(path[k]);
+        let out = s.on_obstacles(&[o]);
+        assert_eq!(out.len(), 1);
+        assert!(
+            matches!(
+                out[0],
+                SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
+            ),
+            "{out:?}"
+        );
+        assert!(s.path_version() > v0);
+        assert_eq!(s.switches(), 1);
+        let cell = s.planner().world().grid.cell_of(&path[k]).unwrap();
+        let new_path = s.current_path().unwrap();
+        assert!(new_path
+            .iter()
+            .all(|q| s.planner().world().grid.cell_of(q) != Some(cell)));
+        // The same obstacle again (within the merge gate) is no news.
+        let again = ObstacleEstimate::exact(path[k] + Vector3::new(0.2, 0.0, 0.0));
+        assert!(s.on_obstacles(&[again]).is_empty());
+        assert_eq!(s.known_obstacles().len(), 1);
+        // The vehicle still gets there.
+        let last = drive(&mut s, &mut p, &mut t, 600);
+        assert_eq!(last.phase, Phase::Reached);
+    }
+
+    #[test]
+    fn nan_odometry_is_refused_without_poisoning_the_filter() {
+        let mut s = selector();
+        let p = Point::new(0.5, 0.5, 0.0);
+        assert!(matches!(
+            s.on_odometry(0.0, Point::new(f64::NAN, 0.0, 0.0), Matrix3::identity()),
+            Err(MissionError::OdometryNotFinite(_))
+        ));
+        assert!(s.estimate().is_none());
+        s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+        let before = s.estimate().unwrap();
+        assert!(s
+            .on_odometry(0.1, p, Matrix3::identity() * f64::NAN)
+            .is_err());
+        assert!(s
+            .on_odometry(f64::NAN, p, Matrix3::identity() * COV)
+            .is_err());
+        let after = s.estimate().unwrap();
+        assert!(after.0.iter().all(|v| v.is_finite()));
+        assert!((after.0 - before.0).norm() < 1e-6);
+        s.on_odometry(0.2, p, Matrix3::identity() * COV).unwrap();
+        assert!(s.estimate().unwrap().0.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn bad_routes_are_refused() {
+        let mut s = selector();
+        s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+            .unwrap();
+        assert!(matches!(s.on_route(vec![]), Err(MissionError::BadRoute(_))));
+        assert!(matches!(
+            s.on_route(vec![Block::new(0, 0, 0), Block::new(0, 2, 0)]),
+            Err(MissionError::BadRoute(_))
+        ));
+        assert!(matches!(
+            s.on_route(vec![Block::new(0, 0, 0), Block::new(1, 1, 0)]),
+            Err(MissionError::BadRoute(_))
+        ));
+        assert_eq!(s.phase(), &Phase::WaitingForRoute);
+        assert_eq!(s.path_version(), 0);
+    }
+
+    #[test]
+    fn body_command_compensates_the_yaw_rate() {
+        let v = Vector3::new(1.0, 0.0, 0.0);
+        // Not turning: a plain rotation into the body frame.
+        let u = velocity_to_body(FRAC_PI_2, 0.0, 1.0, &v);
+        assert!((u - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12);
+        // Turning left at 0.5 rad/s with a 1 s lag: aim right of the wanted
+        // velocity, at the same speed.
+        let u = velocity_to_body(0.0, 0.5, 1.0, &v);
+        assert!(u.y < -0.3 && (u.norm() - 1.0).abs() < 1e-12, "{u:?}");
+    }
+}

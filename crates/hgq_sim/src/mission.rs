@@ -315,7 +315,6 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "being fixed: corner cutting collides (mission quality task)"]
     fn noise_free_paper_2d_reaches_the_goal_and_switches() {
         let sc = paper_2d();
         let cfg = MissionConfig {
@@ -331,8 +330,31 @@ mod tests {
         assert!(r.reached_goal, "{:?}", r.reason);
         assert_eq!(r.collisions, 0);
         assert_eq!(r.new_obstacles, 3);
-        assert!(r.switches >= 1, "switches {}", r.switches);
+        // Each of the three new obstacles lands on the followed path (Fig. 2.e).
+        assert_eq!(r.switches, 3, "switches {}", r.switches);
+        assert!(r.min_clearance >= 0.4, "clearance {}", r.min_clearance);
+        assert!(r.mission_s < 60.0, "{} s", r.mission_s);
         assert!(!r.route.is_empty());
         assert_eq!(r.path_set.len(), 10);
+        assert!(r.collision_points.is_empty());
+        assert!(r.known_obstacles.len() >= 3);
+    }
+
+    #[test]
+    fn noisy_paper_2d_seeds_reach_the_goal_without_collisions() {
+        let sc = paper_2d();
+        for seed in 1..=3 {
+            let cfg = MissionConfig {
+                seed,
+                ..Default::default()
+            };
+            let r = run_mission(&sc, &cfg, &mut |_, _| {}).unwrap();
+            assert!(r.reached_goal, "seed {seed}: {:?}", r.reason);
+            assert_eq!(r.collisions, 0, "seed {seed}: at {:?}", r.collision_points);
+            assert_eq!(r.new_obstacles, 3, "seed {seed}");
+            assert!(r.switches >= 2, "seed {seed}: switches {}", r.switches);
+            assert!(r.mission_s < 90.0, "seed {seed}: {} s", r.mission_s);
+            assert!(r.min_clearance > 0.3, "seed {seed}: {}", r.min_clearance);
+        }
     }
 }

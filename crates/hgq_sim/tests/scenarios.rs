@@ -140,14 +140,12 @@ fn shipped_paper_2d() {
     assert_eq!(s.start, Point::new(1.5, 1.5, 0.0));
     assert_eq!(s.goal, Point::new(15.5, 15.5, 0.0));
     assert_eq!(s.dynamic_obstacles.len(), 3);
+    // Proximity triggers far enough out to confirm and switch before the vehicle
+    // (1 s lag at 1 m/s) gets there.
     assert!(s
         .dynamic_obstacles
         .iter()
-        .any(|d| matches!(d.trigger, Trigger::AtTime(_))));
-    assert!(s
-        .dynamic_obstacles
-        .iter()
-        .any(|d| matches!(d.trigger, Trigger::Near(_))));
+        .all(|d| matches!(d.trigger, Trigger::Near(m) if m >= 3.0)));
     let w = s.world();
     assert!(w.validate().is_ok());
     // The straight route is interesting: the diagonal crosses a fixed obstacle.
