@@ -436,11 +436,10 @@ pub struct SelectorConfig {
     /// with plain LOS (which cuts corners).
     pub smooth_path: bool,
     /// Extra clearance a shortcut of the string-pulling must keep beyond
-    /// [`SelectorConfig::clearance_m`], m. Default 0.3 (so 0.8 m): a shortcut is
-    /// taken only where it leaves room for what the vehicle cannot see, odometry
-    /// drift (hgq_sim: 0.02 m/sqrt(s), 0.13 m after 40 s) and the lag's overshoot;
-    /// elsewhere the grid path's own cell-centre steps (0.5 m from a wall) are kept
-    /// and taken slowly (turn-aware speed).
+    /// [`SelectorConfig::clearance_m`], m. Default 0.0: with 0.3 m (shortcuts only
+    /// with 0.8 m of room) the vehicle kept more grid staircases, took longer and
+    /// collided as often on paper_2d over 20 noisy seeds (the collisions were at
+    /// one-cell passages, which `close_narrow_passages` deals with).
     pub shortcut_margin_m: f64,
     /// Plan on the chart with its one-cell passages closed
     /// ([`crate::smoothing::close_narrow_passages`]) when the goal stays reachable:
@@ -450,9 +449,10 @@ pub struct SelectorConfig {
     /// Proximity speed regulation (as Nav2's regulated pure pursuit does): the
     /// guidance's speed is scaled by `(c - vehicle_radius_m) / proximity_slowdown_m`
     /// (within [0.15, 1]), `c` the clearance of the vehicle and of its line of sight
-    /// to the aim point from the known obstacles. Default 0.5 m: full speed with
-    /// 0.8 m of clearance, 0.4 of it in a one-cell gap (0.5 m clearance), where the
-    /// lag's overshoot and odometry drift have 0.2 m to live in. 0 disables it.
+    /// to the aim point from the known obstacles. Default 0.0 (off): at 0.5 m it
+    /// doubled the mission time on paper_2d and did not reduce collisions, because a
+    /// slow vehicle is pushed off its line by the current and the observer's errors
+    /// for longer; kept for vehicles without those.
     pub proximity_slowdown_m: f64,
     /// Time constant of the water-current observer, s: the current is estimated as
     /// the low-passed difference between the Kalman filter's velocity over ground and
