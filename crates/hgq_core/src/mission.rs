@@ -16,6 +16,7 @@ use crate::kalman::{KalmanFilter, KalmanParams};
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::planner::{HgqPlanner, PlanOutcome, SwitchOutcome};
+use crate::smoothing::{close_narrow_passages, segment_clearance, segment_is_clear, string_pull};
 use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 use crate::world::{Point, World};
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -56,6 +57,65 @@ pub fn body_to_map(position: &Point, yaw: f64, p_body: &Point) -> Point {
 /// `map` -> `base_link` for a vector (no translation), e.g. a velocity command.
 pub fn map_vector_to_body(yaw: f64, v_map: &Vector3<f64>) -> Vector3<f64> {
     Rotation3::from_axis_angle(&Vector3::z_axis(), -yaw) * v_map
+}
+
+/// The body-frame command (`cmd_vel`) that realises the velocity `v_map` on a vehicle
+/// whose water-relative body velocity follows its command with a first-order lag
+/// `lag_s` while it yaws at `yaw_rate` (rad/s, measured). The lag acts in the body
+/// frame, so a yawing body carries its lagging velocity round with it: in `map`,
+/// `v' = w x v + (R u - v) / lag`, and holding `v = v_map` needs
+/// `R u = v_map - lag * (w x v_map)`. Without this the vehicle swings into every
+/// turn by about `lag * yaw_rate * speed` (0.5 m/s at 1 m/s, 0.5 rad/s, 1 s lag), i.e.
+/// it cuts corners whatever the guidance asks. The result keeps `v_map`'s speed
+/// (the compensation only turns it), so `max_speed` still holds.
+pub fn velocity_to_body(yaw: f64, yaw_rate: f64, lag_s: f64, v_map: &Vector3<f64>) -> Vector3<f64> {
+    let w_x_v = Vector3::new(-yaw_rate * v_map.y, yaw_rate * v_map.x, 0.0);
+    let mut u = v_map - lag_s.max(0.0) * w_x_v;
+    let (n0, n1) = (v_map.xy().norm(), u.xy().norm());
+    if n1 > n0 && n1 > 1e-12 {
+        let k = n0 / n1;
+        u.x *= k;
+        u.y *= k;
+    }
+    if !u.iter().all(|c| c.is_finite()) {
+        return map_vector_to_body(yaw, v_map);
+    }
+    map_vector_to_body(yaw, &u)
+}
+
+/// A body-frame velocity command (`geometry_msgs/Twist` on /auv/cmd_vel).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyCommand {
+    /// x forward, y left, z up, m/s.
+    pub linear: Vector3<f64>,
+    /// About z, rad/s.
+    pub yaw_rate: f64,
+}
+
+/// The map-frame velocity of a control [`Tick`] as the body-frame command the
+/// vehicle takes: the linear part with [`velocity_to_body`]'s turning
+/// compensation, and a yaw rate that turns the bow toward the velocity
+/// (`heading_gain * heading error`, clamped to `max_yaw_rate`; 0 below 5 cm/s).
+/// `yaw` and `yaw_rate` are the vehicle's (odometry). The `path_selector` node and
+/// `hgq sim` both call this.
+pub fn body_command(
+    v_map: &Vector3<f64>,
+    yaw: f64,
+    yaw_rate: f64,
+    cfg: &SelectorConfig,
+) -> BodyCommand {
+    if !(yaw.is_finite() && yaw_rate.is_finite() && v_map.iter().all(|v| v.is_finite())) {
+        return BodyCommand {
+            linear: Vector3::zeros(),
+            yaw_rate: 0.0,
+        };
+    }
+    let linear = velocity_to_body(yaw, yaw_rate, cfg.guidance.vehicle_lag_s, v_map);
+    let rate = crate::viz::heading_rate(yaw, v_map, cfg.heading_gain, cfg.max_yaw_rate, 0.05);
+    BodyCommand {
+        linear,
+        yaw_rate: rate,
+    }
 }
 
 /// Checks a goal against the map and the known obstacles.
@@ -366,6 +426,22 @@ fn stats_changed(old: &[BlockStats], new: &[BlockStats], threshold: f64, p: &Hgq
         .any(|(a, b)| (a.reward - b.reward).abs() > threshold * scale)
 }
 
+/// `p`, or when it lies in a known obstacle cell (drift, a closed passage, a new
+/// obstacle on the vehicle) the centre of the nearest free cell.
+fn free_start(map: &World, p: &Point) -> Point {
+    let g = &map.grid;
+    let Some(c) = g.cell_of(p) else { return *p };
+    if !map.is_obstacle(c) {
+        return *p;
+    }
+    let best = g.cells().filter(|n| !map.is_obstacle(*n)).min_by(|a, b| {
+        (g.center(*a) - p)
+            .norm_squared()
+            .total_cmp(&(g.center(*b) - p).norm_squared())
+    });
+    best.map(|n| g.center(n)).unwrap_or(*p)
+}
+
 /// A point moved into the map (odometry noise can put it just outside).
 fn clamp_into(map: &World, p: &Point) -> Point {
     let mut q = *p;
@@ -376,11 +452,86 @@ fn clamp_into(map: &World, p: &Point) -> Point {
 }
 
 /// Settings of the lower level's node that are not the method's parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SelectorConfig {
     pub kalman: KalmanParams,
     pub guidance: GuidanceParams,
+    /// The vehicle's radius, m. Default 0.3 (hgq_sim's vehicle).
+    pub vehicle_radius_m: f64,
+    /// Extra clearance kept from known obstacles beyond the radius, m. Default 0.2:
+    /// the followed line then keeps `vehicle_radius_m + clearance_margin_m` = 0.5 m,
+    /// exactly what a cell-centre path along a wall of the paper's 1 m grid has, so a
+    /// shortcut never comes closer to an obstacle than the grid path itself, and the
+    /// 0.2 m cover tracking error, lag and odometry drift.
+    pub clearance_margin_m: f64,
+    /// Follow the path string-pulled with that clearance (see
+    /// [`crate::smoothing::string_pull`]) and keep the LOS aim point's chord clear
+    /// of known obstacles. Default true; false follows the raw cell-centre samples
+    /// with plain LOS (which cuts corners).
+    pub smooth_path: bool,
+    /// Extra clearance a shortcut of the string-pulling must keep beyond
+    /// [`SelectorConfig::clearance_m`], m. Default 0.0: with 0.3 m (shortcuts only
+    /// with 0.8 m of room) the vehicle kept more grid staircases, took longer and
+    /// collided as often on paper_2d over 20 noisy seeds (the collisions were at
+    /// one-cell passages, which `close_narrow_passages` deals with).
+    pub shortcut_margin_m: f64,
+    /// Plan on the chart with its one-cell passages closed
+    /// ([`crate::smoothing::close_narrow_passages`]) when the goal stays reachable:
+    /// a 0.6 m vehicle in a 1 m gap has 0.2 m a side, less than odometry drift and
+    /// tracking error need. Default true.
+    pub close_narrow_passages: bool,
+    /// Proximity speed regulation (as Nav2's regulated pure pursuit does): the
+    /// guidance's speed is scaled by `(c - vehicle_radius_m) / proximity_slowdown_m`
+    /// (within [0.15, 1]), `c` the clearance of the vehicle and of its line of sight
+    /// to the aim point from the known obstacles. Default 0.0 (off): at 0.5 m it
+    /// doubled the mission time on paper_2d and did not reduce collisions, because a
+    /// slow vehicle is pushed off its line by the current and the observer's errors
+    /// for longer; kept for vehicles without those.
+    pub proximity_slowdown_m: f64,
+    /// Time constant of the water-current observer, s: the current is estimated as
+    /// the low-passed difference between the Kalman filter's velocity over ground and
+    /// the commanded velocity passed through the vehicle's lag
+    /// (`guidance.vehicle_lag_s`), and fed forward (subtracted from the command).
+    /// Pure LOS with lookahead `Delta` at speed `U` leaves a cross-track offset of
+    /// `Delta * current / U` (0.2 m for hgq_sim's 0.1 m/s cross current), which the
+    /// guidance's slow integral removes only after ~20 s, i.e. never on a path that
+    /// turns every few metres. Default 3.0 s (averages odometry noise, follows gusts
+    /// of 10 s). 0 disables the feed-forward.
+    pub current_observer_s: f64,
+    /// Largest current estimate fed forward, m/s. Default 0.5.
+    pub max_current_mps: f64,
+    /// Yaw rate per radian of heading error toward the velocity command, 1/s, so a
+    /// forward-looking sonar looks where the vehicle goes. Default 1.5.
+    pub heading_gain: f64,
+    /// Largest commanded yaw rate, rad/s. Default 0.8.
+    pub max_yaw_rate: f64,
+}
+
+impl Default for SelectorConfig {
+    fn default() -> Self {
+        SelectorConfig {
+            kalman: KalmanParams::default(),
+            guidance: GuidanceParams::default(),
+            vehicle_radius_m: 0.3,
+            clearance_margin_m: 0.2,
+            smooth_path: true,
+            shortcut_margin_m: 0.0,
+            proximity_slowdown_m: 0.0,
+            close_narrow_passages: true,
+            current_observer_s: 3.0,
+            max_current_mps: 0.5,
+            heading_gain: 1.5,
+            max_yaw_rate: 0.8,
+        }
+    }
+}
+
+impl SelectorConfig {
+    /// The clearance the followed line keeps from known obstacles, m.
+    pub fn clearance_m(&self) -> f64 {
+        (self.vehicle_radius_m + self.clearance_margin_m).max(0.0)
+    }
 }
 
 /// The lower level's phase, as /diagnostics reports it.
@@ -436,6 +587,16 @@ pub struct PathSelectorCore {
     planned_version: u64,
     switches: u64,
     relearns: u64,
+    /// The line the guidance follows: the current path string-pulled on the known
+    /// map, with the path version and the known-obstacle count it was made for.
+    followed: Vec<Point>,
+    followed_key: (u64, usize),
+    /// The commanded velocity through the vehicle's lag (what the water-relative
+    /// velocity should be) and the current estimate, m/s, `map`.
+    lagged_cmd: Vector3<f64>,
+    current: Vector3<f64>,
+    /// Whether the planner's map has the chart's narrow passages closed.
+    passages_closed: bool,
 }
 
 impl PathSelectorCore {
@@ -447,7 +608,13 @@ impl PathSelectorCore {
         cfg: SelectorConfig,
     ) -> Result<Self, MissionError> {
         let gate_m = params.merge_gate_m;
-        let planner = HgqPlanner::new(map.clone(), block_counts, params)?;
+        let plan_map = if cfg.close_narrow_passages {
+            close_narrow_passages(&map)
+        } else {
+            map.clone()
+        };
+        let passages_closed = plan_map.occupancy() != map.occupancy();
+        let planner = HgqPlanner::new(plan_map, block_counts, params)?;
         let goal = map.goal;
         check_goal(&map, &goal)?;
         Ok(PathSelectorCore {
@@ -468,6 +635,11 @@ impl PathSelectorCore {
             planned_version: 0,
             switches: 0,
             relearns: 0,
+            followed: Vec::new(),
+            followed_key: (u64::MAX, 0),
+            lagged_cmd: Vector3::zeros(),
+            current: Vector3::zeros(),
+            passages_closed,
         })
     }
 
@@ -500,9 +672,34 @@ impl PathSelectorCore {
             .as_ref()
             .map(|k| (k.position(), k.velocity(), k.position_covariance()))
     }
+    /// The water current estimated by the observer, m/s, `map` (see
+    /// [`SelectorConfig::current_observer_s`]).
+    pub fn current_estimate(&self) -> Vector3<f64> {
+        self.current
+    }
+
     /// The samples of the followed path.
     pub fn current_path(&self) -> Option<Vec<Point>> {
         self.planner.current().map(|p| p.samples.clone())
+    }
+
+    /// The line the guidance steers along: the current path's samples string-pulled
+    /// with [`SelectorConfig::clearance_m`] on the known map (the samples themselves
+    /// when `smooth_path` is off). Empty when no path is followed.
+    pub fn followed_line(&mut self) -> &[Point] {
+        let key = (self.path_version, self.known.len());
+        if key != self.followed_key {
+            self.followed_key = key;
+            self.followed = match self.planner.current() {
+                None => Vec::new(),
+                Some(p) if self.cfg.smooth_path => {
+                    let c = self.cfg.clearance_m() + self.cfg.shortcut_margin_m.max(0.0);
+                    string_pull(self.planner.world(), &p.samples, c)
+                }
+                Some(p) => p.samples.clone(),
+            };
+        }
+        &self.followed
     }
 
     /// Odometry (paper step 12): position with covariance at time `t`. The first
@@ -590,17 +787,38 @@ impl PathSelectorCore {
         Ok(())
     }
 
+    /// When the planner runs on the chart with its narrow passages closed, rebuilds
+    /// it on the chart itself (with every obstacle taken in so far) and returns true;
+    /// false when the passages were open already.
+    fn reopen_passages(&mut self) -> Result<bool, MissionError> {
+        if !self.passages_closed {
+            return Ok(false);
+        }
+        self.passages_closed = false;
+        let params = self.planner.params().clone();
+        let counts = self.planner.blocks().counts;
+        let mut planner = HgqPlanner::new(self.map.clone(), &counts[..self.map.grid.dims], params)?;
+        for o in &self.known {
+            planner.add_obstacle(*o);
+        }
+        self.planner = planner;
+        Ok(true)
+    }
+
     fn replan(&mut self) -> Result<(), MissionError> {
         let (Some(k), Some(route)) = (&self.kalman, &self.route) else {
             return Ok(());
         };
-        let start = clamp_into(&self.map, &k.position());
+        let start = free_start(self.planner.world(), &clamp_into(&self.map, &k.position()));
         match self.planner.plan_on_route(start, self.goal, route)? {
             PlanOutcome::Reachable { .. } => {
                 self.phase = Phase::Following;
                 self.guidance.reset();
                 self.path_version += 1;
                 self.planned_version = self.path_version;
+            }
+            PlanOutcome::Unreachable { .. } if self.reopen_passages()? => {
+                return self.replan();
             }
             PlanOutcome::Unreachable { reason } => {
                 self.phase = Phase::Unreachable(reason);
@@ -657,6 +875,14 @@ impl PathSelectorCore {
                     self.path_version += 1;
                     self.guidance.reset();
                 }
+                SwitchOutcome::Unreachable { .. } if self.reopen_passages().unwrap_or(false) => {
+                    // Without the closed passages the goal may still be reachable.
+                    if self.replan().is_err() {
+                        self.phase = Phase::Unreachable("replanning failed".into());
+                    }
+                    self.switches += 1;
+                    self.relearns += 1;
+                }
                 SwitchOutcome::Unreachable { reason, .. } => {
                     self.phase = Phase::Unreachable(reason.clone());
                     self.path_version += 1;
@@ -667,6 +893,38 @@ impl PathSelectorCore {
         out
     }
 
+    /// The current observer's step over `dt` s (before this tick's command).
+    fn observe_current(&mut self, dt: f64) {
+        let (Some(k), true) = (&self.kalman, dt > 0.0) else {
+            return;
+        };
+        let lag = self.cfg.guidance.vehicle_lag_s;
+        let a = if lag > 0.0 {
+            1.0 - (-dt / lag).exp()
+        } else {
+            1.0
+        };
+        self.lagged_cmd += (self.last_cmd - self.lagged_cmd) * a;
+        let tc = self.cfg.current_observer_s;
+        if !(tc > 0.0 && tc.is_finite()) {
+            self.current = Vector3::zeros();
+            return;
+        }
+        let residual = k.velocity() - self.lagged_cmd;
+        if !residual.iter().all(|v| v.is_finite()) {
+            return;
+        }
+        self.current += (residual - self.current) * (1.0 - (-dt / tc).exp());
+        if self.map.grid.dims == 2 {
+            self.current.z = 0.0;
+        }
+        let n = self.current.norm();
+        let top = self.cfg.max_current_mps.max(0.0);
+        if n > top {
+            self.current *= top / n;
+        }
+    }
+
     /// One control tick at time `t`: the velocity command in `map` along the
     /// followed path (line-of-sight guidance), zero when not following.
     pub fn tick(&mut self, t: f64) -> Tick {
@@ -675,23 +933,391 @@ impl PathSelectorCore {
             _ => 0.0,
         };
         self.last_tick = Some(t);
+        self.observe_current(dt);
         let mut velocity = Vector3::zeros();
-        if let (Phase::Following, Some(k)) = (&self.phase, &self.kalman) {
-            let pos = k.position();
-            if let Some(path) = self.planner.current() {
-                let cmd = self.guidance.command(&path.samples, pos, dt.max(1e-3));
+        if let (Phase::Following, Some(pos)) =
+            (&self.phase, self.kalman.as_ref().map(|k| k.position()))
+        {
+            if self.planner.current().is_some() {
+                let line = self.followed_line().to_vec();
+                let world = self.planner.world();
+                let clearance = self.cfg.clearance_m();
+                let cmd = if self.cfg.smooth_path {
+                    // Never aim closer to a known obstacle than the clearance or, when
+                    // the vehicle is already nearer than that, than it is now.
+                    let here = segment_clearance(world, &pos, &pos, clearance);
+                    let need = clearance.min(here - 0.02).max(0.0);
+                    let clear = |a: &Point, b: &Point| segment_is_clear(world, a, b, need);
+                    self.guidance.command_with(&line, pos, dt.max(1e-3), &clear)
+                } else {
+                    self.guidance.command(&line, pos, dt.max(1e-3))
+                };
                 if cmd.done || (pos - self.goal).norm() <= self.cfg.guidance.goal_tolerance_m {
                     self.phase = Phase::Reached;
                 } else {
-                    velocity = cmd.velocity;
+                    let mut scale = 1.0;
+                    let prox = self.cfg.proximity_slowdown_m;
+                    if self.cfg.smooth_path && prox > 0.0 {
+                        let look = (cmd.target - pos).norm().max(1e-6);
+                        let reach: Point = pos
+                            + (cmd.target - pos) * (look.min(self.cfg.guidance.lookahead_m) / look);
+                        let c = segment_clearance(
+                            world,
+                            &pos,
+                            &reach,
+                            self.cfg.vehicle_radius_m + prox,
+                        );
+                        scale = ((c - self.cfg.vehicle_radius_m) / prox).clamp(0.15, 1.0);
+                    }
+                    velocity = cmd.velocity * scale - self.current;
+                    let top = self.cfg.guidance.max_speed;
+                    let n = velocity.norm();
+                    if n > top {
+                        velocity *= top / n;
+                    }
                 }
             }
         }
         self.last_cmd = velocity;
+        if self.map.grid.dims == 2 {
+            self.last_cmd.z = 0.0;
+        }
         Tick {
             velocity,
             phase: self.phase.clone(),
             path_version: self.path_version,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{Cell, Grid};
+    use std::f64::consts::FRAC_PI_2;
+
+    /// 12 x 12 m, 1 m cells, start (0.5, 0.5), goal (10.5, 10.5), a charted wall
+    /// x = 6, y = 2..7.
+    fn map() -> World {
+        let mut w = World::new(
+            Grid::cells2(12, 12),
+            Point::new(0.5, 0.5, 0.0),
+            Point::new(10.5, 10.5, 0.0),
+        );
+        for y in 2..8 {
+            w.set_obstacle(Cell::new(6, y, 0), true);
+        }
+        w
+    }
+
+    fn upper(cfg: UpperConfig) -> BlockPlannerCore {
+        BlockPlannerCore::new(map(), &[2, 2], HgqParams::default(), cfg).unwrap()
+    }
+
+    fn det(x: f64, y: f64) -> Detection {
+        Detection {
+            point: Point::new(x, y, 0.0),
+            sigma: 0.05,
+        }
+    }
+
+    /// Feeds `n` identical scans from the pose.
+    fn scans(u: &mut BlockPlannerCore, pos: Point, yaw: f64, d: &[Detection], n: usize) {
+        for _ in 0..n {
+            let (_, err) = u.on_detections(&pos, yaw, 0.0, d);
+            assert!(err.is_none());
+        }
+    }
+
+    #[test]
+    fn detections_in_base_link_land_in_map_for_a_rotated_vehicle() {
+        let mut u = upper(UpperConfig::default());
+        // Facing +y (yaw 90 deg): 2 m ahead and 1 m to the left is (-1, +2) in map.
+        let pos = Point::new(3.5, 3.5, 0.0);
+        scans(&mut u, pos, FRAC_PI_2, &[det(2.0, 1.0)], 3);
+        let obs = u.obstacles();
+        assert_eq!(obs.len(), 1, "{obs:?}");
+        assert!((obs[0].mean - Point::new(2.5, 5.5, 0.0)).norm() < 1e-9);
+        assert_eq!(obs[0].hits, 3);
+        // Two scans are not enough to confirm (confirm_hits 3).
+        let mut u = upper(UpperConfig::default());
+        scans(&mut u, pos, FRAC_PI_2, &[det(2.0, 1.0)], 2);
+        assert!(u.obstacles().is_empty());
+        // Non-finite detections are skipped and reported, the rest used.
+        let bad = Detection {
+            point: Point::new(f64::NAN, 0.0, 0.0),
+            sigma: 0.1,
+        };
+        let (_, err) = u.on_detections(&pos, FRAC_PI_2, 0.0, &[bad, det(2.0, 1.0)]);
+        assert!(matches!(err, Some(MissionError::DetectionNotFinite(_))));
+        assert_eq!(u.obstacles().len(), 1);
+        // A non-finite pose is refused.
+        let (c, err) = u.on_detections(&pos, f64::NAN, 0.0, &[det(1.0, 0.0)]);
+        assert!(c.is_empty() && matches!(err, Some(MissionError::OdometryNotFinite(_))));
+    }
+
+    #[test]
+    fn charted_obstacles_are_not_reported_as_new() {
+        let mut u = upper(UpperConfig::default());
+        // The wall cell (6, 4) seen from (3.5, 4.5) facing +x: 3 m ahead.
+        scans(&mut u, Point::new(3.5, 4.5, 0.0), 0.0, &[det(3.0, 0.0)], 5);
+        assert_eq!(u.belief().confirmed().len(), 1);
+        assert!(u.obstacles().is_empty());
+    }
+
+    #[test]
+    fn route_after_exploration_and_replans_on_goal_and_stats_not_on_noise() {
+        let mut u = upper(UpperConfig {
+            exploration_s: 5.0,
+            ..Default::default()
+        });
+        assert_eq!(u.phase(0.0), UpperPhase::WaitingForPosition);
+        assert!(u.update(0.0).unwrap().is_none());
+        u.on_position(0.0, Point::new(0.5, 0.5, 0.0)).unwrap();
+        assert!(
+            matches!(u.phase(1.0), UpperPhase::Exploring { remaining_s } if (remaining_s - 4.0).abs() < 1e-9)
+        );
+        assert!(u.update(1.0).unwrap().is_none());
+        let route = u
+            .update(5.0)
+            .unwrap()
+            .expect("route after exploration")
+            .clone();
+        assert_eq!(route.blocks.first(), Some(&Block::new(0, 0, 0)));
+        assert_eq!(route.blocks.last(), Some(&Block::new(1, 1, 0)));
+        assert_eq!(u.phase(5.0), UpperPhase::Routed);
+        assert_eq!(u.routes_planned(), 1);
+        // Nothing changed: no replan.
+        assert!(u.update(6.0).unwrap().is_none());
+        // Noise: one tentative detection (unconfirmed) changes no statistics.
+        scans(&mut u, Point::new(0.5, 0.5, 0.0), 0.0, &[det(2.0, 8.0)], 1);
+        assert!(u.update(7.0).unwrap().is_none());
+        assert_eq!(u.routes_planned(), 1);
+        // A new goal: replanned.
+        u.set_goal(Point::new(10.5, 1.5, 0.0)).unwrap();
+        let r = u
+            .update(8.0)
+            .unwrap()
+            .expect("replanned on a new goal")
+            .clone();
+        assert_eq!(r.blocks.last(), Some(&Block::new(1, 0, 0)));
+        assert_eq!(u.routes_planned(), 2);
+        // A cluster of confirmed obstacles in block (0, 1) changes its reward past the
+        // threshold: replanned.
+        let dets: Vec<Detection> = (0..4)
+            .flat_map(|i| (0..3).map(move |j| det(1.0 + i as f64, 6.0 + j as f64)))
+            .collect();
+        scans(&mut u, Point::new(0.5, 0.5, 0.0), 0.0, &dets, 3);
+        assert!(u.obstacles().len() >= 10);
+        assert!(u.update(9.0).unwrap().is_some());
+        assert_eq!(u.routes_planned(), 3);
+    }
+
+    #[test]
+    fn bad_goals_are_refused_and_the_old_goal_kept() {
+        let mut u = upper(UpperConfig::default());
+        let old = u.goal();
+        assert!(matches!(
+            u.set_goal(Point::new(f64::NAN, 1.0, 0.0)),
+            Err(MissionError::GoalNotFinite(_))
+        ));
+        assert!(matches!(
+            u.set_goal(Point::new(13.0, 1.0, 0.0)),
+            Err(MissionError::GoalOutsideMap { .. })
+        ));
+        assert!(matches!(
+            u.set_goal(Point::new(6.5, 3.5, 0.0)),
+            Err(MissionError::GoalInObstacle(_))
+        ));
+        assert_eq!(u.goal(), old);
+        let mut s = selector();
+        assert!(s.set_goal(Point::new(6.5, 3.5, 0.0)).is_err());
+        assert_eq!(s.goal(), old);
+    }
+
+    fn selector() -> PathSelectorCore {
+        PathSelectorCore::new(
+            map(),
+            &[2, 2],
+            HgqParams::default(),
+            SelectorConfig::default(),
+        )
+        .unwrap()
+    }
+
+    fn route() -> Vec<Block> {
+        vec![
+            Block::new(0, 0, 0),
+            Block::new(0, 1, 0),
+            Block::new(1, 1, 0),
+        ]
+    }
+
+    const COV: f64 = 1e-4;
+
+    /// Drives a kinematic vehicle (velocity = command) for up to `steps` ticks of
+    /// 0.1 s; returns the last tick and the positions.
+    fn drive(s: &mut PathSelectorCore, p: &mut Point, t: &mut f64, steps: usize) -> Tick {
+        let mut last = s.tick(*t);
+        for _ in 0..steps {
+            *p += last.velocity * 0.1;
+            *t += 0.1;
+            s.on_odometry(*t, *p, Matrix3::identity() * COV).unwrap();
+            last = s.tick(*t);
+            if last.phase != Phase::Following {
+                break;
+            }
+        }
+        last
+    }
+
+    #[test]
+    fn waits_for_odometry_then_route_then_follows_to_the_goal() {
+        let mut s = selector();
+        let tick = s.tick(0.0);
+        assert_eq!(tick.phase, Phase::WaitingForOdometry);
+        assert_eq!(tick.velocity, Vector3::zeros());
+        // A route before odometry is kept but not planned on.
+        s.on_route(route()).unwrap();
+        assert_eq!(s.path_version(), 0);
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+        assert_eq!(s.phase(), &Phase::WaitingForRoute);
+        s.on_route(route()).unwrap();
+        assert_eq!(s.phase(), &Phase::Following);
+        assert_eq!(s.path_version(), 1);
+        let path = s.current_path().unwrap();
+        assert_eq!(path.first(), Some(&Point::new(0.5, 0.5, 0.0)));
+        assert_eq!(path.last(), Some(&Point::new(10.5, 10.5, 0.0)));
+        // The followed line is the path string-pulled: fewer points, same ends,
+        // every segment clear of the wall by the clearance.
+        let line = s.followed_line().to_vec();
+        assert!(line.len() < path.len());
+        assert_eq!(
+            (line[0], line[line.len() - 1]),
+            (path[0], path[path.len() - 1])
+        );
+        for w in line.windows(2) {
+            assert!(segment_is_clear(s.planner().world(), &w[0], &w[1], 0.5));
+        }
+        // The same route again changes nothing.
+        s.on_route(route()).unwrap();
+        assert_eq!(s.path_version(), 1);
+        let mut t = 0.0;
+        let mut min_clear = f64::INFINITY;
+        let mut last = s.tick(t);
+        for _ in 0..600 {
+            assert!(last.velocity.norm() <= 1.0 + 1e-9);
+            p += last.velocity * 0.1;
+            t += 0.1;
+            min_clear = min_clear.min(segment_clearance(&map(), &p, &p, 5.0));
+            s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+            last = s.tick(t);
+            if last.phase == Phase::Reached {
+                break;
+            }
+        }
+        assert_eq!(last.phase, Phase::Reached, "at {p:?}");
+        assert_eq!(last.velocity, Vector3::zeros());
+        assert!((p - Point::new(10.5, 10.5, 0.0)).norm() <= 0.5 + 1e-9);
+        assert!(min_clear >= 0.45, "clearance {min_clear}");
+        // Reached stays reached with a zero command.
+        assert_eq!(s.tick(t + 0.1).velocity, Vector3::zeros());
+        assert!(t < 40.0, "took {t} s");
+    }
+
+    #[test]
+    fn a_new_obstacle_on_the_path_switches_it() {
+        let mut s = selector();
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        let mut t = 0.0;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        s.on_route(route()).unwrap();
+        drive(&mut s, &mut p, &mut t, 10);
+        let v0 = s.path_version();
+        // An obstacle on a sample 3 samples ahead of the vehicle.
+        let path = s.current_path().unwrap();
+        let k = path
+            .iter()
+            .position(|q| (q - p).norm() > 2.5)
+            .expect("a sample ahead");
+        let o = ObstacleEstimate::exact(path[k]);
+        let out = s.on_obstacles(&[o]);
+        assert_eq!(out.len(), 1);
+        assert!(
+            matches!(
+                out[0],
+                SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
+            ),
+            "{out:?}"
+        );
+        assert!(s.path_version() > v0);
+        assert_eq!(s.switches(), 1);
+        let cell = s.planner().world().grid.cell_of(&path[k]).unwrap();
+        let new_path = s.current_path().unwrap();
+        assert!(new_path
+            .iter()
+            .all(|q| s.planner().world().grid.cell_of(q) != Some(cell)));
+        // The same obstacle again (within the merge gate) is no news.
+        let again = ObstacleEstimate::exact(path[k] + Vector3::new(0.2, 0.0, 0.0));
+        assert!(s.on_obstacles(&[again]).is_empty());
+        assert_eq!(s.known_obstacles().len(), 1);
+        // The vehicle still gets there.
+        let last = drive(&mut s, &mut p, &mut t, 600);
+        assert_eq!(last.phase, Phase::Reached);
+    }
+
+    #[test]
+    fn nan_odometry_is_refused_without_poisoning_the_filter() {
+        let mut s = selector();
+        let p = Point::new(0.5, 0.5, 0.0);
+        assert!(matches!(
+            s.on_odometry(0.0, Point::new(f64::NAN, 0.0, 0.0), Matrix3::identity()),
+            Err(MissionError::OdometryNotFinite(_))
+        ));
+        assert!(s.estimate().is_none());
+        s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+        let before = s.estimate().unwrap();
+        assert!(s
+            .on_odometry(0.1, p, Matrix3::identity() * f64::NAN)
+            .is_err());
+        assert!(s
+            .on_odometry(f64::NAN, p, Matrix3::identity() * COV)
+            .is_err());
+        let after = s.estimate().unwrap();
+        assert!(after.0.iter().all(|v| v.is_finite()));
+        assert!((after.0 - before.0).norm() < 1e-6);
+        s.on_odometry(0.2, p, Matrix3::identity() * COV).unwrap();
+        assert!(s.estimate().unwrap().0.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn bad_routes_are_refused() {
+        let mut s = selector();
+        s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+            .unwrap();
+        assert!(matches!(s.on_route(vec![]), Err(MissionError::BadRoute(_))));
+        assert!(matches!(
+            s.on_route(vec![Block::new(0, 0, 0), Block::new(0, 2, 0)]),
+            Err(MissionError::BadRoute(_))
+        ));
+        assert!(matches!(
+            s.on_route(vec![Block::new(0, 0, 0), Block::new(1, 1, 0)]),
+            Err(MissionError::BadRoute(_))
+        ));
+        assert_eq!(s.phase(), &Phase::WaitingForRoute);
+        assert_eq!(s.path_version(), 0);
+    }
+
+    #[test]
+    fn body_command_compensates_the_yaw_rate() {
+        let v = Vector3::new(1.0, 0.0, 0.0);
+        // Not turning: a plain rotation into the body frame.
+        let u = velocity_to_body(FRAC_PI_2, 0.0, 1.0, &v);
+        assert!((u - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12);
+        // Turning left at 0.5 rad/s with a 1 s lag: aim right of the wanted
+        // velocity, at the same speed.
+        let u = velocity_to_body(0.0, 0.5, 1.0, &v);
+        assert!(u.y < -0.3 && (u.norm() - 1.0).abs() < 1e-12, "{u:?}");
     }
 }

@@ -6,9 +6,9 @@
 use crate::collision::{clearance_within, collides};
 use crate::scenario::Scenario;
 use crate::sonar::{Sonar, SonarParams};
-use crate::vehicle::{wrap_angle, Twist, VehicleParams};
+use crate::vehicle::{Twist, VehicleParams};
 use hgq_core::mission::{
-    map_vector_to_body, BlockPlannerCore, MissionError, PathSelectorCore, Phase, SelectorConfig,
+    body_command, BlockPlannerCore, MissionError, PathSelectorCore, Phase, SelectorConfig,
     UpperConfig,
 };
 use hgq_core::planner::SwitchOutcome;
@@ -30,9 +30,6 @@ pub struct MissionConfig {
     pub max_time_s: f64,
     /// With `false`, vehicle and sonar are noise-free (no current, drift, misses).
     pub noise: bool,
-    /// Gain of the yaw-rate command that turns the bow toward the velocity
-    /// command (so the sonar looks where the vehicle goes), 1/s. Default 1.5.
-    pub heading_gain: f64,
     /// Keep a sample of the true trajectory every this many steps. Default 4.
     pub record_every: usize,
     pub upper: UpperConfig,
@@ -47,7 +44,6 @@ impl Default for MissionConfig {
             control_period_s: 0.1,
             max_time_s: 600.0,
             noise: true,
-            heading_gain: 1.5,
             record_every: 4,
             upper: UpperConfig::default(),
             selector: SelectorConfig::default(),
@@ -90,6 +86,11 @@ pub struct MissionReport {
     pub switch_points: Vec<Point>,
     /// Where new obstacles appeared (centres of their first cell).
     pub new_obstacle_points: Vec<Point>,
+    /// Where each collision began (true position).
+    pub collision_points: Vec<Point>,
+    /// Means of the obstacles the lower level took in as new (belief estimates
+    /// of uncharted obstacles, false ones included).
+    pub known_obstacles: Vec<Point>,
     /// The first block route.
     pub route: Vec<Block>,
     /// The first path set.
@@ -155,6 +156,8 @@ pub fn run_mission(
         followed: Vec::new(),
         switch_points: Vec::new(),
         new_obstacle_points: Vec::new(),
+        collision_points: Vec::new(),
+        known_obstacles: Vec::new(),
         route: Vec::new(),
         path_set: Vec::new(),
     };
@@ -214,14 +217,8 @@ pub fn run_mission(
         if t + 1e-9 >= next_control {
             next_control += cfg.control_period_s;
             let tick = selector.tick(t);
-            let v_body = map_vector_to_body(odo.yaw, &tick.velocity);
-            let speed = tick.velocity.xy().norm();
-            let yaw_rate = if speed > 0.05 {
-                cfg.heading_gain * wrap_angle(tick.velocity.y.atan2(tick.velocity.x) - odo.yaw)
-            } else {
-                0.0
-            };
-            cmd = Twist::new(v_body.x, v_body.y, v_body.z, yaw_rate);
+            let bc = body_command(&tick.velocity, odo.yaw, odo.yaw_rate, &cfg.selector);
+            cmd = Twist::new(bc.linear.x, bc.linear.y, bc.linear.z, bc.yaw_rate);
             if tick.path_version != seen_version {
                 seen_version = tick.path_version;
                 if let Some(p) = selector.current_path() {
@@ -258,6 +255,7 @@ pub fn run_mission(
         let hit = collides(&truth_world, &p, radius);
         if hit && !in_collision {
             report.collisions += 1;
+            report.collision_points.push(p);
         }
         in_collision = hit;
         report.min_clearance = report
@@ -279,6 +277,7 @@ pub fn run_mission(
     }
     report.switches = selector.switches();
     report.relearns = selector.relearns();
+    report.known_obstacles = selector.known_obstacles().iter().map(|o| o.mean).collect();
     report.routes = upper.routes_planned();
     report.astar_length = hgq_core::astar::astar_length(
         &truth_world,
@@ -301,7 +300,6 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "being fixed: corner cutting collides (mission quality task)"]
     fn noise_free_paper_2d_reaches_the_goal_and_switches() {
         let sc = paper_2d();
         let cfg = MissionConfig {
@@ -317,8 +315,31 @@ mod tests {
         assert!(r.reached_goal, "{:?}", r.reason);
         assert_eq!(r.collisions, 0);
         assert_eq!(r.new_obstacles, 3);
-        assert!(r.switches >= 1, "switches {}", r.switches);
+        // Each of the three new obstacles lands on the followed path (Fig. 2.e).
+        assert_eq!(r.switches, 3, "switches {}", r.switches);
+        assert!(r.min_clearance >= 0.4, "clearance {}", r.min_clearance);
+        assert!(r.mission_s < 60.0, "{} s", r.mission_s);
         assert!(!r.route.is_empty());
         assert_eq!(r.path_set.len(), 10);
+        assert!(r.collision_points.is_empty());
+        assert!(r.known_obstacles.len() >= 3);
+    }
+
+    #[test]
+    fn noisy_paper_2d_seeds_reach_the_goal_without_collisions() {
+        let sc = paper_2d();
+        for seed in 1..=3 {
+            let cfg = MissionConfig {
+                seed,
+                ..Default::default()
+            };
+            let r = run_mission(&sc, &cfg, &mut |_, _| {}).unwrap();
+            assert!(r.reached_goal, "seed {seed}: {:?}", r.reason);
+            assert_eq!(r.collisions, 0, "seed {seed}: at {:?}", r.collision_points);
+            assert_eq!(r.new_obstacles, 3, "seed {seed}");
+            assert!(r.switches >= 2, "seed {seed}: switches {}", r.switches);
+            assert!(r.mission_s < 90.0, "seed {seed}: {} s", r.mission_s);
+            assert!(r.min_clearance > 0.3, "seed {seed}: {}", r.min_clearance);
+        }
     }
 }

@@ -16,7 +16,9 @@ use std::time::Duration;
 
 use futures::StreamExt;
 use hgq_core::blocks::Block;
-use hgq_core::mission::{map_vector_to_body, PathSelectorCore, Phase, SelectorConfig};
+use hgq_core::mission::{
+    body_command, map_vector_to_body, PathSelectorCore, Phase, SelectorConfig,
+};
 use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::viz;
@@ -65,6 +67,8 @@ fn selector_from_node(node: &HgqNode) -> Result<SelectorConfig, NodeError> {
     c.guidance.max_speed = node.param_f64("max_speed")?;
     c.guidance.lookahead_m = node.param_f64("lookahead_m")?;
     c.guidance.goal_tolerance_m = node.param_f64("goal_tolerance_m")?;
+    c.heading_gain = node.param_f64("heading_gain")?;
+    c.max_yaw_rate = node.param_f64("max_yaw_rate")?;
     Ok(c)
 }
 
@@ -91,8 +95,8 @@ struct Selector {
     published_version: Option<u64>,
     last_phase: &'static str,
     last_error: Option<String>,
-    heading_gain: f64,
-    max_yaw_rate: f64,
+    /// The command settings (heading loop), updated when its parameters change.
+    cmd_cfg: SelectorConfig,
 }
 
 impl Selector {
@@ -253,14 +257,11 @@ impl Selector {
     fn control(&mut self) {
         let t = self.node.clock().now_secs();
         let tick = self.core.tick(t);
-        let yaw = self.odom.map(|o| o.yaw).unwrap_or(0.0);
+        let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
         let following = matches!(tick.phase, Phase::Following);
         let (linear, rate) = if following {
-            let v = tick.velocity;
-            (
-                map_vector_to_body(yaw, &v),
-                viz::heading_rate(yaw, &v, self.heading_gain, self.max_yaw_rate, 0.05),
-            )
+            let c = body_command(&tick.velocity, yaw, yaw_rate, &self.cmd_cfg);
+            (c.linear, c.yaw_rate)
         } else {
             (Vector3::zeros(), 0.0)
         };
@@ -438,8 +439,8 @@ async fn run() -> Result<(), String> {
         .declare("max_speed", gd.max_speed, "Largest commanded speed [m/s] (read at start)")
         .declare("lookahead_m", gd.lookahead_m, "Line-of-sight lookahead [m] (read at start)")
         .declare("goal_tolerance_m", gd.goal_tolerance_m, "Goal reached within this distance [m] (read at start)")
-        .declare("heading_gain", 1.0, "Yaw rate per rad of heading error towards the velocity [1/s]")
-        .declare("max_yaw_rate", 0.8, "Largest commanded yaw rate [rad/s]")
+        .declare("heading_gain", SelectorConfig::default().heading_gain, "Yaw rate per rad of heading error towards the velocity [1/s]")
+        .declare("max_yaw_rate", SelectorConfig::default().max_yaw_rate, "Largest commanded yaw rate [rad/s]")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
@@ -458,7 +459,7 @@ async fn run() -> Result<(), String> {
     seed_param(&node, &overridden, "paths", h.paths as i64).map_err(|e| e.to_string())?;
     let params = hgq_from_node(&node, &scenario.hgq).map_err(|e| e.to_string())?;
     let cfg = selector_from_node(&node).map_err(|e| e.to_string())?;
-    let core = PathSelectorCore::new(scenario.world(), &scenario.blocks, params, cfg)
+    let core = PathSelectorCore::new(scenario.world(), &scenario.blocks, params, cfg.clone())
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
 
     let out = Outputs {
@@ -521,8 +522,7 @@ async fn run() -> Result<(), String> {
 
     let mut s = Selector {
         dims: scenario.dims(),
-        heading_gain: node.param_f64("heading_gain").unwrap_or(1.0),
-        max_yaw_rate: node.param_f64("max_yaw_rate").unwrap_or(0.8),
+        cmd_cfg: cfg,
         node,
         core,
         out,
@@ -558,8 +558,8 @@ async fn run() -> Result<(), String> {
                         restart_noted.push(note);
                     }
                 }
-                if let Ok(g) = v.f64("heading_gain") { s.heading_gain = g; }
-                if let Ok(m) = v.f64("max_yaw_rate") { s.max_yaw_rate = m; }
+                if let Ok(g) = v.f64("heading_gain") { s.cmd_cfg.heading_gain = g; }
+                if let Ok(m) = v.f64("max_yaw_rate") { s.cmd_cfg.max_yaw_rate = m; }
             }
             Some(m) = odom.next() => match m {
                 Ok((m, _)) => s.on_odometry(&m),
