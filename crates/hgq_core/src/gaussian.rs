@@ -64,6 +64,28 @@ pub const RESORT_EVERY: usize = 4;
 /// "No state": a move out of the region or into a forbidden cell.
 pub const NO_STATE: u32 = u32::MAX;
 
+/// Sorts `states` by `value[state]` descending (ties by state ascending), through
+/// packed integer keys (the value's order-preserving bit pattern, truncated, above
+/// the state's index) in `keys`: a direct integer sort instead of an indirect
+/// float comparison. The truncation only lets values equal to ~1e-8 relative tie;
+/// the order is a heuristic for the sweeps' speed, never for their result.
+fn sort_by_value(states: &mut [u32], keys: &mut Vec<u64>, value: &[f64]) {
+    let n = value.len().max(2) as u64;
+    let bits = 64 - (n - 1).leading_zeros();
+    let mask = (1u64 << bits) - 1;
+    keys.clear();
+    keys.extend(states.iter().map(|&s| {
+        let b = value[s as usize].to_bits();
+        // Monotone: larger value -> larger key; then inverted for descending order.
+        let k = if b >> 63 == 0 { b | (1 << 63) } else { !b };
+        ((!k) & !mask) | s as u64
+    }));
+    keys.sort_unstable();
+    for (s, k) in states.iter_mut().zip(keys.iter()) {
+        *s = (*k & mask) as u32;
+    }
+}
+
 /// Values smaller than this are flushed to 0 (they carry no information and
 /// subnormal arithmetic is slow).
 const FLUSH: f64 = 1e-280;
@@ -385,6 +407,13 @@ pub struct GaussianQ {
     obstacle_reward: f64,
     /// Whether [`GaussianQ::learn`] ran at least once.
     learned: bool,
+    /// Scratch, reused across calls: states not updated (forbidden or target),
+    /// per-state discount of entering it with each length class, the value order
+    /// and its packed sort keys.
+    skip: Vec<bool>,
+    entry_disc: Vec<f64>,
+    sorted: Vec<u32>,
+    keys: Vec<u64>,
 }
 
 impl GaussianQ {
@@ -433,6 +462,10 @@ impl GaussianQ {
             near: vec![false; n],
             obstacle_reward: p.obstacle_reward,
             learned: false,
+            skip: vec![false; n],
+            entry_disc: Vec::new(),
+            sorted: Vec::new(),
+            keys: Vec::new(),
         };
         g.rebuild(world);
         g
@@ -490,6 +523,7 @@ impl GaussianQ {
             }
         }
         for s in 0..self.region.len() {
+            self.skip[s] = self.forbidden[s] || !self.terminal[s].is_nan();
             self.v[s] = if self.forbidden[s] {
                 self.obstacle_reward
             } else if !self.terminal[s].is_nan() {
@@ -517,6 +551,20 @@ impl GaussianQ {
     /// `penalty[i]` is the number of drawn paths using grid cell `i` (empty slice:
     /// none).
     pub fn learn(&mut self, field: &RewardField, penalty: &[u16], p: &HgqParams) -> LearnStats {
+        self.learn_tol(field, penalty, p, p.tolerance)
+    }
+
+    /// [`GaussianQ::learn`] with the convergence tolerance `tol` instead of
+    /// `p.tolerance` (the planner draws the 2nd..K-th paths with a looser one, see
+    /// `HgqParams::draw_tolerance`).
+    pub fn learn_tol(
+        &mut self,
+        field: &RewardField,
+        penalty: &[u16],
+        p: &HgqParams,
+        tol: f64,
+    ) -> LearnStats {
+        let max_sweeps = p.max_sweeps;
         let n = self.region.len();
         let mut maxk = 0usize;
         for s in 0..n {
@@ -544,10 +592,21 @@ impl GaussianQ {
                 }
             }
         }
+        // The discount of entering each state with each length class, looked up once
+        // per call instead of per update.
+        let ncls = self.class_len.len();
+        self.entry_disc.clear();
+        self.entry_disc.resize(n * ncls, 0.0);
+        for s in 0..n {
+            let (k, nr) = (self.pen[s] as usize, self.near[s] as usize);
+            for ci in 0..ncls {
+                self.entry_disc[s * ncls + ci] = disc[(ci * kk + k) * 2 + nr];
+            }
+        }
         let na = self.na;
         let reps = p.lower_repeats.max(1);
         let step = 1.0 - (1.0 - p.alpha).powi(reps as i32);
-        let tol = p.tolerance;
+
         let mut stats = LearnStats::default();
         if self.region.orders.is_empty() {
             stats.converged = true;
@@ -556,67 +615,76 @@ impl GaussianQ {
         // Sweep schedule: the value order (states from the highest current value
         // down; before the first learning, by breadth-first distance from the
         // targets), then each axis order in turn, then the value order again.
-        let mut sorted = self.value_order();
+        self.value_order();
         let GaussianQ {
             region,
             class,
             next,
-            terminal,
-            forbidden,
             q,
             v,
             r,
-            pen,
-            near,
+            skip,
+            entry_disc,
+            sorted,
+            keys,
             ..
         } = self;
-        for sweep in 0..p.max_sweeps {
+        let ed: &[f64] = entry_disc;
+        let upd_per_visit = reps as u64;
+        for sweep in 0..max_sweeps {
             // Every RESORT_EVERY-th sweep runs in an axis order and then the value
             // order is re-sorted by the current values.
             let order: &[u32] = if sweep % RESORT_EVERY == RESORT_EVERY - 1 {
                 &region.orders[(sweep / RESORT_EVERY) % region.orders.len()]
             } else {
                 if sweep % RESORT_EVERY == 0 && sweep > 0 {
-                    let key = &*v;
-                    sorted.sort_unstable_by(|a, b| key[*b as usize].total_cmp(&key[*a as usize]));
+                    sort_by_value(sorted, keys, v);
                 }
-                &sorted
+                sorted
             };
             let mut max_rel = 0.0f64;
+            let mut updates = 0u64;
             for &s in order {
                 let s = s as usize;
-                if forbidden[s] || !terminal[s].is_nan() {
+                if skip[s] {
                     continue;
                 }
                 let base = s * na;
                 let mut best = f64::NEG_INFINITY;
                 let qs = &mut q[base..base + na];
                 let nx = &next[base..base + na];
-                for a in 0..na {
-                    let ns = nx[a];
+                for ((qa, &ns), &ca) in qs.iter_mut().zip(nx).zip(class.iter()) {
                     if ns == NO_STATE {
-                        best = best.max(qs[a]);
+                        if *qa > best {
+                            best = *qa;
+                        }
                         continue;
                     }
                     let ns = ns as usize;
-                    let g = disc[(class[a] * kk + pen[ns] as usize) * 2 + near[ns] as usize];
-                    let target = r[ns] + g * v[ns];
-                    let old = qs[a];
+                    let target = r[ns] + ed[ns * ncls + ca] * v[ns];
+                    let old = *qa;
                     let mut new = old + step * (target - old);
                     if new.abs() < FLUSH {
                         new = 0.0;
                     }
-                    qs[a] = new;
+                    *qa = new;
                     let d = (new - old).abs();
-                    let m = new.abs().max(old.abs());
+                    let m = if new.abs() > old.abs() {
+                        new.abs()
+                    } else {
+                        old.abs()
+                    };
                     if d > tol * m && d > max_rel * m {
                         max_rel = d / m;
                     }
-                    best = best.max(new);
-                    stats.updates += reps as u64;
+                    if new > best {
+                        best = new;
+                    }
+                    updates += 1;
                 }
                 v[s] = best;
             }
+            stats.updates += updates * upd_per_visit;
             stats.sweeps += 1;
             stats.last_change = max_rel;
             if max_rel < tol {
@@ -628,13 +696,16 @@ impl GaussianQ {
         stats
     }
 
-    /// Free non-target states, from the highest current value down; before the
-    /// first learning (all values 0) by breadth-first distance from the targets.
-    fn value_order(&self) -> Vec<u32> {
+    /// Fills `self.sorted` with the free non-target states, from the highest current
+    /// value down; before the first learning (all values 0) by breadth-first
+    /// distance from the targets.
+    fn value_order(&mut self) {
         let n = self.region.len();
-        let mut key = vec![0.0f64; n];
+        self.sorted.clear();
+        self.sorted
+            .extend((0..n as u32).filter(|s| !self.skip[*s as usize]));
         if self.learned {
-            key.copy_from_slice(&self.v);
+            sort_by_value(&mut self.sorted, &mut self.keys, &self.v);
         } else {
             let mut dist = vec![u32::MAX; n];
             let mut q = std::collections::VecDeque::new();
@@ -654,15 +725,24 @@ impl GaussianQ {
                     }
                 }
             }
-            for s in 0..n {
-                key[s] = -(dist[s] as f64);
-            }
+            let key: Vec<f64> = dist.iter().map(|d| -(*d as f64)).collect();
+            sort_by_value(&mut self.sorted, &mut self.keys, &key);
         }
-        let mut o: Vec<u32> = (0..n as u32)
-            .filter(|s| !self.forbidden[*s as usize] && self.terminal[*s as usize].is_nan())
-            .collect();
-        o.sort_unstable_by(|a, b| key[*b as usize].total_cmp(&key[*a as usize]));
-        o
+    }
+
+    /// A copy of the learned Q and values, for [`GaussianQ::restore`].
+    pub fn snapshot(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.q.clone(), self.v.clone())
+    }
+
+    /// Puts back a [`GaussianQ::snapshot`] taken on the same transitions (no
+    /// [`GaussianQ::rebuild`] in between): the learner is then as it was when the
+    /// snapshot was taken, without relearning.
+    pub fn restore(&mut self, snap: &(Vec<f64>, Vec<f64>)) {
+        if snap.0.len() == self.q.len() && snap.1.len() == self.v.len() {
+            self.q.copy_from_slice(&snap.0);
+            self.v.copy_from_slice(&snap.1);
+        }
     }
 
     /// Whether [`GaussianQ::learn`] ran.
