@@ -125,6 +125,15 @@ pub struct HgqParams {
     /// scratch, 4-6 warm on a 200 x 200 map; 6 needed about 2x the sweeps). 1 gives
     /// plain single updates.
     pub lower_repeats: usize,
+    /// Convergence tolerance of the relearning that draws the 2nd..K-th path of the
+    /// set (steps 6, 9; `tolerance` is used for the first path, for relearning after
+    /// a new obstacle and for the field shown). Default 1e-6: a drawn path is only the
+    /// greedy policy, and Q is `R * gamma^cost`, so two moves whose costs differ by
+    /// `dc` cells differ in Q by the factor `gamma^dc` (0.5 m of cost difference:
+    /// 29 %), far above 1e-6; it lets a sweep that only shrinks the closed-form
+    /// residual `(1 - alpha)^lower_repeats = 5e-7` end the learning (measured: the
+    /// same paths with about a third fewer sweeps on 200 x 200 maps).
+    pub draw_tolerance: f64,
 }
 
 impl Default for HgqParams {
@@ -157,6 +166,7 @@ impl Default for HgqParams {
             gaussian_cutoff_sigmas: 3.0,
             leg_max_cells: 100,
             lower_repeats: 12,
+            draw_tolerance: 1e-6,
         }
     }
 }
@@ -191,6 +201,7 @@ impl HgqParams {
             ("block_epsilon", self.block_epsilon),
             ("width_gain", self.width_gain),
             ("tolerance", self.tolerance),
+            ("draw_tolerance", self.draw_tolerance),
             ("diversity_penalty", self.diversity_penalty),
             ("clearance_penalty", self.clearance_penalty),
             ("max_length_ratio", self.max_length_ratio),
@@ -235,6 +246,9 @@ impl HgqParams {
         }
         if self.tolerance <= 0.0 {
             return err("tolerance", "must be positive");
+        }
+        if self.draw_tolerance <= 0.0 {
+            return err("draw_tolerance", "must be positive");
         }
         if self.paths == 0 {
             return err("paths", "must be at least 1");

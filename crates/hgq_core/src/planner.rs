@@ -187,6 +187,10 @@ pub struct HgqPlanner {
     rng: ChaCha8Rng,
     /// Display value of each cell (eq. 5 input), NaN where nothing was learned.
     display: Vec<f64>,
+    /// Convergence tolerance of the next lower-level learning calls.
+    learn_tol: f64,
+    /// Scratch of [`cut_loops`] (one `u32::MAX` per cell between calls).
+    loop_scratch: Vec<u32>,
 }
 
 impl HgqPlanner {
@@ -246,6 +250,8 @@ impl HgqPlanner {
             stats: PlannerStats::default(),
             rng,
             display: vec![f64::NAN; n],
+            learn_tol: params.tolerance,
+            loop_scratch: Vec::new(),
             params,
         })
     }
@@ -405,18 +411,60 @@ impl HgqPlanner {
         self.learn_routes(sc, usable)?;
         let grid = self.world.grid.clone();
         let mut set = std::mem::take(&mut self.set);
+        // The first path is drawn without penalty: its legs' Q is the plain policy's,
+        // kept so the shown field (eq. 5) and later warm starts are that policy's
+        // without relearning it after the draws. Later draws use `draw_tolerance`.
+        let mut plain: Option<Vec<(LegKey, (Vec<f64>, Vec<f64>))>> = None;
+        let mut attempt = 0usize;
         let st = draw_paths(&grid, &mut set, &self.params.clone(), |pen| {
             self.learn_gen += 1;
-            self.build_path(sc, pen)
+            attempt += 1;
+            self.learn_tol = if attempt == 1 {
+                self.params.tolerance
+            } else {
+                self.params.draw_tolerance
+            };
+            let cells = self.build_path(sc, pen);
+            if attempt == 1 && pen.iter().all(|k| *k == 0) {
+                plain = Some(
+                    self.legs
+                        .iter()
+                        .filter(|l| l.learned_gen == self.learn_gen)
+                        .map(|l| (l.key, l.q.snapshot()))
+                        .collect(),
+                );
+            }
+            cells
         });
+        self.learn_tol = self.params.tolerance;
         self.set = set;
         self.stats.draws += st.attempts as u64;
         self.stats.duplicates += st.duplicates as u64;
         self.stats.too_long += st.too_long as u64;
-        // Relearn once without penalty so the shown field (eq. 5) and later warm
-        // starts are the plain policy's.
         self.learn_gen += 1;
-        let _ = self.build_path(sc, &[]);
+        match plain {
+            Some(snaps) if st.attempts > 1 => {
+                for (key, snap) in &snaps {
+                    if let Some(l) = self.legs.iter_mut().find(|l| l.key == *key) {
+                        l.q.restore(snap);
+                        l.learned_gen = self.learn_gen;
+                    }
+                }
+            }
+            Some(_) => {
+                // Only one draw: the legs still hold the plain policy.
+                for l in self.legs.iter_mut() {
+                    if l.learned_gen + 1 == self.learn_gen {
+                        l.learned_gen = self.learn_gen;
+                    }
+                }
+            }
+            None => {
+                // Relearn once without penalty so the shown field (eq. 5) and later
+                // warm starts are the plain policy's.
+                let _ = self.build_path(sc, &[]);
+            }
+        }
         self.fill_display();
         match self.set.best() {
             Some(b) => {
@@ -557,7 +605,9 @@ impl HgqPlanner {
             leg.learned_gen = 0;
         }
         if leg.learned_gen != self.learn_gen {
-            let st = leg.q.learn(&self.field, pen, &self.params);
+            let st = leg
+                .q
+                .learn_tol(&self.field, pen, &self.params, self.learn_tol);
             leg.learned_gen = self.learn_gen;
             self.stats.sweeps += st.sweeps as u64;
             self.stats.updates += st.updates;
@@ -630,7 +680,7 @@ impl HgqPlanner {
             self.stats.fallbacks += 1;
             cells.extend_from_slice(&seg[1..]);
         }
-        Some(cut_loops(&grid, cells))
+        Some(cut_loops(&grid, cells, &mut self.loop_scratch))
     }
 
     fn fill_display(&mut self) {
@@ -801,14 +851,25 @@ impl HgqPlanner {
         // Local window search from the vehicle's cell on the known map.
         let rad = ((2.0 * self.params.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3);
         let win = LocalBfs::new(&self.world, vc, rad);
-        let mut best: Option<(f64, f64, usize, Vec<Cell>)> = None;
+        let mut best: Option<(f64, f64, usize, usize, Vec<Cell>)> = None;
+        // Move lengths by the number of axes a move changes (cells are neighbours).
+        let step = [
+            0.0,
+            grid.resolution,
+            2f64.sqrt() * grid.resolution,
+            3f64.sqrt() * grid.resolution,
+        ];
+        let mut rest: Vec<f64> = Vec::new();
         for p in self.set.paths() {
             choice.checked += 1;
             // Cumulative length from each sample to the end.
-            let n = p.samples.len();
-            let mut rest = vec![0.0; n];
+            let n = p.cells.len();
+            rest.clear();
+            rest.resize(n, 0.0);
             for i in (0..n.saturating_sub(1)).rev() {
-                rest[i] = rest[i + 1] + (p.samples[i + 1] - p.samples[i]).norm();
+                let (a, b) = (p.cells[i], p.cells[i + 1]);
+                let k = usize::from(a.x != b.x) + usize::from(a.y != b.y) + usize::from(a.z != b.z);
+                rest[i] = rest[i + 1] + step[k];
             }
             let mut join: Option<(f64, usize)> = None;
             for (i, c) in p.cells.iter().enumerate() {
@@ -820,28 +881,32 @@ impl HgqPlanner {
                 }
             }
             let Some((total, i)) = join else { continue };
-            let mut cells = win.path_to(p.cells[i]);
-            cells.extend_from_slice(&p.cells[i + 1..]);
-            if cells.iter().any(|c| self.world.is_obstacle(*c)) {
+            let head = win.path_to(p.cells[i]);
+            let joined = || head.iter().chain(&p.cells[i + 1..]);
+            if joined().any(|c| self.world.is_obstacle(*c)) {
                 continue;
             }
-            let clear = cells
-                .iter()
-                .map(|c| (grid.center(*c) - obs.mean).norm())
-                .fold(f64::INFINITY, f64::min);
+            let clear = joined()
+                .map(|c| (grid.center(*c) - obs.mean).norm_squared())
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
             let better = match &best {
                 None => true,
-                Some((bc, bt, _, _)) => {
+                Some((bc, bt, _, _, _)) => {
                     clear > *bc + 1e-9 || ((clear - bc).abs() <= 1e-9 && total < *bt)
                 }
             };
             if better {
-                best = Some((clear, total, p.id, cells));
+                best = Some((clear, total, p.id, i, head));
             }
         }
-        if let Some((_, _, id, cells)) = best {
+        if let Some((_, _, id, i, mut cells)) = best {
+            if let Some(p) = self.set.get(id) {
+                cells.extend_from_slice(&p.cells[i + 1..]);
+            }
+            let cells = cut_loops(&grid, cells, &mut self.loop_scratch);
             if let Some(p) = self.set.get_mut(id) {
-                *p = CandidatePath::new(id, &grid, cut_loops(&grid, cells));
+                *p = CandidatePath::new(id, &grid, cells);
             }
             self.current = Some(id);
             choice.to_id = Some(id);
@@ -919,14 +984,73 @@ fn open_distance(conn: Connectivity, a: Cell, b: Cell) -> f64 {
     }
 }
 
-/// Breadth-first reachability on the known map.
+/// Reachability on the known map (a flood fill on the occupancy array).
+///
+/// Every action set contains all axis moves, and a diagonal move over two axes is
+/// allowed only when both axis-aligned cells it passes between are free
+/// ([`World::corner_free`]), so it can be replaced by two axis moves: with those
+/// action sets (all but `TwentySix`, whose three-axis diagonals do not check the
+/// two-axis cells) the reachable set is that of the axis moves, which is what this
+/// fills (flat indices, no per-move corner checks).
 pub fn reachable(world: &World, from: Cell, to: Cell) -> bool {
-    if world.is_obstacle(to) || !world.grid.contains(from) {
+    let g = &world.grid;
+    if !g.contains(to) || world.is_obstacle(to) || !g.contains(from) {
         return false;
     }
     if from == to {
         return true;
     }
+    if world.connectivity == Connectivity::TwentySix {
+        return reachable_by_moves(world, from, to);
+    }
+    let occ = world.occupancy();
+    let [nx, ny, nz] = g.shape;
+    let plane = nx * ny;
+    let t = g.index(to);
+    let mut seen = vec![false; g.len()];
+    let mut stack: Vec<u32> = Vec::with_capacity(1024);
+    let s = g.index(from);
+    seen[s] = true;
+    stack.push(s as u32);
+    while let Some(i) = stack.pop() {
+        let i = i as usize;
+        let x = i % nx;
+        let y = (i / nx) % ny;
+        let z = i / plane;
+        let mut nb = [usize::MAX; 6];
+        if x > 0 {
+            nb[0] = i - 1;
+        }
+        if x + 1 < nx {
+            nb[1] = i + 1;
+        }
+        if y > 0 {
+            nb[2] = i - nx;
+        }
+        if y + 1 < ny {
+            nb[3] = i + nx;
+        }
+        if z > 0 {
+            nb[4] = i - plane;
+        }
+        if z + 1 < nz {
+            nb[5] = i + plane;
+        }
+        for n in nb {
+            if n != usize::MAX && !seen[n] && !occ[n] {
+                if n == t {
+                    return true;
+                }
+                seen[n] = true;
+                stack.push(n as u32);
+            }
+        }
+    }
+    false
+}
+
+/// Breadth-first reachability over the world's own moves.
+fn reachable_by_moves(world: &World, from: Cell, to: Cell) -> bool {
     let g = &world.grid;
     let mut seen = vec![false; g.len()];
     let mut q = VecDeque::new();
@@ -948,8 +1072,12 @@ pub fn reachable(world: &World, from: Cell, to: Cell) -> bool {
 }
 
 /// Removes loops from a cell sequence (a cell seen again cuts what lies between).
-fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>) -> Vec<Cell> {
-    let mut pos = vec![u32::MAX; grid.len()];
+/// `pos` is a scratch array of `u32::MAX` per grid cell (grown on first use), left
+/// as it was found, so no grid-sized array is allocated per call.
+fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>, pos: &mut Vec<u32>) -> Vec<Cell> {
+    if pos.len() != grid.len() {
+        *pos = vec![u32::MAX; grid.len()];
+    }
     let mut out: Vec<Cell> = Vec::with_capacity(cells.len());
     for c in cells {
         let i = grid.index(c);
@@ -962,6 +1090,9 @@ fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>) -> Vec<Cell> {
             pos[i] = out.len() as u32;
             out.push(c);
         }
+    }
+    for c in &out {
+        pos[grid.index(*c)] = u32::MAX;
     }
     out
 }
@@ -1465,6 +1596,48 @@ mod tests {
             }
         }
         w
+    }
+
+    /// The axis-move flood fill agrees with a search over the world's own moves
+    /// (diagonals with their corner rule), in 2D and 3D.
+    #[test]
+    fn reachable_matches_the_worlds_moves() {
+        use rand::Rng;
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for k in 0..200 {
+            let three = k % 2 == 1;
+            let mut w = if three {
+                let mut w = World::new(
+                    Grid::cells3(7, 6, 5),
+                    Point::new(0.5, 0.5, 0.5),
+                    Point::new(6.5, 5.5, 4.5),
+                );
+                w.connectivity = if k % 4 == 1 {
+                    Connectivity::Paper10
+                } else {
+                    Connectivity::TwentySix
+                };
+                w
+            } else {
+                let mut w = World::new(Grid::cells2(9, 8), p2(0.5, 0.5), p2(8.5, 7.5));
+                w.connectivity = Connectivity::Eight;
+                w
+            };
+            let density = rng.gen_range(0.2..0.5);
+            for c in w.grid.cells().collect::<Vec<_>>() {
+                if rng.gen::<f64>() < density {
+                    w.set_obstacle(c, true);
+                }
+            }
+            let (s, g) = (w.start_cell(), w.goal_cell());
+            w.set_obstacle(s, false);
+            w.set_obstacle(g, false);
+            assert_eq!(
+                reachable(&w, s, g),
+                dijkstra(&w, s, g).is_some(),
+                "case {k}"
+            );
+        }
     }
 
     proptest! {
