@@ -155,6 +155,9 @@ struct Leg {
     learned_gen: u64,
 }
 
+/// A leg's learned Q and values ([`GaussianQ::snapshot`]).
+type QSnapshot = (Vec<f64>, Vec<f64>);
+
 /// Reward added to sub-blocks off the upper route when the route is refined.
 const OFF_ROUTE: f64 = -1e9;
 
@@ -414,7 +417,7 @@ impl HgqPlanner {
         // The first path is drawn without penalty: its legs' Q is the plain policy's,
         // kept so the shown field (eq. 5) and later warm starts are that policy's
         // without relearning it after the draws. Later draws use `draw_tolerance`.
-        let mut plain: Option<Vec<(LegKey, (Vec<f64>, Vec<f64>))>> = None;
+        let mut plain: Option<Vec<(LegKey, QSnapshot)>> = None;
         let mut attempt = 0usize;
         let st = draw_paths(&grid, &mut set, &self.params.clone(), |pen| {
             self.learn_gen += 1;
