@@ -7,10 +7,14 @@
 //! - [`cmd_sim`]: `hgq sim`, closed-loop missions with `hgq_sim::mission`.
 //! - [`cmd_reproduce`]: `hgq reproduce`, the paper's experiments, `results.json`
 //!   and the four figures.
+//! - [`cmd_bench`]: `hgq bench`, the arguments and entry point of [`bench`]: HGQ
+//!   against A*, D* Lite and flat Q-learning as maps grow.
 //! - [`plots`]: the paper's four figures (convergence, 2D paths, Q field, 3D paths) as
 //!   pure functions of plain data, each writing one PNG.
 //! - [`common`]: errors and exit codes, scenario loading, progress bars, JSON helpers.
 
+pub mod bench;
+pub mod cmd_bench;
 pub mod cmd_plan;
 pub mod cmd_reproduce;
 pub mod cmd_sim;

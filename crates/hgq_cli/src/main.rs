@@ -4,7 +4,7 @@
 //! a bad scenario file, 1 for other failures.
 
 use clap::{Parser, Subcommand};
-use hgq_cli::{cmd_plan, cmd_reproduce, cmd_sim, common::CliResult};
+use hgq_cli::{cmd_bench, cmd_plan, cmd_reproduce, cmd_sim, common::CliResult};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -26,6 +26,8 @@ enum Command {
     Sim(cmd_sim::SimArgs),
     /// Reproduce the paper's experiments: DIR/results.json and the four figures.
     Reproduce(cmd_reproduce::ReproduceArgs),
+    /// Benchmark HGQ against A*, D* Lite and flat Q-learning as maps grow.
+    Bench(cmd_bench::BenchArgs),
 }
 
 fn dispatch(cli: &Cli) -> CliResult<()> {
@@ -33,6 +35,7 @@ fn dispatch(cli: &Cli) -> CliResult<()> {
         Command::Plan(a) => cmd_plan::run(a),
         Command::Sim(a) => cmd_sim::run(a),
         Command::Reproduce(a) => cmd_reproduce::run(a),
+        Command::Bench(a) => cmd_bench::run(a),
     }
 }
 
