@@ -26,8 +26,10 @@ if [ "$want_rust" = 1 ]; then
   cargo fmt --all -- --check
   step "cargo clippy -D warnings"
   cargo clippy --workspace --all-targets --locked -- -D warnings
-  step "cargo test (inside isolated.sh)"
-  launch_scripts/isolated.sh cargo test --workspace --locked
+  # Release: the Python half needs release binaries anyway, so the dependencies are
+  # built once (at the cost of debug assertions in the tests).
+  step "cargo test --release (inside isolated.sh)"
+  launch_scripts/isolated.sh cargo test --release --workspace --locked
 fi
 
 if [ "$want_python" = 1 ]; then
