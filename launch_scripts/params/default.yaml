@@ -27,10 +27,20 @@ obstacle_sensor:
     spawn_radius_m: 0.5      # must equal auv_sim's, so both hold the same true world
     rate_hz: 0.0             # scan rate [Hz, sim time]; 0 = the scenario's sonar.rate_hz
 
-# The planners' own parameters (hgq section of the scenario, rates, ...) are
-# documented in their crates; their sections go here.
+# The planners. The method's parameters (a, b, gamma, alpha, sigma2, paths) default
+# to the scenario's `hgq:` section (the paper's values when it leaves them out); set
+# them here or with `-p name:=value` only to override the scenario.
 block_planner:
-  ros__parameters: {}
+  ros__parameters:
+    exploration_s: 0.0       # exploration phase (paper step 2) before the first route [s]
+    replan_threshold: 0.25   # replan when a block reward moves by this share of the scale
+    publish_rate_hz: 2.0     # planning / publishing rate [Hz]
 
 path_selector:
-  ros__parameters: {}
+  ros__parameters:
+    control_rate_hz: 10.0    # /auv/cmd_vel rate [Hz]
+    max_speed: 1.0           # largest commanded speed [m/s]
+    lookahead_m: 2.0         # line-of-sight lookahead [m]
+    goal_tolerance_m: 0.5    # goal reached within this distance [m]
+    heading_gain: 1.5        # yaw rate per rad of heading error [1/s]
+    max_yaw_rate: 0.8        # largest commanded yaw rate [rad/s]
