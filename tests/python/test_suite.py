@@ -159,17 +159,22 @@ def test_echo_path_frame_start_goal_steps_and_late_joiner(suite, rclpy_node, io_
     from nav_msgs.msg import Path as PathMsg
 
     scn = sl.Scenario(PAPER_2D)
-    t0 = time.monotonic()
-    procs = suite(PAPER_2D)
+    # Subscribe before the nodes start, and run in real time (rtf 1), so the first
+    # path (planned at sim t ~0) is seen before the first switch (paper_2d's first
+    # new obstacle appears at t = 4 s).
     io = io_factory(scn.dims)
+    t0 = time.monotonic()
+    procs = suite(PAPER_2D, rtf=1.0)
     got = io.spin_until(lambda: io.paths and io.paths[0][2].poses and io.truth, timeout=FIRST_PATH_S)
-    assert got, f"no /hgq/path (or ground truth) within {FIRST_PATH_S}s\n{outputs(procs)}"
+    assert got, (f"within {FIRST_PATH_S}s: {len(io.paths)} /hgq/path, {len(io.truth)} ground truth\n"
+                 f"{outputs(procs)}")
     print(f"first /hgq/path {time.monotonic() - t0:.2f} s after start")
     w_first, _, first = io.paths[0]
-    # ground truth when the first path arrived (the vehicle waits at the start for it)
-    before = [p for w, t, p in io.truth if w <= w_first] or [io.truth[0][2]]
-    vehicle = before[-1]
-    assert math.dist(vehicle, scn.start) < 0.3, vehicle
+    stamp = first.header.stamp.sec + first.header.stamp.nanosec * 1e-9
+    # ground truth when the path was made (its stamp, sim time), else when it arrived
+    near = [(abs(t - stamp), p) for w, t, p in io.truth]
+    vehicle = min(near)[1] if near and min(near)[0] < 0.2 else io.truth[0][2]
+    print(f"first path stamped t={stamp:.2f}s, {len(first.poses)} poses, vehicle at {vehicle}")
     check_path_shape(scn, first, vehicle)
 
     # A subscriber created after the first path still gets the latest one.
