@@ -162,7 +162,7 @@ impl Planner {
             );
             return;
         }
-        let raw = match convert::cloud_to_detections(m) {
+        let dets = match convert::cloud_to_detections(m) {
             Ok(r) => r,
             Err(e) => {
                 self.latch.report(
@@ -179,10 +179,6 @@ impl Planner {
             );
             return;
         };
-        let dets: Vec<Detection> = raw
-            .into_iter()
-            .map(|(point, sigma)| Detection { point, sigma })
-            .collect();
         let var = s.position_var(self.scenario.dims());
         let (confirmed, err) = self.core.on_detections(&s.position, s.yaw, var, &dets);
         if let Some(e) = err {

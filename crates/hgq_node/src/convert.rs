@@ -276,15 +276,16 @@ pub fn pose_position(p: &PoseStamped) -> Result<Point, ConvertError> {
 // ---------------------------------------------------------------------------
 // Point clouds
 
-/// One sonar detection: position (in the cloud's frame) and its standard
-/// deviation, m.
-pub type RawDetection = (Point, f64);
+pub use hgq_core::mission::Detection;
 
 /// Detections -> `sensor_msgs/PointCloud2` with fields x y z sigma (FLOAT32).
-pub fn detections_to_cloud(header: Header, detections: &[RawDetection]) -> PointCloud2 {
+pub fn detections_to_cloud(header: Header, detections: &[Detection]) -> PointCloud2 {
     let rows: Vec<Vec<f32>> = detections
         .iter()
-        .map(|(p, s)| vec![p.x as f32, p.y as f32, p.z as f32, *s as f32])
+        .map(|d| {
+            let p = &d.point;
+            vec![p.x as f32, p.y as f32, p.z as f32, d.sigma as f32]
+        })
         .collect();
     PointCloud2::from_points(header, &DETECTION_FIELDS, &rows)
         .expect("rows have one value per field")
@@ -294,18 +295,16 @@ pub fn detections_to_cloud(header: Header, detections: &[RawDetection]) -> Point
 /// FLOAT64, other fields ignored) -> detections. Malformed clouds (missing
 /// fields, truncated data, ...) are errors; points with non-finite values are
 /// KEPT (the planner counts and skips them).
-pub fn cloud_to_detections(cloud: &PointCloud2) -> Result<Vec<RawDetection>, ConvertError> {
+pub fn cloud_to_detections(cloud: &PointCloud2) -> Result<Vec<Detection>, ConvertError> {
     if cloud.fields.is_empty() {
         return Err(ConvertError::NoFields("x y z sigma"));
     }
     let rows = cloud.decode(&DETECTION_FIELDS)?;
     Ok(rows
         .into_iter()
-        .map(|r| {
-            (
-                Point::new(r[0] as f64, r[1] as f64, r[2] as f64),
-                r[3] as f64,
-            )
+        .map(|r| Detection {
+            point: Point::new(r[0] as f64, r[1] as f64, r[2] as f64),
+            sigma: r[3] as f64,
         })
         .collect())
 }
@@ -562,15 +561,16 @@ mod tests {
 
     #[test]
     fn detections_round_trip_and_errors() {
-        let d = vec![
-            (Point::new(1.0, -2.0, 0.5), 0.25),
-            (Point::new(3.0, 0.0, 0.0), 0.1),
-        ];
+        let det = |x, y, z, sigma| Detection {
+            point: Point::new(x, y, z),
+            sigma,
+        };
+        let d = vec![det(1.0, -2.0, 0.5, 0.25), det(3.0, 0.0, 0.0, 0.1)];
         let c = detections_to_cloud(h("base_link"), &d);
         assert_eq!(c.width, 2);
         let back = cloud_to_detections(&c).unwrap();
         assert_eq!(back.len(), 2);
-        assert!((back[0].0 - d[0].0).norm() < 1e-6 && (back[1].1 - 0.1).abs() < 1e-6);
+        assert!((back[0].point - d[0].point).norm() < 1e-6 && (back[1].sigma - 0.1).abs() < 1e-6);
         // Empty but well-formed: a scan with nothing seen.
         let empty = detections_to_cloud(h("base_link"), &[]);
         assert!(cloud_to_detections(&empty).unwrap().is_empty());
@@ -599,8 +599,8 @@ mod tests {
             "cloud_datatype"
         );
         // NaN points are kept for the planner to count.
-        let nan = detections_to_cloud(h("base_link"), &[(Point::new(f64::NAN, 0.0, 0.0), 0.1)]);
-        assert!(cloud_to_detections(&nan).unwrap()[0].0.x.is_nan());
+        let nan = detections_to_cloud(h("base_link"), &[det(f64::NAN, 0.0, 0.0, 0.1)]);
+        assert!(cloud_to_detections(&nan).unwrap()[0].point.x.is_nan());
     }
 
     #[test]

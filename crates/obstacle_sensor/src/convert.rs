@@ -1,67 +1,32 @@
 //! ROS messages <-> hgq_sim values for obstacle_sensor (pure; unit tested).
 
-use hgq_core::{Point, World};
+use hgq_core::World;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::geometry_msgs::{Point as PointMsg, Pose, Vector3 as Vector3Msg};
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::{Marker, MarkerArray};
-use hgq_msgs::CloudError;
+use hgq_node::convert;
 use hgq_sim::vehicle::rotate_z;
 use hgq_sim::{Detection, VehicleState};
-
-/// Fields of `/sonar/detections`, FLOAT32 each.
-pub const FIELDS: [&str; 4] = ["x", "y", "z", "sigma"];
 
 /// The true state from `/auv/ground_truth` (frame map; twist in base_link), or why
 /// it is unusable.
 pub fn truth(m: &OdometryMsg) -> Result<VehicleState, String> {
-    let p = &m.pose.pose.position;
-    let q = &m.pose.pose.orientation;
-    let v = &m.twist.twist.linear;
-    let all = [
-        p.x,
-        p.y,
-        p.z,
-        q.x,
-        q.y,
-        q.z,
-        q.w,
-        v.x,
-        v.y,
-        v.z,
-        m.twist.twist.angular.z,
-    ];
-    if !all.iter().all(|x| x.is_finite()) {
-        return Err(format!(
-            "ground truth with a non-finite value at {:?}",
-            m.header.stamp
-        ));
-    }
-    let yaw = q.yaw();
+    let o = convert::odometry_from_msg(m)
+        .map_err(|e| format!("ground truth at {:?} unusable: {e}", m.header.stamp))?;
     Ok(VehicleState {
-        position: Point::new(p.x, p.y, p.z),
-        yaw,
-        velocity: rotate_z(&Point::new(v.x, v.y, v.z), yaw),
-        yaw_rate: m.twist.twist.angular.z,
+        position: o.position,
+        yaw: o.yaw,
+        velocity: rotate_z(&o.velocity_body, o.yaw),
+        yaw_rate: o.yaw_rate,
     })
 }
 
 /// Detections (base_link) as a cloud with fields x y z sigma in `base_link`.
-pub fn detections(d: &[Detection], stamp: Time) -> Result<PointCloud2, CloudError> {
-    let rows: Vec<Vec<f32>> = d
-        .iter()
-        .map(|d| {
-            vec![
-                d.point.x as f32,
-                d.point.y as f32,
-                d.point.z as f32,
-                d.sigma as f32,
-            ]
-        })
-        .collect();
-    PointCloud2::from_points(Header::new("base_link", stamp), &FIELDS, &rows)
+pub fn detections(d: &[Detection], stamp: Time) -> PointCloud2 {
+    convert::detections_to_cloud(Header::new("base_link", stamp), d)
 }
 
 /// `/sim/obstacles`: one CUBE_LIST marker (ns `true_obstacles`, id 0, frame map) of
@@ -96,6 +61,7 @@ pub fn obstacle_markers(world: &World, stamp: Time) -> MarkerArray {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hgq_core::Point;
     use hgq_core::{Cell, Grid};
     use hgq_msgs::geometry_msgs::Quaternion;
 
@@ -118,13 +84,13 @@ mod tests {
             point: Point::new(2.0, -0.5, 0.0),
             sigma: 0.14,
         }];
-        let c = detections(&d, Time::new(3, 0)).unwrap();
+        let c = detections(&d, Time::new(3, 0));
         assert_eq!(c.header.frame_id, "base_link");
         let names: Vec<_> = c.fields.iter().map(|f| f.name.as_str()).collect();
-        assert_eq!(names, FIELDS);
-        let rows = c.decode(&FIELDS).unwrap();
+        assert_eq!(names, convert::DETECTION_FIELDS);
+        let rows = c.decode(&convert::DETECTION_FIELDS).unwrap();
         assert_eq!(rows, vec![vec![2.0, -0.5, 0.0, 0.14]]);
-        assert!(detections(&[], Time::default()).unwrap().is_empty());
+        assert!(detections(&[], Time::default()).is_empty());
     }
 
     #[test]

@@ -127,11 +127,8 @@ async fn run() -> Result<(), BoxError> {
                 }
                 if scan_every.due(t) {
                     let d = sonar.scan(truth_world.world(), &state);
-                    match convert::detections(&d, m.header.stamp) {
-                        Ok(cloud) => if let Err(e) = cloud_pub.publish(cloud) {
-                            latch.report("publish_cloud", format!("publishing /sonar/detections failed: {e:?}"));
-                        },
-                        Err(e) => { latch.report("cloud", format!("building the detection cloud: {e}")); }
+                    if let Err(e) = cloud_pub.publish(convert::detections(&d, m.header.stamp)) {
+                        latch.report("publish_cloud", format!("publishing /sonar/detections failed: {e:?}"));
                     }
                 }
             }
