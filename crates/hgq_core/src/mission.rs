@@ -506,6 +506,19 @@ pub struct SelectorConfig {
     pub heading_gain: f64,
     /// Largest commanded yaw rate, rad/s. Default 0.8.
     pub max_yaw_rate: f64,
+    /// Largest vertical speed the vehicle can make, m/s (3D). A command that asks
+    /// for more is scaled down as a whole, keeping its direction, so the vehicle
+    /// stays on the line instead of lagging behind in depth and cutting the next
+    /// corner. Default 0.5 (hgq_sim's `max_heave_speed`).
+    pub max_vertical_speed: f64,
+    /// Station keeping once the goal is reached (the vehicle would otherwise drift
+    /// off with the current): gain of the pull toward the goal, 1/s. Default 0.5.
+    pub station_gain: f64,
+    /// Largest station-keeping speed (before the current feed-forward), m/s.
+    /// Default 0.3.
+    pub station_max_speed: f64,
+    /// No pull within this distance of the goal, m. Default 0.1.
+    pub station_deadband_m: f64,
 }
 
 impl Default for SelectorConfig {
@@ -523,6 +536,10 @@ impl Default for SelectorConfig {
             max_current_mps: 0.5,
             heading_gain: 1.5,
             max_yaw_rate: 0.8,
+            max_vertical_speed: 0.5,
+            station_gain: 0.5,
+            station_max_speed: 0.3,
+            station_deadband_m: 0.1,
         }
     }
 }
@@ -925,8 +942,30 @@ impl PathSelectorCore {
         }
     }
 
+    /// At the goal the vehicle holds station instead of drifting off with the
+    /// current: a proportional pull toward the goal (`station_gain`, at most
+    /// `station_max_speed`) with the current estimate fed forward; zero inside
+    /// `station_deadband_m` when there is no current to hold against.
+    fn station_keeping(&self, pos: &Point) -> Vector3<f64> {
+        let mut e = self.goal - pos;
+        if self.map.grid.dims == 2 {
+            e.z = 0.0;
+        }
+        let mut v = if e.norm() <= self.cfg.station_deadband_m {
+            Vector3::zeros()
+        } else {
+            e * self.cfg.station_gain
+        };
+        let n = v.norm();
+        if n > self.cfg.station_max_speed {
+            v *= self.cfg.station_max_speed / n;
+        }
+        v - self.current
+    }
+
     /// One control tick at time `t`: the velocity command in `map` along the
-    /// followed path (line-of-sight guidance), zero when not following.
+    /// followed path (line-of-sight guidance) while following, station keeping at
+    /// the goal once reached, zero otherwise.
     pub fn tick(&mut self, t: f64) -> Tick {
         let dt = match self.last_tick {
             Some(l) if t > l => (t - l).min(1.0),
@@ -975,8 +1014,18 @@ impl PathSelectorCore {
                     if n > top {
                         velocity *= top / n;
                     }
+                    let vz = velocity.z.abs();
+                    let vmax = self.cfg.max_vertical_speed;
+                    if self.map.grid.dims == 3 && vmax > 0.0 && vz > vmax {
+                        velocity *= vmax / vz;
+                    }
                 }
             }
+        }
+        if let (Phase::Reached, Some(pos)) =
+            (&self.phase, self.kalman.as_ref().map(|k| k.position()))
+        {
+            velocity = self.station_keeping(&pos);
         }
         self.last_cmd = velocity;
         if self.map.grid.dims == 2 {
@@ -1218,11 +1267,25 @@ mod tests {
             }
         }
         assert_eq!(last.phase, Phase::Reached, "at {p:?}");
-        assert_eq!(last.velocity, Vector3::zeros());
         assert!((p - Point::new(10.5, 10.5, 0.0)).norm() <= 0.5 + 1e-9);
         assert!(min_clear >= 0.45, "clearance {min_clear}");
-        // Reached stays reached with a zero command.
-        assert_eq!(s.tick(t + 0.1).velocity, Vector3::zeros());
+        // Reached stays reached and holds station: the command pulls toward the goal
+        // (no current in this test), and within the deadband it is zero.
+        let goal = Point::new(10.5, 10.5, 0.0);
+        let hold = s.tick(t + 0.1);
+        assert_eq!(hold.phase, Phase::Reached);
+        assert!(hold.velocity.norm() <= 0.3 + 1e-9);
+        if (goal - p).norm() > 0.1 {
+            assert!(hold.velocity.dot(&(goal - p)) > 0.0, "{:?}", hold.velocity);
+        }
+        let mut q = p;
+        for k in 0..200 {
+            q += s.tick(t + 0.2 + 0.1 * k as f64).velocity * 0.1;
+            s.on_odometry(t + 0.2 + 0.1 * k as f64, q, Matrix3::identity() * COV)
+                .unwrap();
+        }
+        assert!((q - goal).norm() <= 0.2, "held at {q:?}");
+        assert_eq!(s.phase(), &Phase::Reached);
         assert!(t < 40.0, "took {t} s");
     }
 

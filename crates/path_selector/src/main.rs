@@ -530,7 +530,8 @@ async fn run() -> Result<(), String> {
         odom: None,
         pending_route: None,
         tried: None,
-        published_version: None,
+        // Version 0 is "nothing planned yet": no empty path before the first plan.
+        published_version: Some(0),
         last_phase: "waiting_for_odometry",
         last_error: None,
     };
