@@ -20,17 +20,22 @@
 //!   one has the fixed value `obstacle_reward` and is never taken.
 //! - Gaussian Q-learning ([`GaussianQ`], eq. 8 with deterministic actions, eq. 4):
 //!   `Q(mu_i, a) += alpha * (r(mu_i') + g(i, a) * max_a' Q(mu_i', a') - Q(mu_i, a))`,
-//!   run as exhaustive Gauss-Seidel sweeps over a region until the largest relative
-//!   change of any Q in a sweep is below `tolerance` or `max_sweeps` sweeps ran.
-//!   Sweep orders alternate in groups of [`RESORT_EVERY`]: three sweeps in the value
-//!   order (states from the highest current value down, i.e. prioritised from the
-//!   sub-goal outward; before the first learning by breadth-first distance from the
-//!   targets), re-sorted at the start of each group, then one sweep in one of the
-//!   `2^dims` axis orders. Each visit applies eq. 8 `lower_repeats` times to its
-//!   (deterministic, eq. 4) transition, in closed form (see `HgqParams`). Measured
-//!   on a 200 x 200 map with 20 % obstacles: 9-12 sweeps from scratch, 4-6 warm.
-//!   It warm-starts from the
-//!   Q it holds (steps 10-11: relearning after a change).
+//!   solved on a region by prioritised sweeping ([`GaussianQ::learn_tol`]): states
+//!   are visited from a max-heap keyed by their candidate value (Dijkstra's order
+//!   in the max-product semiring, from the targets outward), each visit applying
+//!   eq. 8 in its closed form for `lower_repeats` -> infinity (`Q = target`), and a
+//!   change of a predecessor's Q by more than `tolerance` (relative) queues it. Every
+//!   learning call starts cold (Q = 0); on a 200 x 200 map with 20 % obstacles this
+//!   is ~1 update per (state, action) instead of ~10 sweeps. The original
+//!   exhaustive Gauss-Seidel sweeps ([`GaussianQ::learn_sweeps_tol`]) reach the same
+//!   fixed point and are kept as the reference: sweep orders alternate in groups of
+//!   [`RESORT_EVERY`]: three sweeps in the value order (states from the highest
+//!   current value down; before the first learning by breadth-first distance from
+//!   the targets), re-sorted at the start of each group, then one sweep in one of
+//!   the `2^dims` axis orders, each visit applying eq. 8 `lower_repeats` times in
+//!   closed form (see `HgqParams`), until the largest relative change of any Q in
+//!   a sweep is below `tolerance` or `max_sweeps` sweeps ran (the prioritised
+//!   solver stops after `max_sweeps` x states visits).
 //! - Discount `g(i, a)`: `gamma^(len(a) * (1 + diversity_penalty * k(i')))`, where
 //!   `len(a)` is the move's length in cells (1 for axis moves, sqrt 2 for diagonals)
 //!   and `k(i')` is how many already drawn paths use the entered cell. This is a
@@ -414,6 +419,26 @@ pub struct GaussianQ {
     entry_disc: Vec<f64>,
     sorted: Vec<u32>,
     keys: Vec<u64>,
+    /// Predecessors of each local state for the prioritised solver, as
+    /// `(state, action)` pairs in CSR form: `preds[pred_start[s]..pred_start[s + 1]]`.
+    pred_start: Vec<u32>,
+    preds: Vec<(u32, u32)>,
+    /// Prioritised solver scratch: the key of each state's pending heap entry
+    /// (`queued`), and the heap.
+    qkey: Vec<u64>,
+    queued: Vec<bool>,
+    heap: std::collections::BinaryHeap<(u64, u32)>,
+}
+
+/// Order-preserving map of a finite f64 to u64 (larger value, larger key).
+#[inline]
+fn value_key(x: f64) -> u64 {
+    let b = x.to_bits();
+    if b >> 63 == 0 {
+        b | (1 << 63)
+    } else {
+        !b
+    }
 }
 
 impl GaussianQ {
@@ -466,6 +491,11 @@ impl GaussianQ {
             entry_disc: Vec::new(),
             sorted: Vec::new(),
             keys: Vec::new(),
+            pred_start: Vec::new(),
+            preds: Vec::new(),
+            qkey: vec![0; n],
+            queued: vec![false; n],
+            heap: std::collections::BinaryHeap::new(),
         };
         g.rebuild(world);
         g
@@ -532,6 +562,27 @@ impl GaussianQ {
                 self.max_q(s)
             };
         }
+        let n = self.region.len();
+        let mut count = vec![0u32; n + 1];
+        for &ns in &self.next {
+            if ns != NO_STATE {
+                count[ns as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        self.preds.clear();
+        self.preds.resize(count[n] as usize, (0, 0));
+        let mut fill = count.clone();
+        for (i, &ns) in self.next.iter().enumerate() {
+            if ns != NO_STATE {
+                let k = &mut fill[ns as usize];
+                self.preds[*k as usize] = ((i / self.na) as u32, (i % self.na) as u32);
+                *k += 1;
+            }
+        }
+        self.pred_start = count;
     }
 
     fn max_q(&self, s: usize) -> f64 {
@@ -546,8 +597,8 @@ impl GaussianQ {
         &self.region
     }
 
-    /// Paper eq. 8, exhaustive Gauss-Seidel sweeps (see the module documentation),
-    /// warm-started from the current Q. `field` is the reward field (eq. 3);
+    /// Paper eq. 8 by prioritised sweeping (see the module documentation and
+    /// [`GaussianQ::learn_tol`]). `field` is the reward field (eq. 3);
     /// `penalty[i]` is the number of drawn paths using grid cell `i` (empty slice:
     /// none).
     pub fn learn(&mut self, field: &RewardField, penalty: &[u16], p: &HgqParams) -> LearnStats {
@@ -564,7 +615,12 @@ impl GaussianQ {
         p: &HgqParams,
         tol: f64,
     ) -> LearnStats {
-        let max_sweeps = p.max_sweeps;
+        self.prepare(field, penalty, p);
+        self.solve_prioritized(tol, p.max_sweeps)
+    }
+
+    /// Loads the rewards and penalties of a call and fills `entry_disc`.
+    fn prepare(&mut self, field: &RewardField, penalty: &[u16], p: &HgqParams) {
         let n = self.region.len();
         let mut maxk = 0usize;
         for s in 0..n {
@@ -603,6 +659,22 @@ impl GaussianQ {
                 self.entry_disc[s * ncls + ci] = disc[(ci * kk + k) * 2 + nr];
             }
         }
+    }
+
+    /// [`GaussianQ::learn_tol`] by the original exhaustive Gauss-Seidel sweeps
+    /// (see the module documentation), applying eq. 8 in the closed form of
+    /// `lower_repeats` repetitions. Reaches the same fixed point as the prioritised
+    /// solver within the tolerance; kept as the reference for tests and benchmarks.
+    pub fn learn_sweeps_tol(
+        &mut self,
+        field: &RewardField,
+        penalty: &[u16],
+        p: &HgqParams,
+        tol: f64,
+    ) -> LearnStats {
+        self.prepare(field, penalty, p);
+        let max_sweeps = p.max_sweeps;
+        let ncls = self.class_len.len();
         let na = self.na;
         let reps = p.lower_repeats.max(1);
         let step = 1.0 - (1.0 - p.alpha).powi(reps as i32);
@@ -692,6 +764,158 @@ impl GaussianQ {
                 break;
             }
         }
+        self.learned = true;
+        stats
+    }
+
+    /// Solves eq. 8's fixed point by prioritised sweeping (Moore & Atkeson) from
+    /// a cold start: every Q(s, a) of a valid move is first set to its target
+    /// from the initial values (0, targets their bootstrap value), then states are
+    /// processed from a max-heap keyed by their candidate value, each visit applying
+    /// eq. 8 in its limit form (`lower_repeats` -> infinity: Q(s, a) = target) to all
+    /// of the state's actions; a state whose value changed by more than `tol`
+    /// (relative) queues those predecessors whose value it can change. With
+    /// non-positive rewards off the targets and non-negative values this is
+    /// Dijkstra's order in the max-product semiring (every state processed about
+    /// once); otherwise states are re-queued until the same tolerance as the sweeps
+    /// holds (label correcting), so it reaches the sweeps' fixed point.
+    fn solve_prioritized(&mut self, tol: f64, max_sweeps: usize) -> LearnStats {
+        let n = self.region.len();
+        let na = self.na;
+        let ncls = self.class_len.len();
+        let mut stats = LearnStats::default();
+        let GaussianQ {
+            class,
+            next,
+            q,
+            v,
+            r,
+            skip,
+            entry_disc,
+            pred_start,
+            preds,
+            qkey,
+            queued,
+            heap,
+            ..
+        } = self;
+        let ed: &[f64] = entry_disc;
+        heap.clear();
+        queued.iter_mut().for_each(|x| *x = false);
+        // Initial values: 0 for the free non-target states (targets hold their
+        // bootstrap value, forbidden cells the obstacle reward).
+        for s in 0..n {
+            if !skip[s] {
+                v[s] = 0.0;
+            }
+        }
+
+        let mut updates = 0u64;
+        for s in 0..n {
+            if skip[s] {
+                continue;
+            }
+            let base = s * na;
+            let mut best = f64::NEG_INFINITY;
+            for a in 0..na {
+                let ns = next[base + a];
+                if ns != NO_STATE {
+                    let ns = ns as usize;
+                    let mut t = r[ns] + ed[ns * ncls + class[a]] * v[ns];
+                    if t.abs() < FLUSH {
+                        t = 0.0;
+                    }
+                    q[base + a] = t;
+                    updates += 1;
+                }
+                if q[base + a] > best {
+                    best = q[base + a];
+                }
+            }
+            if best != v[s] {
+                let k = value_key(best);
+                qkey[s] = k;
+                queued[s] = true;
+                heap.push((k, s as u32));
+            }
+        }
+        let max_pops = (max_sweeps as u64).saturating_mul(n as u64).max(1);
+        let mut pops = 0u64;
+        let mut converged = true;
+        let mut last_change = 0.0f64;
+        while let Some((k, s)) = heap.pop() {
+            let s = s as usize;
+            if !queued[s] || qkey[s] != k {
+                continue;
+            }
+            queued[s] = false;
+            pops += 1;
+            if pops > max_pops {
+                converged = false;
+                break;
+            }
+            let base = s * na;
+            let mut best = f64::NEG_INFINITY;
+            for a in 0..na {
+                let ns = next[base + a];
+                if ns != NO_STATE {
+                    let ns = ns as usize;
+                    let mut t = r[ns] + ed[ns * ncls + class[a]] * v[ns];
+                    if t.abs() < FLUSH {
+                        t = 0.0;
+                    }
+                    q[base + a] = t;
+                    updates += 1;
+                }
+                if q[base + a] > best {
+                    best = q[base + a];
+                }
+            }
+            let old = v[s];
+            v[s] = best;
+            if best == old {
+                continue;
+            }
+            let m = best.abs().max(old.abs());
+            last_change = last_change.max((best - old).abs() / m);
+            let decreased = best < old;
+            for &(pp, a) in &preds[pred_start[s] as usize..pred_start[s + 1] as usize] {
+                let pp = pp as usize;
+                if skip[pp] {
+                    continue;
+                }
+                let mut cand = r[s] + ed[s * ncls + class[a as usize]] * best;
+                if cand.abs() < FLUSH {
+                    cand = 0.0;
+                }
+                let qa = q[pp * na + a as usize];
+                // The sweeps' criterion: a change of the predecessor's Q below the
+                // relative tolerance is not passed on (the stored Q stays, so such
+                // changes cannot add up unseen).
+                if (cand - qa).abs() <= tol * cand.abs().max(qa.abs()) {
+                    continue;
+                }
+                // The move's Q is its target now; the predecessor needs a visit only
+                // on an improvement, or a decrease of the move its value rests on.
+                q[pp * na + a as usize] = cand;
+                updates += 1;
+                let relevant = if decreased { qa >= v[pp] } else { cand > v[pp] };
+                if !relevant {
+                    continue;
+                }
+                let key = value_key(cand.max(v[pp]));
+                if queued[pp] && qkey[pp] >= key {
+                    continue;
+                }
+                qkey[pp] = key;
+                queued[pp] = true;
+                heap.push((key, pp as u32));
+            }
+        }
+        stats.updates = updates;
+        stats.sweeps = (pops.div_ceil(n.max(1) as u64) as usize).max(1);
+        stats.converged = converged;
+        stats.last_change = last_change;
         self.learned = true;
         stats
     }
@@ -1114,6 +1338,110 @@ mod tests {
             inner(&b).iter().all(|c| !inner(&a).contains(c)),
             "{a:?} {b:?}"
         );
+    }
+
+    /// The prioritised solver reaches the sweeps' fixed point: on random maps (4-,
+    /// 8-connected, with uncertain obstacles' negative tails on free cells, a goal
+    /// reward off the targets, sub-goal targets with bootstrap values and diversity
+    /// penalties, cold and after a penalty change) every Q agrees within the
+    /// tolerance (relative to the size of its terms) and both greedy paths reach a
+    /// target.
+    #[test]
+    fn prioritized_matches_sweeps() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for k in 0..24 {
+            let (nx, ny) = (rng.gen_range(8..40), rng.gen_range(8..40));
+            let mut w = open(nx, ny);
+            if k % 2 == 1 {
+                w.connectivity = Connectivity::Eight;
+            }
+            let density = [0.0, 0.1, 0.2, 0.3][k % 4];
+            for c in w.grid.cells().collect::<Vec<_>>() {
+                if rng.gen::<f64>() < density {
+                    w.set_obstacle(c, true);
+                }
+            }
+            let start = Cell::new2(0, 0);
+            w.set_obstacle(start, false);
+            let mut p = HgqParams::default();
+            if k % 3 == 0 {
+                p.clearance_penalty = 0.0;
+            }
+            let mut f = RewardField::new(&w.grid, p.gaussian_cutoff_sigmas);
+            // Uncertain obstacles: negative rewards on free cells.
+            for o in 0..3 {
+                let c = Cell::new2(rng.gen_range(0..nx as i32), rng.gen_range(0..ny as i32));
+                let est = ObstacleEstimate {
+                    mean: w.grid.center(c),
+                    var: 0.5 + o as f64,
+                    hits: 2,
+                };
+                f.add(&w.grid, &obstacle_gaussian(&w.grid, &est, &p).unwrap());
+            }
+            let mut targets = Vec::new();
+            if k % 4 < 2 {
+                let g = Cell::new2(nx as i32 - 1, ny as i32 - 1);
+                w.set_obstacle(g, false);
+                f.add(
+                    &w.grid,
+                    &goal_gaussian(&w.grid, &w.grid.center(g), &p).unwrap(),
+                );
+                targets.push((g, 0.0));
+            } else {
+                // A sub-goal column with bootstrap values, and the goal's reward
+                // inside the region but not a target.
+                for y in 0..ny as i32 {
+                    targets.push((Cell::new2(nx as i32 - 1, y), 50.0 + y as f64));
+                }
+                let g = Cell::new2(nx as i32 / 2, ny as i32 / 2);
+                f.add(
+                    &w.grid,
+                    &goal_gaussian(&w.grid, &w.grid.center(g), &p).unwrap(),
+                );
+            }
+            let mut a = GaussianQ::new(&w, Region::whole(&w.grid), &targets, &p);
+            let mut b = a.clone();
+            let mut pen = vec![0u16; w.grid.len()];
+            for round in 0..3 {
+                let tol = if round == 0 {
+                    p.tolerance
+                } else {
+                    p.draw_tolerance
+                };
+                let sa = a.learn_tol(&f, &pen, &p, tol);
+                let sb = b.learn_sweeps_tol(&f, &pen, &p, tol);
+                assert!(sa.converged && sb.converged, "{k} {sa:?} {sb:?}");
+                // Q = r + g V can cancel: compare against the size of its terms.
+                for st in 0..a.region.len() {
+                    for act in 0..a.na {
+                        let (x, y) = (a.q[st * a.na + act], b.q[st * b.na + act]);
+                        let ns = a.next[st * a.na + act];
+                        let scale = if ns == NO_STATE {
+                            x.abs()
+                        } else {
+                            let ns = ns as usize;
+                            a.r[ns].abs() + a.v[ns].abs() + b.v[ns].abs()
+                        };
+                        assert!(
+                            (x - y).abs() <= 1e-5 * x.abs().max(y.abs()).max(scale) + 1e-250,
+                            "map {k} round {round} state {st} action {act}: {x} vs {y}"
+                        );
+                    }
+                }
+                let (pa, pb) = (a.extract(&w.grid, start), b.extract(&w.grid, start));
+                assert_eq!(pa.is_some(), pb.is_some(), "map {k}");
+                let (Some(pa), Some(pb)) = (pa, pb) else {
+                    break;
+                };
+                // Both end in a target (equal-value ties may pick different cells).
+                assert!(a.is_target(w.grid.index(*pa.last().unwrap())));
+                assert!(b.is_target(w.grid.index(*pb.last().unwrap())));
+                for c in &pa[1..pa.len() - 1] {
+                    pen[w.grid.index(*c)] += 1;
+                }
+            }
+        }
     }
 
     #[test]

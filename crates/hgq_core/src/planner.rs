@@ -1681,6 +1681,64 @@ mod tests {
     }
 
     /// Timing printout, not an assertion: `cargo test --release -p hgq_core timing -- --ignored --nocapture`.
+    /// Measurement harness (ignored): `HgqPlanner::plan` and one `switch_path` at
+    /// 200 x 200, 20 % obstacles, 4-connected (`HGQ_EIGHT=1`: 8-connected), as in
+    /// `timing_200x200_20_percent`; prints the medians of `HGQ_PLAN_REPS` (default 7)
+    /// plans and 201 switches, each on a fresh clone. Under callgrind use
+    /// `--toggle-collect='*HgqPlanner::plan_inner'` or `'*HgqPlanner::switch_path'`
+    /// with `HGQ_PLAN_REPS=1`.
+    #[test]
+    #[ignore]
+    fn bench_plan_switch_200x200_20_percent() {
+        use std::time::Instant;
+        let mut w = random_world(200, 200, 0.2, 42, false);
+        let (sc, gc) = (Cell::new2(2, 2), Cell::new2(196, 197));
+        for c in [sc, gc] {
+            w.set_obstacle(c, false);
+        }
+        if std::env::var("HGQ_EIGHT").is_ok() {
+            w.connectivity = Connectivity::Eight;
+        }
+        let reps: usize = std::env::var("HGQ_PLAN_REPS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(7);
+        let base = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            v[v.len() / 2]
+        };
+        let mut plans = Vec::new();
+        let mut pl = base.clone();
+        for _ in 0..reps {
+            pl = base.clone();
+            let t = Instant::now();
+            pl.plan(w.grid.center(sc), w.grid.center(gc)).unwrap();
+            plans.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let cur = pl.current().unwrap().clone();
+        let pos = cur.samples[5];
+        let ob = ObstacleEstimate::exact(cur.samples[40]);
+        let mut sw = Vec::new();
+        for _ in 0..if reps > 1 { 201 } else { 1 } {
+            let mut pl2 = pl.clone();
+            let t = Instant::now();
+            let ch = pl2.switch_path(&ob, &pos);
+            sw.push(t.elapsed().as_secs_f64() * 1e6);
+            assert!(ch.to_id.is_some());
+        }
+        println!(
+            "plan median {:.1} ms over {reps}; switch_path median {:.1} us; lengths {:?}",
+            median(plans),
+            median(sw),
+            pl.path_set()
+                .paths()
+                .iter()
+                .map(|p| p.length)
+                .collect::<Vec<_>>()
+        );
+    }
+
     #[test]
     #[ignore]
     fn timing_200x200_20_percent() {
