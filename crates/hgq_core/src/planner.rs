@@ -823,12 +823,22 @@ impl HgqPlanner {
         self.new_obstacles.push(*obs);
         self.pending.push(*obs);
         let r2 = self.params.block_radius_m * self.params.block_radius_m;
+        // One pass per path: the sample nearest to the vehicle (the first of equal
+        // distances) and the last sample that is near the obstacle; blocked when
+        // that one is not behind the vehicle.
         let blocked = |p: &CandidatePath| -> bool {
-            let from = p.nearest_sample(position);
-            p.samples[from..]
-                .iter()
-                .zip(&p.cells[from..])
-                .any(|(s, c)| (s - obs.mean).norm_squared() <= r2 || Some(*c) == oc)
+            let mut best = (f64::INFINITY, 0usize);
+            let mut last_near: Option<usize> = None;
+            for (i, (s, c)) in p.samples.iter().zip(&p.cells).enumerate() {
+                let d = (s - position).norm_squared();
+                if d < best.0 {
+                    best = (d, i);
+                }
+                if (s - obs.mean).norm_squared() <= r2 || Some(*c) == oc {
+                    last_near = Some(i);
+                }
+            }
+            last_near.is_some_and(|j| j >= best.1)
         };
         let ids: Vec<usize> = self
             .set
@@ -862,37 +872,47 @@ impl HgqPlanner {
             2f64.sqrt() * grid.resolution,
             3f64.sqrt() * grid.resolution,
         ];
-        let mut rest: Vec<f64> = Vec::new();
         for p in self.set.paths() {
             choice.checked += 1;
-            // Cumulative length from each sample to the end.
+            // One backward pass: the cumulative length from each sample to the end
+            // and the join minimising window distance + rest (the first of equal
+            // totals, as a forward scan with a strict comparison would pick).
             let n = p.cells.len();
-            rest.clear();
-            rest.resize(n, 0.0);
-            for i in (0..n.saturating_sub(1)).rev() {
-                let (a, b) = (p.cells[i], p.cells[i + 1]);
-                let k = usize::from(a.x != b.x) + usize::from(a.y != b.y) + usize::from(a.z != b.z);
-                rest[i] = rest[i + 1] + step[k];
-            }
             let mut join: Option<(f64, usize)> = None;
-            for (i, c) in p.cells.iter().enumerate() {
-                if let Some(d) = win.dist(*c) {
-                    let total = d * grid.resolution + rest[i];
-                    if join.is_none_or(|(t, _)| total < t) {
+            let mut rest = 0.0;
+            for i in (0..n).rev() {
+                if i + 1 < n {
+                    let (a, b) = (p.cells[i], p.cells[i + 1]);
+                    let k =
+                        usize::from(a.x != b.x) + usize::from(a.y != b.y) + usize::from(a.z != b.z);
+                    rest += step[k];
+                }
+                if let Some(d) = win.dist(p.cells[i]) {
+                    let total = d * grid.resolution + rest;
+                    if join.is_none_or(|(t, _)| total <= t) {
                         join = Some((total, i));
                     }
                 }
             }
             let Some((total, i)) = join else { continue };
             let head = win.path_to(p.cells[i]);
-            let joined = || head.iter().chain(&p.cells[i + 1..]);
-            if joined().any(|c| self.world.is_obstacle(*c)) {
+            // One pass over the joined path: any obstacle on it, and its clearance.
+            let mut min_d2 = f64::INFINITY;
+            let mut hit = false;
+            for c in head.iter().chain(&p.cells[i + 1..]) {
+                if self.world.is_obstacle(*c) {
+                    hit = true;
+                    break;
+                }
+                let d2 = (grid.center(*c) - obs.mean).norm_squared();
+                if d2 < min_d2 {
+                    min_d2 = d2;
+                }
+            }
+            if hit {
                 continue;
             }
-            let clear = joined()
-                .map(|c| (grid.center(*c) - obs.mean).norm_squared())
-                .fold(f64::INFINITY, f64::min)
-                .sqrt();
+            let clear = min_d2.sqrt();
             let better = match &best {
                 None => true,
                 Some((bc, bt, _, _, _)) => {
