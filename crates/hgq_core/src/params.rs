@@ -60,10 +60,11 @@ pub struct HgqParams {
     /// (a corridor, so a path may round an obstacle on a block border). Default 2.
     pub corridor_cells: usize,
     /// Sweeps of Gaussian Q-learning (eq. 8) at most. Default 2000; sweeps stop
-    /// earlier at `tolerance`.
+    /// earlier at `tolerance`. The prioritised solver (`GaussianQ::learn_tol`) stops
+    /// after `max_sweeps` x states visits (reported as sweeps = visits / states).
     pub max_sweeps: usize,
     /// Convergence: stop when no Q changes by more than this relative amount in a
-    /// sweep. Default 1e-9.
+    /// sweep (prioritised solver: a change below it is not passed on). Default 1e-9.
     pub tolerance: f64,
 
     // ---- the path set (steps 6, 9) ----
@@ -123,7 +124,9 @@ pub struct HgqParams {
     /// about `0.43 d` extra sweeps to converge (each visit moves it only 70 % of the
     /// way); default 12 leaves 0.3^12 = 5e-7 per visit (measured: 9-12 sweeps from
     /// scratch, 4-6 warm on a 200 x 200 map; 6 needed about 2x the sweeps). 1 gives
-    /// plain single updates.
+    /// plain single updates. Used by the reference sweep solver
+    /// (`GaussianQ::learn_sweeps_tol`); the prioritised solver applies the limit
+    /// `m -> infinity` (`Q = target`), which has the same fixed point.
     pub lower_repeats: usize,
     /// Convergence tolerance of the relearning that draws the 2nd..K-th path of the
     /// set (steps 6, 9; `tolerance` is used for the first path, for relearning after
