@@ -823,12 +823,22 @@ impl HgqPlanner {
         self.new_obstacles.push(*obs);
         self.pending.push(*obs);
         let r2 = self.params.block_radius_m * self.params.block_radius_m;
+        // One pass per path: the sample nearest to the vehicle (the first of equal
+        // distances) and the last sample that is near the obstacle; blocked when
+        // that one is not behind the vehicle.
         let blocked = |p: &CandidatePath| -> bool {
-            let from = p.nearest_sample(position);
-            p.samples[from..]
-                .iter()
-                .zip(&p.cells[from..])
-                .any(|(s, c)| (s - obs.mean).norm_squared() <= r2 || Some(*c) == oc)
+            let mut best = (f64::INFINITY, 0usize);
+            let mut last_near: Option<usize> = None;
+            for (i, (s, c)) in p.samples.iter().zip(&p.cells).enumerate() {
+                let d = (s - position).norm_squared();
+                if d < best.0 {
+                    best = (d, i);
+                }
+                if (s - obs.mean).norm_squared() <= r2 || Some(*c) == oc {
+                    last_near = Some(i);
+                }
+            }
+            last_near.is_some_and(|j| j >= best.1)
         };
         let ids: Vec<usize> = self
             .set
@@ -862,37 +872,47 @@ impl HgqPlanner {
             2f64.sqrt() * grid.resolution,
             3f64.sqrt() * grid.resolution,
         ];
-        let mut rest: Vec<f64> = Vec::new();
         for p in self.set.paths() {
             choice.checked += 1;
-            // Cumulative length from each sample to the end.
+            // One backward pass: the cumulative length from each sample to the end
+            // and the join minimising window distance + rest (the first of equal
+            // totals, as a forward scan with a strict comparison would pick).
             let n = p.cells.len();
-            rest.clear();
-            rest.resize(n, 0.0);
-            for i in (0..n.saturating_sub(1)).rev() {
-                let (a, b) = (p.cells[i], p.cells[i + 1]);
-                let k = usize::from(a.x != b.x) + usize::from(a.y != b.y) + usize::from(a.z != b.z);
-                rest[i] = rest[i + 1] + step[k];
-            }
             let mut join: Option<(f64, usize)> = None;
-            for (i, c) in p.cells.iter().enumerate() {
-                if let Some(d) = win.dist(*c) {
-                    let total = d * grid.resolution + rest[i];
-                    if join.is_none_or(|(t, _)| total < t) {
+            let mut rest = 0.0;
+            for i in (0..n).rev() {
+                if i + 1 < n {
+                    let (a, b) = (p.cells[i], p.cells[i + 1]);
+                    let k =
+                        usize::from(a.x != b.x) + usize::from(a.y != b.y) + usize::from(a.z != b.z);
+                    rest += step[k];
+                }
+                if let Some(d) = win.dist(p.cells[i]) {
+                    let total = d * grid.resolution + rest;
+                    if join.is_none_or(|(t, _)| total <= t) {
                         join = Some((total, i));
                     }
                 }
             }
             let Some((total, i)) = join else { continue };
             let head = win.path_to(p.cells[i]);
-            let joined = || head.iter().chain(&p.cells[i + 1..]);
-            if joined().any(|c| self.world.is_obstacle(*c)) {
+            // One pass over the joined path: any obstacle on it, and its clearance.
+            let mut min_d2 = f64::INFINITY;
+            let mut hit = false;
+            for c in head.iter().chain(&p.cells[i + 1..]) {
+                if self.world.is_obstacle(*c) {
+                    hit = true;
+                    break;
+                }
+                let d2 = (grid.center(*c) - obs.mean).norm_squared();
+                if d2 < min_d2 {
+                    min_d2 = d2;
+                }
+            }
+            if hit {
                 continue;
             }
-            let clear = joined()
-                .map(|c| (grid.center(*c) - obs.mean).norm_squared())
-                .fold(f64::INFINITY, f64::min)
-                .sqrt();
+            let clear = min_d2.sqrt();
             let better = match &best {
                 None => true,
                 Some((bc, bt, _, _, _)) => {
@@ -1681,6 +1701,64 @@ mod tests {
     }
 
     /// Timing printout, not an assertion: `cargo test --release -p hgq_core timing -- --ignored --nocapture`.
+    /// Measurement harness (ignored): `HgqPlanner::plan` and one `switch_path` at
+    /// 200 x 200, 20 % obstacles, 4-connected (`HGQ_EIGHT=1`: 8-connected), as in
+    /// `timing_200x200_20_percent`; prints the medians of `HGQ_PLAN_REPS` (default 7)
+    /// plans and 201 switches, each on a fresh clone. Under callgrind use
+    /// `--toggle-collect='*HgqPlanner::plan_inner'` or `'*HgqPlanner::switch_path'`
+    /// with `HGQ_PLAN_REPS=1`.
+    #[test]
+    #[ignore]
+    fn bench_plan_switch_200x200_20_percent() {
+        use std::time::Instant;
+        let mut w = random_world(200, 200, 0.2, 42, false);
+        let (sc, gc) = (Cell::new2(2, 2), Cell::new2(196, 197));
+        for c in [sc, gc] {
+            w.set_obstacle(c, false);
+        }
+        if std::env::var("HGQ_EIGHT").is_ok() {
+            w.connectivity = Connectivity::Eight;
+        }
+        let reps: usize = std::env::var("HGQ_PLAN_REPS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(7);
+        let base = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            v[v.len() / 2]
+        };
+        let mut plans = Vec::new();
+        let mut pl = base.clone();
+        for _ in 0..reps {
+            pl = base.clone();
+            let t = Instant::now();
+            pl.plan(w.grid.center(sc), w.grid.center(gc)).unwrap();
+            plans.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let cur = pl.current().unwrap().clone();
+        let pos = cur.samples[5];
+        let ob = ObstacleEstimate::exact(cur.samples[40]);
+        let mut sw = Vec::new();
+        for _ in 0..if reps > 1 { 201 } else { 1 } {
+            let mut pl2 = pl.clone();
+            let t = Instant::now();
+            let ch = pl2.switch_path(&ob, &pos);
+            sw.push(t.elapsed().as_secs_f64() * 1e6);
+            assert!(ch.to_id.is_some());
+        }
+        println!(
+            "plan median {:.1} ms over {reps}; switch_path median {:.1} us; lengths {:?}",
+            median(plans),
+            median(sw),
+            pl.path_set()
+                .paths()
+                .iter()
+                .map(|p| p.length)
+                .collect::<Vec<_>>()
+        );
+    }
+
     #[test]
     #[ignore]
     fn timing_200x200_20_percent() {
