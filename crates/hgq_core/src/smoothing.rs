@@ -17,7 +17,7 @@
 use crate::world::{Cell, Point, World};
 
 /// Distance from `p` to the box of cell `c` (0 inside), over the world's dims.
-fn point_box_distance(world: &World, c: Cell, p: &Point) -> f64 {
+pub fn point_box_distance(world: &World, c: Cell, p: &Point) -> f64 {
     let g = &world.grid;
     let r = g.resolution;
     let idx = [c.x, c.y, c.z];

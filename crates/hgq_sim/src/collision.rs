@@ -8,25 +8,11 @@
 
 use hgq_core::{Cell, Point, World};
 
-/// Distance from `p` to the box of cell `c` (0 inside), over the world's dims.
+/// Distance from `p` to the box of cell `c` (0 inside), over the world's dims: the
+/// planners' own measure ([`hgq_core::smoothing::point_box_distance`]), so the true
+/// clearance and the planned one agree.
 pub fn distance_to_cell(world: &World, c: Cell, p: &Point) -> f64 {
-    let g = &world.grid;
-    let r = g.resolution;
-    let idx = [c.x, c.y, c.z];
-    let mut d2 = 0.0;
-    for i in 0..g.dims {
-        let lo = idx[i] as f64 * r;
-        let hi = lo + r;
-        let e = if p[i] < lo {
-            lo - p[i]
-        } else if p[i] > hi {
-            p[i] - hi
-        } else {
-            0.0
-        };
-        d2 += e * e;
-    }
-    d2.sqrt()
+    hgq_core::smoothing::point_box_distance(world, c, p)
 }
 
 /// Visits the on-grid cells at Chebyshev index distance exactly `k` from `c`.
