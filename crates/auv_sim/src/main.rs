@@ -33,9 +33,7 @@ use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::rosgraph_msgs::Clock;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_node::{qos, ErrorLatch, HgqNode};
-use hgq_sim::{
-    default_roots, resolve_path, CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld,
-};
+use hgq_sim::{CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld};
 use tokio::time::{interval, Interval, MissedTickBehavior};
 
 type BoxError = Box<dyn std::error::Error>;
@@ -90,7 +88,7 @@ async fn run() -> Result<(), BoxError> {
         .build()?;
     let log = node.logger().clone();
 
-    let path = resolve_path(&node.param_str("scenario")?, &default_roots());
+    let path = hgq_node::paths::resolve_data_path(&node.param_str("scenario")?);
     let scenario =
         Scenario::load(&path).map_err(|e| format!("scenario {}: {e}", path.display()))?;
     let seed = node.param_i64("seed")?;

@@ -20,10 +20,7 @@ pub mod sonar;
 pub mod vehicle;
 
 pub use collision::{clearance, clearance_within, collides};
-pub use live::{
-    default_roots, resolve_path, spawn_cells, CollisionMonitor, CommandHold, Every, Pacer,
-    SpawnError, TrueWorld,
-};
+pub use live::{spawn_cells, CollisionMonitor, CommandHold, Every, Pacer, SpawnError, TrueWorld};
 pub use params::SimParamError;
 pub use scenario::{
     DynamicObstacle, DynamicSchedule, RandomObstacles, Scenario, ScenarioError, Trigger,

@@ -14,23 +14,6 @@ use crate::collision::{clearance_within, collides};
 use crate::scenario::{DynamicSchedule, Scenario};
 use crate::vehicle::Twist;
 use hgq_core::{Cell, Grid, Point, Shape, World};
-use std::path::{Path, PathBuf};
-
-/// Where a scenario path given on a node's command line points: an absolute path as
-/// is; a relative one under the first of `roots` where it exists (nodes pass the
-/// working directory, `$HGQ_ROOT` and the repository they were built from), else
-/// as given (so the load error names it).
-pub fn resolve_path(path: &str, roots: &[PathBuf]) -> PathBuf {
-    let p = Path::new(path);
-    if p.is_absolute() {
-        return p.to_path_buf();
-    }
-    roots
-        .iter()
-        .map(|r| r.join(p))
-        .find(|c| c.is_file())
-        .unwrap_or_else(|| p.to_path_buf())
-}
 
 /// Why a spawn request was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -44,20 +27,6 @@ pub enum SpawnError {
     /// The radius is NaN, infinite or negative.
     #[error("spawn radius {0} must be finite and >= 0")]
     BadRadius(f64),
-}
-
-/// The roots nodes resolve a relative scenario path under: the working directory,
-/// `$HGQ_ROOT` when set, and the repository this crate was built from.
-pub fn default_roots() -> Vec<PathBuf> {
-    let mut roots = Vec::new();
-    if let Ok(cwd) = std::env::current_dir() {
-        roots.push(cwd);
-    }
-    if let Some(root) = std::env::var_os("HGQ_ROOT") {
-        roots.push(PathBuf::from(root));
-    }
-    roots.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
-    roots
 }
 
 /// The cells an obstacle spawned at `point` with `radius` m blocks: every cell whose
@@ -380,20 +349,6 @@ dynamic_obstacles:
 "#,
         )
         .unwrap()
-    }
-
-    #[test]
-    fn relative_paths_resolve_under_the_first_root_that_has_them() {
-        let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let rel = "launch_scripts/scenarios/paper_2d.yaml";
-        let got = resolve_path(rel, &[PathBuf::from("/nonexistent"), repo.clone()]);
-        assert_eq!(got, repo.join(rel));
-        assert!(Scenario::load(&got).is_ok());
-        assert_eq!(
-            resolve_path("/abs/x.yaml", &[repo]),
-            PathBuf::from("/abs/x.yaml")
-        );
-        assert_eq!(resolve_path("nope.yaml", &[]), PathBuf::from("nope.yaml"));
     }
 
     #[test]

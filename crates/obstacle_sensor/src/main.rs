@@ -27,7 +27,7 @@ use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::{qos, ErrorLatch, HgqNode};
-use hgq_sim::{default_roots, resolve_path, Every, Scenario, Sonar, TrueWorld};
+use hgq_sim::{Every, Scenario, Sonar, TrueWorld};
 
 type BoxError = Box<dyn std::error::Error>;
 
@@ -54,7 +54,7 @@ async fn run() -> Result<(), BoxError> {
         .build()?;
     let log = node.logger().clone();
 
-    let path = resolve_path(&node.param_str("scenario")?, &default_roots());
+    let path = hgq_node::paths::resolve_data_path(&node.param_str("scenario")?);
     let scenario =
         Scenario::load(&path).map_err(|e| format!("scenario {}: {e}", path.display()))?;
     let seed = node.param_i64("seed")?;
