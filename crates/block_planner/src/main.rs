@@ -456,8 +456,10 @@ async fn run() -> Result<(), String> {
     let mut params_rx = node.params();
     params_rx.borrow_and_update();
     let rate = |hz: f64| Duration::from_secs_f64(1.0 / hz.clamp(0.1, 100.0));
-    let mut tick = tokio::time::interval(rate(node.param_f64("publish_rate_hz").unwrap_or(2.0)));
-    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    // On the node's clock (mission time under use_sim_time).
+    let mut tick = node
+        .clock()
+        .rate(rate(node.param_f64("publish_rate_hz").unwrap_or(2.0)));
 
     let mut p = Planner {
         node,
@@ -484,8 +486,7 @@ async fn run() -> Result<(), String> {
                 if r.is_err() { break "parameter channel closed"; }
                 let v = params_rx.borrow_and_update().clone();
                 if let Ok(hz) = v.f64("publish_rate_hz") {
-                    tick = tokio::time::interval(rate(hz));
-                    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+                    tick = p.node.clock().rate(rate(hz));
                 }
                 p.params_dirty = true;
                 p.update();

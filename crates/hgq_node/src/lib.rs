@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod clock;
 pub mod convert;
 pub mod diagnostics;
 pub mod env;
@@ -44,6 +45,7 @@ pub mod qos;
 pub mod shutdown;
 
 pub use args::{parse_args, RosArgs};
+pub use clock::Rate;
 pub use diagnostics::{DiagLevel, Diagnostics};
 pub use env::{DiscoveryRange, RosEnv};
 pub use logging::{ErrorLatch, LogOnce, Logger};

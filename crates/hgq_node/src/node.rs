@@ -2,14 +2,12 @@
 //! line, parameters, remapping, logging, sim time, shutdown).
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use futures::StreamExt;
 use hgq_msgs::rosgraph_msgs::Clock as ClockMsg;
 use hgq_msgs::RosType;
-use ros2_client::builtin_interfaces::Time;
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
     QosProfile, ROSTime, Subscription,
@@ -21,6 +19,7 @@ use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
 use crate::args::{parse_args, ArgsError, RosArgs};
+pub use crate::clock::Clock;
 use crate::env::{DiscoveryRange, EnvError, RosEnv};
 use crate::logging::{install_log_bridge, logger_name, uninstall_log_bridge, Logger};
 use crate::names::{resolve, validate_namespace, validate_node_name, NameError};
@@ -162,58 +161,6 @@ impl Params {
     /// All names and values.
     pub fn iter(&self) -> impl Iterator<Item = (&String, &ParameterValue)> {
         self.values.iter()
-    }
-}
-
-/// The node's time source: system time, or `/clock` when `use_sim_time` is
-/// true (zero until the first `/clock` message, as in ROS).
-#[derive(Clone, Debug)]
-pub struct Clock {
-    use_sim: Arc<AtomicBool>,
-    sim_now: Arc<Mutex<ROSTime>>,
-}
-
-impl Clock {
-    /// A clock on system time.
-    pub fn system() -> Clock {
-        Clock {
-            use_sim: Arc::new(AtomicBool::new(false)),
-            sim_now: Arc::new(Mutex::new(ROSTime::ZERO)),
-        }
-    }
-
-    /// Is simulated time in use?
-    pub fn is_sim(&self) -> bool {
-        self.use_sim.load(Ordering::Relaxed)
-    }
-
-    /// Current time.
-    pub fn now(&self) -> ROSTime {
-        if self.is_sim() {
-            self.sim_now.lock().map(|t| *t).unwrap_or(ROSTime::ZERO)
-        } else {
-            ROSTime::from(Time::now())
-        }
-    }
-
-    /// Current time as a message stamp (`builtin_interfaces/Time`).
-    pub fn stamp(&self) -> hgq_msgs::builtin_interfaces::Time {
-        hgq_msgs::builtin_interfaces::Time::from_nanos(self.now().to_nanos())
-    }
-
-    /// Current time in seconds.
-    pub fn now_secs(&self) -> f64 {
-        self.now().to_nanos() as f64 * 1e-9
-    }
-
-    fn set_sim(&self, on: bool) {
-        self.use_sim.store(on, Ordering::Relaxed);
-    }
-
-    fn set_sim_now(&self, t: ROSTime) {
-        if let Ok(mut g) = self.sim_now.lock() {
-            *g = t;
-        }
     }
 }
 

@@ -502,9 +502,11 @@ async fn run() -> Result<(), String> {
         scenario.goal.z
     ));
     let rate = |hz: f64| Duration::from_secs_f64(1.0 / hz.clamp(0.5, 200.0));
-    let mut control =
-        tokio::time::interval(rate(node.param_f64("control_rate_hz").unwrap_or(10.0)));
-    control.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    // On the node's clock: under use_sim_time the loop runs at control_rate_hz
+    // of mission time whatever auv_sim's real_time_factor.
+    let mut control = node
+        .clock()
+        .rate(rate(node.param_f64("control_rate_hz").unwrap_or(10.0)));
     let mut diag_tick = tokio::time::interval(Duration::from_millis(500));
     let mut params_rx = node.params();
     params_rx.borrow_and_update();
@@ -546,8 +548,7 @@ async fn run() -> Result<(), String> {
                 if r.is_err() { break "parameter channel closed"; }
                 let v = params_rx.borrow_and_update().clone();
                 if let Ok(hz) = v.f64("control_rate_hz") {
-                    control = tokio::time::interval(rate(hz));
-                    control.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+                    control = s.node.clock().rate(rate(hz));
                 }
                 for (name, was) in &read_at_start {
                     let now = v.get(name).map(|x| format!("{x:?}")).unwrap_or_default();
