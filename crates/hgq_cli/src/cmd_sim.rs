@@ -15,6 +15,7 @@ use crate::common::{
     CliResult,
 };
 use clap::Args;
+use hgq_core::mission::SelectorConfig;
 use hgq_core::Grid;
 use hgq_sim::mission::{run_mission, MissionConfig, MissionReport};
 use hgq_sim::Scenario;
@@ -45,6 +46,21 @@ pub struct SimArgs {
     /// Leave the decimated trajectory and the followed paths out of the JSON.
     #[arg(long)]
     pub brief: bool,
+    /// The path follower's settings (the fields of hgq_core's `SelectorConfig`, as
+    /// YAML; those not given keep their defaults), e.g. `desired_clearance_m: 1.0`.
+    #[arg(long, value_name = "FILE")]
+    pub selector: Option<PathBuf>,
+}
+
+/// Reads a `SelectorConfig` from YAML; an unknown key or a bad value names itself.
+fn load_selector(path: &std::path::Path) -> CliResult<SelectorConfig> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::usage(format!("--selector {}: {e}", path.display())))?;
+    if text.trim().is_empty() {
+        return Ok(SelectorConfig::default());
+    }
+    serde_yaml::from_str(&text)
+        .map_err(|e| CliError::usage(format!("--selector {}: {e}", path.display())))
 }
 
 /// The mission settings of `hgq sim` for one seed.
@@ -86,6 +102,17 @@ pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
         "mission_s": r.mission_s,
         "astar_length": r.astar_length.map(num),
         "routes": r.routes,
+        "contacts": r.contacts.iter().map(|c| json!({
+            "t": c.t,
+            "position": point_json(grid, &c.position),
+            "cell": &c.cell[..grid.dims],
+            "known": c.known,
+            "since_appeared_s": c.since_appeared_s,
+            "estimate_error_m": num(c.estimate_error_m),
+            "cross_track_m": num(c.cross_track_m),
+            "estimate_cross_track_m": num(c.estimate_cross_track_m),
+            "line_clearance_m": num(c.line_clearance_m),
+        })).collect::<Vec<_>>(),
     });
     if !brief {
         let dims = grid.dims;
@@ -169,13 +196,17 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
         )));
     }
     let sc = load_scenario(&args.scenario)?;
+    let selector = args.selector.as_deref().map(load_selector).transpose()?;
     let noise = !args.no_noise;
     let n = args.seeds.unwrap_or(1);
     let mut runs = Vec::with_capacity(n as usize);
     let outer = (n > 1).then(|| bar(n, "missions"));
     for k in 0..n {
         let seed = args.seed.wrapping_add(k);
-        let cfg = mission_config(seed, noise, args.max_time);
+        let mut cfg = mission_config(seed, noise, args.max_time);
+        if let Some(sel) = &selector {
+            cfg.selector = sel.clone();
+        }
         let r = run_one(&sc, &cfg, &format!("{} seed {seed}", sc.name))?;
         if let Some(pb) = &outer {
             pb.inc(1);

@@ -341,3 +341,60 @@ fn reproduce_into_an_unwritable_place_fails_cleanly() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("a_file"), "stderr: {}", stderr(&o));
 }
+
+#[test]
+fn sim_selector_file_sets_the_follower_and_bad_keys_are_named() {
+    let d = tmpdir("sim_selector");
+    let run = |sel: Option<&Path>| {
+        let mut args = vec![
+            "sim".to_string(),
+            "--scenario".into(),
+            scenario("paper_2d"),
+            "--no-noise".into(),
+            "--brief".into(),
+            "--json".into(),
+            "-".into(),
+        ];
+        if let Some(p) = sel {
+            args.push("--selector".into());
+            args.push(p.to_str().unwrap().into());
+        }
+        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        hgq(&a)
+    };
+    let json_of = |o: &Output| -> Value {
+        let text = String::from_utf8_lossy(&o.stdout);
+        let start = text.find('{').expect("JSON on stdout");
+        serde_json::from_str(&text[start..]).expect("valid JSON")
+    };
+    let base = run(None);
+    assert!(base.status.success(), "stderr: {}", stderr(&base));
+    // Raw cell-centre samples with plain LOS: a different trajectory.
+    let raw = d.join("raw.yaml");
+    std::fs::write(&raw, "smooth_path: false\n").unwrap();
+    let o = run(Some(&raw));
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let (a, b) = (json_of(&base), json_of(&o));
+    assert_eq!(b["reached_goal"], true);
+    let (la, lb) = (
+        a["path_length"].as_f64().unwrap(),
+        b["path_length"].as_f64().unwrap(),
+    );
+    assert!(
+        (la - lb).abs() > 1e-6,
+        "same path length {la} with and without smoothing"
+    );
+    // An unknown key and a missing file are usage errors that name themselves.
+    let bad = d.join("bad.yaml");
+    std::fs::write(&bad, "no_such_key: 1\n").unwrap();
+    let o = run(Some(&bad));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no_such_key"), "stderr: {}", stderr(&o));
+    let o = run(Some(&d.join("missing.yaml")));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("missing.yaml"),
+        "stderr: {}",
+        stderr(&o)
+    );
+}

@@ -403,6 +403,19 @@ fn point_segment_distance(p: &Point, a: &Point, b: &Point) -> f64 {
     (a + u * ab - p).norm()
 }
 
+/// Cross-track distance: from `p` to the nearest point of the polyline `path`
+/// (to its only point for one sample; infinite for none).
+pub fn distance_to_path(path: &[Point], p: &Point) -> f64 {
+    match path {
+        [] => f64::INFINITY,
+        [a] => (a - p).norm(),
+        _ => {
+            let k = nearest_segment(path, p);
+            point_segment_distance(p, &path[k], &path[k + 1])
+        }
+    }
+}
+
 /// The segment whose line segment is closest to `p` (first on ties).
 fn nearest_segment(path: &[Point], p: &Point) -> usize {
     let mut best = (f64::INFINITY, 0usize);
@@ -527,6 +540,24 @@ mod tests {
                 .progress_index,
             0
         );
+    }
+
+    #[test]
+    fn distance_to_path_is_the_cross_track_distance() {
+        let path = [
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(4.0, 0.0, 0.0),
+            Point::new(4.0, 4.0, 0.0),
+        ];
+        assert!((distance_to_path(&path, &Point::new(2.0, 0.3, 0.0)) - 0.3).abs() < 1e-12);
+        assert!((distance_to_path(&path, &Point::new(4.5, 2.0, 0.0)) - 0.5).abs() < 1e-12);
+        // Past the end: the distance to the last sample.
+        assert!((distance_to_path(&path, &Point::new(4.0, 7.0, 0.0)) - 3.0).abs() < 1e-12);
+        assert_eq!(
+            distance_to_path(&path[..1], &Point::new(3.0, 4.0, 0.0)),
+            5.0
+        );
+        assert_eq!(distance_to_path(&[], &Point::zeros()), f64::INFINITY);
     }
 
     #[test]

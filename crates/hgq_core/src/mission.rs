@@ -16,7 +16,10 @@ use crate::kalman::{KalmanFilter, KalmanParams};
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::planner::{HgqPlanner, PlanOutcome, SwitchOutcome};
-use crate::smoothing::{close_narrow_passages, segment_clearance, segment_is_clear, string_pull};
+use crate::smoothing::{
+    close_narrow_passages, keep_clear, segment_clearance, segment_is_clear, string_pull,
+    string_pull_keeping,
+};
 use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 use crate::world::{Point, World};
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -476,6 +479,18 @@ pub struct SelectorConfig {
     /// collided as often on paper_2d over 20 noisy seeds (the collisions were at
     /// one-cell passages, which `close_narrow_passages` deals with).
     pub shortcut_margin_m: f64,
+    /// Clearance the followed line is pushed out to where open water allows
+    /// ([`crate::smoothing::keep_clear`], then
+    /// [`crate::smoothing::string_pull_keeping`]), m. Default 1.0. Most contacts on
+    /// paper_2d come 0.2-0.4 m off a line that kept 0.5 m, where the INS had
+    /// drifted 0.1-0.4 m (`hgq sim --json`'s `contacts`); over 500 noisy seeds
+    /// the push took disc contacts from 99 to 84 (0.8 m: no change). 0, or
+    /// anything up to `clearance_m`, turns it off.
+    pub desired_clearance_m: f64,
+    /// Farthest a path sample is pushed by `desired_clearance_m`, m. Default 0.5
+    /// (half a cell of the paper's grid: the pushed line stays in the path's cells
+    /// or on their edges).
+    pub max_push_m: f64,
     /// Plan on the chart with its one-cell passages closed
     /// ([`crate::smoothing::close_narrow_passages`]) when the goal stays reachable:
     /// a 0.6 m vehicle in a 1 m gap has 0.2 m a side, less than odometry drift and
@@ -530,6 +545,8 @@ impl Default for SelectorConfig {
             clearance_margin_m: 0.2,
             smooth_path: true,
             shortcut_margin_m: 0.0,
+            desired_clearance_m: 1.0,
+            max_push_m: 0.5,
             proximity_slowdown_m: 0.0,
             close_narrow_passages: true,
             current_observer_s: 3.0,
@@ -700,8 +717,9 @@ impl PathSelectorCore {
         self.planner.current().map(|p| p.samples.clone())
     }
 
-    /// The line the guidance steers along: the current path's samples string-pulled
-    /// with [`SelectorConfig::clearance_m`] on the known map (the samples themselves
+    /// The line the guidance steers along: the current path's samples pushed out
+    /// towards [`SelectorConfig::desired_clearance_m`] and string-pulled keeping
+    /// at least [`SelectorConfig::clearance_m`] on the known map (the samples themselves
     /// when `smooth_path` is off). Empty when no path is followed.
     pub fn followed_line(&mut self) -> &[Point] {
         let key = (self.path_version, self.known.len());
@@ -710,8 +728,15 @@ impl PathSelectorCore {
             self.followed = match self.planner.current() {
                 None => Vec::new(),
                 Some(p) if self.cfg.smooth_path => {
+                    let world = self.planner.world();
                     let c = self.cfg.clearance_m() + self.cfg.shortcut_margin_m.max(0.0);
-                    string_pull(self.planner.world(), &p.samples, c)
+                    let want = self.cfg.desired_clearance_m;
+                    if want > c && self.cfg.max_push_m > 0.0 {
+                        let pushed = keep_clear(world, &p.samples, want, self.cfg.max_push_m);
+                        string_pull_keeping(world, &pushed, want, c)
+                    } else {
+                        string_pull(world, &p.samples, c)
+                    }
                 }
                 Some(p) => p.samples.clone(),
             };

@@ -133,6 +133,115 @@ pub fn string_pull(world: &World, samples: &[Point], clearance: f64) -> Vec<Poin
     out
 }
 
+/// Moves each interior sample of `samples` away from the known obstacles, towards
+/// `desired` m of clearance, by at most `max_shift` m: steps of a tenth of a cell
+/// up the gradient of the sample's clearance (its distance to the nearest known
+/// obstacle cell, capped at `desired`), each accepted only when it raises that
+/// clearance and leaves the segments to both neighbours at least as clear as the
+/// input's were. A sample between two obstacles
+/// stops where they are equally near; a sample with `desired` already stays put.
+/// First and last samples never move, and the result is never less clear than
+/// the input, point by point and segment by segment.
+///
+/// Why: the lower level's paths (eq. 9's greedy policy on cells) run along cell
+/// centres, half a cell from an obstacle they pass. For a vehicle of radius `r`
+/// that leaves `0.5 * resolution - r` for odometry drift and tracking error (0.2 m
+/// for hgq_sim's vehicle on the paper's grid), which an INS drifting at
+/// 0.02 m/sqrt(s) uses up within a minute. Open water beside the path is free
+/// margin: this uses it.
+pub fn keep_clear(world: &World, samples: &[Point], desired: f64, max_shift: f64) -> Vec<Point> {
+    let mut out = samples.to_vec();
+    if samples.len() <= 2 || !(desired > 0.0 && max_shift > 0.0) {
+        return out;
+    }
+    let dims = world.grid.dims;
+    let step = (0.1 * world.grid.resolution).min(max_shift);
+    let at = |p: &Point| segment_clearance(world, p, p, desired);
+    for k in 1..samples.len() - 1 {
+        let (prev, next) = (out[k - 1], samples[k + 1]);
+        let origin = samples[k];
+        // The segments to the neighbours may not end up less clear than the
+        // input's were (capped at `desired`).
+        let need_prev = segment_clearance(world, &samples[k - 1], &origin, desired);
+        let need_next = segment_clearance(world, &origin, &next, desired);
+        let mut p = origin;
+        let mut c = at(&p);
+        for _ in 0..((max_shift / step).ceil() as usize * 2) {
+            if c >= desired - 1e-9 {
+                break;
+            }
+            // The clearance's gradient by central differences over the map's axes.
+            let mut g = Point::zeros();
+            for i in 0..dims {
+                let (mut a, mut b) = (p, p);
+                a[i] += 0.25 * step;
+                b[i] -= 0.25 * step;
+                g[i] = at(&a) - at(&b);
+            }
+            let n = g.norm();
+            if n < 1e-12 {
+                break;
+            }
+            let mut q = p + g * (step / n);
+            let shift = q - origin;
+            if shift.norm() > max_shift {
+                q = origin + shift * (max_shift / shift.norm());
+            }
+            if !world.grid.contains_point(&q) {
+                break;
+            }
+            let cq = at(&q);
+            if cq <= c + 1e-9
+                || segment_clearance(world, &prev, &q, desired) < need_prev - 1e-9
+                || segment_clearance(world, &q, &next, desired) < need_next - 1e-9
+            {
+                break;
+            }
+            p = q;
+            c = cq;
+        }
+        out[k] = p;
+    }
+    out
+}
+
+/// String-pulls `samples` like [`string_pull`] but never lets a shortcut come
+/// closer to the known obstacles than the samples it replaces: the shortcut from
+/// sample `i` to sample `j` must keep `min(desired, clearance of the polyline
+/// i..=j)` (and at least `floor`). Run after [`keep_clear`], it keeps the margin
+/// that one bought.
+pub fn string_pull_keeping(
+    world: &World,
+    samples: &[Point],
+    desired: f64,
+    floor: f64,
+) -> Vec<Point> {
+    if samples.len() <= 2 {
+        return samples.to_vec();
+    }
+    let seg: Vec<f64> = samples
+        .windows(2)
+        .map(|w| segment_clearance(world, &w[0], &w[1], desired))
+        .collect();
+    let mut out = vec![samples[0]];
+    let mut i = 0;
+    while i + 1 < samples.len() {
+        let mut j = i + 1;
+        let mut poly = seg[i];
+        while j + 1 < samples.len() {
+            let need = poly.min(seg[j]).min(desired).max(floor);
+            if !segment_is_clear(world, &samples[i], &samples[j + 1], need) {
+                break;
+            }
+            poly = poly.min(seg[j]);
+            j += 1;
+        }
+        out.push(samples[j]);
+        i = j;
+    }
+    out
+}
+
 /// Free cells that are one-cell passages: two obstacle cells of the cell's
 /// neighbourhood (26 in 3D, 8 in 2D) lie on opposite sides of it (their offsets
 /// point away from each other, `o1 . o2 < 0`) with at most one cell of water
@@ -305,6 +414,86 @@ mod tests {
         assert!(loose.len() <= pulled.len());
         // Too few points: unchanged.
         assert_eq!(string_pull(&w, &l[..2], 0.5), l[..2].to_vec());
+    }
+
+    #[test]
+    fn keep_clear_moves_samples_into_open_water_and_never_closer() {
+        // A lone obstacle cell at (5, 5); a path along the row y = 4 passes it at 0.5 m.
+        let w = world_with(&[(5, 5)]);
+        let samples: Vec<Point> = (0..10)
+            .map(|x| Point::new(x as f64 + 0.5, 4.5, 0.0))
+            .collect();
+        let out = keep_clear(&w, &samples, 0.8, 0.5);
+        assert_eq!(out.len(), samples.len());
+        assert_eq!(out[0], samples[0]);
+        assert_eq!(out[9], samples[9]);
+        // The sample beside the obstacle moved away (down), by at most 0.5 m, and
+        // keeps at least 0.75 m now; no sample is less clear than before.
+        let before = segment_clearance(&w, &samples[5], &samples[5], 5.0);
+        let after = segment_clearance(&w, &out[5], &out[5], 5.0);
+        assert!((before - 0.5).abs() < 1e-9);
+        assert!(after >= 0.75, "{after}");
+        assert!(out[5].y < 4.5 && (out[5] - samples[5]).norm() <= 0.5 + 1e-9);
+        for (a, b) in samples.iter().zip(&out) {
+            let (ca, cb) = (
+                segment_clearance(&w, a, a, 0.8),
+                segment_clearance(&w, b, b, 0.8),
+            );
+            assert!(cb >= ca - 1e-9, "{a:?} -> {b:?}: {ca} -> {cb}");
+        }
+        // Samples far from the obstacle do not move.
+        assert_eq!(out[1], samples[1]);
+    }
+
+    #[test]
+    fn keep_clear_stops_between_two_walls() {
+        // Walls at y = 3 and y = 6 (rows of cells); a path along y = 4.5 in the
+        // two-cell corridor between them is pushed to the middle (y = 5.0 keeps 1 m
+        // from both), never beyond it.
+        let mut cells = Vec::new();
+        for x in 0..10 {
+            cells.push((x, 3));
+            cells.push((x, 6));
+        }
+        let w = world_with(&cells);
+        let samples: Vec<Point> = (0..10)
+            .map(|x| Point::new(x as f64 + 0.5, 4.5, 0.0))
+            .collect();
+        let out = keep_clear(&w, &samples, 1.2, 0.5);
+        for p in &out[1..9] {
+            let c = segment_clearance(&w, p, p, 5.0);
+            assert!((0.5 - 1e-9..=1.0 + 1e-9).contains(&c), "{p:?} {c}");
+            assert!(p.y >= 4.5 - 1e-9 && p.y <= 5.0 + 0.05, "{p:?}");
+        }
+        assert!(out[5].y > 4.7, "{:?}", out[5]);
+    }
+
+    #[test]
+    fn string_pull_keeping_does_not_cut_back_to_the_obstacle() {
+        let w = world_with(&[(5, 5)]);
+        let samples: Vec<Point> = (0..10)
+            .map(|x| Point::new(x as f64 + 0.5, 4.5, 0.0))
+            .collect();
+        let pushed = keep_clear(&w, &samples, 0.8, 0.5);
+        let plain = string_pull(&w, &pushed, 0.5);
+        let kept = string_pull_keeping(&w, &pushed, 0.8, 0.5);
+        let clear = |line: &[Point]| {
+            line.windows(2)
+                .map(|s| segment_clearance(&w, &s[0], &s[1], 5.0))
+                .fold(f64::INFINITY, f64::min)
+        };
+        // The plain pull straightens the line back to 0.5 m; the keeping one holds
+        // the pushed margin and still drops the collinear samples.
+        assert!(clear(&plain) < 0.55, "{}", clear(&plain));
+        assert!(clear(&kept) >= 0.74, "{}", clear(&kept));
+        assert!(
+            kept.len() < pushed.len(),
+            "{} of {}",
+            kept.len(),
+            pushed.len()
+        );
+        assert_eq!(kept.first(), pushed.first());
+        assert_eq!(kept.last(), pushed.last());
     }
 
     #[test]

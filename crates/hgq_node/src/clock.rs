@@ -253,7 +253,11 @@ mod tests {
             r.tick().await;
         }
         // First tick immediate, then three 5 ms periods.
-        assert!(t0.elapsed() >= Duration::from_millis(14), "{:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() >= Duration::from_millis(14),
+            "{:?}",
+            t0.elapsed()
+        );
         // Switched to sim time with a still clock: no more ticks after the first.
         c.set_sim(true);
         set(&c, 3.0);

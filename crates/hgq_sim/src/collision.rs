@@ -47,10 +47,19 @@ fn ring(world: &World, c: Cell, k: i32, mut f: impl FnMut(Cell)) {
 /// (and `max_m` when there is no obstacle that close). Points outside the map are
 /// measured from their nearest in-map cell (the search starts there).
 pub fn clearance_within(world: &World, p: &Point, max_m: f64) -> f64 {
+    if !p.iter().all(|v| v.is_finite()) {
+        return 0.0;
+    }
+    nearest_obstacle_within(world, p, max_m).map_or(max_m, |(_, d)| d)
+}
+
+/// The obstacle cell nearest to `p` and its distance, if one lies closer than
+/// `max_m` (`None` also for a non-finite `p`).
+pub fn nearest_obstacle_within(world: &World, p: &Point, max_m: f64) -> Option<(Cell, f64)> {
     let g = &world.grid;
     let r = g.resolution;
     if !p.iter().all(|v| v.is_finite()) {
-        return 0.0;
+        return None;
     }
     // The cell holding p, clamped onto the grid.
     let mut idx = [0i32; 3];
@@ -59,18 +68,19 @@ pub fn clearance_within(world: &World, p: &Point, max_m: f64) -> f64 {
     }
     let c = Cell::new(idx[0], idx[1], idx[2]);
     let max_k = g.shape.iter().take(g.dims).copied().max().unwrap_or(1) as i32;
-    let mut best = max_m;
+    let mut best: Option<(Cell, f64)> = None;
+    let bound = |b: &Option<(Cell, f64)>| b.map_or(max_m, |(_, d)| d);
     for k in 0..=max_k {
         // Every cell of ring k lies at least (k - 1) * r from p (p may lie outside
         // its clamped cell, which only makes cells farther).
-        if (k - 1).max(0) as f64 * r >= best {
+        if (k - 1).max(0) as f64 * r >= bound(&best) {
             break;
         }
         ring(world, c, k, |n| {
             if world.is_obstacle(n) {
                 let d = distance_to_cell(world, n, p);
-                if d < best {
-                    best = d;
+                if d < bound(&best) {
+                    best = Some((n, d));
                 }
             }
         });
