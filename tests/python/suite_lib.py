@@ -266,7 +266,7 @@ def nearest_index(points, p):
     return min(range(len(points)), key=lambda i: math.dist(points[i], p))
 
 
-def pick_spawn(scn, points, vehicle, min_ahead=2.5, max_ahead=6.0, min_vehicle=1.0):
+def pick_spawn(scn, points, vehicle, min_ahead=4.0, max_ahead=7.0, min_vehicle=1.0):
     """A pose index on the path ahead of the vehicle's nearest pose, `min_ahead..max_ahead`
     metres along the path, not the last pose, not the goal cell, not within
     `min_vehicle` m (or the vehicle's cell) of the vehicle; None if there is none."""

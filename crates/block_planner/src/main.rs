@@ -26,7 +26,12 @@ use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
-use hgq_node::{qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, Publisher};
+use hgq_node::{
+    qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
+};
+
+/// Poses kept for placing detections at their scan's stamp: 10 s at 20 Hz.
+const POSE_HISTORY: usize = 200;
 use hgq_sim::scenario::Scenario;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
@@ -64,6 +69,8 @@ struct Planner {
     out: Outputs,
     latch: ErrorLatch,
     odom: Option<OdomState>,
+    /// Recent poses by stamp: detections are placed with the pose of their scan.
+    poses: PoseBuffer,
     published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
     params_dirty: bool,
     last_error: Option<String>,
@@ -139,6 +146,7 @@ impl Planner {
                     Ok(()) => {
                         self.latch.clear("odometry");
                         self.odom = Some(s);
+                        self.poses.push(m.header.stamp.as_secs_f64(), s);
                     }
                     Err(e) => {
                         self.latch
@@ -172,7 +180,14 @@ impl Planner {
                 return;
             }
         };
-        let Some(s) = self.odom else {
+        // The pose at the scan's stamp (the latest for an unstamped scan).
+        let stamp = m.header.stamp.as_secs_f64();
+        let pose = if stamp > 0.0 {
+            self.poses.at(stamp)
+        } else {
+            self.poses.latest().copied()
+        };
+        let Some(s) = pose else {
             self.latch.report(
                 "detections_before_odometry",
                 "sonar detections ignored: no odometry yet",
@@ -468,6 +483,7 @@ async fn run() -> Result<(), String> {
         out,
         latch,
         odom: None,
+        poses: PoseBuffer::new(POSE_HISTORY),
         published_obstacles: None,
         params_dirty: false,
         last_error: None,

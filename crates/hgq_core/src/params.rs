@@ -95,6 +95,14 @@ pub struct HgqParams {
     /// cell at 1 m resolution, so the returns of two neighbouring obstacle cells stay
     /// two estimates while the same cell's returns (sonar noise 0.1-0.26 m) merge.
     pub merge_gate_m: f64,
+    /// An obstacle estimate marks, besides its mean's cell, every cell whose box
+    /// lies within this distance of the mean (m;
+    /// [`crate::obstacle::ObstacleEstimate::cells`]): a track that merged two
+    /// neighbouring cells' returns sits on their shared face, and 0.3 marks both.
+    /// Default 0.0 (the mean's cell alone): on paper_2d over 300 noisy seeds 0.3
+    /// gave more disc contacts (72 against about 54), the extra cells crowding
+    /// the paths against other obstacles.
+    pub mark_radius_m: f64,
     /// Detections needed before an estimate is trusted (false positives are rarely
     /// seen twice in the same place). Default 3.
     pub confirm_hits: u32,
@@ -164,6 +172,7 @@ impl Default for HgqParams {
             max_length_ratio: 1.5,
             block_radius_m: 1.0,
             merge_gate_m: 0.5,
+            mark_radius_m: 0.0,
             confirm_hits: 3,
             seed: 1,
             gaussian_cutoff_sigmas: 3.0,
@@ -210,6 +219,7 @@ impl HgqParams {
             ("max_length_ratio", self.max_length_ratio),
             ("block_radius_m", self.block_radius_m),
             ("merge_gate_m", self.merge_gate_m),
+            ("mark_radius_m", self.mark_radius_m),
             ("gaussian_cutoff_sigmas", self.gaussian_cutoff_sigmas),
         ];
         for (k, v) in finite {
@@ -267,6 +277,9 @@ impl HgqParams {
         }
         if self.block_radius_m <= 0.0 {
             return err("block_radius_m", "must be positive");
+        }
+        if self.mark_radius_m < 0.0 {
+            return err("mark_radius_m", "must not be negative");
         }
         if self.merge_gate_m <= 0.0 {
             return err("merge_gate_m", "must be positive");

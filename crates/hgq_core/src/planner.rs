@@ -298,7 +298,7 @@ impl HgqPlanner {
     fn rebuild_knowledge(&mut self, keep_free: &[Cell]) {
         let mut w = self.base.clone();
         for o in self.estimates.iter().chain(self.new_obstacles.iter()) {
-            if let Some(c) = w.grid.cell_of(&o.mean) {
+            for c in o.cells(&w.grid, self.params.mark_radius_m) {
                 if !keep_free.contains(&c) || self.base.is_obstacle(c) {
                     w.set_obstacle(c, true);
                 }
@@ -814,9 +814,9 @@ impl HgqPlanner {
         }
         let grid = self.world.grid.clone();
         let vc = grid.cell_of(position);
-        let oc = grid.cell_of(&obs.mean);
-        if let Some(oc) = oc {
-            if Some(oc) != vc && self.world.set_obstacle(oc, true) {
+        let ocs = obs.cells(&grid, self.params.mark_radius_m);
+        for oc in &ocs {
+            if Some(*oc) != vc && self.world.set_obstacle(*oc, true) {
                 self.world_gen += 1;
             }
         }
@@ -834,7 +834,7 @@ impl HgqPlanner {
                 if d < best.0 {
                     best = (d, i);
                 }
-                if (s - obs.mean).norm_squared() <= r2 || Some(*c) == oc {
+                if (s - obs.mean).norm_squared() <= r2 || ocs.contains(c) {
                     last_near = Some(i);
                 }
             }

@@ -41,6 +41,7 @@ pub mod names;
 mod node;
 pub mod params;
 pub mod paths;
+pub mod pose_buffer;
 pub mod qos;
 pub mod shutdown;
 
@@ -53,6 +54,7 @@ pub use node::{
     parse_type_name, Clock, HgqNode, HgqNodeBuilder, IntoParameterValue, NodeError, ParamSpec,
     Params,
 };
+pub use pose_buffer::PoseBuffer;
 pub use ros2_client::{
     ros2::LogLevel, ParameterValue, Publisher, QosProfile, ROSTime, Subscription,
 };
