@@ -44,3 +44,6 @@ path_selector:
     goal_tolerance_m: 0.5    # goal reached within this distance [m]
     heading_gain: 1.5        # yaw rate per rad of heading error [1/s]
     max_yaw_rate: 0.8        # largest commanded yaw rate [rad/s]
+    vehicle_radius_m: 0.3    # the vehicle's radius [m]
+    clearance_margin_m: 0.2  # kept from known obstacles beyond the radius [m]
+    desired_clearance_m: 1.0 # the followed line is pushed out to this where water allows [m]

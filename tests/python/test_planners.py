@@ -323,6 +323,31 @@ def test_block_planner_parameters(launch, binary, rclpy_node):
     assert all(p.popen.poll() is None for p in procs), outputs(*procs)
 
 
+def test_path_selector_follower_parameters(launch, binary, rclpy_node):
+    """The follower's clearances are parameters: listed with their defaults, and a
+    negative one stops the node at start with an error that names it."""
+    from rcl_interfaces.srv import GetParameters, ListParameters
+
+    ps = launch([binary("path_selector"), "--ros-args", "-p", f"scenario:={PAPER_2D}",
+                 "-p", "desired_clearance_m:=0.7"], name="path_selector")
+    n = rclpy_node.node
+    names = ["vehicle_radius_m", "clearance_margin_m", "desired_clearance_m"]
+    resp = rclpy_node.call(n.create_client(ListParameters, "/path_selector/list_parameters"),
+                           ListParameters.Request(), timeout=30)
+    assert resp is not None, ps.output()
+    assert set(names) <= set(resp.result.names), resp.result.names
+    resp = rclpy_node.call(n.create_client(GetParameters, "/path_selector/get_parameters"),
+                           GetParameters.Request(names=names))
+    assert resp is not None
+    assert [v.double_value for v in resp.values] == [0.3, 0.2, 0.7]
+    assert ps.popen.poll() is None, ps.output()
+
+    bad = launch([binary("path_selector"), "--ros-args", "-r", "__node:=bad_selector",
+                  "-p", f"scenario:={PAPER_2D}", "-p", "desired_clearance_m:=-1.0"], name="bad_selector")
+    assert bad.wait(30) == 1, bad.output()
+    assert "desired_clearance_m" in bad.output() and "-1" in bad.output(), bad.output()
+
+
 # ---------------------------------------------------------------------------
 # (d) bad input
 

@@ -3,8 +3,10 @@
 //!
 //! Parameters: `scenario`, `control_rate_hz`, the method's `a`, `b`, `gamma`,
 //! `alpha`, `sigma2`, `paths` (from the scenario unless given on the command
-//! line), guidance `max_speed`, `lookahead_m`, `goal_tolerance_m`, and the
-//! heading loop `heading_gain`, `max_yaw_rate`. All are read at start.
+//! line), guidance `max_speed`, `lookahead_m`, `goal_tolerance_m`, the
+//! follower's `vehicle_radius_m`, `clearance_margin_m`, `desired_clearance_m`, and
+//! the heading loop `heading_gain`, `max_yaw_rate` (these two apply at once; the
+//! rest are read at start).
 //!
 //! Subscribes /auv/odom, /hgq/obstacles, /hgq/block_route, /goal_pose.
 //! Publishes /auv/cmd_vel (body frame), /hgq/path, /hgq/candidates,
@@ -36,7 +38,7 @@ use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 10] = [
+const READ_AT_START: [&str; 13] = [
     "scenario",
     "a",
     "b",
@@ -47,6 +49,9 @@ const READ_AT_START: [&str; 10] = [
     "max_speed",
     "lookahead_m",
     "goal_tolerance_m",
+    "vehicle_radius_m",
+    "clearance_margin_m",
+    "desired_clearance_m",
 ];
 /// Odometry without a covariance gets this variance per axis, m^2.
 const ODOM_VAR_FLOOR: f64 = 1e-4;
@@ -62,13 +67,28 @@ fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeErro
     Ok(p)
 }
 
-fn selector_from_node(node: &HgqNode) -> Result<SelectorConfig, NodeError> {
+fn selector_from_node(node: &HgqNode) -> Result<SelectorConfig, String> {
+    let p = |name: &str| node.param_f64(name).map_err(|e| e.to_string());
     let mut c = SelectorConfig::default();
-    c.guidance.max_speed = node.param_f64("max_speed")?;
-    c.guidance.lookahead_m = node.param_f64("lookahead_m")?;
-    c.guidance.goal_tolerance_m = node.param_f64("goal_tolerance_m")?;
-    c.heading_gain = node.param_f64("heading_gain")?;
-    c.max_yaw_rate = node.param_f64("max_yaw_rate")?;
+    c.guidance.max_speed = p("max_speed")?;
+    c.guidance.lookahead_m = p("lookahead_m")?;
+    c.guidance.goal_tolerance_m = p("goal_tolerance_m")?;
+    c.heading_gain = p("heading_gain")?;
+    c.max_yaw_rate = p("max_yaw_rate")?;
+    c.vehicle_radius_m = p("vehicle_radius_m")?;
+    c.clearance_margin_m = p("clearance_margin_m")?;
+    c.desired_clearance_m = p("desired_clearance_m")?;
+    for (name, v) in [
+        ("vehicle_radius_m", c.vehicle_radius_m),
+        ("clearance_margin_m", c.clearance_margin_m),
+        ("desired_clearance_m", c.desired_clearance_m),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!(
+                "parameter {name} must be a finite number >= 0, got {v}"
+            ));
+        }
+    }
     Ok(c)
 }
 
@@ -421,7 +441,8 @@ impl Selector {
 
 async fn run() -> Result<(), String> {
     let d = HgqParams::default();
-    let gd = SelectorConfig::default().guidance;
+    let sd = SelectorConfig::default();
+    let gd = sd.guidance;
     let node = HgqNode::builder("path_selector")
         .args(std::env::args())
         .declare(
@@ -441,6 +462,9 @@ async fn run() -> Result<(), String> {
         .declare("goal_tolerance_m", gd.goal_tolerance_m, "Goal reached within this distance [m] (read at start)")
         .declare("heading_gain", SelectorConfig::default().heading_gain, "Yaw rate per rad of heading error towards the velocity [1/s]")
         .declare("max_yaw_rate", SelectorConfig::default().max_yaw_rate, "Largest commanded yaw rate [rad/s]")
+        .declare("vehicle_radius_m", sd.vehicle_radius_m, "The vehicle's radius [m] (read at start)")
+        .declare("clearance_margin_m", sd.clearance_margin_m, "Clearance kept from known obstacles beyond the radius [m] (read at start)")
+        .declare("desired_clearance_m", sd.desired_clearance_m, "The followed line is pushed out to this clearance where open water allows [m]; 0 = off (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
@@ -458,7 +482,7 @@ async fn run() -> Result<(), String> {
     }
     seed_param(&node, &overridden, "paths", h.paths as i64).map_err(|e| e.to_string())?;
     let params = hgq_from_node(&node, &scenario.hgq).map_err(|e| e.to_string())?;
-    let cfg = selector_from_node(&node).map_err(|e| e.to_string())?;
+    let cfg = selector_from_node(&node)?;
     let core = PathSelectorCore::new(scenario.world(), &scenario.blocks, params, cfg.clone())
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
 
