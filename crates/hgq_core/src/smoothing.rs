@@ -40,7 +40,7 @@ pub fn point_box_distance(world: &World, c: Cell, p: &Point) -> f64 {
 /// Distance from the segment `a -> b` to the box of cell `c`. The distance from a
 /// point moving linearly to a convex set is convex in the parameter, so a golden
 /// section search finds the minimum (to about 1e-9 of the segment's length).
-fn segment_box_distance(world: &World, c: Cell, a: &Point, b: &Point) -> f64 {
+pub fn segment_box_distance(world: &World, c: Cell, a: &Point, b: &Point) -> f64 {
     let f = |t: f64| point_box_distance(world, c, &(a + (b - a) * t));
     let (mut lo, mut hi) = (0.0f64, 1.0f64);
     let phi = 0.618_033_988_749_895;

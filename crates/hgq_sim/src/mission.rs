@@ -12,6 +12,7 @@ use hgq_core::mission::{
     UpperConfig,
 };
 use hgq_core::planner::SwitchOutcome;
+use hgq_core::smoothing::segment_box_distance;
 use hgq_core::{Block, Point, World};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -123,17 +124,6 @@ pub struct Contact {
     pub estimate_cross_track_m: f64,
     /// Clearance of that line from the touched cell, m (what the plan left).
     pub line_clearance_m: f64,
-}
-
-/// Distance from the segment `a -> b` to the box of cell `c` (sampled every 5 cm).
-fn segment_clearance_to_cell(world: &World, c: hgq_core::Cell, a: &Point, b: &Point) -> f64 {
-    let n = ((b - a).norm() / 0.05).ceil().max(1.0) as usize;
-    (0..=n)
-        .map(|i| {
-            let q = a + (b - a) * (i as f64 / n as f64);
-            crate::collision::distance_to_cell(world, c, &q)
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// Runs one mission of `scenario`. `progress(t, distance_to_goal)` is called about
@@ -305,7 +295,7 @@ pub fn run_mission(
                 let known = selector.planner().world();
                 let line_clearance_m = line
                     .windows(2)
-                    .map(|w| segment_clearance_to_cell(known, cell, &w[0], &w[1]))
+                    .map(|w| segment_box_distance(known, cell, &w[0], &w[1]))
                     .fold(f64::INFINITY, f64::min);
                 report.contacts.push(Contact {
                     t,
