@@ -102,6 +102,7 @@ pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
         "mission_s": r.mission_s,
         "astar_length": r.astar_length.map(num),
         "routes": r.routes,
+        "max_estimate_error_m": num(r.max_estimate_error_m),
         "contacts": r.contacts.iter().map(|c| json!({
             "t": c.t,
             "position": point_json(grid, &c.position),

@@ -25,6 +25,7 @@ pub mod astar;
 pub mod belief;
 pub mod blocks;
 pub mod convergence;
+pub mod drift;
 pub mod dstar_lite;
 pub mod flat_q;
 pub mod gaussian;

@@ -11,6 +11,7 @@
 
 use crate::belief::{BeliefEvent, ObstacleBelief};
 use crate::blocks::{Block, BlockGrid};
+use crate::drift::{ChartDrift, DriftParams};
 use crate::guidance::{GuidanceParams, LosGuidance};
 use crate::kalman::{KalmanFilter, KalmanParams};
 use crate::obstacle::ObstacleEstimate;
@@ -156,6 +157,10 @@ pub struct UpperConfig {
     /// of the largest block reward magnitude (or by one obstacle's reward when all
     /// are 0). Default 0.25.
     pub replan_threshold: f64,
+    /// Odometry drift seen against the chart ([`crate::drift`]); sonar returns are
+    /// placed with the corrected pose.
+    #[serde(default)]
+    pub drift: DriftParams,
 }
 
 impl Default for UpperConfig {
@@ -163,6 +168,7 @@ impl Default for UpperConfig {
         UpperConfig {
             exploration_s: 0.0,
             replan_threshold: 0.25,
+            drift: DriftParams::default(),
         }
     }
 }
@@ -194,6 +200,7 @@ pub struct BlockPlannerCore {
     route_goal: Option<Point>,
     rng: ChaCha8Rng,
     routes_planned: u64,
+    drift: ChartDrift,
 }
 
 impl BlockPlannerCore {
@@ -209,6 +216,7 @@ impl BlockPlannerCore {
             .map_err(|e| MissionError::Setup(e.to_string()))?;
         let goal = map.goal;
         check_goal(&map, &goal)?;
+        let drift = ChartDrift::new(cfg.drift);
         Ok(BlockPlannerCore {
             belief: ObstacleBelief::new(&params),
             rng: ChaCha8Rng::seed_from_u64(params.seed),
@@ -223,6 +231,7 @@ impl BlockPlannerCore {
             route_stats: Vec::new(),
             route_goal: None,
             routes_planned: 0,
+            drift,
         })
     }
 
@@ -255,8 +264,14 @@ impl BlockPlannerCore {
         Ok(())
     }
 
-    /// The vehicle's position estimate (from odometry).
+    /// The odometry drift observed so far (odometry = truth + drift).
+    pub fn drift(&self) -> &ChartDrift {
+        &self.drift
+    }
+
+    /// The vehicle's position from odometry (corrected by the observed drift).
     pub fn on_position(&mut self, t: f64, position: Point) -> Result<(), MissionError> {
+        let position = self.drift.correct(&position);
         if !position.iter().all(|v| v.is_finite()) || !t.is_finite() {
             return Err(MissionError::OdometryNotFinite(format!(
                 "t {t}, position {:?}",
@@ -296,6 +311,10 @@ impl BlockPlannerCore {
         } else {
             0.0
         };
+        // The chart's cells among the returns show the odometry's drift: observe it,
+        // then place every return with the corrected pose.
+        self.drift.observe(&self.map, position, yaw, detections);
+        let position = &self.drift.correct(position);
         for d in detections {
             if !d.point.iter().all(|v| v.is_finite()) || !d.sigma.is_finite() {
                 error = Some(MissionError::DetectionNotFinite([
@@ -534,6 +553,9 @@ pub struct SelectorConfig {
     pub station_max_speed: f64,
     /// No pull within this distance of the goal, m. Default 0.1.
     pub station_deadband_m: f64,
+    /// Odometry drift seen against the chart ([`crate::drift`]): odometry is
+    /// corrected by it before the Kalman filter.
+    pub drift: DriftParams,
 }
 
 impl Default for SelectorConfig {
@@ -557,6 +579,7 @@ impl Default for SelectorConfig {
             station_gain: 0.5,
             station_max_speed: 0.3,
             station_deadband_m: 0.1,
+            drift: DriftParams::default(),
         }
     }
 }
@@ -631,6 +654,7 @@ pub struct PathSelectorCore {
     current: Vector3<f64>,
     /// Whether the planner's map has the chart's narrow passages closed.
     passages_closed: bool,
+    drift: ChartDrift,
 }
 
 impl PathSelectorCore {
@@ -653,6 +677,7 @@ impl PathSelectorCore {
         check_goal(&map, &goal)?;
         Ok(PathSelectorCore {
             guidance: LosGuidance::new(cfg.guidance),
+            drift: ChartDrift::new(cfg.drift),
             planner,
             map,
             cfg,
@@ -744,9 +769,21 @@ impl PathSelectorCore {
         &self.followed
     }
 
-    /// Odometry (paper step 12): position with covariance at time `t`. The first
-    /// message starts the filter; later ones predict with the last command and
-    /// update.
+    /// One sonar scan in `base_link` taken at the odometry pose (`position`,
+    /// `yaw`): its returns of charted cells update the odometry drift estimate
+    /// ([`crate::drift::ChartDrift`]). Returns the number of returns matched.
+    pub fn on_detections(&mut self, position: &Point, yaw: f64, detections: &[Detection]) -> usize {
+        self.drift.observe(&self.map, position, yaw, detections)
+    }
+
+    /// The odometry drift observed so far (odometry = truth + drift).
+    pub fn drift(&self) -> &ChartDrift {
+        &self.drift
+    }
+
+    /// Odometry (paper step 12): position with covariance at time `t`, corrected
+    /// by the observed drift. The first message starts the filter; later ones
+    /// predict with the last command and update.
     pub fn on_odometry(
         &mut self,
         t: f64,
@@ -759,6 +796,7 @@ impl PathSelectorCore {
                 [position.x, position.y, position.z]
             )));
         }
+        let position = self.drift.correct(&position);
         let position = if self.map.grid.dims == 2 {
             Point::new(position.x, position.y, 0.0)
         } else {

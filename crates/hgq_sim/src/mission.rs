@@ -91,6 +91,9 @@ pub struct MissionReport {
     pub collision_points: Vec<Point>,
     /// What each collision looked like when it began: why the vehicle was there.
     pub contacts: Vec<Contact>,
+    /// Largest |Kalman estimate - truth| over the mission, m (the odometry's
+    /// drift as far as the chart does not correct it, plus filter error).
+    pub max_estimate_error_m: f64,
     /// Means of the obstacles the lower level took in as new (belief estimates
     /// of uncharted obstacles, false ones included).
     pub known_obstacles: Vec<Point>,
@@ -187,6 +190,7 @@ pub fn run_mission(
         new_obstacle_points: Vec::new(),
         collision_points: Vec::new(),
         contacts: Vec::new(),
+        max_estimate_error_m: 0.0,
         known_obstacles: Vec::new(),
         route: Vec::new(),
         path_set: Vec::new(),
@@ -229,6 +233,7 @@ pub fn run_mission(
             let dets = sonar.scan(&truth_world, &truth);
             let var = cov[(0, 0)].max(cov[(1, 1)]);
             let _ = upper.on_detections(&odo.position, odo.yaw, var, &dets);
+            selector.on_detections(&odo.position, odo.yaw, &dets);
         }
         // Upper level route (the nodes' /hgq/block_route).
         if let Some(route) = upper.update(t)? {
@@ -318,6 +323,9 @@ pub fn run_mission(
         report.min_clearance = report
             .min_clearance
             .min(clearance_within(&truth_world, &p, 5.0));
+        if let Some((e, _, _)) = selector.estimate() {
+            report.max_estimate_error_m = report.max_estimate_error_m.max((e - p).norm());
+        }
         if step.is_multiple_of(cfg.record_every.max(1)) {
             report.trajectory.push(p);
         }
@@ -399,6 +407,13 @@ mod tests {
             assert!(r.switches >= 2, "seed {seed}: switches {}", r.switches);
             assert!(r.mission_s < 90.0, "seed {seed}: {} s", r.mission_s);
             assert!(r.min_clearance > 0.3, "seed {seed}: {}", r.min_clearance);
+            // The chart's cells in the sonar keep the estimate on the truth while the
+            // odometry drifts (0.02 m/sqrt(s): 0.15 m per axis after a minute).
+            assert!(
+                r.max_estimate_error_m < 0.2,
+                "seed {seed}: {}",
+                r.max_estimate_error_m
+            );
         }
     }
 
