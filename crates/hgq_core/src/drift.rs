@@ -98,11 +98,12 @@ impl ChartDrift {
         detections: &[Detection],
     ) -> usize {
         let p = self.params;
-        if !p.enabled
-            || !(p.gain > 0.0 && p.gain <= 1.0)
-            || !odometry.iter().all(|v| v.is_finite())
-            || !yaw.is_finite()
-        {
+        let usable = p.enabled
+            && p.gain > 0.0
+            && p.gain <= 1.0
+            && odometry.iter().all(|v| v.is_finite())
+            && yaw.is_finite();
+        if !usable {
             return 0;
         }
         let g = &chart.grid;
