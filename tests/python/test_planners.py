@@ -368,7 +368,8 @@ def test_bad_input_logged_once_nodes_keep_going(launch, binary, rclpy_node):
         assert len(errs) == 1, (node, errs, outputs(*procs))
     io.odom_paused = False
 
-    # Malformed sonar clouds, 3 of each: one error per cause from block_planner.
+    # Malformed sonar clouds, 3 of each: one error per cause from each planner
+    # (path_selector reads the sonar too, for the odometry's drift).
     good_fields = ["x", "y", "z", "sigma"]
     from sensor_msgs.msg import PointCloud2
 
@@ -381,11 +382,13 @@ def test_bad_input_logged_once_nodes_keep_going(launch, binary, rclpy_node):
         for _ in range(3):
             io.sonar_pub.publish(msg)
             io.spin(0.1)
-        assert io.spin_until(lambda: io.errors("block_planner", needle), timeout=3), \
-            (needle, [m.msg for m in io.logs if m.name == "block_planner"])
+        for node in ("block_planner", "path_selector"):
+            assert io.spin_until(lambda: io.errors(node, needle), timeout=3), \
+                (node, needle, [m.msg for m in io.logs if m.name == node])
     io.spin(0.5)
     for needle in cases:
-        assert len(io.errors("block_planner", needle)) == 1, (needle, io.errors("block_planner"))
+        for node in ("block_planner", "path_selector"):
+            assert len(io.errors(node, needle)) == 1, (node, needle, io.errors(node))
 
     # Still alive, still publishing.
     n_est, n_diag = len(io.estimates), len(io.diags)

@@ -15,6 +15,7 @@ use std::time::Duration;
 
 use futures::StreamExt;
 use hgq_core::blocks::Block;
+use hgq_core::drift::DriftParams;
 use hgq_core::mission::{BlockPlannerCore, Detection, MissionError, UpperConfig, UpperPhase};
 use hgq_core::params::HgqParams;
 use hgq_core::viz;
@@ -49,9 +50,12 @@ fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeErro
 }
 
 fn upper_from_node(node: &HgqNode) -> Result<UpperConfig, NodeError> {
+    let mut drift = DriftParams::default();
+    drift.enabled = node.param_bool("chart_drift")?;
     Ok(UpperConfig {
         exploration_s: node.param_f64("exploration_s")?,
         replan_threshold: node.param_f64("replan_threshold")?,
+        drift,
     })
 }
 
@@ -419,6 +423,7 @@ async fn run() -> Result<(), String> {
         .declare("gamma", d.gamma, "Discount factor (paper: 0.5); default: the scenario's")
         .declare("alpha", d.alpha, "Learning rate (paper: 0.7); default: the scenario's")
         .declare("publish_rate_hz", 2.0, "Planning / publishing rate [Hz]")
+        .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns)")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();

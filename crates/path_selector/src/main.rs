@@ -8,7 +8,8 @@
 //! the heading loop `heading_gain`, `max_yaw_rate` (these two apply at once; the
 //! rest are read at start).
 //!
-//! Subscribes /auv/odom, /hgq/obstacles, /hgq/block_route, /goal_pose.
+//! Subscribes /auv/odom, /hgq/obstacles, /hgq/block_route, /goal_pose, and
+//! /sonar/detections (returns of charted cells correct the odometry's drift).
 //! Publishes /auv/cmd_vel (body frame), /hgq/path, /hgq/candidates,
 //! /hgq/q_field (latched), /hgq/estimate and /diagnostics (status
 //! `path_selector`: phase, switches, distance_to_goal_m, reason).
@@ -18,6 +19,7 @@ use std::time::Duration;
 
 use futures::StreamExt;
 use hgq_core::blocks::Block;
+use hgq_core::drift::DriftParams;
 use hgq_core::mission::{
     body_command, map_vector_to_body, PathSelectorCore, Phase, SelectorConfig,
 };
@@ -32,13 +34,18 @@ use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
-use hgq_node::{qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, Publisher};
+use hgq_node::{
+    qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
+};
+
+/// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
+const POSE_HISTORY: usize = 200;
 use hgq_sim::scenario::Scenario;
 use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 13] = [
+const READ_AT_START: [&str; 14] = [
     "scenario",
     "a",
     "b",
@@ -52,6 +59,7 @@ const READ_AT_START: [&str; 13] = [
     "vehicle_radius_m",
     "clearance_margin_m",
     "desired_clearance_m",
+    "chart_drift",
 ];
 /// Odometry without a covariance gets this variance per axis, m^2.
 const ODOM_VAR_FLOOR: f64 = 1e-4;
@@ -78,6 +86,10 @@ fn selector_from_node(node: &HgqNode) -> Result<SelectorConfig, String> {
     c.vehicle_radius_m = p("vehicle_radius_m")?;
     c.clearance_margin_m = p("clearance_margin_m")?;
     c.desired_clearance_m = p("desired_clearance_m")?;
+    c.drift = DriftParams {
+        enabled: node.param_bool("chart_drift").map_err(|e| e.to_string())?,
+        ..DriftParams::default()
+    };
     for (name, v) in [
         ("vehicle_radius_m", c.vehicle_radius_m),
         ("clearance_margin_m", c.clearance_margin_m),
@@ -108,6 +120,9 @@ struct Selector {
     out: Outputs,
     latch: ErrorLatch,
     odom: Option<OdomState>,
+    /// Recent raw odometry poses by stamp: a sonar scan is matched to the chart
+    /// with the pose it was taken at.
+    poses: PoseBuffer,
     /// The last block route received (applied when it leads to the goal).
     pending_route: Option<Vec<Block>>,
     /// (route, goal) last handed to the core, so a failing one is not retried.
@@ -139,12 +154,45 @@ impl Selector {
             Ok(()) => {
                 self.latch.clear("odometry");
                 self.odom = Some(s);
+                self.poses.push(m.header.stamp.as_secs_f64(), s);
                 self.try_route();
             }
             Err(e) => {
                 self.latch
                     .report("odometry", format!("odometry ignored: {e}"));
             }
+        }
+    }
+
+    /// Sonar returns of charted cells show the odometry's drift
+    /// (`hgq_core::drift`); the rest of the scan is block_planner's.
+    fn on_detections(&mut self, m: &PointCloud2) {
+        let frame = m.header.frame_id.as_str();
+        if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
+            self.latch.report(
+                "detections_frame",
+                format!("sonar detections not used for drift: frame {frame:?} is not base_link"),
+            );
+            return;
+        }
+        let dets = match convert::cloud_to_detections(m) {
+            Ok(d) => d,
+            Err(e) => {
+                self.latch.report(
+                    &format!("detections_{}", e.key()),
+                    format!("sonar detections not used for drift: {e}"),
+                );
+                return;
+            }
+        };
+        let stamp = m.header.stamp.as_secs_f64();
+        let pose = if stamp > 0.0 {
+            self.poses.at(stamp)
+        } else {
+            self.poses.latest().copied()
+        };
+        if let Some(s) = pose {
+            self.core.on_detections(&s.position, s.yaw, &dets);
         }
     }
 
@@ -464,6 +512,7 @@ async fn run() -> Result<(), String> {
         .declare("max_yaw_rate", SelectorConfig::default().max_yaw_rate, "Largest commanded yaw rate [rad/s]")
         .declare("vehicle_radius_m", sd.vehicle_radius_m, "The vehicle's radius [m] (read at start)")
         .declare("clearance_margin_m", sd.clearance_margin_m, "Clearance kept from known obstacles beyond the radius [m] (read at start)")
+        .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns; read at start)")
         .declare("desired_clearance_m", sd.desired_clearance_m, "The followed line is pushed out to this clearance where open water allows [m]; 0 = off (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
@@ -516,6 +565,9 @@ async fn run() -> Result<(), String> {
     let goal_sub = node
         .subscription::<PoseStamped>("/goal_pose", qos::reliable(10))
         .map_err(|e| e.to_string())?;
+    let det_sub = node
+        .subscription::<PointCloud2>("/sonar/detections", qos::best_effort(5))
+        .map_err(|e| e.to_string())?;
     log.info(format!(
         "{} on scenario {} ({}D, goal [{:.2}, {:.2}, {:.2}])",
         node.fully_qualified_name(),
@@ -554,6 +606,7 @@ async fn run() -> Result<(), String> {
         out,
         latch: ErrorLatch::new(log.clone()).with_level(LogLevel::Error),
         odom: None,
+        poses: PoseBuffer::new(POSE_HISTORY),
         pending_route: None,
         tried: None,
         // Version 0 is "nothing planned yet": no empty path before the first plan.
@@ -565,6 +618,7 @@ async fn run() -> Result<(), String> {
     let mut obstacles = pin!(obstacles_sub.async_stream());
     let mut routes = pin!(route_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
+    let mut dets = pin!(det_sub.async_stream());
     let why = loop {
         tokio::select! {
             why = s.node.shutdown().wait() => break why,
@@ -602,6 +656,10 @@ async fn run() -> Result<(), String> {
             Some(m) = goals.next() => match m {
                 Ok((m, _)) => s.on_goal(&m),
                 Err(e) => { s.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+            },
+            Some(m) = dets.next() => match m {
+                Ok((m, _)) => s.on_detections(&m),
+                Err(e) => { s.latch.report("detections_read", format!("/sonar/detections: {e:?}")); }
             },
             _ = control.tick() => s.control(),
             _ = diag_tick.tick() => s.publish_diagnostics(),
