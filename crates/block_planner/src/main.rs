@@ -50,8 +50,10 @@ fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeErro
 }
 
 fn upper_from_node(node: &HgqNode) -> Result<UpperConfig, NodeError> {
-    let mut drift = DriftParams::default();
-    drift.enabled = node.param_bool("chart_drift")?;
+    let drift = DriftParams {
+        enabled: node.param_bool("chart_drift")?,
+        ..DriftParams::default()
+    };
     Ok(UpperConfig {
         exploration_s: node.param_f64("exploration_s")?,
         replan_threshold: node.param_f64("replan_threshold")?,
