@@ -35,6 +35,7 @@ block_planner:
     exploration_s: 0.0       # exploration phase (paper step 2) before the first route [s]
     replan_threshold: 0.25   # replan when a block reward moves by this share of the scale
     publish_rate_hz: 2.0     # planning / publishing rate [Hz]
+    chart_drift: true        # correct odometry drift with sonar returns of charted cells
 
 path_selector:
   ros__parameters:
@@ -47,3 +48,4 @@ path_selector:
     vehicle_radius_m: 0.3    # the vehicle's radius [m]
     clearance_margin_m: 0.2  # kept from known obstacles beyond the radius [m]
     desired_clearance_m: 1.0 # the followed line is pushed out to this where water allows [m]
+    chart_drift: true        # correct odometry drift with sonar returns of charted cells

@@ -204,6 +204,12 @@ def test_mission_paper_2d_reaches_goal_without_collision(suite, io_factory):
     print(f"paper_2d: {verdict} after {time.monotonic() - t0:.1f} wall s / {sim_t:.1f} sim s; "
           f"path_selector {io.diag('path_selector')}; auv_sim {io.diag('auv_sim')}")
     assert_mission_ok(scn, io, procs, watch, verdict)
+    # At the goal the vehicle holds station against the current (20 s of sim time).
+    n0 = len(io.truth)
+    io.spin_until(lambda: io.truth and io.truth[-1][1] > io.truth[n0 - 1][1] + 20.0, timeout=30)
+    held = [math.dist(p[:2], scn.goal[:2]) for _, _, p in io.truth[n0:]]
+    print(f"station keeping: {len(held)} samples, farthest {max(held):.2f} m from the goal")
+    assert len(held) > 50 and max(held) < 1.0, (max(held) if held else None, io.diag("path_selector"))
 
 
 def test_switch_on_spawned_obstacle_on_path(suite, io_factory):

@@ -326,8 +326,9 @@ impl Selector {
         let t = self.node.clock().now_secs();
         let tick = self.core.tick(t);
         let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
-        let following = matches!(tick.phase, Phase::Following);
-        let (linear, rate) = if following {
+        // Following: along the path; reached: station keeping at the goal.
+        let moving = matches!(tick.phase, Phase::Following | Phase::Reached);
+        let (linear, rate) = if moving {
             let c = body_command(&tick.velocity, yaw, yaw_rate, &self.cmd_cfg);
             (c.linear, c.yaw_rate)
         } else {
