@@ -1394,6 +1394,59 @@ mod tests {
     }
 
     #[test]
+    fn drifted_odometry_is_corrected_by_returns_of_the_charted_wall() {
+        // The odometry reads 0.3 m east and 0.2 m north of the truth. Returns of the
+        // charted wall (x = 6, y = 2..7: cell centres (6.5, y + 0.5)) seen from the
+        // true pose bring both levels' positions back onto the truth.
+        let drift = Point::new(0.3, 0.2, 0.0);
+        let truth = Point::new(3.5, 4.5, 0.0);
+        let odom = truth + drift;
+        let returns: Vec<Detection> = (2..8)
+            .map(|y| det(6.5 - truth.x, y as f64 + 0.5 - truth.y))
+            .collect();
+        let mut s = selector();
+        let mut u = upper(UpperConfig::default());
+        s.on_odometry(0.0, odom, Matrix3::identity() * COV).unwrap();
+        for k in 1..=60 {
+            assert_eq!(s.on_detections(&odom, 0.0, &returns), 6);
+            let _ = u.on_detections(&odom, 0.0, 0.0, &returns);
+            s.on_odometry(k as f64 * 0.05, odom, Matrix3::identity() * COV)
+                .unwrap();
+        }
+        assert!(
+            (s.drift().bias() - drift).norm() < 0.02,
+            "{:?}",
+            s.drift().bias()
+        );
+        assert!(
+            (u.drift().bias() - drift).norm() < 0.02,
+            "{:?}",
+            u.drift().bias()
+        );
+        let (est, _, _) = s.estimate().unwrap();
+        assert!((est - truth).norm() < 0.05, "estimate {est:?}");
+        // Off: the estimate stays on the drifted odometry.
+        let mut off = PathSelectorCore::new(
+            map(),
+            &[2, 2],
+            HgqParams::default(),
+            SelectorConfig {
+                drift: DriftParams {
+                    enabled: false,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        off.on_odometry(0.0, odom, Matrix3::identity() * COV)
+            .unwrap();
+        assert_eq!(off.on_detections(&odom, 0.0, &returns), 0);
+        let (est, _, _) = off.estimate().unwrap();
+        assert!((est - odom).norm() < 1e-9);
+    }
+
+    #[test]
     fn nan_odometry_is_refused_without_poisoning_the_filter() {
         let mut s = selector();
         let p = Point::new(0.5, 0.5, 0.0);
