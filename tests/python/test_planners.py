@@ -411,14 +411,14 @@ def test_driver_swap_reaches_goal(launch, binary, rclpy_node):
     io = Planners(rclpy_node)
     empty_scan = cloud(["x", "y", "z", "sigma"], [])
     dt = 0.05
-    next_t = time.monotonic()
-    last_scan = 0.0
-    deadline = time.monotonic() + 90.0
-    reached = None
-    while time.monotonic() < deadline:
+    state = {"next_t": time.monotonic(), "last_scan": 0.0}
+
+    def play():
+        """One step of the kinematic vehicle rclpy plays: integrate the last command,
+        publish odometry (and an empty sonar scan at 5 Hz)."""
         now = time.monotonic()
-        if now >= next_t:
-            next_t += dt
+        if now >= state["next_t"]:
+            state["next_t"] += dt
             if io.cmds:
                 c = io.cmds[-1]
                 cy, sy = math.cos(io.yaw), math.sin(io.yaw)
@@ -426,10 +426,15 @@ def test_driver_swap_reaches_goal(launch, binary, rclpy_node):
                 io.pose[1] += (sy * c.linear.x + cy * c.linear.y) * dt
                 io.yaw += c.angular.z * dt
             io.odom_pub.publish(odometry(*io.pose, yaw=io.yaw))
-            if now - last_scan >= 0.2:
+            if now - state["last_scan"] >= 0.2:
                 io.sonar_pub.publish(empty_scan)
-                last_scan = now
+                state["last_scan"] = now
         rclpy_node.executor.spin_once(timeout_sec=0.005)
+
+    deadline = time.monotonic() + 90.0
+    reached = None
+    while time.monotonic() < deadline:
+        play()
         d = io.diag("path_selector")
         if d and d.get("phase") == "reached":
             reached = d
@@ -439,10 +444,17 @@ def test_driver_swap_reaches_goal(launch, binary, rclpy_node):
     assert float(reached["distance_to_goal_m"]) <= GOAL_TOLERANCE + 0.1, reached
     assert reached["switches"] == "0"
     assert io.infos("path_selector", "goal reached")
-    # Stopped at the goal.
-    io.spin(0.5)
-    c = io.cmds[-1]
-    assert (c.linear.x, c.linear.y, c.angular.z) == (0.0, 0.0, 0.0)
+    # At the goal the planners hold station: gentle commands (station_max_speed
+    # 0.3 m/s) that bring the vehicle onto the goal and then nearly stop.
+    n0 = len(io.cmds)
+    end = time.monotonic() + 5.0
+    while time.monotonic() < end:
+        play()
+    held = io.cmds[n0:]
+    speeds = [math.hypot(c.linear.x, c.linear.y) for c in held]
+    assert len(held) > 20 and max(speeds) <= 0.35, (len(held), max(speeds) if speeds else None)
+    assert math.dist(io.pose, goal) <= 0.25, io.pose
+    assert speeds[-1] <= 0.15, speeds[-5:]
     # The wall (x 4..5, y 2..7) was never entered.
     assert all(p.popen.poll() is None for p in procs), outputs(*procs)
 
