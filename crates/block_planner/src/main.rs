@@ -168,15 +168,7 @@ impl Planner {
     }
 
     fn on_detections(&mut self, m: &PointCloud2) {
-        let frame = m.header.frame_id.as_str();
-        if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
-            self.latch.report(
-                "detections_frame",
-                format!("sonar detections ignored: frame {frame:?} is not base_link"),
-            );
-            return;
-        }
-        let dets = match convert::cloud_to_detections(m) {
+        let dets = match convert::sonar_scan(m) {
             Ok(r) => r,
             Err(e) => {
                 self.latch.report(
@@ -186,13 +178,8 @@ impl Planner {
                 return;
             }
         };
-        // The pose at the scan's stamp (the latest for an unstamped scan).
-        let stamp = m.header.stamp.as_secs_f64();
-        let pose = if stamp > 0.0 {
-            self.poses.at(stamp)
-        } else {
-            self.poses.latest().copied()
-        };
+        // The pose at the scan's stamp.
+        let pose = self.poses.at_stamp(m.header.stamp.as_secs_f64());
         let Some(s) = pose else {
             self.latch.report(
                 "detections_before_odometry",

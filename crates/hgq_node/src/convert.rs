@@ -43,6 +43,14 @@ pub enum ConvertError {
     /// A value is out of its range (e.g. a negative variance).
     #[error("{0}")]
     Range(String),
+    /// The message is in a frame hgq does not take it in.
+    #[error("frame {got:?} is not {expected}")]
+    Frame {
+        /// The frame hgq takes it in.
+        expected: &'static str,
+        /// The message's `header.frame_id`.
+        got: String,
+    },
 }
 
 impl ConvertError {
@@ -52,6 +60,7 @@ impl ConvertError {
         match self {
             ConvertError::NotFinite { what, .. } => what,
             ConvertError::Range(_) => "range",
+            ConvertError::Frame { .. } => "frame",
             ConvertError::NoFields(_) => "cloud_no_fields",
             ConvertError::Cloud(c) => match c {
                 CloudError::MissingField(_) => "cloud_missing_field",
@@ -289,6 +298,20 @@ pub fn detections_to_cloud(header: Header, detections: &[Detection]) -> PointClo
         .collect();
     PointCloud2::from_points(header, &DETECTION_FIELDS, &rows)
         .expect("rows have one value per field")
+}
+
+/// A sonar scan as both planners take it (`/sonar/detections`): frame
+/// `base_link` (or a namespaced `.../base_link`, or empty), then
+/// [`cloud_to_detections`].
+pub fn sonar_scan(cloud: &PointCloud2) -> Result<Vec<Detection>, ConvertError> {
+    let frame = cloud.header.frame_id.as_str();
+    if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
+        return Err(ConvertError::Frame {
+            expected: "base_link",
+            got: frame.to_string(),
+        });
+    }
+    cloud_to_detections(cloud)
 }
 
 /// `sensor_msgs/PointCloud2` with fields x y z sigma (any order, FLOAT32 or

@@ -74,6 +74,17 @@ impl PoseBuffer {
         Some(out)
     }
 
+    /// The pose for a message stamped `stamp` (seconds): [`PoseBuffer::at`], or
+    /// the latest pose for an unset stamp (zero or negative: a sensor without a
+    /// clock).
+    pub fn at_stamp(&self, stamp: f64) -> Option<OdomState> {
+        if stamp > 0.0 {
+            self.at(stamp)
+        } else {
+            self.latest().copied()
+        }
+    }
+
     /// Number of poses held.
     pub fn len(&self) -> usize {
         self.poses.len()
@@ -119,6 +130,16 @@ mod tests {
         assert_eq!(b.at(9.0).unwrap().position.x, 3.0);
         assert_eq!(b.at(f64::NAN).unwrap().position.x, 3.0);
         assert_eq!(b.at(2.0).unwrap().position.x, 1.0);
+    }
+
+    #[test]
+    fn an_unset_stamp_takes_the_latest_pose() {
+        let mut b = PoseBuffer::new(4);
+        assert!(b.at_stamp(0.0).is_none());
+        b.push(1.0, pose(0.0, 0.0));
+        b.push(2.0, pose(1.0, 0.0));
+        assert_eq!(b.at_stamp(0.0).unwrap().position.x, 1.0);
+        assert_eq!(b.at_stamp(1.5).unwrap().position.x, 0.5);
     }
 
     #[test]

@@ -167,15 +167,7 @@ impl Selector {
     /// Sonar returns of charted cells show the odometry's drift
     /// (`hgq_core::drift`); the rest of the scan is block_planner's.
     fn on_detections(&mut self, m: &PointCloud2) {
-        let frame = m.header.frame_id.as_str();
-        if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
-            self.latch.report(
-                "detections_frame",
-                format!("sonar detections not used for drift: frame {frame:?} is not base_link"),
-            );
-            return;
-        }
-        let dets = match convert::cloud_to_detections(m) {
+        let dets = match convert::sonar_scan(m) {
             Ok(d) => d,
             Err(e) => {
                 self.latch.report(
@@ -185,12 +177,7 @@ impl Selector {
                 return;
             }
         };
-        let stamp = m.header.stamp.as_secs_f64();
-        let pose = if stamp > 0.0 {
-            self.poses.at(stamp)
-        } else {
-            self.poses.latest().copied()
-        };
+        let pose = self.poses.at_stamp(m.header.stamp.as_secs_f64());
         if let Some(s) = pose {
             self.core.on_detections(&s.position, s.yaw, &dets);
         }
