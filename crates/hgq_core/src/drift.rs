@@ -119,10 +119,9 @@ impl ChartDrift {
             if g.dims == 2 {
                 z.z = 0.0;
             }
-            let Some(c) = g.cell_of(&z) else { continue };
-            if !chart.is_obstacle(c) {
+            let Some(c) = charted_cell(chart, &z) else {
                 continue;
-            }
+            };
             let e = z - g.center(c);
             if e.norm() > gate {
                 continue;

@@ -302,17 +302,16 @@ pub fn run_mission(
                     .windows(2)
                     .map(|w| segment_box_distance(known, cell, &w[0], &w[1]))
                     .fold(f64::INFINITY, f64::min);
+                let estimate = selector.estimate().map(|(e, _, _)| e);
                 report.contacts.push(Contact {
                     t,
                     position: p,
                     cell: [cell.x, cell.y, cell.z],
                     known: known.grid.contains(cell) && known.is_obstacle(cell),
                     since_appeared_s: appeared.get(&cell).map(|a| t - a),
-                    estimate_error_m: selector
-                        .estimate()
-                        .map_or(f64::NAN, |(e, _, _)| (e - p).norm()),
+                    estimate_error_m: estimate.map_or(f64::NAN, |e| (e - p).norm()),
                     cross_track_m: hgq_core::guidance::distance_to_path(&line, &p),
-                    estimate_cross_track_m: selector.estimate().map_or(f64::NAN, |(e, _, _)| {
+                    estimate_cross_track_m: estimate.map_or(f64::NAN, |e| {
                         hgq_core::guidance::distance_to_path(&line, &e)
                     }),
                     line_clearance_m,
