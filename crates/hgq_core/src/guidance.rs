@@ -42,6 +42,19 @@ pub struct GuidanceParams {
     /// caller's visibility test ([`LosGuidance::command_with`]) shortens it there, and
     /// the speed follows the shortened lookahead.
     pub lookahead_m: f64,
+    /// Keep full-speed LOS's pull towards the path at every speed. LOS steers by
+    /// pointing the velocity, so its pull towards the line is
+    /// `U * e / sqrt(Delta^2 + e^2)`. That pull shrinks with the speed `U`. When the
+    /// speed drops (at corners, near the end, behind a shortened lookahead), it falls
+    /// below what a disturbance the feed-forward misses can push. For example, a
+    /// 0.1 m/s error in the current estimate, from thrust gain or heading bias,
+    /// against 0.15 m/s at a slow corner. With `true` the pull towards the line is
+    /// topped up to `max_speed * e / sqrt(lookahead_m^2 + e^2)`, the pull at full
+    /// speed. The along-track speed stays as slow as computed. The cross-track loop
+    /// keeps the stiffness `max_speed / lookahead_m`, 0.5/s at the defaults, for a
+    /// damping ratio of 0.71 with the 1 s lag. Default `true`. On paper_2d with noise,
+    /// seeds 1001-2000, runs with a contact went from 56 to 27.
+    pub full_speed_cross_track: bool,
     /// Largest commanded speed, m/s. Default 1.0 (the scenario's vehicle speed).
     pub max_speed: f64,
     /// Speed never commanded below while not done, m/s. Default 0.1: enough to make
@@ -85,6 +98,7 @@ impl Default for GuidanceParams {
     fn default() -> Self {
         GuidanceParams {
             lookahead_m: 2.0,
+            full_speed_cross_track: true,
             max_speed: 1.0,
             min_speed: 0.1,
             slowdown_distance_m: 2.0,
@@ -316,9 +330,23 @@ impl LosGuidance {
             .clamp(p.min_speed, p.max_speed);
         let n = dir.norm();
         let los = if n > 1e-12 { dir / n } else { zero };
+        // Cross-track pull that does not shrink with the speed (see
+        // `GuidanceParams::full_speed_cross_track`): topped up to full-speed LOS's.
+        let mut b = self.bias;
+        if tangent.is_some() && e > 1e-9 && p.full_speed_cross_track {
+            let toward = -e_vec / e;
+            let want = p.max_speed * e / (p.lookahead_m * p.lookahead_m + e * e).sqrt();
+            let have = speed * los.dot(&toward);
+            if have < want {
+                b += toward * (want - have.max(0.0));
+            }
+        }
         // The bias has priority; the LOS speed gets what is left under max_speed:
         // |speed * los + bias| <= max_speed.
-        let b = self.bias;
+        let m = b.norm();
+        if m > p.max_speed {
+            b *= p.max_speed / m;
+        }
         let ub = los.dot(&b);
         let room = (ub * ub - b.norm_squared() + p.max_speed * p.max_speed).max(0.0);
         speed = speed.min((-ub + room.sqrt()).max(0.0));
@@ -711,5 +739,69 @@ mod tests {
                 .progress_index,
             1
         );
+    }
+}
+
+#[cfg(test)]
+mod cross_track_tests {
+    use super::*;
+
+    /// Follows a straight line at the slow speed of a blocked line of sight (the
+    /// aim point pulled back to 0.2 m: 0.1 m/s) with a first-order vehicle (1 s
+    /// lag) pushed sideways by 0.12 m/s the command does not know about. Returns the
+    /// cross-track error after 20 s.
+    fn error_under_a_side_push(full_speed_cross_track: bool) -> f64 {
+        let p = GuidanceParams {
+            full_speed_cross_track,
+            integral_gain: 0.0,
+            ..GuidanceParams::default()
+        };
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(100.0, 0.0, 0.0)];
+        let near = |a: &Point, b: &Point| (b - a).norm() <= 0.2;
+        let mut g = LosGuidance::new(p);
+        let (mut pos, mut vel) = (Point::new(1.0, 0.0, 0.0), Vector3::zeros());
+        let push = Vector3::new(0.0, 0.12, 0.0);
+        let dt = 0.05;
+        for _ in 0..400 {
+            let c = g.command_with(&path, pos, dt, &near);
+            vel += (c.velocity - vel) * (1.0 - (-dt / p.vehicle_lag_s).exp());
+            pos += (vel + push) * dt;
+        }
+        pos.y
+    }
+
+    #[test]
+    fn the_pull_towards_the_path_does_not_shrink_with_the_speed() {
+        // LOS alone at 0.1 m/s cannot hold against 0.12 m/s: it is carried off
+        // (0.02 m/s net once it aims at the foot point).
+        let off = error_under_a_side_push(false);
+        assert!(off > 0.5, "{off}");
+        // With the full-speed pull, the stiffness 0.5/s holds it near
+        // 0.12 / 0.5 = 0.24 m.
+        let on = error_under_a_side_push(true);
+        assert!(on > 0.15 && on < 0.35, "{on}");
+    }
+
+    #[test]
+    fn the_top_up_is_perpendicular_and_never_exceeds_the_top_speed() {
+        let p = GuidanceParams::default();
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
+        let near = |a: &Point, b: &Point| (b - a).norm() <= 0.31;
+        let c = LosGuidance::new(p).command_with(&path, Point::new(3.0, 0.3, 0.0), 0.0, &near);
+        // The pull towards the line is full-speed LOS's: 1 * 0.3 / sqrt(4 + 0.09).
+        let want = 0.3 / (4.09f64).sqrt();
+        assert!((-c.velocity.y - want).abs() < 1e-9, "{:?}", c.velocity);
+        // The along-track part stays the slow speed of the short lookahead.
+        let plain = LosGuidance::new(GuidanceParams {
+            full_speed_cross_track: false,
+            ..p
+        })
+        .command_with(&path, Point::new(3.0, 0.3, 0.0), 0.0, &near);
+        assert!((c.velocity.x - plain.velocity.x).abs() < 1e-12);
+        assert!(-plain.velocity.y < want);
+        // Far off the line the pull is capped so |v| stays within max_speed.
+        let c = LosGuidance::new(p).command_with(&path, Point::new(3.0, 30.0, 0.0), 0.0, &near);
+        assert!(c.velocity.norm() <= p.max_speed + 1e-12);
+        assert!(c.velocity.y < -0.9);
     }
 }

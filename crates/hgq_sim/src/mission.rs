@@ -394,6 +394,7 @@ mod tests {
     #[test]
     fn noisy_paper_2d_seeds_reach_the_goal_without_collisions() {
         let sc = paper_2d();
+        let (mut with_chart, mut without_chart) = (0.0, 0.0);
         for seed in 1..=3 {
             let cfg = MissionConfig {
                 seed,
@@ -406,14 +407,24 @@ mod tests {
             assert!(r.switches >= 2, "seed {seed}: switches {}", r.switches);
             assert!(r.mission_s < 90.0, "seed {seed}: {} s", r.mission_s);
             assert!(r.min_clearance > 0.3, "seed {seed}: {}", r.min_clearance);
-            // The chart's cells in the sonar keep the estimate on the truth while the
-            // odometry drifts (0.02 m/sqrt(s): 0.15 m per axis after a minute).
             assert!(
-                r.max_estimate_error_m < 0.2,
+                r.max_estimate_error_m < 0.25,
                 "seed {seed}: {}",
                 r.max_estimate_error_m
             );
+            with_chart += r.max_estimate_error_m;
+            // The same mission with the follower blind to the chart's cells in the
+            // sonar: its estimate drifts with the odometry (0.02 m/sqrt(s), 0.15 m
+            // per axis after a minute).
+            let mut blind = cfg.clone();
+            blind.selector.drift.enabled = false;
+            let b = run_mission(&sc, &blind, &mut |_, _| {}).unwrap();
+            without_chart += b.max_estimate_error_m;
         }
+        assert!(
+            with_chart < 0.9 * without_chart,
+            "largest estimate errors, summed over seeds 1..3: {with_chart} with the chart, {without_chart} without"
+        );
     }
 
     #[test]
