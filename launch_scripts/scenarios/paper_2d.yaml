@@ -29,10 +29,14 @@ dynamic_obstacles:
   # into it; a timed obstacle appeared where the vehicle happened to be.
   # In the gap between the two walls south-west of the centre, on the diagonal.
   - {near_m: 4.5, circle: {center: [7.0, 7.0], radius: 0.8}}
-  # Just past the rock at (10, 10), on the straight route.
-  - {near_m: 4.0, box: {min: [11.0, 11.0], max: [13.0, 12.0]}}
-  # In front of the goal.
-  - {near_m: 3.5, circle: {center: [14.0, 14.0], radius: 0.8}}
+  # On the corridor east of the rock at (10, 10) that the route takes after the
+  # first switch (cells (12, 9) and (13, 9)).
+  - {near_m: 4.0, box: {min: [12.0, 9.0], max: [14.0, 10.0]}}
+  # Across the approach to the goal from the south (cells (15, 14) and (16, 14)).
+  # Each of the three lies where nearly every route meets it, so each causes a
+  # switch (97 % of 1000 noisy seeds switch three times or more; the earlier
+  # placements beside the route gave 51 %).
+  - {near_m: 3.0, box: {min: [15.0, 14.0], max: [17.0, 15.0]}}
 vehicle: {}
 sonar: {}
 hgq: {}

@@ -672,7 +672,8 @@ impl PathSelectorCore {
             map.clone()
         };
         let passages_closed = plan_map.occupancy() != map.occupancy();
-        let planner = HgqPlanner::new(plan_map, block_counts, params)?;
+        let mut planner = HgqPlanner::new(plan_map, block_counts, params)?;
+        planner.set_close_new_passages(cfg.close_narrow_passages);
         let goal = map.goal;
         check_goal(&map, &goal)?;
         Ok(PathSelectorCore {
@@ -871,7 +872,7 @@ impl PathSelectorCore {
     /// it on the chart itself (with every obstacle taken in so far) and returns true;
     /// false when the passages were open already.
     fn reopen_passages(&mut self) -> Result<bool, MissionError> {
-        if !self.passages_closed {
+        if !self.passages_closed && self.planner.new_passages_closed() == 0 {
             return Ok(false);
         }
         self.passages_closed = false;

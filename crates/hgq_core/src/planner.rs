@@ -194,6 +194,11 @@ pub struct HgqPlanner {
     learn_tol: f64,
     /// Scratch of [`cut_loops`] (one `u32::MAX` per cell between calls).
     loop_scratch: Vec<u32>,
+    /// Close the one-cell passages a new obstacle opens (see
+    /// [`HgqPlanner::set_close_new_passages`]).
+    close_new_passages: bool,
+    /// Cells closed by [`HgqPlanner::set_close_new_passages`] so far.
+    passages_closed: usize,
 }
 
 impl HgqPlanner {
@@ -247,6 +252,8 @@ impl HgqPlanner {
             legs_route: Vec::new(),
             legs: Vec::new(),
             world_gen: 1,
+            close_new_passages: false,
+            passages_closed: 0,
             learn_gen: 1,
             set: PathSet::new(),
             current: None,
@@ -759,6 +766,54 @@ impl HgqPlanner {
         self.stats
     }
 
+    /// With `true`, a new obstacle also closes the one-cell passages it opens next
+    /// to the known ones ([`crate::smoothing::narrow_passages_near`]) while the goal
+    /// stays reachable from the vehicle at no more than `max_length_ratio` times the
+    /// A* length through them: the same configuration-space rule the
+    /// path_selector applies to the chart at start (`close_narrow_passages`), now
+    /// for the map as it changes (step 8). Paths through a closed cell count as
+    /// blocked by the obstacle. Default `false`.
+    pub fn set_close_new_passages(&mut self, on: bool) {
+        self.close_new_passages = on;
+    }
+
+    /// Passage cells closed beside new obstacles so far.
+    pub fn new_passages_closed(&self) -> usize {
+        self.passages_closed
+    }
+
+    /// Closes the one-cell passages beside the new obstacle cells `ocs` (never the
+    /// vehicle's, the start's or the goal's cell) when the goal stays reachable
+    /// from the vehicle's cell without a detour beyond `max_length_ratio` times
+    /// the A* length through them; returns the cells closed.
+    fn close_passages_beside(&mut self, ocs: &[Cell], vc: Option<Cell>) -> Vec<Cell> {
+        let (s, g) = (self.world.start_cell(), self.world.goal_cell());
+        let mut keep = vec![s, g];
+        keep.extend(vc);
+        let cells = crate::smoothing::narrow_passages_near(&self.world, ocs, &keep);
+        if cells.is_empty() {
+            return cells;
+        }
+        let from = vc.unwrap_or(s);
+        let open = crate::astar::astar_length(&self.world, from, g);
+        for c in &cells {
+            self.world.set_obstacle(*c, true);
+        }
+        let closed = crate::astar::astar_length(&self.world, from, g);
+        let ratio = self.params.max_length_ratio;
+        if let (Some(o), Some(c)) = (open, closed) {
+            if c <= o * ratio {
+                self.world_gen += 1;
+                self.passages_closed += cells.len();
+                return cells;
+            }
+        }
+        for c in &cells {
+            self.world.set_obstacle(*c, false);
+        }
+        Vec::new()
+    }
+
     /// Steps 8-11 for a newly observed obstacle while the vehicle is at `position`:
     /// [`HgqPlanner::switch_path`], then, when the current path was blocked,
     /// [`HgqPlanner::relearn`].
@@ -814,11 +869,15 @@ impl HgqPlanner {
         }
         let grid = self.world.grid.clone();
         let vc = grid.cell_of(position);
-        let ocs = obs.cells(&grid, self.params.mark_radius_m);
+        let mut ocs = obs.cells(&grid, self.params.mark_radius_m);
         for oc in &ocs {
             if Some(*oc) != vc && self.world.set_obstacle(*oc, true) {
                 self.world_gen += 1;
             }
+        }
+        if self.close_new_passages {
+            let closed = self.close_passages_beside(&ocs, vc);
+            ocs.extend(closed);
         }
         self.new_obstacles.push(*obs);
         self.pending.push(*obs);
@@ -1467,6 +1526,54 @@ mod tests {
         let out = pl.new_obstacle(ObstacleEstimate::exact(p2(0.5, 19.5)), pos);
         assert!(matches!(out, SwitchOutcome::Unaffected { .. }), "{out:?}");
         assert_eq!(pl.current().unwrap().id, to_id);
+    }
+
+    #[test]
+    fn a_new_obstacle_closes_the_one_cell_passage_it_opens() {
+        // A charted wall x = 8, y = 4..=8 on a 20 x 20 map; a new obstacle at
+        // (10, 6) leaves the one-cell passage (9, 6) between them.
+        let mut w = World::new(Grid::cells2(20, 20), p2(1.5, 6.5), p2(18.5, 6.5));
+        for y in 4..=8 {
+            w.set_obstacle(Cell::new2(8, y), true);
+        }
+        let gap = Cell::new2(9, 6);
+        let new = ObstacleEstimate::exact(p2(10.5, 6.5));
+        let pos = p2(1.5, 6.5);
+        for on in [false, true] {
+            let mut pl = HgqPlanner::new(w.clone(), &[2, 2], HgqParams::default()).unwrap();
+            pl.set_close_new_passages(on);
+            pl.plan(w.start, w.goal).unwrap();
+            pl.new_obstacle(new, pos);
+            assert_eq!(pl.world().is_obstacle(gap), on, "closing {on}");
+            // The gap and the two diagonal squeezes beside it, (9, 5) and (9, 7).
+            assert_eq!(pl.new_passages_closed(), if on { 3 } else { 0 });
+            for y in [5, 7] {
+                assert_eq!(pl.world().is_obstacle(Cell::new2(9, y)), on);
+            }
+            let cur = pl.current().unwrap();
+            assert!(!cur.cells.contains(&Cell::new2(10, 6)));
+            if on {
+                assert!(!cur.cells.contains(&gap));
+                for p in pl.path_set().paths() {
+                    assert!(!p.cells.contains(&gap), "path {} uses the closed gap", p.id);
+                }
+            }
+        }
+        // A passage that is the only way to the goal stays open.
+        let mut w = World::new(Grid::cells2(20, 20), p2(1.5, 6.5), p2(18.5, 6.5));
+        for y in 0..20 {
+            if y != 6 {
+                w.set_obstacle(Cell::new2(8, y), true);
+            }
+        }
+        let mut pl = HgqPlanner::new(w.clone(), &[2, 2], HgqParams::default()).unwrap();
+        pl.set_close_new_passages(true);
+        pl.plan(w.start, w.goal).unwrap();
+        pl.new_obstacle(ObstacleEstimate::exact(p2(10.5, 6.5)), pos);
+        assert!(!pl.world().is_obstacle(Cell::new2(8, 6)));
+        assert!(!pl.world().is_obstacle(gap));
+        assert_eq!(pl.new_passages_closed(), 0);
+        assert!(pl.current().is_some());
     }
 
     #[test]

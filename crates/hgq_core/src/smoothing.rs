@@ -250,6 +250,35 @@ pub fn string_pull_keeping(
 /// alone can use up; the diagonal squeeze between the paper map's (13, 8) and the
 /// rock at (15, 6) is one. Cells of `keep` (start, goal) are never reported.
 pub fn narrow_passages(world: &World, keep: &[Cell]) -> Vec<Cell> {
+    narrow_passages_among(world, world.grid.cells(), keep)
+}
+
+/// [`narrow_passages`] among the free cells next to (within one cell of) `around`:
+/// the passages a new obstacle of those cells opens beside the charted ones.
+pub fn narrow_passages_near(world: &World, around: &[Cell], keep: &[Cell]) -> Vec<Cell> {
+    let g = &world.grid;
+    let zr = if g.dims == 3 { 1 } else { 0 };
+    let mut cand: Vec<Cell> = Vec::new();
+    for a in around {
+        for dz in -zr..=zr {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let n = a.offset([dx, dy, dz]);
+                    if g.contains(n) && !cand.contains(&n) {
+                        cand.push(n);
+                    }
+                }
+            }
+        }
+    }
+    narrow_passages_among(world, cand.into_iter(), keep)
+}
+
+fn narrow_passages_among(
+    world: &World,
+    cells: impl Iterator<Item = Cell>,
+    keep: &[Cell],
+) -> Vec<Cell> {
     let g = &world.grid;
     let zr = if g.dims == 3 { 1 } else { 0 };
     let mut offs = Vec::new();
@@ -263,7 +292,7 @@ pub fn narrow_passages(world: &World, keep: &[Cell]) -> Vec<Cell> {
         }
     }
     let mut out = Vec::new();
-    for c in g.cells() {
+    for c in cells {
         if world.is_obstacle(c) || keep.contains(&c) {
             continue;
         }

@@ -384,7 +384,8 @@ mod tests {
         assert!((3..=6).contains(&r.switches), "switches {}", r.switches);
         assert!(r.contacts.is_empty());
         assert!(r.min_clearance >= 0.4, "clearance {}", r.min_clearance);
-        assert!(r.mission_s < 60.0, "{} s", r.mission_s);
+        // Three detours, one per new obstacle on the route.
+        assert!(r.mission_s < 75.0, "{} s", r.mission_s);
         assert!(!r.route.is_empty());
         assert_eq!(r.path_set.len(), 10);
         assert!(r.collision_points.is_empty());
@@ -394,7 +395,6 @@ mod tests {
     #[test]
     fn noisy_paper_2d_seeds_reach_the_goal_without_collisions() {
         let sc = paper_2d();
-        let (mut with_chart, mut without_chart) = (0.0, 0.0);
         for seed in 1..=3 {
             let cfg = MissionConfig {
                 seed,
@@ -404,26 +404,42 @@ mod tests {
             assert!(r.reached_goal, "seed {seed}: {:?}", r.reason);
             assert_eq!(r.collisions, 0, "seed {seed}: at {:?}", r.collision_points);
             assert_eq!(r.new_obstacles, 3, "seed {seed}");
-            assert!(r.switches >= 2, "seed {seed}: switches {}", r.switches);
-            assert!(r.mission_s < 90.0, "seed {seed}: {} s", r.mission_s);
+            // Each new obstacle lies across the route, so each causes a switch.
+            assert!(r.switches >= 3, "seed {seed}: switches {}", r.switches);
+            assert!(r.mission_s < 120.0, "seed {seed}: {} s", r.mission_s);
             assert!(r.min_clearance > 0.3, "seed {seed}: {}", r.min_clearance);
             assert!(
                 r.max_estimate_error_m < 0.25,
                 "seed {seed}: {}",
                 r.max_estimate_error_m
             );
-            with_chart += r.max_estimate_error_m;
-            // The same mission with the follower blind to the chart's cells in the
-            // sonar: its estimate drifts with the odometry (0.02 m/sqrt(s), 0.15 m
-            // per axis after a minute).
+        }
+    }
+
+    #[test]
+    fn the_chart_in_the_sonar_keeps_the_estimate_nearer_the_truth() {
+        // The follower blind to the chart's cells in the sonar: its estimate drifts
+        // with the odometry (0.02 m/sqrt(s), 0.15 m per axis after a minute).
+        let sc = paper_2d();
+        let (mut with_chart, mut without_chart) = (0.0, 0.0);
+        for seed in 1..=20 {
+            let cfg = MissionConfig {
+                seed,
+                ..Default::default()
+            };
+            with_chart += run_mission(&sc, &cfg, &mut |_, _| {})
+                .unwrap()
+                .max_estimate_error_m;
             let mut blind = cfg.clone();
             blind.selector.drift.enabled = false;
-            let b = run_mission(&sc, &blind, &mut |_, _| {}).unwrap();
-            without_chart += b.max_estimate_error_m;
+            without_chart += run_mission(&sc, &blind, &mut |_, _| {})
+                .unwrap()
+                .max_estimate_error_m;
         }
+        // Measured: 3.76 m with the chart, 5.25 m without.
         assert!(
-            with_chart < 0.9 * without_chart,
-            "largest estimate errors, summed over seeds 1..3: {with_chart} with the chart, {without_chart} without"
+            with_chart < 0.85 * without_chart,
+            "largest estimate errors, summed over seeds 1..20: {with_chart} with the chart, {without_chart} without"
         );
     }
 

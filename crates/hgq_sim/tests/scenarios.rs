@@ -151,7 +151,9 @@ fn shipped_paper_2d() {
     // The straight route is interesting: the diagonal crosses a fixed obstacle.
     let blocked_on_diagonal = (1..16).any(|i| w.is_obstacle(Cell::new2(i, i)));
     assert!(blocked_on_diagonal);
-    // Every new obstacle lies on or near the straight route, never on start/goal.
+    // Every new obstacle lies on or near the straight route (within 2.5 m: the
+    // second is on the corridor east of the rock), never on start/goal; that each
+    // lies across the route actually taken is checked by the missions' switches.
     let (a, b) = (s.start, s.goal);
     let mut new_cells = vec![];
     for d in &s.dynamic_obstacles {
@@ -160,7 +162,7 @@ fn shipped_paper_2d() {
         let near = cells.iter().any(|c| {
             let p = s.grid.center(*c);
             let t = ((p - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
-            (p - (a + (b - a) * t)).norm() < 2.0
+            (p - (a + (b - a) * t)).norm() < 2.5
         });
         assert!(near, "{:?} is far from the straight route", d.shape);
         assert!(!cells.contains(&w.start_cell()) && !cells.contains(&w.goal_cell()));
