@@ -443,7 +443,6 @@ def test_driver_swap_reaches_goal(launch, binary, rclpy_node):
     assert math.dist(io.pose, goal) <= GOAL_TOLERANCE + 0.1, io.pose
     assert float(reached["distance_to_goal_m"]) <= GOAL_TOLERANCE + 0.1, reached
     assert reached["switches"] == "0"
-    assert io.infos("path_selector", "goal reached")
     # At the goal the planners hold station: gentle commands (station_max_speed
     # 0.3 m/s) that bring the vehicle onto the goal and then nearly stop.
     n0 = len(io.cmds)
@@ -455,6 +454,9 @@ def test_driver_swap_reaches_goal(launch, binary, rclpy_node):
     assert len(held) > 20 and max(speeds) <= 0.35, (len(held), max(speeds) if speeds else None)
     assert math.dist(io.pose, goal) <= 0.25, io.pose
     assert speeds[-1] <= 0.15, speeds[-5:]
+    # The /rosout line is logged in the tick that reached the goal; it may arrive
+    # after the diagnostics that said so, so it is checked after the 5 s above.
+    assert io.infos("path_selector", "goal reached"), outputs(*procs)
     # The wall (x 4..5, y 2..7) was never entered.
     assert all(p.popen.poll() is None for p in procs), outputs(*procs)
 
