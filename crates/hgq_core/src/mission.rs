@@ -286,8 +286,10 @@ impl BlockPlannerCore {
     /// One sonar scan in `base_link`, taken at the vehicle pose (`position`, `yaw`)
     /// with `position_var` (m^2) of pose uncertainty. Detections are moved to `map`
     /// and merged into the belief (paper step 2). Returns the tracks confirmed by
-    /// this scan: new obstacles. Non-finite detections are skipped and counted in
-    /// the error, the rest are used.
+    /// this scan that are new obstacles (not in a charted cell: returns from the
+    /// chart's rocks confirm tracks too, but they are no news, as in
+    /// [`BlockPlannerCore::obstacles`]). Non-finite detections are skipped and
+    /// counted in the error, the rest are used.
     pub fn on_detections(
         &mut self,
         position: &Point,
@@ -340,11 +342,25 @@ impl BlockPlannerCore {
                 continue; // beyond the map: nothing to plan around
             }
             if let Ok(BeliefEvent::Confirmed { id }) = self.belief.observe(p, cov) {
-                confirmed.push(id);
+                let charted = self
+                    .belief
+                    .track(id)
+                    .is_some_and(|t| self.is_charted(&t.estimate().mean));
+                if !charted {
+                    confirmed.push(id);
+                }
             }
         }
         self.belief.end_scan();
         (confirmed, error)
+    }
+
+    /// Whether `p` lies in a cell the prior chart holds as an obstacle.
+    fn is_charted(&self, p: &Point) -> bool {
+        self.map
+            .grid
+            .cell_of(p)
+            .is_some_and(|c| self.map.is_obstacle(c))
     }
 
     /// Confirmed obstacles of the belief that the prior chart does not already
@@ -353,13 +369,7 @@ impl BlockPlannerCore {
         self.belief
             .confirmed()
             .into_iter()
-            .filter(|o| {
-                !self
-                    .map
-                    .grid
-                    .cell_of(&o.mean)
-                    .is_some_and(|c| self.map.is_obstacle(c))
-            })
+            .filter(|o| !self.is_charted(&o.mean))
             .collect()
     }
 
@@ -1140,6 +1150,30 @@ mod tests {
             let (_, err) = u.on_detections(&pos, yaw, 0.0, d);
             assert!(err.is_none());
         }
+    }
+
+    #[test]
+    fn returns_from_a_charted_cell_are_not_reported_as_new_obstacles() {
+        // The chart's wall x = 6, y = 2..7: returns from (6.5, 3.5) confirm a track
+        // but are no news; a return from open water at (4.5, 3.5) is.
+        let mut u = upper(UpperConfig {
+            drift: DriftParams {
+                enabled: false,
+                ..DriftParams::default()
+            },
+            ..UpperConfig::default()
+        });
+        let pos = Point::new(2.5, 3.5, 0.0);
+        let mut reported = Vec::new();
+        for _ in 0..3 {
+            let (c, err) = u.on_detections(&pos, 0.0, 0.0, &[det(4.0, 0.0), det(2.0, 0.0)]);
+            assert!(err.is_none());
+            reported.extend(c);
+        }
+        assert_eq!(reported.len(), 1, "{reported:?}");
+        let obs = u.obstacles();
+        assert_eq!(obs.len(), 1, "{obs:?}");
+        assert!((obs[0].mean - Point::new(4.5, 3.5, 0.0)).norm() < 1e-9);
     }
 
     #[test]
