@@ -11,7 +11,7 @@
 
 use crate::belief::{BeliefEvent, ObstacleBelief};
 use crate::blocks::{Block, BlockGrid};
-use crate::drift::{ChartDrift, DriftParams};
+use crate::drift::{charted_cell, ChartDrift, DriftParams};
 use crate::guidance::{GuidanceParams, LosGuidance};
 use crate::kalman::{KalmanFilter, KalmanParams};
 use crate::obstacle::ObstacleEstimate;
@@ -345,7 +345,7 @@ impl BlockPlannerCore {
                 let charted = self
                     .belief
                     .track(id)
-                    .is_some_and(|t| self.is_charted(&t.estimate().mean));
+                    .is_some_and(|t| charted_cell(&self.map, &t.estimate().mean).is_some());
                 if !charted {
                     confirmed.push(id);
                 }
@@ -355,21 +355,13 @@ impl BlockPlannerCore {
         (confirmed, error)
     }
 
-    /// Whether `p` lies in a cell the prior chart holds as an obstacle.
-    fn is_charted(&self, p: &Point) -> bool {
-        self.map
-            .grid
-            .cell_of(p)
-            .is_some_and(|c| self.map.is_obstacle(c))
-    }
-
     /// Confirmed obstacles of the belief that the prior chart does not already
     /// hold (a detection of a charted rock is no news to the planners).
     pub fn obstacles(&self) -> Vec<ObstacleEstimate> {
         self.belief
             .confirmed()
             .into_iter()
-            .filter(|o| !self.is_charted(&o.mean))
+            .filter(|o| charted_cell(&self.map, &o.mean).is_none())
             .collect()
     }
 
@@ -927,11 +919,7 @@ impl PathSelectorCore {
             if !o.is_valid() {
                 continue;
             }
-            let known_cell = self
-                .map
-                .grid
-                .cell_of(&o.mean)
-                .is_some_and(|c| self.map.is_obstacle(c));
+            let known_cell = charted_cell(&self.map, &o.mean).is_some();
             let seen = self
                 .known
                 .iter()
