@@ -18,7 +18,9 @@ use clap::Args;
 use hgq_core::mission::SelectorConfig;
 use hgq_core::Grid;
 use hgq_sim::mission::{run_mission, MissionConfig, MissionReport};
+use hgq_sim::scenario::Trigger;
 use hgq_sim::Scenario;
+use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
@@ -50,6 +52,31 @@ pub struct SimArgs {
     /// YAML; those not given keep their defaults), e.g. `desired_clearance_m: 1.0`.
     #[arg(long, value_name = "FILE")]
     pub selector: Option<PathBuf>,
+    /// Every new obstacle that appears when the vehicle comes near (`near_m` in the
+    /// scenario) appears at this distance instead, m: the close-appearance
+    /// variants of a scenario without editing it (e.g. `--near-m 2.0`).
+    #[arg(long, value_name = "M")]
+    pub near_m: Option<f64>,
+    /// Missions run in parallel on this many threads (default: every core).
+    /// Results do not depend on it: each mission is deterministic under its seed.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub jobs: Option<u64>,
+}
+
+/// `sc` with every `near_m` trigger set to `near_m` (timed ones are kept).
+pub fn with_near_m(sc: &Scenario, near_m: f64) -> CliResult<Scenario> {
+    if !(near_m.is_finite() && near_m > 0.0) {
+        return Err(CliError::usage(format!(
+            "--near-m must be a positive distance in metres, got {near_m}"
+        )));
+    }
+    let mut sc = sc.clone();
+    for o in &mut sc.dynamic_obstacles {
+        if let Trigger::Near(d) = &mut o.trigger {
+            *d = near_m;
+        }
+    }
+    Ok(sc)
 }
 
 /// Reads a `SelectorConfig` from YAML; an unknown key or a bad value names itself.
@@ -113,6 +140,8 @@ pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
             "cross_track_m": num(c.cross_track_m),
             "estimate_cross_track_m": num(c.estimate_cross_track_m),
             "line_clearance_m": num(c.line_clearance_m),
+            "line_near": points_json(grid, &c.line_near),
+            "known_near": c.known_near.iter().map(|k| &k[..grid.dims]).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
     });
     if !brief {
@@ -197,27 +226,50 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
         )));
     }
     let sc = load_scenario(&args.scenario)?;
+    let sc = match args.near_m {
+        Some(d) => with_near_m(&sc, d)?,
+        None => sc,
+    };
     let selector = args.selector.as_deref().map(load_selector).transpose()?;
     let noise = !args.no_noise;
     let n = args.seeds.unwrap_or(1);
-    let mut runs = Vec::with_capacity(n as usize);
-    let outer = (n > 1).then(|| bar(n, "missions"));
-    for k in 0..n {
-        let seed = args.seed.wrapping_add(k);
+    let cfg_for = |seed: u64| {
         let mut cfg = mission_config(seed, noise, args.max_time);
         if let Some(sel) = &selector {
             cfg.selector = sel.clone();
         }
-        let r = run_one(&sc, &cfg, &format!("{} seed {seed}", sc.name))?;
-        if let Some(pb) = &outer {
-            pb.inc(1);
-            pb.println(summary_line(&r));
-        }
-        runs.push(r);
-    }
-    if let Some(pb) = outer {
-        pb.finish_and_clear();
-    }
+        cfg
+    };
+    let runs: Vec<MissionReport> = if n == 1 {
+        vec![run_one(
+            &sc,
+            &cfg_for(args.seed),
+            &format!("{} seed {}", sc.name, args.seed),
+        )?]
+    } else {
+        // Missions in parallel (each is deterministic under its seed), reported in
+        // seed order.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(args.jobs.unwrap_or(0) as usize)
+            .build()
+            .map_err(|e| CliError::failure(format!("thread pool: {e}")))?;
+        let outer = bar(n, "missions");
+        let runs = pool.install(|| {
+            (0..n)
+                .into_par_iter()
+                .map(|k| {
+                    let seed = args.seed.wrapping_add(k);
+                    let r = run_mission(&sc, &cfg_for(seed), &mut |_, _| {}).map_err(|e| {
+                        CliError::failure(format!("mission on {} (seed {seed}): {e}", sc.name))
+                    });
+                    outer.inc(1);
+                    r
+                })
+                .collect::<CliResult<Vec<_>>>()
+        })?;
+        outer.finish_and_clear();
+        runs
+    };
     let mut text = format!(
         "scenario {} ({}), {} noise, {} mission(s)\n",
         sc.name,

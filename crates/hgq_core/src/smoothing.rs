@@ -206,35 +206,49 @@ pub fn keep_clear(world: &World, samples: &[Point], desired: f64, max_shift: f64
 }
 
 /// String-pulls `samples` like [`string_pull`] but never lets a shortcut come
-/// closer to the known obstacles than the samples it replaces: the shortcut from
-/// sample `i` to sample `j` must keep `min(desired, clearance of the polyline
-/// i..=j)` (and at least `floor`). Run after [`keep_clear`], it keeps the margin
-/// that one bought.
+/// closer to the known obstacles than the part of the polyline it removes: the
+/// shortcut from sample `i` to sample `j` must keep `min(desired, c)` (and at least
+/// `floor`), `c` the clearance of the dropped samples `i+1 .. j-1`, of the segments
+/// between them, and of the halves of the two end segments next to them. The kept
+/// endpoints themselves do not count: a path that starts where the vehicle was
+/// switched, half a cell from a rock, must not license a shortcut along the rock
+/// (the whole first segment's clearance is the start's). Run after
+/// [`keep_clear`], it keeps the margin that one bought.
 pub fn string_pull_keeping(
     world: &World,
     samples: &[Point],
     desired: f64,
     floor: f64,
 ) -> Vec<Point> {
-    if samples.len() <= 2 {
+    let n = samples.len();
+    if n <= 2 {
         return samples.to_vec();
     }
-    let seg: Vec<f64> = samples
-        .windows(2)
-        .map(|w| segment_clearance(world, &w[0], &w[1], desired))
+    let clear = |a: &Point, b: &Point| segment_clearance(world, a, b, desired);
+    let point: Vec<f64> = samples.iter().map(|p| clear(p, p)).collect();
+    let seg: Vec<f64> = samples.windows(2).map(|w| clear(&w[0], &w[1])).collect();
+    // Segment k's halves: from its midpoint to sample k + 1, and from sample k to
+    // its midpoint.
+    let mid = |k: usize| (samples[k] + samples[k + 1]) * 0.5;
+    let head: Vec<f64> = (0..n - 1)
+        .map(|k| clear(&mid(k), &samples[k + 1]))
         .collect();
+    let tail: Vec<f64> = (0..n - 1).map(|k| clear(&samples[k], &mid(k))).collect();
     let mut out = vec![samples[0]];
     let mut i = 0;
-    while i + 1 < samples.len() {
+    while i + 1 < n {
         let mut j = i + 1;
-        let mut poly = seg[i];
-        while j + 1 < samples.len() {
-            let need = poly.min(seg[j]).min(desired).max(floor);
+        // What the shortcut i -> j + 1 removes, but for the first half of the
+        // segment j -> j + 1 (added per candidate).
+        let mut inner = head[i].min(point[j]);
+        while j + 1 < n {
+            let need = inner.min(tail[j]).min(desired).max(floor);
             if !segment_is_clear(world, &samples[i], &samples[j + 1], need) {
                 break;
             }
-            poly = poly.min(seg[j]);
+            inner = inner.min(seg[j]);
             j += 1;
+            inner = inner.min(point[j]);
         }
         out.push(samples[j]);
         i = j;
@@ -495,6 +509,35 @@ mod tests {
             assert!(p.y >= 4.5 - 1e-9 && p.y <= 5.0 + 0.05, "{p:?}");
         }
         assert!(out[5].y > 4.7, "{:?}", out[5]);
+    }
+
+    #[test]
+    fn a_start_beside_a_rock_does_not_license_a_shortcut_along_it() {
+        // hgq sim paper_2d seed 5002 with new obstacles at 2 m: the path switched to
+        // starts at (10.5, 8.5), half a cell below the rock's cells (9, 9) and
+        // (10, 9), and turns north between them and the new obstacle at (7, 7).
+        // The pushed samples keep about 1 m; the line must not go back to the
+        // start's 0.5 m along the rock (the vehicle touched (9, 9) there).
+        let w = world_with(&[(9, 9), (10, 9), (9, 10), (7, 7)]);
+        let samples: Vec<Point> = [(10.5, 8.5), (9.5, 8.5), (8.5, 8.5), (8.5, 9.5), (8.5, 10.5)]
+            .iter()
+            .map(|&(x, y)| Point::new(x, y, 0.0))
+            .collect();
+        let pushed = keep_clear(&w, &samples, 1.0, 0.5);
+        let kept = string_pull_keeping(&w, &pushed, 1.0, 0.5);
+        let start = samples[0];
+        let mut worst = f64::INFINITY;
+        for s in kept.windows(2) {
+            for k in 0..=50 {
+                let q = s[0] + (s[1] - s[0]) * (k as f64 / 50.0);
+                if (q - start).norm() > 0.6 {
+                    worst = worst.min(segment_clearance(&w, &q, &q, 5.0));
+                }
+            }
+        }
+        assert!(worst >= 0.65, "clearance {worst} along {kept:?}");
+        assert_eq!(kept.first(), Some(&start));
+        assert_eq!(kept.last(), samples.last());
     }
 
     #[test]

@@ -127,6 +127,10 @@ pub struct Contact {
     pub estimate_cross_track_m: f64,
     /// Clearance of that line from the touched cell, m (what the plan left).
     pub line_clearance_m: f64,
+    /// The followed line's vertices within 3 m of the vehicle, in order.
+    pub line_near: Vec<Point>,
+    /// The lower level's known obstacle cells within 2 m of the vehicle.
+    pub known_near: Vec<[i32; 3]>,
 }
 
 /// Runs one mission of `scenario`. `progress(t, distance_to_goal)` is called about
@@ -315,6 +319,17 @@ pub fn run_mission(
                         hgq_core::guidance::distance_to_path(&line, &e)
                     }),
                     line_clearance_m,
+                    line_near: line
+                        .iter()
+                        .filter(|q| (*q - p).norm() <= 3.0)
+                        .copied()
+                        .collect(),
+                    known_near: known
+                        .obstacle_cells()
+                        .into_iter()
+                        .filter(|c| (known.grid.center(*c) - p).norm() <= 2.0)
+                        .map(|c| [c.x, c.y, c.z])
+                        .collect(),
                 });
             }
         }
