@@ -130,6 +130,12 @@ pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
         "astar_length": r.astar_length.map(num),
         "routes": r.routes,
         "max_estimate_error_m": num(r.max_estimate_error_m),
+        "tentative_taken": r.reaction.tentative_taken,
+        "tentative_dropped": r.reaction.tentative_dropped,
+        "false_alarm_switches": r.reaction.false_alarm_switches,
+        "slowdown_ticks": r.reaction.slowdown_ticks,
+        "stop_ticks": r.reaction.stop_ticks,
+        "recoveries": r.reaction.recoveries,
         "contacts": r.contacts.iter().map(|c| json!({
             "t": c.t,
             "position": point_json(grid, &c.position),
@@ -214,6 +220,11 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         "path_length_median": num(median(&f(|r| r.path_length))),
         "mission_s_median": num(median(&f(|r| r.mission_s))),
         "min_clearance_min": num(min_or_nan(&f(|r| r.min_clearance))),
+        "false_alarm_switches_total": runs.iter().map(|r| r.reaction.false_alarm_switches).sum::<u64>(),
+        "false_alarm_switches_median": num(median(&f(|r| r.reaction.false_alarm_switches as f64))),
+        "tentative_taken_total": runs.iter().map(|r| r.reaction.tentative_taken).sum::<u64>(),
+        "stop_ticks_total": runs.iter().map(|r| r.reaction.stop_ticks).sum::<u64>(),
+        "recoveries_total": runs.iter().map(|r| r.reaction.recoveries).sum::<u64>(),
     })
 }
 

@@ -18,6 +18,8 @@
 //! - [`pathset`]: the set of K diverse stored paths (steps 6, 9).
 //! - [`planner`]: the whole pipeline with switching (steps 3-11).
 //! - [`viz`]: plain geometry the planning nodes publish (block borders, route, Q-field slice, heading).
+//! - [`safety`]: the reactive safety layer: speed that fits the free distance ahead.
+//! - [`tentative`]: tentative obstacles, the lower level's reaction on first sight.
 //! - [`smoothing`]: clearance of segments on the known map, string-pulling paths for following.
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
@@ -36,7 +38,9 @@ pub mod obstacle;
 pub mod params;
 pub mod pathset;
 pub mod planner;
+pub mod safety;
 pub mod smoothing;
+pub mod tentative;
 pub mod upper;
 pub mod viz;
 pub mod world;

@@ -17,6 +17,8 @@ use crate::kalman::{KalmanFilter, KalmanParams};
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::planner::{HgqPlanner, PlanOutcome, SwitchOutcome};
+use crate::safety::{line_ahead, SafetyLimit, SafetyParams, SeenReturn, Surroundings, Zone};
+use crate::tentative::{TentativeObstacles, TentativeParams};
 use crate::smoothing::{
     close_narrow_passages, keep_clear, segment_clearance, segment_is_clear, string_pull,
     string_pull_keeping,
@@ -134,6 +136,20 @@ pub fn check_goal(map: &World, goal: &Point) -> Result<(), MissionError> {
         }),
         Some(c) if map.is_obstacle(c) => Err(MissionError::GoalInObstacle(map.grid.coords(goal))),
         Some(_) => Ok(()),
+    }
+}
+
+/// The position variance a sonar scan's returns inherit from the vehicle's pose:
+/// the mean of the position covariance's diagonal over the map's `dims` axes
+/// (the trace over `dims`), m^2; 0 when it is not a usable number. One rule for
+/// the nodes and `hgq sim`.
+pub fn position_variance(cov: &Matrix3<f64>, dims: usize) -> f64 {
+    let d = dims.clamp(1, 3);
+    let v = (0..d).map(|i| cov[(i, i)]).sum::<f64>() / d as f64;
+    if v.is_finite() && v >= 0.0 {
+        v
+    } else {
+        0.0
     }
 }
 
@@ -558,6 +574,19 @@ pub struct SelectorConfig {
     /// Odometry drift seen against the chart ([`crate::drift`]): odometry is
     /// corrected by it before the Kalman filter.
     pub drift: DriftParams,
+    /// Recovery from a stall (as Nav2's recoveries): when the length left on the
+    /// followed line has not shrunk by `stall_progress_m` for this long while
+    /// following, s, the lower level replans on the route from where the vehicle
+    /// is. Default 20.0 (a 90 degree grid corner at 0.25 m/s takes a few
+    /// seconds); 0 = never.
+    pub stall_timeout_s: f64,
+    /// Progress along the line that counts as not stalled, m. Default 0.5.
+    pub stall_progress_m: f64,
+    /// The reactive safety layer ([`crate::safety`]): speed that stops short of
+    /// what the vehicle sees.
+    pub safety: SafetyParams,
+    /// Tentative obstacles ([`crate::tentative`]): the reaction on first sight.
+    pub tentative: TentativeParams,
 }
 
 impl Default for SelectorConfig {
@@ -582,6 +611,10 @@ impl Default for SelectorConfig {
             station_max_speed: 0.3,
             station_deadband_m: 0.1,
             drift: DriftParams::default(),
+            stall_timeout_s: 20.0,
+            stall_progress_m: 0.5,
+            safety: SafetyParams::default(),
+            tentative: TentativeParams::default(),
         }
     }
 }
@@ -590,6 +623,26 @@ impl SelectorConfig {
     /// The clearance the followed line keeps from known obstacles, m.
     pub fn clearance_m(&self) -> f64 {
         (self.vehicle_radius_m + self.clearance_margin_m).max(0.0)
+    }
+
+    /// The first setting out of range, by name.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("vehicle_radius_m", self.vehicle_radius_m),
+            ("clearance_margin_m", self.clearance_margin_m),
+            ("desired_clearance_m", self.desired_clearance_m),
+            ("guidance.max_speed", self.guidance.max_speed),
+            ("guidance.lookahead_m", self.guidance.lookahead_m),
+            ("guidance.goal_tolerance_m", self.guidance.goal_tolerance_m),
+            ("stall_timeout_s", self.stall_timeout_s),
+            ("stall_progress_m", self.stall_progress_m),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} must be a finite number >= 0, got {v}"));
+            }
+        }
+        self.safety.validate()?;
+        self.tentative.validate()
     }
 }
 
@@ -624,6 +677,38 @@ pub struct Tick {
     pub phase: Phase,
     /// Increases every time the followed path changes (plan, switch, relearn).
     pub path_version: u64,
+    /// What the safety layer did to this tick's speed.
+    pub safety: SafetyLimit,
+}
+
+/// What one sonar scan did in the lower level.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ScanOutcome {
+    /// Returns of charted cells matched for the drift estimate.
+    pub drift_matched: usize,
+    /// Tentative obstacles taken in, and what each did (steps 8-11).
+    pub taken: Vec<SwitchOutcome>,
+    /// Tentative obstacles dropped (not seen again).
+    pub dropped: usize,
+    /// Whether a drop made the lower level replan (the better path back).
+    pub replanned: bool,
+}
+
+/// Counters of the reaction to new obstacles, for reports and /diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ReactionStats {
+    /// Tentative obstacles taken in on first sight.
+    pub tentative_taken: u64,
+    /// Of those, dropped as not seen again (false alarms).
+    pub tentative_dropped: u64,
+    /// Switches caused by tentative obstacles that were later dropped.
+    pub false_alarm_switches: u64,
+    /// Control ticks the safety layer limited the speed, and stopped.
+    pub slowdown_ticks: u64,
+    pub stop_ticks: u64,
+    /// Replans after a stall (no progress towards the goal for
+    /// `stall_timeout_s`).
+    pub recoveries: u64,
 }
 
 /// The path_selector node's logic (paper 3.2, steps 4-12).
@@ -657,6 +742,15 @@ pub struct PathSelectorCore {
     /// Whether the planner's map has the chart's narrow passages closed.
     passages_closed: bool,
     drift: ChartDrift,
+    tentative: TentativeObstacles,
+    /// Recent sonar returns that no known obstacle cell explains (safety layer).
+    returns: Vec<SeenReturn>,
+    safety: SafetyLimit,
+    reaction: ReactionStats,
+    /// Stall watch: the least length left on the followed line since
+    /// `stall_since` (path version, s).
+    stall_best: f64,
+    stall_since: Option<(u64, f64)>,
 }
 
 impl PathSelectorCore {
@@ -674,6 +768,8 @@ impl PathSelectorCore {
             map.clone()
         };
         let passages_closed = plan_map.occupancy() != map.occupancy();
+        cfg.validate().map_err(MissionError::Setup)?;
+        let tentative = TentativeObstacles::new(&params, cfg.tentative);
         let mut planner = HgqPlanner::new(plan_map, block_counts, params)?;
         planner.set_close_new_passages(cfg.close_narrow_passages);
         let goal = map.goal;
@@ -683,7 +779,6 @@ impl PathSelectorCore {
             drift: ChartDrift::new(cfg.drift),
             planner,
             map,
-            cfg,
             kalman: None,
             goal,
             route: None,
@@ -702,6 +797,13 @@ impl PathSelectorCore {
             lagged_cmd: Vector3::zeros(),
             current: Vector3::zeros(),
             passages_closed,
+            tentative,
+            returns: Vec::new(),
+            safety: SafetyLimit::clear(cfg.safety.range_m),
+            reaction: ReactionStats::default(),
+            stall_best: f64::INFINITY,
+            stall_since: None,
+            cfg,
         })
     }
 
@@ -772,11 +874,118 @@ impl PathSelectorCore {
         &self.followed
     }
 
-    /// One sonar scan in `base_link` taken at the odometry pose (`position`,
-    /// `yaw`): its returns of charted cells update the odometry drift estimate
-    /// ([`crate::drift::ChartDrift`]). Returns the number of returns matched.
-    pub fn on_detections(&mut self, position: &Point, yaw: f64, detections: &[Detection]) -> usize {
-        self.drift.observe(&self.map, position, yaw, detections)
+    /// One sonar scan in `base_link` taken at time `t` at the odometry pose
+    /// (`position`, `yaw`) with `position_var` (m^2, [`position_variance`]) of pose
+    /// uncertainty:
+    /// - its returns of charted cells update the odometry drift estimate
+    ///   ([`crate::drift::ChartDrift`]);
+    /// - the returns that no known obstacle cell explains feed the safety layer
+    ///   ([`crate::safety`]) and the tentative tracks ([`crate::tentative`]);
+    /// - a tentative track within reach and near the rest of the followed line is
+    ///   taken in as a new obstacle at once (steps 8-11 on first sight); a taken
+    ///   one that is not seen again is removed, and when it had switched the path
+    ///   the lower level replans on the route (the better path back).
+    pub fn on_scan(
+        &mut self,
+        t: f64,
+        position: &Point,
+        yaw: f64,
+        position_var: f64,
+        detections: &[Detection],
+    ) -> ScanOutcome {
+        let mut out = ScanOutcome {
+            drift_matched: self.drift.observe(&self.map, position, yaw, detections),
+            ..ScanOutcome::default()
+        };
+        if !(t.is_finite() && yaw.is_finite() && position.iter().all(|v| v.is_finite())) {
+            return out;
+        }
+        let pv = if position_var.is_finite() && position_var >= 0.0 {
+            position_var
+        } else {
+            0.0
+        };
+        let pose = self.drift.correct(position);
+        let world = self.planner.world();
+        let mut unexplained = Vec::new();
+        for d in detections {
+            if !(d.point.iter().all(|v| v.is_finite()) && d.sigma.is_finite()) {
+                continue;
+            }
+            let mut p = body_to_map(&pose, yaw, &d.point);
+            if self.map.grid.dims == 2 {
+                p.z = 0.0;
+            }
+            if !self.map.grid.contains_point(&p) {
+                continue;
+            }
+            let var = d.sigma * d.sigma + pv;
+            let lim = self.cfg.tentative.explained_m.min(2.0 * var.sqrt());
+            let inside = world.grid.cell_of(&p).is_some_and(|c| world.is_obstacle(c));
+            if inside || segment_clearance(world, &p, &p, lim + 1e-9) <= lim {
+                continue; // a known cell's return
+            }
+            unexplained.push((p, var));
+        }
+        let memory = self.cfg.safety.return_memory_s;
+        self.returns.retain(|r| t - r.t <= memory && r.t <= t);
+        self.returns
+            .extend(unexplained.iter().map(|(p, _)| SeenReturn { t, point: *p }));
+        if !self.cfg.tentative.enabled {
+            return out;
+        }
+        // Drops first: a false alarm's path comes back before new ones are weighed.
+        for taken in self.tentative.observe_scan(&unexplained) {
+            out.dropped += 1;
+            self.reaction.tentative_dropped += 1;
+            self.known.retain(|k| *k != taken.estimate);
+            self.planner.remove_obstacle(&taken.estimate);
+            self.followed_key = (u64::MAX, 0);
+            if taken.switched {
+                self.reaction.false_alarm_switches += 1;
+                if matches!(self.phase, Phase::Following) && self.replan().is_ok() {
+                    out.replanned = true;
+                }
+            }
+        }
+        let Some(here) = self.kalman.as_ref().map(|k| clamp_into(&self.map, &k.position())) else {
+            return out;
+        };
+        if !matches!(self.phase, Phase::Following) {
+            return out;
+        }
+        let radius = self.planner.params().block_radius_m;
+        for track in self.tentative.candidates(&here) {
+            let line = self.followed_line().to_vec();
+            let ahead = line_ahead(&line, &here);
+            if crate::guidance::distance_to_path(&ahead, &track.mean) > radius {
+                continue;
+            }
+            let est = track.estimate();
+            self.known.push(est);
+            let outcome = self.switch_for(est, here);
+            let switched = matches!(
+                outcome,
+                SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
+            );
+            self.tentative.take(&track, est, switched);
+            self.reaction.tentative_taken += 1;
+            out.taken.push(outcome);
+            if !matches!(self.phase, Phase::Following) {
+                break;
+            }
+        }
+        out
+    }
+
+    /// Counters of the reaction to new obstacles.
+    pub fn reaction(&self) -> ReactionStats {
+        self.reaction
+    }
+
+    /// The safety layer's verdict at the last control tick.
+    pub fn safety(&self) -> SafetyLimit {
+        self.safety
     }
 
     /// The odometry drift observed so far (odometry = truth + drift).
@@ -912,7 +1121,10 @@ impl PathSelectorCore {
     }
 
     /// The upper level's obstacle list: those not yet known are new obstacles
-    /// (steps 8-11) and may switch the followed path. Returns what each did.
+    /// (steps 8-11) and may switch the followed path. An obstacle is known when
+    /// one taken in before (confirmed or tentative) lies within the merge gate in
+    /// the same cell; a tentative one there becomes certain. Returns what each new
+    /// one did.
     pub fn on_obstacles(&mut self, obstacles: &[ObstacleEstimate]) -> Vec<SwitchOutcome> {
         let mut out = Vec::new();
         for o in obstacles {
@@ -920,10 +1132,12 @@ impl PathSelectorCore {
                 continue;
             }
             let known_cell = charted_cell(&self.map, &o.mean).is_some();
-            let seen = self
-                .known
-                .iter()
-                .any(|k| (k.mean - o.mean).norm() <= self.gate_m);
+            self.tentative.confirm_near(&o.mean);
+            let grid = &self.map.grid;
+            let cell = grid.cell_of(&o.mean);
+            let seen = self.known.iter().any(|k| {
+                (k.mean - o.mean).norm() <= self.gate_m && grid.cell_of(&k.mean) == cell
+            });
             if known_cell || seen {
                 continue;
             }
@@ -936,40 +1150,54 @@ impl PathSelectorCore {
                 self.planner.add_obstacle(*o);
                 continue;
             };
-            if !matches!(self.phase, Phase::Following) {
-                self.planner.add_obstacle(*o);
-                continue;
+            out.push(self.switch_for(*o, position));
+        }
+        out
+    }
+
+    /// Steps 8-11 for one new obstacle `o` (already in `known`) with the vehicle
+    /// at `position`: switch, relearn or give up, and count it.
+    fn switch_for(&mut self, o: ObstacleEstimate, position: Point) -> SwitchOutcome {
+        if !matches!(self.phase, Phase::Following) {
+            self.planner.add_obstacle(o);
+            return SwitchOutcome::Unaffected { deleted: 0 };
+        }
+        let outcome = self.planner.new_obstacle(o, position);
+        match &outcome {
+            SwitchOutcome::Unaffected { .. } => {}
+            SwitchOutcome::Switched { .. } => {
+                self.switches += 1;
+                self.path_version += 1;
+                self.guidance.reset();
             }
-            let outcome = self.planner.new_obstacle(*o, position);
-            match &outcome {
-                SwitchOutcome::Unaffected { .. } => {}
-                SwitchOutcome::Switched { .. } => {
-                    self.switches += 1;
-                    self.path_version += 1;
-                    self.guidance.reset();
-                }
-                SwitchOutcome::Relearned { .. } => {
-                    self.relearns += 1;
-                    self.switches += 1;
-                    self.path_version += 1;
-                    self.guidance.reset();
-                }
-                SwitchOutcome::Unreachable { .. } if self.reopen_passages().unwrap_or(false) => {
+            SwitchOutcome::Relearned { .. } => {
+                self.relearns += 1;
+                self.switches += 1;
+                self.path_version += 1;
+                self.guidance.reset();
+            }
+            SwitchOutcome::Unreachable { reason, .. } => match self.reopen_passages() {
+                Ok(true) => {
                     // Without the closed passages the goal may still be reachable.
-                    if self.replan().is_err() {
-                        self.phase = Phase::Unreachable("replanning failed".into());
+                    if let Err(e) = self.replan() {
+                        self.phase = Phase::Unreachable(format!("replanning failed: {e}"));
                     }
                     self.switches += 1;
                     self.relearns += 1;
                 }
-                SwitchOutcome::Unreachable { reason, .. } => {
+                Ok(false) => {
                     self.phase = Phase::Unreachable(reason.clone());
                     self.path_version += 1;
                 }
-            }
-            out.push(outcome);
+                Err(e) => {
+                    self.phase = Phase::Unreachable(format!("{reason}; reopening passages: {e}"));
+                    self.path_version += 1;
+                }
+            },
         }
-        out
+        // The known map changed: the followed line is remade.
+        self.followed_key = (u64::MAX, 0);
+        outcome
     }
 
     /// The current observer's step over `dt` s (before this tick's command).
@@ -1025,6 +1253,45 @@ impl PathSelectorCore {
         v - self.current
     }
 
+    /// Replans on the route from where the vehicle is when it has made no
+    /// progress along the followed line (its length left from the vehicle's foot
+    /// point) for `stall_timeout_s` while following: a path the guidance cannot
+    /// make headway on, a stop the safety layer holds. A recovery, counted in
+    /// [`ReactionStats::recoveries`]; a new path starts the watch again.
+    fn watch_stall(&mut self, t: f64) {
+        let timeout = self.cfg.stall_timeout_s;
+        let pos = self.kalman.as_ref().map(|k| k.position());
+        let (Phase::Following, Some(pos), true) = (&self.phase, pos, timeout > 0.0) else {
+            self.stall_since = None;
+            return;
+        };
+        let version = self.path_version;
+        let ahead = line_ahead(self.followed_line(), &pos);
+        let left: f64 = ahead.windows(2).skip(1).map(|w| (w[1] - w[0]).norm()).sum();
+        match self.stall_since {
+            Some((v, _)) if v != version => {
+                self.stall_best = left;
+                self.stall_since = Some((version, t));
+            }
+            Some(_) if left < self.stall_best - self.cfg.stall_progress_m => {
+                self.stall_best = left;
+                self.stall_since = Some((version, t));
+            }
+            Some((_, since)) if t - since >= timeout => {
+                self.reaction.recoveries += 1;
+                if let Err(e) = self.replan() {
+                    self.phase = Phase::Unreachable(format!("recovery replan failed: {e}"));
+                }
+                self.stall_since = None;
+            }
+            Some(_) => {}
+            None => {
+                self.stall_best = left;
+                self.stall_since = Some((version, t));
+            }
+        }
+    }
+
     /// One control tick at time `t`: the velocity command in `map` along the
     /// followed path (line-of-sight guidance) while following, station keeping at
     /// the goal once reached, zero otherwise.
@@ -1036,6 +1303,7 @@ impl PathSelectorCore {
         self.last_tick = Some(t);
         self.observe_current(dt);
         let mut velocity = Vector3::zeros();
+        let mut safety = SafetyLimit::clear(self.cfg.safety.range_m);
         if let (Phase::Following, Some(pos)) =
             (&self.phase, self.kalman.as_ref().map(|k| k.position()))
         {
@@ -1070,7 +1338,32 @@ impl PathSelectorCore {
                         );
                         scale = ((c - self.cfg.vehicle_radius_m) / prox).clamp(0.15, 1.0);
                     }
-                    velocity = cmd.velocity * scale - self.current;
+                    let mut ground = cmd.velocity * scale;
+                    let ahead = line_ahead(&line, &pos);
+                    let returns: Vec<Point> = self
+                        .returns
+                        .iter()
+                        .filter(|r| t - r.t <= self.cfg.safety.return_memory_s)
+                        .map(|r| r.point)
+                        .collect();
+                    let around = Surroundings {
+                        world,
+                        returns: &returns,
+                        vehicle_radius_m: self.cfg.vehicle_radius_m,
+                    };
+                    let lag = self.cfg.guidance.vehicle_lag_s;
+                    let lim = crate::safety::limit(&around, &pos, &ground, &ahead, lag, &self.cfg.safety);
+                    let n = ground.norm();
+                    if n > lim.speed_limit_mps {
+                        ground *= lim.speed_limit_mps / n;
+                    }
+                    match lim.zone {
+                        Zone::Clear => {}
+                        Zone::Slowdown => self.reaction.slowdown_ticks += 1,
+                        Zone::Stop => self.reaction.stop_ticks += 1,
+                    }
+                    safety = lim;
+                    velocity = ground - self.current;
                     let top = self.cfg.guidance.max_speed;
                     let n = velocity.norm();
                     if n > top {
@@ -1093,10 +1386,13 @@ impl PathSelectorCore {
         if self.map.grid.dims == 2 {
             self.last_cmd.z = 0.0;
         }
+        self.watch_stall(t);
+        self.safety = safety;
         Tick {
             velocity,
             phase: self.phase.clone(),
             path_version: self.path_version,
+            safety,
         }
     }
 }

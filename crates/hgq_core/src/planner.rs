@@ -390,6 +390,25 @@ impl HgqPlanner {
         }
     }
 
+    /// Removes an obstacle taken in earlier (a tentative one that was not seen
+    /// again, see [`crate::tentative`]): its cells are free again unless the chart
+    /// or another obstacle holds them, and its Gaussian leaves the field at the
+    /// next plan. Returns whether it was held. The stored paths are not changed:
+    /// replan to take the better path back.
+    pub fn remove_obstacle(&mut self, obs: &ObstacleEstimate) -> bool {
+        let before = self.new_obstacles.len() + self.estimates.len();
+        self.new_obstacles.retain(|o| o != obs);
+        self.estimates.retain(|o| o != obs);
+        self.pending.retain(|o| o != obs);
+        if self.new_obstacles.len() + self.estimates.len() == before {
+            return false;
+        }
+        self.field_valid = false;
+        let keep: Vec<Cell> = Vec::new();
+        self.rebuild_knowledge(&keep);
+        true
+    }
+
     fn plan_inner(
         &mut self,
         start: Point,

@@ -8,8 +8,8 @@ use crate::scenario::Scenario;
 use crate::sonar::{Sonar, SonarParams};
 use crate::vehicle::{Twist, VehicleParams};
 use hgq_core::mission::{
-    body_command, BlockPlannerCore, MissionError, PathSelectorCore, Phase, SelectorConfig,
-    UpperConfig,
+    body_command, position_variance, BlockPlannerCore, MissionError, PathSelectorCore, Phase,
+    ReactionStats, SelectorConfig, UpperConfig,
 };
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::smoothing::segment_box_distance;
@@ -101,6 +101,8 @@ pub struct MissionReport {
     pub route: Vec<Block>,
     /// The first path set.
     pub path_set: Vec<Vec<Point>>,
+    /// Tentative obstacles, false alarms and the safety layer's ticks.
+    pub reaction: ReactionStats,
 }
 
 /// The state of the mission when the vehicle's disc first touched a true obstacle
@@ -198,6 +200,7 @@ pub fn run_mission(
         known_obstacles: Vec::new(),
         route: Vec::new(),
         path_set: Vec::new(),
+        reaction: ReactionStats::default(),
     };
 
     let sonar_period = sonar.period_s();
@@ -235,9 +238,17 @@ pub fn run_mission(
         if t + 1e-9 >= next_sonar {
             next_sonar += sonar_period;
             let dets = sonar.scan(&truth_world, &truth);
-            let var = cov[(0, 0)].max(cov[(1, 1)]);
+            let var = position_variance(&cov, chart.grid.dims);
             let _ = upper.on_detections(&odo.position, odo.yaw, var, &dets);
-            selector.on_detections(&odo.position, odo.yaw, &dets);
+            let scan = selector.on_scan(t, &odo.position, odo.yaw, var, &dets);
+            for o in &scan.taken {
+                if matches!(
+                    o,
+                    SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
+                ) {
+                    report.switch_points.push(truth.position);
+                }
+            }
         }
         // Upper level route (the nodes' /hgq/block_route).
         if let Some(route) = upper.update(t)? {
@@ -356,6 +367,7 @@ pub fn run_mission(
     }
     report.switches = selector.switches();
     report.relearns = selector.relearns();
+    report.reaction = selector.reaction();
     report.known_obstacles = selector.known_obstacles().iter().map(|o| o.mean).collect();
     report.routes = upper.routes_planned();
     report.astar_length = hgq_core::astar::astar_length(
