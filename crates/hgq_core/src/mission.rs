@@ -855,17 +855,30 @@ impl PathSelectorCore {
         let key = (self.path_version, self.known.len());
         if key != self.followed_key {
             self.followed_key = key;
+            let here = self.kalman.as_ref().map(|k| k.position());
             self.followed = match self.planner.current() {
                 None => Vec::new(),
                 Some(p) if self.cfg.smooth_path => {
                     let world = self.planner.world();
                     let c = self.cfg.clearance_m() + self.cfg.shortcut_margin_m.max(0.0);
                     let want = self.cfg.desired_clearance_m;
+                    // A path starts at the centre of the cell the vehicle was in
+                    // when it was made; the line starts at the vehicle, so that
+                    // cell centre (half a cell from a rock, say) can be pushed
+                    // clear like any other sample.
+                    let mut samples = p.samples.clone();
+                    let near = world.grid.resolution * 1.5;
+                    if let (Some(h), Some(first)) = (here, samples.first()) {
+                        let d = (h - first).norm();
+                        if d > 1e-6 && d <= near && samples.len() >= 2 {
+                            samples.insert(0, h);
+                        }
+                    }
                     if want > c && self.cfg.max_push_m > 0.0 {
-                        let pushed = keep_clear(world, &p.samples, want, self.cfg.max_push_m);
+                        let pushed = keep_clear(world, &samples, want, self.cfg.max_push_m);
                         string_pull_keeping(world, &pushed, want, c)
                     } else {
-                        string_pull(world, &p.samples, c)
+                        string_pull(world, &samples, c)
                     }
                 }
                 Some(p) => p.samples.clone(),

@@ -84,6 +84,14 @@ pub struct HgqParams {
     /// Paths longer than this factor times the best path are dropped from the set.
     /// Default 1.5.
     pub max_length_ratio: f64,
+    /// A one-cell passage a new obstacle opens is closed unless that makes the
+    /// way from the vehicle to the goal more than this factor times longer.
+    /// Default 3.0: a 0.6 m vehicle in a 1 m gap keeps 0.2 m a side, less than
+    /// its tracking error on the turn into the gap; with 1.5 (the path set's
+    /// ratio) the gap beside paper_2d's second new obstacle stayed open in most
+    /// runs and held 11 of 33 runs with a contact over 1000 noisy seeds
+    /// (1001-2000) with new obstacles appearing 2 m ahead.
+    pub passage_length_ratio: f64,
 
     // ---- switching (steps 8-11) ----
     /// A new obstacle blocks a path when it lies within this distance (m) of any of
@@ -170,6 +178,7 @@ impl Default for HgqParams {
             diversity_penalty: 0.5,
             clearance_penalty: 1.0,
             max_length_ratio: 1.5,
+            passage_length_ratio: 3.0,
             block_radius_m: 1.0,
             merge_gate_m: 0.5,
             mark_radius_m: 0.0,
@@ -217,6 +226,7 @@ impl HgqParams {
             ("diversity_penalty", self.diversity_penalty),
             ("clearance_penalty", self.clearance_penalty),
             ("max_length_ratio", self.max_length_ratio),
+            ("passage_length_ratio", self.passage_length_ratio),
             ("block_radius_m", self.block_radius_m),
             ("merge_gate_m", self.merge_gate_m),
             ("mark_radius_m", self.mark_radius_m),
@@ -274,6 +284,9 @@ impl HgqParams {
         }
         if self.max_length_ratio < 1.0 {
             return err("max_length_ratio", "must be at least 1");
+        }
+        if self.passage_length_ratio < 1.0 {
+            return err("passage_length_ratio", "must be at least 1");
         }
         if self.block_radius_m <= 0.0 {
             return err("block_radius_m", "must be positive");

@@ -787,7 +787,7 @@ impl HgqPlanner {
 
     /// With `true`, a new obstacle also closes the one-cell passages it opens next
     /// to the known ones ([`crate::smoothing::narrow_passages_near`]) while the goal
-    /// stays reachable from the vehicle at no more than `max_length_ratio` times the
+    /// stays reachable from the vehicle at no more than `passage_length_ratio` times the
     /// A* length through them: the same configuration-space rule the
     /// path_selector applies to the chart at start (`close_narrow_passages`), now
     /// for the map as it changes (step 8). Paths through a closed cell count as
@@ -803,7 +803,7 @@ impl HgqPlanner {
 
     /// Closes the one-cell passages beside the new obstacle cells `ocs` (never the
     /// vehicle's, the start's or the goal's cell) when the goal stays reachable
-    /// from the vehicle's cell without a detour beyond `max_length_ratio` times
+    /// from the vehicle's cell without a detour beyond `passage_length_ratio` times
     /// the A* length through them; returns the cells closed.
     fn close_passages_beside(&mut self, ocs: &[Cell], vc: Option<Cell>) -> Vec<Cell> {
         let (s, g) = (self.world.start_cell(), self.world.goal_cell());
@@ -819,7 +819,7 @@ impl HgqPlanner {
             self.world.set_obstacle(*c, true);
         }
         let closed = crate::astar::astar_length(&self.world, from, g);
-        let ratio = self.params.max_length_ratio;
+        let ratio = self.params.passage_length_ratio;
         if let (Some(o), Some(c)) = (open, closed) {
             if c <= o * ratio {
                 self.world_gen += 1;
