@@ -18,11 +18,11 @@ use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::planner::{HgqPlanner, PlanOutcome, SwitchOutcome};
 use crate::safety::{line_ahead, SafetyLimit, SafetyParams, SeenReturn, Surroundings, Zone};
-use crate::tentative::{TentativeObstacles, TentativeParams};
 use crate::smoothing::{
     close_narrow_passages, keep_clear, segment_clearance, segment_is_clear, string_pull,
     string_pull_keeping,
 };
+use crate::tentative::{TentativeObstacles, TentativeParams};
 use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
 use crate::world::{Point, World};
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -921,6 +921,10 @@ impl PathSelectorCore {
         let pose = self.drift.correct(position);
         let world = self.planner.world();
         let mut unexplained = Vec::new();
+        // Returns of a tentative obstacle taken in lie in its own (now known) cell:
+        // they still count for its track, or it would never be confirmed.
+        let mut of_tentative = Vec::new();
+        let gate = self.gate_m;
         for d in detections {
             if !(d.point.iter().all(|v| v.is_finite()) && d.sigma.is_finite()) {
                 continue;
@@ -936,6 +940,13 @@ impl PathSelectorCore {
             let lim = self.cfg.tentative.explained_m.min(2.0 * var.sqrt());
             let inside = world.grid.cell_of(&p).is_some_and(|c| world.is_obstacle(c));
             if inside || segment_clearance(world, &p, &p, lim + 1e-9) <= lim {
+                let pending = self.tentative.taken().iter();
+                if pending
+                    .filter(|k| !k.certain)
+                    .any(|k| (k.estimate.mean - p).norm() <= gate)
+                {
+                    of_tentative.push((p, var));
+                }
                 continue; // a known cell's return
             }
             unexplained.push((p, var));
@@ -948,7 +959,8 @@ impl PathSelectorCore {
             return out;
         }
         // Drops first: a false alarm's path comes back before new ones are weighed.
-        for taken in self.tentative.observe_scan(&unexplained) {
+        of_tentative.extend_from_slice(&unexplained);
+        for taken in self.tentative.observe_scan(&of_tentative) {
             out.dropped += 1;
             self.reaction.tentative_dropped += 1;
             self.known.retain(|k| *k != taken.estimate);
@@ -961,7 +973,11 @@ impl PathSelectorCore {
                 }
             }
         }
-        let Some(here) = self.kalman.as_ref().map(|k| clamp_into(&self.map, &k.position())) else {
+        let Some(here) = self
+            .kalman
+            .as_ref()
+            .map(|k| clamp_into(&self.map, &k.position()))
+        else {
             return out;
         };
         if !matches!(self.phase, Phase::Following) {
@@ -1148,9 +1164,10 @@ impl PathSelectorCore {
             self.tentative.confirm_near(&o.mean);
             let grid = &self.map.grid;
             let cell = grid.cell_of(&o.mean);
-            let seen = self.known.iter().any(|k| {
-                (k.mean - o.mean).norm() <= self.gate_m && grid.cell_of(&k.mean) == cell
-            });
+            let seen = self
+                .known
+                .iter()
+                .any(|k| (k.mean - o.mean).norm() <= self.gate_m && grid.cell_of(&k.mean) == cell);
             if known_cell || seen {
                 continue;
             }
@@ -1365,7 +1382,8 @@ impl PathSelectorCore {
                         vehicle_radius_m: self.cfg.vehicle_radius_m,
                     };
                     let lag = self.cfg.guidance.vehicle_lag_s;
-                    let lim = crate::safety::limit(&around, &pos, &ground, &ahead, lag, &self.cfg.safety);
+                    let lim =
+                        crate::safety::limit(&around, &pos, &ground, &ahead, lag, &self.cfg.safety);
                     let n = ground.norm();
                     if n > lim.speed_limit_mps {
                         ground *= lim.speed_limit_mps / n;
@@ -1413,6 +1431,7 @@ impl PathSelectorCore {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::smoothing::segment_box_distance;
     use crate::world::{Cell, Grid};
     use std::f64::consts::FRAC_PI_2;
 
@@ -1684,6 +1703,154 @@ mod tests {
         assert!(t < 40.0, "took {t} s");
     }
 
+    /// The point `d` m ahead of `from` on the followed (string-pulled) line, within
+    /// `block_radius_m` of the path's samples, so it blocks the path.
+    fn ahead_on(s: &mut PathSelectorCore, from: &Point, d: f64) -> Point {
+        let line = crate::safety::line_ahead(s.followed_line(), from);
+        let mut left = d;
+        let mut q = *line.last().unwrap();
+        for w in line.windows(2).skip(1) {
+            let l = (w[1] - w[0]).norm();
+            if l >= left {
+                q = w[0] + (w[1] - w[0]) * (left / l);
+                break;
+            }
+            left -= l;
+        }
+        let path = s.current_path().unwrap();
+        let near = path
+            .iter()
+            .map(|a| (a - q).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(near <= 1.0, "{q:?} is {near} m from the path's samples");
+        q
+    }
+
+    /// A selector that follows the path's samples themselves (no string-pulling),
+    /// so "on the followed line" and "on the path" are the same in these tests.
+    fn raw_selector(cfg: SelectorConfig) -> PathSelectorCore {
+        let cfg = SelectorConfig {
+            smooth_path: false,
+            ..cfg
+        };
+        PathSelectorCore::new(map(), &[2, 2], HgqParams::default(), cfg).unwrap()
+    }
+
+    #[test]
+    fn an_obstacle_seen_close_ahead_is_taken_in_before_confirmation_and_avoided() {
+        let mut s = raw_selector(SelectorConfig::default());
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        let mut t = 0.0;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        s.on_route(route()).unwrap();
+        drive(&mut s, &mut p, &mut t, 30);
+        let o = ahead_on(&mut s, &p, 2.5);
+        let cell = s.planner().world().grid.cell_of(&o).unwrap();
+        let ret = |p: &Point| [det(o.x - p.x, o.y - p.y)];
+        let version = s.path_version();
+        // First sight: not taken yet (min_hits 2), but the safety layer sees it.
+        let first = s.on_scan(t, &p, 0.0, 0.0, &ret(&p));
+        assert!(first.taken.is_empty());
+        let tick = s.tick(t + 0.01);
+        assert!(tick.safety.free_path_m < 2.5, "{:?}", tick.safety);
+        // Second sight: a tentative obstacle, the path switches away from it.
+        let second = s.on_scan(t + 0.2, &p, 0.0, 0.0, &ret(&p));
+        assert_eq!(second.taken.len(), 1, "{second:?}");
+        assert!(s.path_version() > version);
+        assert!(s.switches() >= 1);
+        assert!(s.planner().world().is_obstacle(cell));
+        let new_line = s.followed_line().to_vec();
+        for w in new_line.windows(2) {
+            assert!(segment_box_distance(s.planner().world(), cell, &w[0], &w[1]) >= 0.45);
+        }
+        assert_eq!(s.reaction().tentative_taken, 1);
+        // Seen again: confirmed by its own hits, never dropped.
+        s.on_scan(t + 0.4, &p, 0.0, 0.0, &ret(&p));
+        for k in 0..6 {
+            let out = s.on_scan(t + 0.6 + 0.2 * k as f64, &p, 0.0, 0.0, &[]);
+            assert_eq!(out.dropped, 0);
+        }
+        assert!(s.planner().world().is_obstacle(cell));
+    }
+
+    #[test]
+    fn a_false_alarm_is_dropped_and_the_better_path_taken_back() {
+        let mut s = raw_selector(SelectorConfig::default());
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        let mut t = 0.0;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        s.on_route(route()).unwrap();
+        drive(&mut s, &mut p, &mut t, 30);
+        let o = ahead_on(&mut s, &p, 3.0);
+        let cell = s.planner().world().grid.cell_of(&o).unwrap();
+        let r = [det(o.x - p.x, o.y - p.y)];
+        s.on_scan(t, &p, 0.0, 0.0, &r);
+        let taken = s.on_scan(t + 0.2, &p, 0.0, 0.0, &r);
+        assert_eq!(taken.taken.len(), 1);
+        assert!(s.planner().world().is_obstacle(cell));
+        let switched = s.path_version();
+        // Not seen again for three scans: dropped, the cell is free, and the
+        // lower level replans (the false alarm cost one switch).
+        let mut dropped = 0;
+        let mut replanned = false;
+        for k in 0..4 {
+            let out = s.on_scan(t + 0.4 + 0.2 * k as f64, &p, 0.0, 0.0, &[]);
+            dropped += out.dropped;
+            replanned |= out.replanned;
+        }
+        assert_eq!(dropped, 1);
+        assert!(replanned);
+        assert!(!s.planner().world().is_obstacle(cell));
+        assert!(s.path_version() > switched);
+        assert_eq!(s.reaction().false_alarm_switches, 1);
+        assert!(s.known_obstacles().is_empty());
+        // And the mission goes on to the goal.
+        let last = drive(&mut s, &mut p, &mut t, 600);
+        assert_eq!(last.phase, Phase::Reached, "at {p:?}");
+    }
+
+    #[test]
+    fn the_safety_layer_stops_the_vehicle_short_of_a_return_on_its_way() {
+        // Tentative obstacles off: only the safety layer acts on the return. The
+        // test vehicle follows the command at once, so no current is fed forward.
+        let cfg = SelectorConfig {
+            current_observer_s: 0.0,
+            tentative: TentativeParams {
+                enabled: false,
+                ..TentativeParams::default()
+            },
+            ..SelectorConfig::default()
+        };
+        let mut s = raw_selector(cfg);
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        let mut t = 0.0;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        s.on_route(route()).unwrap();
+        drive(&mut s, &mut p, &mut t, 20);
+        let o = ahead_on(&mut s, &p, 2.0);
+        // The return is seen in every scan; the vehicle (velocity = command) must
+        // never bring its disc within the stop margin of the return's disc.
+        let mut nearest = f64::INFINITY;
+        let mut stopped = false;
+        for k in 0..100 {
+            if k % 2 == 0 {
+                s.on_scan(t, &p, 0.0, 0.0, &[det(o.x - p.x, o.y - p.y)]);
+            }
+            let tick = s.tick(t);
+            stopped |= tick.safety.zone == crate::safety::Zone::Stop;
+            p += tick.velocity * 0.1;
+            t += 0.1;
+            s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+            nearest = nearest.min((p - o).norm());
+        }
+        assert!(stopped);
+        assert!(
+            nearest >= 0.3 + 0.5 + 0.1,
+            "came within {nearest} m of the return"
+        );
+        assert!(s.reaction().stop_ticks > 0);
+    }
+
     #[test]
     fn a_new_obstacle_on_the_path_switches_it() {
         let mut s = selector();
@@ -1740,7 +1907,11 @@ mod tests {
         let mut u = upper(UpperConfig::default());
         s.on_odometry(0.0, odom, Matrix3::identity() * COV).unwrap();
         for k in 1..=60 {
-            assert_eq!(s.on_detections(&odom, 0.0, &returns), 6);
+            assert_eq!(
+                s.on_scan(k as f64 * 0.2, &odom, 0.0, 0.0, &returns)
+                    .drift_matched,
+                6
+            );
             let _ = u.on_detections(&odom, 0.0, 0.0, &returns);
             s.on_odometry(k as f64 * 0.05, odom, Matrix3::identity() * COV)
                 .unwrap();
@@ -1773,7 +1944,7 @@ mod tests {
         .unwrap();
         off.on_odometry(0.0, odom, Matrix3::identity() * COV)
             .unwrap();
-        assert_eq!(off.on_detections(&odom, 0.0, &returns), 0);
+        assert_eq!(off.on_scan(0.0, &odom, 0.0, 0.0, &returns).drift_matched, 0);
         let (est, _, _) = off.estimate().unwrap();
         assert!((est - odom).norm() < 1e-9);
     }

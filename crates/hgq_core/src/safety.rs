@@ -94,11 +94,16 @@ impl SafetyParams {
         ];
         for (name, v, lo) in checks {
             if !(v.is_finite() && v >= lo) {
-                return Err(format!("safety.{name} must be a finite number >= {lo}, got {v}"));
+                return Err(format!(
+                    "safety.{name} must be a finite number >= {lo}, got {v}"
+                ));
             }
         }
         if !(self.step_m.is_finite() && self.step_m > 0.0) {
-            return Err(format!("safety.step_m must be positive, got {}", self.step_m));
+            return Err(format!(
+                "safety.step_m must be positive, got {}",
+                self.step_m
+            ));
         }
         Ok(())
     }
@@ -370,12 +375,26 @@ mod tests {
         assert!((l.free_path_m - 2.2).abs() <= 0.11, "{l:?}");
         assert!((l.free_heading_m - 2.2).abs() <= 0.11, "{l:?}");
         assert_eq!(l.zone, Zone::Clear, "{l:?}"); // (2.2 - 0.2) / 1.5 > 1 m/s
-        // 1.2 m ahead: slow down to what stops in time.
-        let l = limit(&s, &p2(3.8, 5.0), &v, &[p2(3.8, 5.0), p2(12.0, 5.0)], 1.0, &p);
+                                                  // 1.2 m ahead: slow down to what stops in time.
+        let l = limit(
+            &s,
+            &p2(3.8, 5.0),
+            &v,
+            &[p2(3.8, 5.0), p2(12.0, 5.0)],
+            1.0,
+            &p,
+        );
         assert_eq!(l.zone, Zone::Slowdown, "{l:?}");
         assert!(l.speed_limit_mps < 0.3 && l.speed_limit_mps > 0.0, "{l:?}");
         // Within the margin: stop.
-        let l = limit(&s, &p2(4.15, 5.0), &v, &[p2(4.15, 5.0), p2(12.0, 5.0)], 1.0, &p);
+        let l = limit(
+            &s,
+            &p2(4.15, 5.0),
+            &v,
+            &[p2(4.15, 5.0), p2(12.0, 5.0)],
+            1.0,
+            &p,
+        );
         assert_eq!(l.zone, Zone::Stop, "{l:?}");
         assert_eq!(l.speed_limit_mps, 0.0);
     }
@@ -435,7 +454,10 @@ mod tests {
     fn the_path_ahead_starts_at_the_vehicle() {
         let line = [p2(0.0, 0.0), p2(4.0, 0.0), p2(4.0, 4.0)];
         let a = line_ahead(&line, &p2(3.0, 0.5));
-        assert_eq!(a, vec![p2(3.0, 0.5), p2(3.0, 0.0), p2(4.0, 0.0), p2(4.0, 4.0)]);
+        assert_eq!(
+            a,
+            vec![p2(3.0, 0.5), p2(3.0, 0.0), p2(4.0, 0.0), p2(4.0, 4.0)]
+        );
     }
 
     #[test]
@@ -451,7 +473,14 @@ mod tests {
             returns: &returns,
             vehicle_radius_m: 0.3,
         };
-        let l = limit(&s, &p2(2.0, 5.0), &Vector3::new(1.0, 0.0, 0.0), &[], 1.0, &p);
+        let l = limit(
+            &s,
+            &p2(2.0, 5.0),
+            &Vector3::new(1.0, 0.0, 0.0),
+            &[],
+            1.0,
+            &p,
+        );
         assert_eq!(l.zone, Zone::Clear);
         let bad = SafetyParams {
             stop_margin_m: -1.0,

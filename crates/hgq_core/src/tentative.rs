@@ -209,7 +209,11 @@ mod tests {
     #[test]
     fn a_track_taken_on_first_sight_is_dropped_when_not_seen_again() {
         let hgq = HgqParams::default();
-        let mut t = TentativeObstacles::new(&hgq, TentativeParams::default());
+        let first_sight = TentativeParams {
+            min_hits: 1,
+            ..TentativeParams::default()
+        };
+        let mut t = TentativeObstacles::new(&hgq, first_sight);
         assert!(t.observe_scan(&[(p2(5.0, 5.0), 0.04)]).is_empty());
         let c = t.candidates(&p2(2.0, 5.0));
         assert_eq!(c.len(), 1);
@@ -232,15 +236,18 @@ mod tests {
         let hgq = HgqParams::default();
         let mut t = TentativeObstacles::new(&hgq, TentativeParams::default());
         t.observe_scan(&[(p2(5.0, 5.0), 0.04)]);
+        assert!(t.candidates(&p2(2.0, 5.0)).is_empty(), "one hit: not yet");
+        t.observe_scan(&[(p2(5.02, 5.0), 0.04)]);
         let c = t.candidates(&p2(2.0, 5.0));
         t.take(&c[0], c[0].estimate(), true);
-        t.observe_scan(&[(p2(5.05, 5.0), 0.04)]);
+        assert!(!t.taken()[0].certain);
         t.observe_scan(&[(p2(4.95, 5.0), 0.04)]);
         assert!(t.taken()[0].certain, "three hits");
         for _ in 0..5 {
             assert!(t.observe_scan(&[]).is_empty());
         }
         // Another, confirmed by the upper level instead.
+        t.observe_scan(&[(p2(8.0, 5.0), 0.04)]);
         t.observe_scan(&[(p2(8.0, 5.0), 0.04)]);
         let c = t.candidates(&p2(6.0, 5.0));
         assert_eq!(c.len(), 1);
