@@ -18,7 +18,6 @@ use clap::Args;
 use hgq_core::mission::SelectorConfig;
 use hgq_core::Grid;
 use hgq_sim::mission::{run_mission, MissionConfig, MissionReport};
-use hgq_sim::scenario::Trigger;
 use hgq_sim::Scenario;
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -61,22 +60,6 @@ pub struct SimArgs {
     /// Results do not depend on it: each mission is deterministic under its seed.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub jobs: Option<u64>,
-}
-
-/// `sc` with every `near_m` trigger set to `near_m` (timed ones are kept).
-pub fn with_near_m(sc: &Scenario, near_m: f64) -> CliResult<Scenario> {
-    if !(near_m.is_finite() && near_m > 0.0) {
-        return Err(CliError::usage(format!(
-            "--near-m must be a positive distance in metres, got {near_m}"
-        )));
-    }
-    let mut sc = sc.clone();
-    for o in &mut sc.dynamic_obstacles {
-        if let Trigger::Near(d) = &mut o.trigger {
-            *d = near_m;
-        }
-    }
-    Ok(sc)
 }
 
 /// Reads a `SelectorConfig` from YAML; an unknown key or a bad value names itself.
@@ -238,7 +221,11 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
     }
     let sc = load_scenario(&args.scenario)?;
     let sc = match args.near_m {
-        Some(d) => with_near_m(&sc, d)?,
+        Some(d) => sc.with_near_m(d).ok_or_else(|| {
+            CliError::usage(format!(
+                "--near-m must be a positive distance in metres, got {d}"
+            ))
+        })?,
         None => sc,
     };
     let selector = args.selector.as_deref().map(load_selector).transpose()?;

@@ -446,6 +446,36 @@ mod tests {
     }
 
     #[test]
+    fn obstacles_appearing_2_to_3_m_ahead_are_never_touched() {
+        // Issue 8: paper_2d with its three new obstacles appearing 2.0, 2.5 and
+        // 3.0 m ahead (the scenario's cells, only `near_m` changed). The figures
+        // were tuned on seeds 5001-5300 and 1001-2000; these seeds were not used.
+        let base = paper_2d();
+        for near in [2.0, 2.5, 3.0] {
+            let sc = base.with_near_m(near).unwrap();
+            for seed in 1..=20 {
+                let cfg = MissionConfig {
+                    seed,
+                    ..Default::default()
+                };
+                let r = run_mission(&sc, &cfg, &mut |_, _| {}).unwrap();
+                assert!(r.reached_goal, "near {near}, seed {seed}: {:?}", r.reason);
+                // A new obstacle appears only when the vehicle comes near it; a
+                // route that went round it leaves it unseen.
+                assert!(r.new_obstacles >= 2, "near {near}, seed {seed}");
+                assert_eq!(
+                    r.collisions, 0,
+                    "near {near}, seed {seed}: contacts {:?}",
+                    r.contacts
+                );
+                assert!(r.switches >= 2, "near {near}, seed {seed}: {}", r.switches);
+            }
+        }
+        assert!(base.with_near_m(0.0).is_none());
+        assert!(base.with_near_m(f64::NAN).is_none());
+    }
+
+    #[test]
     fn the_chart_in_the_sonar_keeps_the_estimate_nearer_the_truth() {
         // The follower blind to the chart's cells in the sonar: its estimate drifts
         // with the odometry (0.02 m/sqrt(s), 0.15 m per axis after a minute).

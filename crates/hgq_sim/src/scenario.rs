@@ -549,6 +549,22 @@ impl Scenario {
         BlockGrid::new(&self.grid, &self.blocks).expect("validated when parsed")
     }
 
+    /// The same scenario with every new obstacle that appears when the vehicle
+    /// comes near (`near_m`) appearing at `near_m` m instead (timed ones kept): the
+    /// close-appearance variants. `None` when `near_m` is not a positive distance.
+    pub fn with_near_m(&self, near_m: f64) -> Option<Scenario> {
+        if !(near_m.is_finite() && near_m > 0.0) {
+            return None;
+        }
+        let mut sc = self.clone();
+        for o in &mut sc.dynamic_obstacles {
+            if let Trigger::Near(d) = &mut o.trigger {
+                *d = near_m;
+            }
+        }
+        Some(sc)
+    }
+
     /// A fresh schedule of the dynamic obstacles.
     pub fn schedule(&self) -> DynamicSchedule {
         DynamicSchedule::new(&self.grid, &self.dynamic_obstacles)
