@@ -212,25 +212,19 @@ def test_mission_paper_2d_reaches_goal_without_collision(suite, io_factory):
     assert len(held) > 50 and max(held) < 1.0, (max(held) if held else None, io.diag("path_selector"))
 
 
-def test_switch_on_spawned_obstacle_on_path(suite, io_factory):
-    scn = sl.Scenario(PAPER_2D)
-    procs = suite(PAPER_2D)
-    io = io_factory(scn.dims)
-    watch = TruthWatch(scn, io)
-    following = lambda: (watch() or True) and io.phase() == "following" and io.paths and io.truth \
-        and io.sim_time is not None and io.sim_time > 1.0
-    assert io.spin_until(following, timeout=FIRST_PATH_S), \
-        f"not following: {io.diag('path_selector')}\n{outputs(procs)}"
-
-    # A pose on the current path a few metres ahead of the vehicle.
+def spawn_ahead(io, scn, watch, procs, min_ahead, max_ahead):
+    """Drops an obstacle on the cell of a pose `min_ahead..max_ahead` m ahead of the
+    vehicle along the followed /hgq/path (waits up to 30 s for such a pose);
+    returns (centre, cell, index of the paths seen before it, wall and sim time)."""
     j = None
     deadline = time.monotonic() + 30
     while j is None and time.monotonic() < deadline:
+        watch()
         pts = io.latest_points()
-        j = sl.pick_spawn(scn, pts, io.position())
+        j = sl.pick_spawn(scn, pts, io.position(), min_ahead=min_ahead, max_ahead=max_ahead)
         if j is None:
-            io.spin_until(lambda: False, timeout=0.2)
-    assert j is not None, f"no pose ahead of {io.position()} on {io.latest_points()}"
+            io.spin_until(lambda: False, timeout=0.05)
+    assert j is not None, f"no pose {min_ahead}-{max_ahead} m ahead of {io.position()} on {io.latest_points()}"
     pts = io.latest_points()
     vehicle = io.position()
     cell = scn.cell_of(pts[j])
@@ -241,7 +235,12 @@ def test_switch_on_spawned_obstacle_on_path(suite, io_factory):
     io.spawn(centre)
     scn.spawn(centre, radius=0.5)  # auv_sim/obstacle_sensor spawn_radius_m (default.yaml)
     print(f"spawned at {centre} (cell {cell}, pose {j}/{len(pts)}), vehicle at "
-          f"{tuple(round(v, 2) for v in vehicle)}, sim t={s0:.2f}")
+          f"{tuple(round(v, 2) for v in vehicle)}, {math.dist(centre, vehicle):.2f} m away, sim t={s0:.2f}")
+    return centre, cell, n_paths, w0, s0
+
+
+def wait_avoiding(io, scn, watch, procs, centre, n_paths):
+    """The first /hgq/path after `n_paths` that keeps clear of `centre`."""
 
     def avoiding():
         watch()
@@ -254,34 +253,43 @@ def test_switch_on_spawned_obstacle_on_path(suite, io_factory):
     assert got, (f"no new /hgq/path clear of {centre} within {SPAWN_REPLAN_S}s "
                  f"({len(io.paths) - n_paths} new path(s)); path_selector {io.diag('path_selector')}\n"
                  f"{outputs(procs)}")
-    w1, s1, new = got
-    sim_lat = (s1 - s0) if (s1 is not None and s0 is not None) else float("nan")
-    print(f"spawn-to-new-path latency: {w1 - w0:.3f} wall s, {sim_lat:.3f} sim s")
-    assert new.header.frame_id == "map"
-    new_pts = sl.path_points(new, scn.dims)
-    assert math.dist(new_pts[-1], scn.goal) <= sl.GOAL_TOLERANCE
+    return got
 
-    # The obstacle is dropped 4-7 m ahead along the path (time for the sonar to
-    # confirm it, as the scenario's near_m triggers give). The mission must reach
-    # the goal and the vehicle's centre must never enter the spawned cell. Disc
-    # contacts and entries into other cells are printed, not failed: the detour
-    # can take the vehicle past paper_2d's first new obstacle from a side whose
-    # cells the sonar has not confirmed yet (README, known limitations); the
-    # collision-free requirement is test_mission_paper_2d's.
-    verdict = run_mission(io, procs, watch, stop_on_collision=False)
-    print(f"after the spawn: {verdict}; path_selector {io.diag('path_selector')}; auv_sim {io.diag('auv_sim')}")
-    print(f"disc contacts after the spawn (auv_sim collisions): {io.max_collisions}")
-    # Every path published after the avoiding one keeps clear of the spawned cell too.
-    for w, s, m in io.paths:
-        if w >= w1:
-            assert sl.clear_of(sl.path_points(m, scn.dims), centre, 0.5), "a later path crosses the spawn"
-    assert int(io.diag("path_selector").get("switches", "0")) >= 1, io.diag("path_selector")
-    watch()
-    print(f"centre inside a true cell after the spawn: {len(watch.inside)} samples, cells "
-          f"{sorted({x[2] for x in watch.inside})}")
-    assert verdict == "reached", f"{verdict}; {io.diag('path_selector')}\n{outputs(procs)}"
-    into_spawn = [x for x in watch.inside if x[2] == cell]
-    assert not into_spawn, f"entered the spawned cell {cell}: {into_spawn[:5]}\n{outputs(procs)}"
+
+def test_two_obstacles_spawned_2_to_3_m_ahead_are_avoided_without_contact(suite, io_factory):
+    """Issue 8's live case: an obstacle dropped 2-3 m ahead on the followed path, and a
+    second one 2-3 m ahead on the path the first switched to, as soon as it switched.
+    The mission must reach the goal with no contact of the vehicle's disc (auv_sim's
+    collision count) and its centre never in a true cell."""
+    scn = sl.Scenario(PAPER_2D)
+    procs = suite(PAPER_2D)
+    io = io_factory(scn.dims)
+    watch = TruthWatch(scn, io)
+    following = lambda: (watch() or True) and io.phase() == "following" and io.paths and io.truth \
+        and io.sim_time is not None and io.sim_time > 1.0
+    assert io.spin_until(following, timeout=FIRST_PATH_S), \
+        f"not following: {io.diag('path_selector')}\n{outputs(procs)}"
+
+    latencies = []
+    spawned = []
+    for k in range(2):
+        centre, cell, n_paths, w0, s0 = spawn_ahead(io, scn, watch, procs, 2.0, 3.0)
+        spawned.append((centre, cell))
+        w1, s1, new = wait_avoiding(io, scn, watch, procs, centre, n_paths)
+        sim_lat = (s1 - s0) if (s1 is not None and s0 is not None) else float("nan")
+        latencies.append((w1 - w0, sim_lat))
+        print(f"spawn {k + 1}: new path clear of it {w1 - w0:.3f} wall s, {sim_lat:.3f} sim s later")
+        assert new.header.frame_id == "map"
+        assert math.dist(sl.path_points(new, scn.dims)[-1], scn.goal) <= sl.GOAL_TOLERANCE
+        assert io.max_collisions == 0, f"contact before spawn {k + 1} was avoided: {io.diag('auv_sim')}"
+
+    verdict = run_mission(io, procs, watch)
+    print(f"after the spawns: {verdict}; path_selector {io.diag('path_selector')}; "
+          f"auv_sim {io.diag('auv_sim')}; safety {io.diag('path_selector: safety')}")
+    assert int(io.diag("path_selector").get("switches", "0")) >= 2, io.diag("path_selector")
+    assert_mission_ok(scn, io, procs, watch, verdict)
+    for centre, cell in spawned:
+        assert not [x for x in watch.inside if x[2] == cell], f"entered the spawned cell {cell}"
 
 
 def test_3d_paper_3d_300_reaches_goal_with_varying_z(suite, io_factory):

@@ -119,6 +119,7 @@ pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
         "slowdown_ticks": r.reaction.slowdown_ticks,
         "stop_ticks": r.reaction.stop_ticks,
         "recoveries": r.reaction.recoveries,
+        "reaction_s": r.reaction_s,
         "contacts": r.contacts.iter().map(|c| json!({
             "t": c.t,
             "position": point_json(grid, &c.position),
@@ -183,12 +184,27 @@ pub fn summary_line(r: &MissionReport) -> String {
     )
 }
 
+/// The `q` quantile of `v` (nearest rank; NaN when empty).
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+    if s.is_empty() {
+        return f64::NAN;
+    }
+    s.sort_by(f64::total_cmp);
+    let k = ((q.clamp(0.0, 1.0) * s.len() as f64).ceil() as usize).clamp(1, s.len());
+    s[k - 1]
+}
+
 /// Aggregate over several missions.
 pub fn aggregate_json(runs: &[MissionReport]) -> Value {
     let n = runs.len();
     let reached = runs.iter().filter(|r| r.reached_goal).count();
     let f = |get: fn(&MissionReport) -> f64| runs.iter().map(get).collect::<Vec<_>>();
     let switches = f(|r| r.switches as f64);
+    let reactions: Vec<f64> = runs
+        .iter()
+        .flat_map(|r| r.reaction_s.iter().copied())
+        .collect();
     let min_or_nan = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     let max_or_nan = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     json!({
@@ -208,6 +224,10 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         "tentative_taken_total": runs.iter().map(|r| r.reaction.tentative_taken).sum::<u64>(),
         "stop_ticks_total": runs.iter().map(|r| r.reaction.stop_ticks).sum::<u64>(),
         "recoveries_total": runs.iter().map(|r| r.reaction.recoveries).sum::<u64>(),
+        "reaction_s_p50": num(quantile(&reactions, 0.5)),
+        "reaction_s_p95": num(quantile(&reactions, 0.95)),
+        "reaction_s_max": num(max_or_nan(&reactions)),
+        "reactions": reactions.len(),
     })
 }
 

@@ -118,16 +118,10 @@ pub struct OdomState {
 }
 
 impl OdomState {
-    /// Mean position variance per axis over the first `dims` axes (the trace
-    /// divided by `dims`), m^2; 0 when the covariance is unusable.
+    /// The position variance a sonar scan taken at this pose inherits
+    /// ([`hgq_core::mission::position_variance`]: the trace over `dims`), m^2.
     pub fn position_var(&self, dims: usize) -> f64 {
-        let d = dims.clamp(1, 3);
-        let v = (0..d).map(|i| self.position_cov[(i, i)]).sum::<f64>() / d as f64;
-        if v.is_finite() && v >= 0.0 {
-            v
-        } else {
-            0.0
-        }
+        hgq_core::mission::position_variance(&self.position_cov, dims)
     }
 
     /// The position covariance with every diagonal entry at least `floor`

@@ -103,6 +103,11 @@ pub struct MissionReport {
     pub path_set: Vec<Vec<Point>>,
     /// Tentative obstacles, false alarms and the safety layer's ticks.
     pub reaction: ReactionStats,
+    /// Per new obstacle that the sonar saw: mission time from the first scan
+    /// holding a return of one of its cells to the next change of the followed
+    /// path (the reaction latency, s). Obstacles that never changed the path
+    /// (they did not block it) are left out.
+    pub reaction_s: Vec<f64>,
 }
 
 /// The state of the mission when the vehicle's disc first touched a true obstacle
@@ -201,7 +206,10 @@ pub fn run_mission(
         route: Vec::new(),
         path_set: Vec::new(),
         reaction: ReactionStats::default(),
+        reaction_s: Vec::new(),
     };
+    // New obstacles' cells, with the time the sonar first saw one of them.
+    let mut watch_new: Vec<(Vec<hgq_core::Cell>, Option<f64>)> = Vec::new();
 
     let sonar_period = sonar.period_s();
     let mut next_sonar = 0.0;
@@ -228,7 +236,9 @@ pub fn run_mission(
                 report.new_obstacle_points.push(truth_world.grid.center(*c));
             }
             report.new_obstacles += 1;
+            watch_new.push((cells, None));
         }
+        let version_before = selector.path_version();
         // Odometry -> both levels (the nodes' /auv/odom).
         let odo = auv.odometry();
         let cov = Matrix3::from_fn(|r, c| odo.cov_pose[r * 6 + c]);
@@ -238,6 +248,18 @@ pub fn run_mission(
         if t + 1e-9 >= next_sonar {
             next_sonar += sonar_period;
             let dets = sonar.scan(&truth_world, &truth);
+            for (cells, seen) in watch_new.iter_mut().filter(|(_, s)| s.is_none()) {
+                let hit = dets.iter().any(|d| {
+                    let p = crate::sonar::base_link_to_map(&truth.position, truth.yaw, &d.point);
+                    truth_world
+                        .grid
+                        .cell_of(&p)
+                        .is_some_and(|c| cells.contains(&c))
+                });
+                if hit {
+                    *seen = Some(t);
+                }
+            }
             let var = position_variance(&cov, chart.grid.dims);
             let _ = upper.on_detections(&odo.position, odo.yaw, var, &dets);
             let scan = selector.on_scan(t, &odo.position, odo.yaw, var, &dets);
@@ -266,6 +288,15 @@ pub fn run_mission(
             ) {
                 report.switch_points.push(truth.position);
             }
+        }
+        if selector.path_version() != version_before {
+            watch_new.retain(|(_, seen)| match seen {
+                Some(t0) => {
+                    report.reaction_s.push(t - t0);
+                    false
+                }
+                None => true,
+            });
         }
         // Control.
         if t + 1e-9 >= next_control {

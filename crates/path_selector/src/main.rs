@@ -25,6 +25,7 @@ use hgq_core::mission::{
 };
 use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
+use hgq_core::safety::Zone;
 use hgq_core::viz;
 use hgq_core::world::Point;
 use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
@@ -45,7 +46,7 @@ use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 14] = [
+const READ_AT_START: [&str; 21] = [
     "scenario",
     "a",
     "b",
@@ -60,6 +61,13 @@ const READ_AT_START: [&str; 14] = [
     "clearance_margin_m",
     "desired_clearance_m",
     "chart_drift",
+    "safety",
+    "safety_reaction_s",
+    "safety_deceleration_mps2",
+    "safety_stop_margin_m",
+    "safety_return_radius_m",
+    "tentative_obstacles",
+    "tentative_range_m",
 ];
 /// Odometry without a covariance gets this variance per axis, m^2.
 const ODOM_VAR_FLOOR: f64 = 1e-4;
@@ -86,21 +94,19 @@ fn selector_from_node(node: &HgqNode) -> Result<SelectorConfig, String> {
     c.vehicle_radius_m = p("vehicle_radius_m")?;
     c.clearance_margin_m = p("clearance_margin_m")?;
     c.desired_clearance_m = p("desired_clearance_m")?;
+    let b = |name: &str| node.param_bool(name).map_err(|e| e.to_string());
     c.drift = DriftParams {
-        enabled: node.param_bool("chart_drift").map_err(|e| e.to_string())?,
+        enabled: b("chart_drift")?,
         ..DriftParams::default()
     };
-    for (name, v) in [
-        ("vehicle_radius_m", c.vehicle_radius_m),
-        ("clearance_margin_m", c.clearance_margin_m),
-        ("desired_clearance_m", c.desired_clearance_m),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(format!(
-                "parameter {name} must be a finite number >= 0, got {v}"
-            ));
-        }
-    }
+    c.safety.enabled = b("safety")?;
+    c.safety.reaction_s = p("safety_reaction_s")?;
+    c.safety.deceleration_mps2 = p("safety_deceleration_mps2")?;
+    c.safety.stop_margin_m = p("safety_stop_margin_m")?;
+    c.safety.return_radius_m = p("safety_return_radius_m")?;
+    c.tentative.enabled = b("tentative_obstacles")?;
+    c.tentative.range_m = p("tentative_range_m")?;
+    c.validate().map_err(|e| format!("parameter {e}"))?;
     Ok(c)
 }
 
@@ -177,9 +183,41 @@ impl Selector {
                 return;
             }
         };
-        let pose = self.poses.at_stamp(m.header.stamp.as_secs_f64());
-        if let Some(s) = pose {
-            self.core.on_detections(&s.position, s.yaw, &dets);
+        let Some(pose) = self.poses.at_stamp(m.header.stamp.as_secs_f64()) else {
+            return;
+        };
+        let t = self.node.clock().now_secs();
+        let var = pose.position_var(self.dims);
+        let scan = self.core.on_scan(t, &pose.position, pose.yaw, var, &dets);
+        for o in &scan.taken {
+            self.log_switch(o, "tentative obstacle (seen twice, not confirmed yet)");
+        }
+        if scan.dropped > 0 {
+            self.node.logger().info(format!(
+                "{} tentative obstacle(s) not seen again: dropped{} ({} false alarm switch(es) so far)",
+                scan.dropped,
+                if scan.replanned { ", replanned on the route" } else { "" },
+                self.core.reaction().false_alarm_switches
+            ));
+        }
+    }
+
+    /// Logs what a new obstacle did to the followed path.
+    fn log_switch(&self, o: &SwitchOutcome, what: &str) {
+        match o {
+            SwitchOutcome::Unaffected { .. } => {}
+            SwitchOutcome::Switched { from_id, to_id, .. } => self.node.logger().info(format!(
+                "{what} blocks path {from_id}: switched to stored path {to_id} (switch {})",
+                self.core.switches()
+            )),
+            SwitchOutcome::Relearned { new_id, .. } => self.node.logger().info(format!(
+                "{what} blocks every stored path: relearned, following path {new_id} (switch {})",
+                self.core.switches()
+            )),
+            SwitchOutcome::Unreachable { reason, .. } => self
+                .node
+                .logger()
+                .error(format!("goal unreachable after a {what}: {reason}")),
         }
     }
 
@@ -258,21 +296,7 @@ impl Selector {
             );
         }
         for o in self.core.on_obstacles(&obstacles) {
-            match o {
-                SwitchOutcome::Unaffected { .. } => {}
-                SwitchOutcome::Switched { from_id, to_id, .. } => self.node.logger().info(format!(
-                    "new obstacle blocks path {from_id}: switched to stored path {to_id} (switch {})",
-                    self.core.switches()
-                )),
-                SwitchOutcome::Relearned { new_id, .. } => self.node.logger().info(format!(
-                    "new obstacle blocks every stored path: relearned, following path {new_id} (switch {})",
-                    self.core.switches()
-                )),
-                SwitchOutcome::Unreachable { reason, .. } => self
-                    .node
-                    .logger()
-                    .error(format!("goal unreachable after a new obstacle: {reason}")),
-            }
+            self.log_switch(&o, "new obstacle");
         }
     }
 
@@ -425,6 +449,41 @@ impl Selector {
         }
     }
 
+    /// The safety layer and the reaction to new obstacles: WARN while the layer
+    /// limits the speed, with the free distances and the counters.
+    fn safety_status(&self) -> hgq_msgs::diagnostic_msgs::DiagnosticStatus {
+        let l = self.core.safety();
+        let r = self.core.reaction();
+        let level = match l.zone {
+            Zone::Clear => DiagLevel::Ok,
+            Zone::Slowdown | Zone::Stop => DiagLevel::Warn,
+        };
+        let limit = if l.speed_limit_mps.is_finite() {
+            format!("{:.3}", l.speed_limit_mps)
+        } else {
+            "none".to_string()
+        };
+        let values = [
+            ("zone", l.zone.name().to_string()),
+            ("speed_limit_mps", limit),
+            ("free_path_m", format!("{:.2}", l.free_path_m)),
+            ("free_heading_m", format!("{:.2}", l.free_heading_m)),
+            ("slowdown_ticks", r.slowdown_ticks.to_string()),
+            ("stop_ticks", r.stop_ticks.to_string()),
+            ("tentative_taken", r.tentative_taken.to_string()),
+            ("tentative_dropped", r.tentative_dropped.to_string()),
+            ("false_alarm_switches", r.false_alarm_switches.to_string()),
+            ("recoveries", r.recoveries.to_string()),
+        ];
+        let message = match l.zone {
+            Zone::Clear => "clear".to_string(),
+            z => format!("{}: speed limited to {} m/s", z.name(), values[1].1),
+        };
+        self.out
+            .diagnostics
+            .status(level, "safety", &message, values)
+    }
+
     fn publish_diagnostics(&self) {
         let phase = self.core.phase();
         let reason = match phase {
@@ -469,7 +528,8 @@ impl Selector {
             .status(level, "selector", message, values);
         main.name = self.node.name().to_string();
         let input = self.out.diagnostics.latch_status("input", &self.latch);
-        if let Err(e) = self.out.diagnostics.publish(vec![main, input]) {
+        let safety = self.safety_status();
+        if let Err(e) = self.out.diagnostics.publish(vec![main, input, safety]) {
             self.latch.report("publish_diagnostics", e);
         }
     }
@@ -502,6 +562,13 @@ async fn run() -> Result<(), String> {
         .declare("clearance_margin_m", sd.clearance_margin_m, "Clearance kept from known obstacles beyond the radius [m] (read at start)")
         .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns; read at start)")
         .declare("desired_clearance_m", sd.desired_clearance_m, "The followed line is pushed out to this clearance where open water allows [m]; 0 = off (read at start)")
+        .declare("safety", sd.safety.enabled, "Reactive safety layer: limit the speed so the vehicle stops short of what the sonar and the map show (read at start)")
+        .declare("safety_reaction_s", sd.safety.reaction_s, "Safety layer: time from an obstacle's first return to a changed command [s] (read at start)")
+        .declare("safety_deceleration_mps2", sd.safety.deceleration_mps2, "Safety layer: the vehicle's deceleration limit [m/s^2]; 0 = its velocity lag only (read at start)")
+        .declare("safety_stop_margin_m", sd.safety.stop_margin_m, "Safety layer: distance left between the disc and an obstacle once stopped [m] (read at start)")
+        .declare("safety_return_radius_m", sd.safety.return_radius_m, "Safety layer: radius of the obstacle one sonar return stands for [m] (read at start)")
+        .declare("tentative_obstacles", sd.tentative.enabled, "Take returns near the path in as tentative obstacles before confirmation (read at start)")
+        .declare("tentative_range_m", sd.tentative.range_m, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
