@@ -274,6 +274,18 @@ impl ObstacleBelief {
         dropped
     }
 
+    /// Counts the current round as a sighting of every track `unseen` says the
+    /// sensor could not have seen (out of its field of view or range): a track is
+    /// dropped for going unobserved only over rounds that looked at it.
+    pub fn excuse(&mut self, unseen: impl Fn(&Track) -> bool) {
+        let round = self.round;
+        for t in &mut self.tracks {
+            if unseen(t) {
+                t.last_seen = round;
+            }
+        }
+    }
+
     /// The current observation round (number of `end_scan` calls so far).
     pub fn round(&self) -> u64 {
         self.round

@@ -960,7 +960,15 @@ impl PathSelectorCore {
         }
         // Drops first: a false alarm's path comes back before new ones are weighed.
         of_tentative.extend_from_slice(&unexplained);
-        for taken in self.tentative.observe_scan(&of_tentative) {
+        let (range, half_fov) = (
+            self.cfg.tentative.sonar_range_m,
+            0.5 * self.cfg.tentative.sonar_fov_deg.to_radians(),
+        );
+        let in_view = |q: &Point| {
+            let b = map_vector_to_body(yaw, &(q - pose));
+            b.norm() <= range && b.y.atan2(b.x).abs() <= half_fov
+        };
+        for taken in self.tentative.observe_scan(&of_tentative, &in_view) {
             out.dropped += 1;
             self.reaction.tentative_dropped += 1;
             self.known.retain(|k| *k != taken.estimate);

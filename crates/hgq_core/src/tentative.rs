@@ -38,12 +38,23 @@ pub struct TentativeParams {
     /// 4 m ahead at 1 m/s leaves 0.6 s of confirmation and a 1 s lag no room to
     /// spare; a smaller range also costs fewer false alarms.
     pub range_m: f64,
-    /// Detections a track needs before it is taken in. Default 1 (first sight).
+    /// Detections a track needs before it is taken in. Default 2: the second
+    /// sight, one scan after the first. On first sight (1), the sonar's false
+    /// returns (0.2 per scan) cost about 6 switches per paper_2d mission and made
+    /// contacts more frequent, not less (1000 noisy seeds, 1001-2000, obstacles
+    /// appearing 2 m ahead: 39 runs with a contact against 5); the first return
+    /// already slows the vehicle through the safety layer.
     pub min_hits: u32,
     /// A return within this distance of a known obstacle cell (or inside one) is
     /// that cell's, m; capped at two standard deviations of the return. Default
     /// 0.3.
     pub explained_m: f64,
+    /// The sonar's range and horizontal field of view (m, degrees), centred on
+    /// `base_link`'s x axis: a tentative obstacle outside them at a scan was not
+    /// looked at, so that scan does not count towards dropping it. Defaults 8.0
+    /// and 120.0 (hgq_sim's sonar).
+    pub sonar_range_m: f64,
+    pub sonar_fov_deg: f64,
 }
 
 impl Default for TentativeParams {
@@ -53,6 +64,8 @@ impl Default for TentativeParams {
             range_m: 4.0,
             min_hits: 2,
             explained_m: 0.3,
+            sonar_range_m: 8.0,
+            sonar_fov_deg: 120.0,
         }
     }
 }
@@ -60,7 +73,12 @@ impl Default for TentativeParams {
 impl TentativeParams {
     /// The first parameter out of range, by name.
     pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [("range_m", self.range_m), ("explained_m", self.explained_m)] {
+        for (name, v) in [
+            ("range_m", self.range_m),
+            ("explained_m", self.explained_m),
+            ("sonar_range_m", self.sonar_range_m),
+            ("sonar_fov_deg", self.sonar_fov_deg),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!(
                     "tentative.{name} must be a finite number >= 0, got {v}"
@@ -115,9 +133,17 @@ impl TentativeObstacles {
     }
 
     /// One scan's unexplained returns (`map`, with their variance per axis, m^2).
-    /// Returns the taken tracks that this scan dropped (not seen again, not
-    /// certain): the caller removes their estimates from the planner.
-    pub fn observe_scan(&mut self, returns: &[(Point, f64)]) -> Vec<Taken> {
+    /// `in_view(p)` says whether the scan could have seen a point `p` (the
+    /// sonar's field of view and range at the scan's pose): a track it could not
+    /// have seen is not counted as missed. Returns the taken tracks that this scan
+    /// dropped (not seen again where they should be, not certain): the caller
+    /// removes their estimates from the planner.
+    pub fn observe_scan(
+        &mut self,
+        returns: &[(Point, f64)],
+        in_view: &dyn Fn(&Point) -> bool,
+    ) -> Vec<Taken> {
+        self.belief.excuse(|t| !in_view(&t.mean));
         for (p, var) in returns {
             let mut cov = Matrix3::identity() * var.max(1e-9);
             if p.z == 0.0 {
@@ -214,16 +240,18 @@ mod tests {
             ..TentativeParams::default()
         };
         let mut t = TentativeObstacles::new(&hgq, first_sight);
-        assert!(t.observe_scan(&[(p2(5.0, 5.0), 0.04)]).is_empty());
+        assert!(t
+            .observe_scan(&[(p2(5.0, 5.0), 0.04)], &|_| true)
+            .is_empty());
         let c = t.candidates(&p2(2.0, 5.0));
         assert_eq!(c.len(), 1);
         assert!(t.candidates(&p2(-3.0, 5.0)).is_empty(), "out of range");
         t.take(&c[0], c[0].estimate(), true);
         assert!(t.candidates(&p2(2.0, 5.0)).is_empty(), "taken once");
         // Silent for the belief's three rounds: dropped, and reported once.
-        assert!(t.observe_scan(&[]).is_empty());
-        assert!(t.observe_scan(&[]).is_empty());
-        let d = t.observe_scan(&[]);
+        assert!(t.observe_scan(&[], &|_| true).is_empty());
+        assert!(t.observe_scan(&[], &|_| true).is_empty());
+        let d = t.observe_scan(&[], &|_| true);
         assert_eq!(d.len(), 1);
         assert_eq!(d[0].estimate.mean, p2(5.0, 5.0));
         assert!(d[0].switched);
@@ -235,29 +263,52 @@ mod tests {
     fn a_track_seen_confirm_hits_times_or_confirmed_above_is_kept() {
         let hgq = HgqParams::default();
         let mut t = TentativeObstacles::new(&hgq, TentativeParams::default());
-        t.observe_scan(&[(p2(5.0, 5.0), 0.04)]);
+        t.observe_scan(&[(p2(5.0, 5.0), 0.04)], &|_| true);
         assert!(t.candidates(&p2(2.0, 5.0)).is_empty(), "one hit: not yet");
-        t.observe_scan(&[(p2(5.02, 5.0), 0.04)]);
+        t.observe_scan(&[(p2(5.02, 5.0), 0.04)], &|_| true);
         let c = t.candidates(&p2(2.0, 5.0));
         t.take(&c[0], c[0].estimate(), true);
         assert!(!t.taken()[0].certain);
-        t.observe_scan(&[(p2(4.95, 5.0), 0.04)]);
+        t.observe_scan(&[(p2(4.95, 5.0), 0.04)], &|_| true);
         assert!(t.taken()[0].certain, "three hits");
         for _ in 0..5 {
-            assert!(t.observe_scan(&[]).is_empty());
+            assert!(t.observe_scan(&[], &|_| true).is_empty());
         }
         // Another, confirmed by the upper level instead.
-        t.observe_scan(&[(p2(8.0, 5.0), 0.04)]);
-        t.observe_scan(&[(p2(8.0, 5.0), 0.04)]);
+        t.observe_scan(&[(p2(8.0, 5.0), 0.04)], &|_| true);
+        t.observe_scan(&[(p2(8.0, 5.0), 0.04)], &|_| true);
         let c = t.candidates(&p2(6.0, 5.0));
         assert_eq!(c.len(), 1);
         t.take(&c[0], c[0].estimate(), true);
         assert!(!t.confirm_near(&p2(12.0, 5.0)));
         assert!(t.confirm_near(&p2(8.2, 5.0)));
         for _ in 0..5 {
-            assert!(t.observe_scan(&[]).is_empty());
+            assert!(t.observe_scan(&[], &|_| true).is_empty());
         }
         assert_eq!(t.taken().len(), 2);
         assert_eq!(t.dropped_total(), 0);
+    }
+
+    #[test]
+    fn a_track_out_of_view_is_not_dropped_for_being_unseen() {
+        let hgq = HgqParams::default();
+        let mut t = TentativeObstacles::new(&hgq, TentativeParams::default());
+        let all = |_: &Point| true;
+        t.observe_scan(&[(p2(5.0, 5.0), 0.04)], &all);
+        t.observe_scan(&[(p2(5.0, 5.0), 0.04)], &all);
+        let c = t.candidates(&p2(3.0, 5.0));
+        t.take(&c[0], c[0].estimate(), true);
+        // The vehicle turns away: ten scans that could not see it.
+        let away = |p: &Point| p.x > 100.0;
+        for _ in 0..10 {
+            assert!(t.observe_scan(&[], &away).is_empty());
+        }
+        assert_eq!(t.taken().len(), 1);
+        // Back in view and not there: dropped after three scans.
+        let mut dropped = 0;
+        for _ in 0..3 {
+            dropped += t.observe_scan(&[], &all).len();
+        }
+        assert_eq!(dropped, 1);
     }
 }
