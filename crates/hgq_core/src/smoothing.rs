@@ -69,25 +69,14 @@ pub fn segment_box_distance(world: &World, c: Cell, a: &Point, b: &Point) -> f64
 }
 
 /// The smallest distance from the segment `a -> b` to a known obstacle cell of
-/// `world` or to the map's edge (outside the map is no water to plan in, and a
-/// vehicle's disc across it has left the chart), looking no farther than `max_m`:
-/// returns `min(clearance, max_m)`. Non-finite input gives 0.
+/// `world`, looking no farther than `max_m`: returns `min(clearance, max_m)`.
+/// Non-finite input gives 0.
 pub fn segment_clearance(world: &World, a: &Point, b: &Point, max_m: f64) -> f64 {
     if !(a.iter().chain(b.iter()).all(|v| v.is_finite()) && max_m.is_finite()) {
         return 0.0;
     }
     let g = &world.grid;
     let r = g.resolution;
-    // The edge: a segment's distance to each face is the nearer endpoint's.
-    let mut edge = max_m;
-    for i in 0..g.dims {
-        for p in [a, b] {
-            edge = edge.min(p[i]).min(g.size[i] - p[i]);
-        }
-    }
-    if edge <= 0.0 {
-        return 0.0;
-    }
     let mut lo = [0i32; 3];
     let mut hi = [0i32; 3];
     for i in 0..g.dims {
@@ -95,7 +84,7 @@ pub fn segment_clearance(world: &World, a: &Point, b: &Point, max_m: f64) -> f64
         lo[i] = ((mn / r).floor() as i64).clamp(0, g.shape[i] as i64 - 1) as i32;
         hi[i] = ((mx / r).floor() as i64).clamp(0, g.shape[i] as i64 - 1) as i32;
     }
-    let mut best = edge;
+    let mut best = max_m;
     for z in lo[2]..=hi[2] {
         for y in lo[1]..=hi[1] {
             for x in lo[0]..=hi[0] {
@@ -111,6 +100,15 @@ pub fn segment_clearance(world: &World, a: &Point, b: &Point, max_m: f64) -> f64
         }
     }
     best
+}
+
+/// Distance from `p` to the map's edge, m (0 outside the map).
+pub fn edge_distance(world: &World, p: &Point) -> f64 {
+    let g = &world.grid;
+    (0..g.dims)
+        .map(|i| p[i].min(g.size[i] - p[i]))
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0)
 }
 
 /// Whether the segment `a -> b` keeps at least `clearance` m from every known
@@ -167,7 +165,10 @@ pub fn keep_clear(world: &World, samples: &[Point], desired: f64, max_shift: f64
     }
     let dims = world.grid.dims;
     let step = (0.1 * world.grid.resolution).min(max_shift);
-    let at = |p: &Point| segment_clearance(world, p, p, desired);
+    // The map's edge counts as an obstacle here: a path along its first row is
+    // pushed off it like one along a wall (outside the map is no water, and a
+    // disc across the edge has left the chart).
+    let at = |p: &Point| segment_clearance(world, p, p, desired).min(edge_distance(world, p));
     for k in 1..samples.len() - 1 {
         let (prev, next) = (out[k - 1], samples[k + 1]);
         let origin = samples[k];
@@ -403,36 +404,22 @@ mod tests {
         // Toward the corner from below-left, stopping 1 m short along x and y.
         let d = segment_clearance(
             &w,
-            &Point::new(2.0, 2.0, 0.0),
-            &Point::new(4.0, 4.0, 0.0),
-            5.0,
-        );
-        assert!((d - 2f64.sqrt()).abs() < 1e-6, "{d}");
-        // The map's edge counts as an obstacle: 1 m from (1, 1).
-        let d = segment_clearance(
-            &w,
             &Point::new(1.0, 1.0, 0.0),
             &Point::new(4.0, 4.0, 0.0),
             5.0,
         );
-        assert!((d - 1.0).abs() < 1e-9, "{d}");
+        assert!((d - 2f64.sqrt()).abs() < 1e-6, "{d}");
+        // The map's edge (keep_clear pushes away from it): 1 m from (1, 1).
+        assert!((edge_distance(&w, &Point::new(1.0, 1.0, 0.0)) - 1.0).abs() < 1e-12);
+        assert_eq!(edge_distance(&w, &Point::new(-1.0, 5.0, 0.0)), 0.0);
         // Capped at max_m, and no obstacle gives max_m.
         let far = segment_clearance(
             &w,
-            &Point::new(1.5, 1.5, 0.0),
-            &Point::new(2.5, 1.5, 0.0),
+            &Point::new(0.5, 0.5, 0.0),
+            &Point::new(1.5, 0.5, 0.0),
             1.0,
         );
         assert_eq!(far, 1.0);
-        assert_eq!(
-            segment_clearance(
-                &world_with(&[]),
-                &Point::new(3.0, 3.0, 0.0),
-                &Point::new(6.0, 6.0, 0.0),
-                2.0
-            ),
-            2.0
-        );
         assert_eq!(
             segment_clearance(
                 &world_with(&[]),
@@ -440,7 +427,7 @@ mod tests {
                 &Point::new(3.0, 3.0, 0.0),
                 2.0
             ),
-            0.0
+            2.0
         );
         let nan = Point::new(f64::NAN, 0.0, 0.0);
         assert_eq!(segment_clearance(&w, &nan, &Point::zeros(), 2.0), 0.0);
@@ -546,14 +533,7 @@ mod tests {
         // (10, 9), and turns north between them and the new obstacle at (7, 7).
         // The pushed samples keep about 1 m; the line must not go back to the
         // start's 0.5 m along the rock (the vehicle touched (9, 9) there).
-        let mut w = World::new(
-            Grid::cells2(20, 20),
-            Point::new(0.5, 0.5, 0.0),
-            Point::new(19.5, 19.5, 0.0),
-        );
-        for (x, y) in [(9, 9), (10, 9), (9, 10), (7, 7)] {
-            w.set_obstacle(Cell::new(x, y, 0), true);
-        }
+        let w = world_with(&[(9, 9), (10, 9), (9, 10), (7, 7)]);
         let samples: Vec<Point> = [(10.5, 8.5), (9.5, 8.5), (8.5, 8.5), (8.5, 9.5), (8.5, 10.5)]
             .iter()
             .map(|&(x, y)| Point::new(x, y, 0.0))
@@ -565,13 +545,12 @@ mod tests {
         for s in kept.windows(2) {
             for k in 0..=50 {
                 let q = s[0] + (s[1] - s[0]) * (k as f64 / 50.0);
-                if (q - start).norm() > 0.6 && (q - samples[4]).norm() > 0.6 {
+                if (q - start).norm() > 0.6 {
                     worst = worst.min(segment_clearance(&w, &q, &q, 5.0));
                 }
             }
         }
         assert!(worst >= 0.65, "clearance {worst} along {kept:?}");
-        // (The two ends are fixed, half a cell from a rock each.)
         assert_eq!(kept.first(), Some(&start));
         assert_eq!(kept.last(), samples.last());
     }
@@ -585,10 +564,9 @@ mod tests {
         let pushed = keep_clear(&w, &samples, 0.8, 0.5);
         let plain = string_pull(&w, &pushed, 0.5);
         let kept = string_pull_keeping(&w, &pushed, 0.8, 0.5);
-        // Clearance from the cell (the map's edge is as near to the ends).
         let clear = |line: &[Point]| {
             line.windows(2)
-                .map(|s| segment_box_distance(&w, Cell::new(5, 5, 0), &s[0], &s[1]))
+                .map(|s| segment_clearance(&w, &s[0], &s[1], 5.0))
                 .fold(f64::INFINITY, f64::min)
         };
         // The plain pull straightens the line back to 0.5 m; the keeping one holds
