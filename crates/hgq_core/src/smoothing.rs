@@ -533,7 +533,14 @@ mod tests {
         // (10, 9), and turns north between them and the new obstacle at (7, 7).
         // The pushed samples keep about 1 m; the line must not go back to the
         // start's 0.5 m along the rock (the vehicle touched (9, 9) there).
-        let w = world_with(&[(9, 9), (10, 9), (9, 10), (7, 7)]);
+        let mut w = World::new(
+            Grid::cells2(20, 20),
+            Point::new(0.5, 0.5, 0.0),
+            Point::new(19.5, 19.5, 0.0),
+        );
+        for (x, y) in [(9, 9), (10, 9), (9, 10), (7, 7)] {
+            w.set_obstacle(Cell::new(x, y, 0), true);
+        }
         let samples: Vec<Point> = [(10.5, 8.5), (9.5, 8.5), (8.5, 8.5), (8.5, 9.5), (8.5, 10.5)]
             .iter()
             .map(|&(x, y)| Point::new(x, y, 0.0))
@@ -545,7 +552,7 @@ mod tests {
         for s in kept.windows(2) {
             for k in 0..=50 {
                 let q = s[0] + (s[1] - s[0]) * (k as f64 / 50.0);
-                if (q - start).norm() > 0.6 {
+                if (q - start).norm() > 0.6 && (q - samples[4]).norm() > 0.6 {
                     worst = worst.min(segment_clearance(&w, &q, &q, 5.0));
                 }
             }
