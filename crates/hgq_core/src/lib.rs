@@ -15,7 +15,8 @@
 //! - [`mission`]: the two planning nodes' logic as pure state machines.
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
 //! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
-//! - [`pathset`]: the set of K diverse stored paths (steps 6, 9).
+//! - [`pathset`]: the set of K diverse stored paths (steps 6, 9), with its index
+//!   for the switch (`path_index`: which path passes which cell, steps 8-9).
 //! - [`planner`]: the whole pipeline with switching (steps 3-11).
 //! - [`viz`]: plain geometry the planning nodes publish (block borders, route, Q-field slice, heading).
 //! - [`smoothing`]: clearance of segments on the known map, string-pulling paths for following.
@@ -34,6 +35,7 @@ pub mod kalman;
 pub mod mission;
 pub mod obstacle;
 pub mod params;
+mod path_index;
 pub mod pathset;
 pub mod planner;
 pub mod smoothing;

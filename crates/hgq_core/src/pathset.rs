@@ -31,7 +31,8 @@
 //! mean over all pairs (0 with fewer than two paths).
 
 use crate::params::HgqParams;
-use crate::world::{polyline_length, Cell, Grid, Point};
+use crate::path_index::PathIndex;
+use crate::world::{polyline_length, Cell, Grid, Point, World};
 use serde::{Deserialize, Serialize};
 
 /// One stored path (step 9).
@@ -103,11 +104,23 @@ pub fn path_distance(a: &CandidatePath, b: &CandidatePath) -> f64 {
     0.5 * (one_way(&a.samples, &b.samples) + one_way(&b.samples, &a.samples))
 }
 
-/// The stored paths (steps 6, 9, 10).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+/// The stored paths (steps 6, 9, 10), with their index for the switch
+/// ([`crate::path_index`]): every addition, deletion and rewrite goes through this
+/// type, so the index always describes exactly the stored paths. The index is not
+/// serialised; it is rebuilt when first needed.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct PathSet {
     paths: Vec<CandidatePath>,
     next_id: usize,
+    #[serde(skip)]
+    index: PathIndex,
+}
+
+impl PartialEq for PathSet {
+    /// The stored paths and the id counter (the index is derived from them).
+    fn eq(&self, other: &Self) -> bool {
+        self.paths == other.paths && self.next_id == other.next_id
+    }
 }
 
 impl PathSet {
@@ -130,8 +143,9 @@ impl PathSet {
     pub fn get(&self, id: usize) -> Option<&CandidatePath> {
         self.paths.iter().find(|p| p.id == id)
     }
-    pub(crate) fn get_mut(&mut self, id: usize) -> Option<&mut CandidatePath> {
-        self.paths.iter_mut().find(|p| p.id == id)
+    /// The position of the path with this id in [`PathSet::paths`].
+    pub(crate) fn position(&self, id: usize) -> Option<usize> {
+        self.paths.iter().position(|p| p.id == id)
     }
     /// The shortest stored path.
     pub fn best(&self) -> Option<&CandidatePath> {
@@ -143,21 +157,97 @@ impl PathSet {
     pub fn contains_cells(&self, cells: &[Cell]) -> bool {
         self.paths.iter().any(|p| p.cells == cells)
     }
+    /// Builds the index for `grid` when it does not describe the stored paths
+    /// (first use, another grid, or after deserialisation).
+    pub(crate) fn ensure_index(&mut self, grid: &Grid) {
+        if !self.index.is_built_for(grid, self.paths.len()) {
+            self.index.rebuild(
+                grid,
+                self.paths
+                    .iter()
+                    .map(|p| (p.cells.as_slice(), p.samples.as_slice())),
+            );
+        }
+    }
+    /// The index of the stored paths, built for `grid` (see [`PathSet::ensure_index`]),
+    /// with the paths in the order it numbers them.
+    pub(crate) fn indexed(&mut self, grid: &Grid) -> (&PathIndex, &[CandidatePath]) {
+        self.ensure_index(grid);
+        (&self.index, &self.paths)
+    }
     /// Stores a path through `cells`; returns its id.
     pub fn push(&mut self, grid: &Grid, cells: Vec<Cell>) -> usize {
         let id = self.next_id;
         self.next_id += 1;
-        self.paths.push(CandidatePath::new(id, grid, cells));
+        self.ensure_index(grid);
+        let p = CandidatePath::new(id, grid, cells);
+        self.index.insert_on(grid, &p.cells, &p.samples);
+        self.paths.push(p);
         id
     }
     /// Deletes a path (step 8); returns it.
     pub fn remove(&mut self, id: usize) -> Option<CandidatePath> {
-        let i = self.paths.iter().position(|p| p.id == id)?;
+        let i = self.position(id)?;
+        if self.index.is_built_for_len(self.paths.len()) {
+            self.index.remove(i);
+        }
         Some(self.paths.remove(i))
+    }
+    /// Step 8, the switch's join: the path `id` becomes `head` (from the vehicle's
+    /// cell through free cells of `world` to its cell `i`) followed by its cells
+    /// after `i`, loop-free. Returns `false` and changes nothing when that sequence
+    /// would visit a cell twice (the caller cuts the loop and calls
+    /// [`PathSet::replace`]).
+    pub(crate) fn join(&mut self, world: &World, id: usize, i: usize, head: &[Cell]) -> bool {
+        let Some(pos) = self.position(id) else {
+            return false;
+        };
+        self.ensure_index(&world.grid);
+        let p = &mut self.paths[pos];
+        self.index.join(
+            pos,
+            world,
+            &mut p.cells,
+            &mut p.samples,
+            &mut p.length,
+            i,
+            head,
+        )
+    }
+    /// Replaces the cells of path `id` (same id, same place in the order).
+    pub(crate) fn replace(&mut self, grid: &Grid, id: usize, cells: Vec<Cell>) {
+        let Some(pos) = self.position(id) else { return };
+        self.ensure_index(grid);
+        let p = CandidatePath::new(id, grid, cells);
+        self.index.replace(pos, &p.cells, &p.samples);
+        self.paths[pos] = p;
+    }
+    /// Brings the index's obstacle samples up to date with the known map (`gen`: its
+    /// generation, which changes whenever its occupancy does).
+    pub(crate) fn sync_obstacles(&mut self, world: &World, gen: u64) {
+        self.ensure_index(&world.grid);
+        self.index.sync_obstacles(world, gen);
+    }
+    /// Records that `cells` just became obstacles of the known map (now at
+    /// generation `gen`); call [`PathSet::sync_obstacles`] before changing it.
+    pub(crate) fn mark_obstacles(&mut self, cells: &[Cell], gen: u64) {
+        self.index.mark_obstacles(cells, gen);
+    }
+    /// Test support: the index describes exactly the stored paths (and, when its
+    /// obstacle samples were synced, the known map `world`).
+    #[cfg(test)]
+    pub(crate) fn check_index(&self, world: Option<&World>) -> Result<(), String> {
+        self.index.check(
+            world,
+            self.paths
+                .iter()
+                .map(|p| (p.cells.as_slice(), p.samples.as_slice())),
+        )
     }
     /// Deletes every path.
     pub fn clear(&mut self) {
         self.paths.clear();
+        self.index.clear();
     }
     /// Mean pairwise [`path_distance`], m (0 with fewer than two paths).
     pub fn diversity(&self) -> f64 {

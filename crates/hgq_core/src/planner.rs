@@ -448,6 +448,7 @@ impl HgqPlanner {
         });
         self.learn_tol = self.params.tolerance;
         self.set = set;
+        self.set.sync_obstacles(&self.world, self.world_gen);
         self.stats.draws += st.attempts as u64;
         self.stats.duplicates += st.duplicates as u64;
         self.stats.too_long += st.too_long as u64;
@@ -849,14 +850,172 @@ impl HgqPlanner {
         }
     }
 
-    /// Step 8-9, the cheap part of switching (no learning): marks the obstacle's cell
+    /// Steps 8-9, the cheap part of switching (no learning): marks the obstacle's cell
     /// known, deletes every stored path whose samples ahead of the vehicle come within
     /// `block_radius_m` of it (or enter its cell) and, when the current path was among
     /// them, switches to the remaining stored path farthest from the obstacle that can
     /// be joined from the vehicle's cell (see the module documentation). The
     /// obstacle's Gaussian is added by the next [`HgqPlanner::relearn`] or
     /// [`HgqPlanner::plan`].
+    ///
+    /// Both questions are lookups in the path set's index ([`crate::path_index`]):
+    /// the paths a new obstacle blocks are found from the entries of the cells within
+    /// `block_radius_m` of it and of its own cells, then confirmed against the sample
+    /// nearest to the vehicle; the join candidates from the entries of the window's
+    /// reached cells, with each path's length to its end kept per sample. The cost
+    /// depends on the window and the obstacle's neighbourhood, not on the paths'
+    /// lengths (besides rewriting the joined path's first cells). The choice is
+    /// exactly the one of a scan of every path (same distances, same tie-breaking).
     pub fn switch_path(&mut self, obs: &ObstacleEstimate, position: &Point) -> SwitchChoice {
+        let mut choice = SwitchChoice {
+            affected: false,
+            deleted: 0,
+            from_id: self.current,
+            to_id: None,
+            checked: 0,
+        };
+        if !obs.is_valid() {
+            return choice;
+        }
+        let grid = self.world.grid.clone();
+        let vc = grid.cell_of(position);
+        // The index's obstacle samples describe the known map before this obstacle.
+        self.set.sync_obstacles(&self.world, self.world_gen);
+        let mut ocs = obs.cells(&grid, self.params.mark_radius_m);
+        let mut marked = Vec::with_capacity(ocs.len());
+        for oc in &ocs {
+            if Some(*oc) != vc && self.world.set_obstacle(*oc, true) {
+                self.world_gen += 1;
+                marked.push(*oc);
+            }
+        }
+        if self.close_new_passages {
+            let closed = self.close_passages_beside(&ocs, vc);
+            marked.extend_from_slice(&closed);
+            ocs.extend(closed);
+        }
+        self.set.mark_obstacles(&marked, self.world_gen);
+        self.new_obstacles.push(*obs);
+        self.pending.push(*obs);
+        let r2 = self.params.block_radius_m * self.params.block_radius_m;
+        // Blocked (step 8): the last sample near the obstacle (within the radius or
+        // in its cells) is not behind the sample nearest to the vehicle (the first
+        // of equal distances).
+        let (index, paths) = self.set.indexed(&grid);
+        let last = index.last_near(&obs.mean, r2, &ocs, |pos| paths[pos].samples.as_slice());
+        let ids: Vec<usize> = paths
+            .iter()
+            .enumerate()
+            .filter(|(pos, p)| {
+                last[*pos].is_some_and(|j| j >= index.nearest(*pos, &p.samples, position))
+            })
+            .map(|(_, p)| p.id)
+            .collect();
+        choice.affected = match self.current {
+            None => true,
+            Some(id) => ids.contains(&id),
+        };
+        for id in &ids {
+            self.set.remove(*id);
+        }
+        choice.deleted = ids.len();
+        self.stats.deleted += ids.len() as u64;
+        if !choice.affected {
+            return choice;
+        }
+        self.current = None;
+        let Some(vc) = vc else { return choice };
+        // Local window search from the vehicle's cell on the known map.
+        let rad = ((2.0 * self.params.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3);
+        let win = LocalBfs::new(&self.world, vc, rad);
+        let (index, paths) = self.set.indexed(&grid);
+        choice.checked = paths.len();
+        // Per stored path, the join minimising window distance + rest of the path,
+        // the first of equal totals (smallest sample index).
+        let mut join: Vec<Option<(f64, usize)>> = vec![None; paths.len()];
+        for (w, g) in &win.reached {
+            let base = win.dist[*w as usize] as f64 * grid.resolution;
+            index.for_each_in(*g as usize, |pos, i| {
+                let total = base + index.rest(pos, i);
+                if join[pos].is_none_or(|(t, j)| total < t || (total == t && i < j)) {
+                    join[pos] = Some((total, i));
+                }
+            });
+        }
+        // Of the joinable paths free of known obstacles, the farthest from the
+        // obstacle (clearance), then the shortest; the first in the set's order.
+        let mut best: Option<(f64, f64, usize, usize)> = None;
+        for (pos, p) in paths.iter().enumerate() {
+            let Some((total, i)) = join[pos] else {
+                continue;
+            };
+            if index.obstacle_after(pos, i) {
+                continue;
+            }
+            let mut min_d2 = f64::INFINITY;
+            let mut hit = false;
+            let mut w = win
+                .idx(p.cells[i])
+                .expect("a joined cell lies in the window");
+            loop {
+                let c = win.cell(w);
+                if self.world.is_obstacle(c) {
+                    hit = true;
+                    break;
+                }
+                let d2 = (grid.center(c) - obs.mean).norm_squared();
+                if d2 < min_d2 {
+                    min_d2 = d2;
+                }
+                if win.parent[w] == u32::MAX {
+                    break;
+                }
+                w = win.parent[w] as usize;
+            }
+            if hit {
+                continue;
+            }
+            min_d2 = min_d2.min(index.min_d2_after(pos, &p.samples, &obs.mean, i));
+            let clear = min_d2.sqrt();
+            let better = match &best {
+                None => true,
+                Some((bc, bt, _, _)) => {
+                    clear > *bc + 1e-9 || ((clear - bc).abs() <= 1e-9 && total < *bt)
+                }
+            };
+            if better {
+                best = Some((clear, total, pos, i));
+            }
+        }
+        if let Some((_, _, pos, i)) = best {
+            let id = paths[pos].id;
+            let head = win.path_to(paths[pos].cells[i]);
+            if !self.set.join(&self.world, id, i, &head) {
+                // The connection meets the path again further on: cut the loop.
+                let mut cells = head;
+                if let Some(p) = self.set.get(id) {
+                    cells.extend_from_slice(&p.cells[i + 1..]);
+                }
+                let cells = cut_loops(&grid, cells, &mut self.loop_scratch);
+                self.set.replace(&grid, id, cells);
+                self.set.sync_obstacles(&self.world, self.world_gen);
+            }
+            self.current = Some(id);
+            choice.to_id = Some(id);
+            self.stats.switches += 1;
+        }
+        choice
+    }
+
+    /// The switch as it was before the path index (a scan of every stored path's
+    /// samples and a backward pass over every path's cells): the reference the
+    /// index-based [`HgqPlanner::switch_path`] must agree with exactly.
+    #[cfg(test)]
+    pub(crate) fn switch_path_reference(
+        &mut self,
+        obs: &ObstacleEstimate,
+        position: &Point,
+    ) -> SwitchChoice {
         let mut choice = SwitchChoice {
             affected: false,
             deleted: 0,
@@ -922,7 +1081,7 @@ impl HgqPlanner {
         let Some(vc) = vc else { return choice };
         // Local window search from the vehicle's cell on the known map.
         let rad = ((2.0 * self.params.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3);
-        let win = LocalBfs::new(&self.world, vc, rad);
+        let win = LocalBfs::new_reference(&self.world, vc, rad);
         let mut best: Option<(f64, f64, usize, usize, Vec<Cell>)> = None;
         // Move lengths by the number of axes a move changes (cells are neighbours).
         let step = [
@@ -987,9 +1146,7 @@ impl HgqPlanner {
                 cells.extend_from_slice(&p.cells[i + 1..]);
             }
             let cells = cut_loops(&grid, cells, &mut self.loop_scratch);
-            if let Some(p) = self.set.get_mut(id) {
-                *p = CandidatePath::new(id, &grid, cells);
-            }
+            self.set.replace(&grid, id, cells);
             self.current = Some(id);
             choice.to_id = Some(id);
             self.stats.switches += 1;
@@ -1040,6 +1197,7 @@ impl HgqPlanner {
             Some(p) => (p.id, false),
             None => (self.set.push(&grid, cells), true),
         };
+        self.set.sync_obstacles(&self.world, self.world_gen);
         if self.current.is_none() {
             self.current = Some(id);
         }
@@ -1184,12 +1342,125 @@ fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>, pos: &mut Vec<u32>) ->
 struct LocalBfs {
     lo: Cell,
     side: [i32; 3],
+    /// Moves from the centre; [`UNREACHED`] for a free cell not reached, [`BLOCKED`]
+    /// for an obstacle or a cell off the grid or outside the window.
     dist: Vec<u32>,
     parent: Vec<u32>,
+    /// The reached cells in the order found: (window index, flat grid index).
+    reached: Vec<(u32, u32)>,
+}
+
+const UNREACHED: u32 = u32::MAX;
+const BLOCKED: u32 = u32::MAX - 1;
+
+/// One move of the window search: window and grid index steps, and the window
+/// steps to the axis-aligned cells a diagonal passes between.
+#[derive(Clone, Copy)]
+struct WinMove {
+    w: i32,
+    g: i64,
+    corners: [i32; 3],
+    n_corners: usize,
 }
 
 impl LocalBfs {
+    /// The search from `from` over the world's moves (each with its corner rule), in
+    /// the order of [`World::free_neighbours`]: the window's occupancy is copied
+    /// into `dist` with a border of one blocked cell (none across z in 2D), so a
+    /// move never leaves the array and needs no bounds or grid checks.
     fn new(world: &World, from: Cell, rad: i32) -> LocalBfs {
+        let grid = &world.grid;
+        let three = grid.dims == 3;
+        let (rz, pz) = if three { (rad, 1) } else { (0, 0) };
+        let lo = Cell::new(from.x - rad - 1, from.y - rad - 1, from.z - rz - pz);
+        let side = [2 * rad + 3, 2 * rad + 3, 2 * (rz + pz) + 1];
+        let n = (side[0] * side[1] * side[2]) as usize;
+        let mut b = LocalBfs {
+            lo,
+            side,
+            dist: vec![BLOCKED; n],
+            parent: vec![u32::MAX; n],
+            reached: Vec::with_capacity(n),
+        };
+        let occ = world.occupancy();
+        let [gx, gy, gz] = grid.shape.map(|v| v as i32);
+        let (xa, xb) = ((-lo.x).max(1), (gx - lo.x).min(side[0] - 1));
+        for z in pz..side[2] - pz {
+            let cz = lo.z + z;
+            if cz < 0 || cz >= gz {
+                continue;
+            }
+            for y in 1..side[1] - 1 {
+                let cy = lo.y + y;
+                if cy < 0 || cy >= gy {
+                    continue;
+                }
+                let row = gx as i64 * (cy as i64 + gy as i64 * cz as i64) + lo.x as i64;
+                let w0 = (side[0] * (y + side[1] * z)) as usize;
+                for x in xa..xb {
+                    if !occ[(row + x as i64) as usize] {
+                        b.dist[w0 + x as usize] = UNREACHED;
+                    }
+                }
+            }
+        }
+        let (sx, sxy) = (side[0], side[0] * side[1]);
+        let (gsx, gsxy) = (gx as i64, gx as i64 * gy as i64);
+        let moves: Vec<WinMove> = world
+            .connectivity
+            .offsets()
+            .iter()
+            .map(|o| {
+                let mut m = WinMove {
+                    w: o[0] + sx * o[1] + sxy * o[2],
+                    g: o[0] as i64 + gsx * o[1] as i64 + gsxy * o[2] as i64,
+                    corners: [0; 3],
+                    n_corners: 0,
+                };
+                if o.iter().filter(|v| **v != 0).count() > 1 {
+                    for k in 0..3 {
+                        if o[k] != 0 {
+                            m.corners[m.n_corners] = [o[k], sx * o[k], sxy * o[k]][k];
+                            m.n_corners += 1;
+                        }
+                    }
+                }
+                m
+            })
+            .collect();
+        let s = b.idx(from).expect("the window's centre");
+        // The start counts as an obstacle for the corner rule when it is one.
+        let s_blocked = world.is_obstacle(from);
+        b.dist[s] = 0;
+        b.reached.push((s as u32, grid.index(from) as u32));
+        let mut head = 0;
+        while head < b.reached.len() {
+            let (ci, gi) = b.reached[head];
+            head += 1;
+            let dc = b.dist[ci as usize] + 1;
+            for m in &moves {
+                let ni = (ci as i32 + m.w) as usize;
+                if b.dist[ni] != UNREACHED {
+                    continue;
+                }
+                if m.corners[..m.n_corners].iter().any(|d| {
+                    let k = (ci as i32 + d) as usize;
+                    b.dist[k] == BLOCKED || (k == s && s_blocked)
+                }) {
+                    continue;
+                }
+                b.dist[ni] = dc;
+                b.parent[ni] = ci;
+                b.reached.push((ni as u32, (gi as i64 + m.g) as u32));
+            }
+        }
+        b
+    }
+
+    /// The search as it was written first (cells, `free_neighbours`): the
+    /// reference of [`LocalBfs::new`].
+    #[cfg(test)]
+    fn new_reference(world: &World, from: Cell, rad: i32) -> LocalBfs {
         let rz = if world.grid.dims == 3 { rad } else { 0 };
         let lo = Cell::new(from.x - rad, from.y - rad, from.z - rz);
         let side = [2 * rad + 1, 2 * rad + 1, 2 * rz + 1];
@@ -1199,6 +1470,7 @@ impl LocalBfs {
             side,
             dist: vec![u32::MAX; n],
             parent: vec![u32::MAX; n],
+            reached: Vec::new(),
         };
         let Some(s) = b.idx(from) else { return b };
         b.dist[s] = 0;
@@ -1235,9 +1507,10 @@ impl LocalBfs {
         Cell::new(self.lo.x + x, self.lo.y + y, self.lo.z + z)
     }
     /// Moves from the window's centre to `c`, if reached.
+    #[cfg(test)]
     fn dist(&self, c: Cell) -> Option<f64> {
         let d = self.dist[self.idx(c)?];
-        (d != u32::MAX).then_some(d as f64)
+        (d < BLOCKED).then_some(d as f64)
     }
     /// Cells from the window's centre to `c` (inclusive); `c` must be reached.
     fn path_to(&self, c: Cell) -> Vec<Cell> {
@@ -1811,7 +2084,8 @@ mod tests {
     /// Measurement harness (ignored): `HgqPlanner::plan` and one `switch_path` at
     /// 200 x 200, 20 % obstacles, 4-connected (`HGQ_EIGHT=1`: 8-connected), as in
     /// `timing_200x200_20_percent`; prints the medians of `HGQ_PLAN_REPS` (default 7)
-    /// plans and 201 switches, each on a fresh clone. Under callgrind use
+    /// plans and 201 switches, each on a fresh clone (`HGQ_REFERENCE=1`: the scan
+    /// the path index replaced). Under callgrind use
     /// `--toggle-collect='*HgqPlanner::plan_inner'` or `'*HgqPlanner::switch_path'`
     /// with `HGQ_PLAN_REPS=1`.
     #[test]
@@ -1844,13 +2118,26 @@ mod tests {
             plans.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let cur = pl.current().unwrap().clone();
-        let pos = cur.samples[5];
-        let ob = ObstacleEstimate::exact(cur.samples[40]);
+        // `HGQ_SWITCH_AT_THIRD=1`: `hgq bench`'s geometry (the obstacle at a third of
+        // the path, the vehicle 3 cells before it).
+        let (vi, oi) = if std::env::var("HGQ_SWITCH_AT_THIRD").is_ok() {
+            let oi = cur.cells.len() / 3;
+            (oi - 3, oi)
+        } else {
+            (5, 40)
+        };
+        let pos = cur.samples[vi];
+        let ob = ObstacleEstimate::exact(cur.samples[oi]);
         let mut sw = Vec::new();
         for _ in 0..if reps > 1 { 201 } else { 1 } {
             let mut pl2 = pl.clone();
+            let reference = std::env::var("HGQ_REFERENCE").is_ok();
             let t = Instant::now();
-            let ch = pl2.switch_path(&ob, &pos);
+            let ch = if reference {
+                pl2.switch_path_reference(&ob, &pos)
+            } else {
+                pl2.switch_path(&ob, &pos)
+            };
             sw.push(t.elapsed().as_secs_f64() * 1e6);
             assert!(ch.to_id.is_some());
         }
@@ -1954,5 +2241,253 @@ mod debug_print {
             }
         }
         println!("{:?}", pl.stats());
+    }
+}
+
+/// The index-based switch (steps 8-9) against the scan it replaces, on random worlds,
+/// obstacles and vehicle positions, over sequences of switches and relearns.
+#[cfg(test)]
+mod switch_equivalence {
+    use super::*;
+    use crate::world::Grid;
+    use proptest::prelude::*;
+
+    #[derive(Debug, Clone)]
+    struct Step {
+        /// Where on the current path the obstacle goes (fraction of its samples).
+        at: f64,
+        /// Offset of the obstacle's mean from that sample, m.
+        off: [f64; 3],
+        /// Samples the vehicle is behind the obstacle, and its offset, m.
+        back: usize,
+        voff: [f64; 2],
+        /// Put the obstacle and the vehicle anywhere on the map instead.
+        anywhere: Option<([f64; 3], [f64; 3])>,
+        relearn: bool,
+    }
+
+    #[derive(Debug, Clone)]
+    struct Case {
+        dims: usize,
+        side: [usize; 3],
+        density: f64,
+        seed: u64,
+        conn: usize,
+        paths: usize,
+        block_radius_m: f64,
+        mark_radius_m: f64,
+        resolution: f64,
+        close: bool,
+        steps: Vec<Step>,
+    }
+
+    fn step() -> impl Strategy<Value = Step> {
+        (
+            0.0f64..1.0,
+            prop_oneof![
+                3 => (-0.5f64..0.5, -0.5f64..0.5, -0.3f64..0.3),
+                1 => (-2.0f64..2.0, -2.0f64..2.0, -1.0f64..1.0),
+            ],
+            0usize..6,
+            (-0.45f64..0.45, -0.45f64..0.45),
+            prop::option::weighted(
+                0.15,
+                (
+                    (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0),
+                    (-0.1f64..1.1, 0.0f64..1.0, 0.0f64..1.0),
+                ),
+            ),
+            prop::bool::weighted(0.6),
+        )
+            .prop_map(|(at, off, back, voff, anywhere, relearn)| Step {
+                at,
+                off: [off.0, off.1, off.2],
+                back,
+                voff: [voff.0, voff.1],
+                anywhere: anywhere.map(|(o, v)| ([o.0, o.1, o.2], [v.0, v.1, v.2])),
+                relearn,
+            })
+    }
+
+    fn case() -> impl Strategy<Value = Case> {
+        (
+            prop::bool::weighted(0.25),
+            (8usize..26, 8usize..26, 5usize..9),
+            0.0f64..0.3,
+            any::<u64>(),
+            0usize..3,
+            1usize..9,
+            (0.3f64..2.5, prop::option::weighted(0.3, 0.0f64..1.2)),
+            prop::sample::select(vec![1.0, 1.0, 0.5, 2.0]),
+            prop::bool::weighted(0.3),
+            prop::collection::vec(step(), 1..6),
+        )
+            .prop_map(
+                |(three, (a, b, c), density, seed, conn, paths, (br, mr), res, close, steps)| {
+                    let dims = if three { 3 } else { 2 };
+                    let side = if three { [c, c + 1, c] } else { [a, b, 1] };
+                    Case {
+                        dims,
+                        side,
+                        density,
+                        seed,
+                        conn,
+                        paths,
+                        block_radius_m: br,
+                        mark_radius_m: mr.unwrap_or(0.0),
+                        resolution: res,
+                        close,
+                        steps,
+                    }
+                },
+            )
+    }
+
+    fn world(c: &Case) -> World {
+        use rand::Rng;
+        let size: Vec<f64> = (0..c.dims)
+            .map(|k| c.side[k] as f64 * c.resolution)
+            .collect();
+        let grid = Grid::new(c.dims, &size, c.resolution).unwrap();
+        let z = |k: f64| if c.dims == 3 { k } else { 0.0 };
+        let r = c.resolution;
+        let start = Point::new(1.5 * r, 1.5 * r, z(1.5 * r));
+        let goal = Point::new(
+            size[0] - 1.5 * r,
+            size[1] - 1.5 * r,
+            z(size.get(2).copied().unwrap_or(0.0) - 1.5 * r),
+        );
+        let mut w = World::new(grid, start, goal);
+        w.connectivity = match (c.dims, c.conn) {
+            (2, 0) | (2, 2) => Connectivity::Four,
+            (2, _) => Connectivity::Eight,
+            (_, 0) => Connectivity::Paper10,
+            (_, 1) => Connectivity::Six,
+            _ => Connectivity::TwentySix,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+        for cell in w.grid.cells().collect::<Vec<_>>() {
+            if rng.gen::<f64>() < c.density {
+                w.set_obstacle(cell, true);
+            }
+        }
+        let (s, g) = (w.start_cell(), w.goal_cell());
+        w.set_obstacle(s, false);
+        w.set_obstacle(g, false);
+        w
+    }
+
+    /// Same observable state: paths, current path, known map, counters.
+    fn same(a: &HgqPlanner, b: &HgqPlanner) -> Result<(), TestCaseError> {
+        prop_assert_eq!(a.path_set().paths(), b.path_set().paths());
+        prop_assert_eq!(a.current, b.current);
+        prop_assert_eq!(a.world.occupancy(), b.world.occupancy());
+        prop_assert_eq!(a.world_gen, b.world_gen);
+        prop_assert_eq!(a.stats, b.stats);
+        prop_assert_eq!(&a.new_obstacles, &b.new_obstacles);
+        // The index describes the stored paths and the known map.
+        let synced = a.set.check_index(Some(&a.world));
+        prop_assert!(synced.is_ok(), "index: {:?}", synced);
+        Ok(())
+    }
+
+    /// Runs the case; returns (switches, current path blocked, joins to another
+    /// path, deletions).
+    fn run(c: &Case) -> Result<(u64, u64, u64, u64), TestCaseError> {
+        let w = world(c);
+        let blocks = vec![2; c.dims];
+        let params = HgqParams {
+            paths: c.paths,
+            block_radius_m: c.block_radius_m,
+            mark_radius_m: c.mark_radius_m,
+            ..Default::default()
+        };
+        let Ok(mut a) = HgqPlanner::new(w.clone(), &blocks, params) else {
+            return Ok((0, 0, 0, 0));
+        };
+        a.set_close_new_passages(c.close);
+        if a.plan(w.start, w.goal).is_err() {
+            return Ok((0, 0, 0, 0));
+        }
+        let mut b = a.clone();
+        same(&a, &b)?;
+        let size = w.grid.size;
+        let mut n = (0, 0, 0, 0);
+        for st in &c.steps {
+            let (mean, pos) = match (a.current().cloned(), st.anywhere) {
+                (Some(cur), None) => {
+                    let k =
+                        ((st.at * cur.samples.len() as f64) as usize).min(cur.samples.len() - 1);
+                    let v = k.saturating_sub(st.back);
+                    let o = cur.samples[k];
+                    let z = if c.dims == 3 { st.off[2] } else { 0.0 };
+                    let mean = Point::new(o.x + st.off[0], o.y + st.off[1], o.z + z);
+                    let s = cur.samples[v];
+                    (mean, Point::new(s.x + st.voff[0], s.y + st.voff[1], s.z))
+                }
+                (_, any) => {
+                    let (o, v) = any.unwrap_or(([0.5; 3], [0.3; 3]));
+                    let p = |f: [f64; 3]| {
+                        Point::new(
+                            f[0] * size[0],
+                            f[1] * size[1],
+                            if c.dims == 3 { f[2] * size[2] } else { 0.0 },
+                        )
+                    };
+                    (p(o), p(v))
+                }
+            };
+            let ob = ObstacleEstimate::exact(mean);
+            let ca = a.switch_path(&ob, &pos);
+            let cb = b.switch_path_reference(&ob, &pos);
+            prop_assert_eq!(ca, cb, "obstacle {:?} vehicle {:?}", mean, pos);
+            same(&a, &b)?;
+            n.0 += 1;
+            n.1 += u64::from(ca.affected);
+            n.2 += u64::from(ca.to_id.is_some());
+            n.3 += ca.deleted as u64;
+            if st.relearn && ca.affected {
+                let ra = a.relearn(&pos);
+                let rb = b.relearn(&pos);
+                prop_assert_eq!(ra, rb);
+                same(&a, &b)?;
+            }
+        }
+        Ok(n)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("HGQ_SWITCH_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(96)
+        ))]
+
+        /// The switch's choice (deleted paths, path switched to, join point, joined
+        /// cells) and the whole path set after it are identical to the scan's.
+        #[test]
+        fn index_switch_equals_the_scan(c in case()) {
+            run(&c)?;
+        }
+    }
+
+    /// The proptest's cases do exercise the switch: over fixed seeds, paths are
+    /// deleted and joins happen (the equivalence is not vacuous).
+    #[test]
+    fn the_cases_switch_and_join() {
+        use proptest::strategy::ValueTree;
+        use proptest::test_runner::{Config, TestRng, TestRunner};
+        let mut runner = TestRunner::new_with_rng(
+            Config::default(),
+            TestRng::from_seed(proptest::test_runner::RngAlgorithm::ChaCha, &[7; 32]),
+        );
+        let mut total = (0, 0, 0, 0);
+        for _ in 0..40 {
+            let c = case().new_tree(&mut runner).unwrap().current();
+            let n = run(&c).unwrap();
+            total = (total.0 + n.0, total.1 + n.1, total.2 + n.2, total.3 + n.3);
+        }
+        eprintln!("switches, blocked, joins, deletions: {total:?}");
+        assert!(total.0 >= 40, "{total:?}");
+        assert!(total.2 >= 20, "joins {total:?}");
+        assert!(total.3 >= 40, "deletions {total:?}");
     }
 }

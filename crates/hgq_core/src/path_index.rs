@@ -1,0 +1,818 @@
+//! The path set's index for the switch (paper steps 8-9): which stored path passes
+//! which grid cell, at which sample, so that "which stored paths does this new obstacle
+//! block" and "which stored path can be joined from the vehicle's window" are lookups
+//! at the obstacle's and the window's cells instead of scans of every path's samples.
+//! [`crate::pathset::PathSet`] owns one and keeps it in step with every path it adds
+//! (step 9), deletes (step 8, a blocked path) or rewrites (step 8, the path switched
+//! to, joined from the vehicle's cell).
+//!
+//! # Layout
+//!
+//! - Per grid cell, the head of a list of entries `(path slot, sample)`, one entry per
+//!   sample of a stored path in that cell (4 bytes per cell, `u32::MAX` for none;
+//!   12 bytes per entry, pooled). The sample is counted **from the end of the path**
+//!   (0 = the goal), so the switch's rewrite, which replaces a path's first samples by
+//!   the connection from the vehicle, leaves the entries of the rest untouched.
+//! - Per stored path (a slot), with the same from-the-end numbering: the flat cell
+//!   index of each sample, the length to the end along the cells' moves (the join's
+//!   "rest", suffix sums in the order the switch adds them), the segment lengths of
+//!   the polyline (its `length` without square roots after a rewrite), a bounding box
+//!   per chunk of [`CHUNK`] samples (nearest-sample and clearance queries visit the
+//!   chunks whose box can beat the best sample so far) and the nearest-to-the-end
+//!   sample lying in a known obstacle cell.
+//!
+//! Memory: 4 bytes per grid cell plus ~36 bytes per stored sample: 0.16 MB + ~0.15 MB
+//! for 10 paths of 400 cells at 200 x 200, 1.0 MB + ~0.4 MB at 500 x 500, 0.5 MB +
+//! ~0.2 MB at 50^3.
+//!
+//! A deleted path's slot is only marked dead (its entries are skipped), and a rewrite
+//! does not unlink the entries of the samples it drops: an entry counts only while
+//! its path's sample at that index still lies in that cell. Such stale entries are
+//! listed with their path and unlinked at the next insertion (a relearned path,
+//! step 11), so the switch itself only touches the window's and the obstacle's cells
+//! and the joined path's new first samples.
+//!
+//! Every query returns exactly what a scan of the samples returns (same comparisons
+//! on the same floating-point values, the same tie-breaking); the chunk boxes only
+//! skip chunks that provably cannot change the result.
+
+use crate::world::{Cell, Grid, Point, World};
+
+const NONE: u32 = u32::MAX;
+/// Samples per chunk bounding box.
+pub(crate) const CHUNK: usize = 16;
+
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    slot: u32,
+    /// Sample index counted from the path's end.
+    from_end: u32,
+    next: u32,
+}
+
+/// What the index keeps of one stored path; every vector is indexed from the end.
+#[derive(Debug, Default)]
+struct Slot {
+    alive: bool,
+    /// Position of the path in the set's order.
+    pos: usize,
+    /// Flat grid index of each sample's cell, `NONE` off the grid.
+    cells: Vec<u32>,
+    /// Length from the sample to the end along the moves (axis steps `res`, two-axis
+    /// diagonals `sqrt 2 res`, three-axis `sqrt 3 res`), summed from the end.
+    rest: Vec<f64>,
+    /// `seg[e]`: distance between the samples `e + 1` and `e` from the end.
+    seg: Vec<f64>,
+    /// Bounding box (min xyz, max xyz) of the samples `CHUNK c .. CHUNK (c + 1)`
+    /// from the end.
+    boxes: Vec<[f64; 6]>,
+    /// From-the-end indices of samples off the grid (normally none).
+    outside: Vec<u32>,
+    /// (cell, from-the-end index) of entries left linked by a rewrite.
+    stale: Vec<(u32, u32)>,
+    /// No cell occurs twice on the path.
+    simple: bool,
+    /// Smallest from-the-end index of a sample in a known obstacle cell.
+    obstacle: Option<u32>,
+    /// Whether `obstacle` was computed against the known map.
+    obstacle_synced: bool,
+}
+
+/// The index; see the module documentation.
+#[derive(Default)]
+pub(crate) struct PathIndex {
+    /// The grid it was built for (`None`: not built).
+    grid: Option<Grid>,
+    head: Vec<u32>,
+    pool: Vec<Entry>,
+    free: u32,
+    slots: Vec<Slot>,
+    /// Slots of the stored paths in the set's order.
+    order: Vec<u32>,
+    /// Dead slots whose entries are still linked.
+    dead: Vec<u32>,
+    /// Slots ready for reuse.
+    spare: Vec<u32>,
+    /// World generation the obstacle samples were last brought up to date with.
+    world_gen: Option<u64>,
+}
+
+/// Extra capacity a clone keeps in the entry pool and the paths' vectors, so the
+/// first switch on a clone (the benchmark switches on fresh clones) does not
+/// reallocate them to link the joined path's new samples.
+const CLONE_ROOM: usize = 256;
+
+fn roomy<T: Clone>(v: &[T]) -> Vec<T> {
+    let mut out = Vec::with_capacity(v.len() + CLONE_ROOM);
+    out.extend_from_slice(v);
+    out
+}
+
+impl Clone for Slot {
+    fn clone(&self) -> Self {
+        Slot {
+            alive: self.alive,
+            pos: self.pos,
+            cells: roomy(&self.cells),
+            rest: roomy(&self.rest),
+            seg: roomy(&self.seg),
+            boxes: roomy(&self.boxes),
+            outside: self.outside.clone(),
+            stale: roomy(&self.stale),
+            simple: self.simple,
+            obstacle: self.obstacle,
+            obstacle_synced: self.obstacle_synced,
+        }
+    }
+}
+
+impl Clone for PathIndex {
+    fn clone(&self) -> Self {
+        PathIndex {
+            grid: self.grid.clone(),
+            head: self.head.clone(),
+            pool: roomy(&self.pool),
+            free: self.free,
+            slots: self.slots.clone(),
+            order: self.order.clone(),
+            dead: self.dead.clone(),
+            spare: self.spare.clone(),
+            world_gen: self.world_gen,
+        }
+    }
+}
+
+impl std::fmt::Debug for PathIndex {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PathIndex")
+            .field("cells", &self.head.len())
+            .field("entries", &(self.pool.len()))
+            .field("paths", &self.order.len())
+            .field("dead", &self.dead.len())
+            .finish()
+    }
+}
+
+/// The move lengths by number of axes changed, as the switch adds them.
+fn steps(res: f64) -> [f64; 4] {
+    [0.0, res, 2f64.sqrt() * res, 3f64.sqrt() * res]
+}
+
+fn step_between(step: &[f64; 4], a: Cell, b: Cell) -> f64 {
+    let k = usize::from(a.x != b.x) + usize::from(a.y != b.y) + usize::from(a.z != b.z);
+    step[k]
+}
+
+/// A lower bound of `(s - x).norm_squared()` over the samples `s` in box `b`, made
+/// smaller by a relative 1e-12 so rounding can never make it exceed a sample's value.
+fn box_bound(b: &[f64; 6], x: &Point) -> f64 {
+    let mut s = 0.0;
+    for k in 0..3 {
+        let e = (b[k] - x[k]).max(x[k] - b[k + 3]).max(0.0);
+        s += e * e;
+    }
+    s * (1.0 - 1e-12) - f64::MIN_POSITIVE
+}
+
+fn box_of(samples: &[Point], n: usize, c: usize) -> [f64; 6] {
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for e in c * CHUNK..((c + 1) * CHUNK).min(n) {
+        let s = &samples[n - 1 - e];
+        for k in 0..3 {
+            b[k] = b[k].min(s[k]);
+            b[k + 3] = b[k + 3].max(s[k]);
+        }
+    }
+    b
+}
+
+impl PathIndex {
+    /// Whether the index was built for `grid` and holds `n` paths.
+    pub(crate) fn is_built_for(&self, grid: &Grid, n: usize) -> bool {
+        self.grid.as_ref() == Some(grid) && self.order.len() == n
+    }
+
+    /// Whether the index holds `n` paths (built for some grid).
+    pub(crate) fn is_built_for_len(&self, n: usize) -> bool {
+        self.grid.is_some() && self.order.len() == n
+    }
+
+    /// Forgets every path (keeps the grid-sized array).
+    pub(crate) fn clear(&mut self) {
+        self.head.iter_mut().for_each(|h| *h = NONE);
+        self.pool.clear();
+        self.free = NONE;
+        self.slots.clear();
+        self.order.clear();
+        self.dead.clear();
+        self.spare.clear();
+        self.world_gen = None;
+    }
+
+    /// Rebuilds the index of `paths` (cells and samples) on `grid`.
+    pub(crate) fn rebuild<'a>(
+        &mut self,
+        grid: &Grid,
+        paths: impl Iterator<Item = (&'a [Cell], &'a [Point])>,
+    ) {
+        if self.grid.as_ref() != Some(grid) {
+            self.grid = Some(grid.clone());
+            self.head = vec![NONE; grid.len()];
+        }
+        self.clear();
+        for (cells, samples) in paths {
+            self.insert(cells, samples);
+        }
+    }
+
+    fn link(&mut self, cell: u32, slot: u32, from_end: u32) {
+        let e = Entry {
+            slot,
+            from_end,
+            next: self.head[cell as usize],
+        };
+        let id = if self.free != NONE {
+            let id = self.free;
+            self.free = self.pool[id as usize].next;
+            self.pool[id as usize] = e;
+            id
+        } else {
+            self.pool.push(e);
+            (self.pool.len() - 1) as u32
+        };
+        self.head[cell as usize] = id;
+    }
+
+    /// Unlinks the entry `(slot, from_end)` of `cell`, if linked.
+    fn unlink(&mut self, cell: u32, slot: u32, from_end: u32) -> bool {
+        let mut prev = NONE;
+        let mut cur = self.head[cell as usize];
+        while cur != NONE {
+            let e = self.pool[cur as usize];
+            if e.slot == slot && e.from_end == from_end {
+                if prev == NONE {
+                    self.head[cell as usize] = e.next;
+                } else {
+                    self.pool[prev as usize].next = e.next;
+                }
+                self.pool[cur as usize].next = self.free;
+                self.free = cur;
+                return true;
+            }
+            prev = cur;
+            cur = e.next;
+        }
+        false
+    }
+
+    /// Whether `cell` holds an entry of `slot` (valid or not).
+    fn has_any(&self, cell: u32, slot: u32) -> bool {
+        let mut cur = self.head[cell as usize];
+        while cur != NONE {
+            let e = &self.pool[cur as usize];
+            if e.slot == slot {
+                return true;
+            }
+            cur = e.next;
+        }
+        false
+    }
+
+    /// Whether `cell` holds the entry `(slot, from_end)` (valid or not).
+    fn has_exact(&self, cell: u32, slot: u32, from_end: u32) -> bool {
+        let mut cur = self.head[cell as usize];
+        while cur != NONE {
+            let e = &self.pool[cur as usize];
+            if e.slot == slot && e.from_end == from_end {
+                return true;
+            }
+            cur = e.next;
+        }
+        false
+    }
+
+    /// Whether the path in `slot` passes `cell` at a from-the-end index below `below`.
+    fn passes_below(&self, cell: u32, slot: u32, below: u32) -> bool {
+        let sl = &self.slots[slot as usize];
+        let mut cur = self.head[cell as usize];
+        while cur != NONE {
+            let e = &self.pool[cur as usize];
+            if e.slot == slot && e.from_end < below && sl.cells[e.from_end as usize] == cell {
+                return true;
+            }
+            cur = e.next;
+        }
+        false
+    }
+
+    /// Unlinks the entries of the deleted paths (making their slots reusable) and
+    /// the stale entries of the others.
+    fn purge(&mut self) {
+        while let Some(s) = self.dead.pop() {
+            let mut sl = std::mem::take(&mut self.slots[s as usize]);
+            for (e, c) in sl.cells.iter().enumerate() {
+                if *c != NONE {
+                    self.unlink(*c, s, e as u32);
+                }
+            }
+            for (c, e) in &sl.stale {
+                self.unlink(*c, s, *e);
+            }
+            sl.cells.clear();
+            sl.stale.clear();
+            self.slots[s as usize] = sl;
+            self.spare.push(s);
+        }
+        for k in 0..self.order.len() {
+            let s = self.order[k];
+            let mut stale = std::mem::take(&mut self.slots[s as usize].stale);
+            for (c, e) in &stale {
+                let cells = &self.slots[s as usize].cells;
+                if cells.get(*e as usize) != Some(c) {
+                    self.unlink(*c, s, *e);
+                }
+            }
+            stale.clear();
+            self.slots[s as usize].stale = stale;
+        }
+    }
+
+    /// Fills slot `s` (its vectors empty) with the path and links its entries.
+    fn fill(&mut self, s: u32, cells: &[Cell], samples: &[Point]) {
+        let grid = self.grid.clone().expect("index built");
+        let step = steps(grid.resolution);
+        let n = cells.len();
+        let mut sl = std::mem::take(&mut self.slots[s as usize]);
+        sl.cells.clear();
+        sl.rest.clear();
+        sl.seg.clear();
+        sl.boxes.clear();
+        sl.outside.clear();
+        sl.stale.clear();
+        sl.simple = true;
+        sl.obstacle = None;
+        sl.obstacle_synced = false;
+        for e in 0..n {
+            let j = n - 1 - e;
+            let c = cells[j];
+            if e == 0 {
+                sl.rest.push(0.0);
+            } else {
+                sl.rest
+                    .push(sl.rest[e - 1] + step_between(&step, c, cells[j + 1]));
+                sl.seg.push((samples[j + 1] - samples[j]).norm());
+            }
+            if grid.contains(c) {
+                let f = grid.index(c) as u32;
+                if self.has_any(f, s) {
+                    sl.simple = false;
+                }
+                self.link(f, s, e as u32);
+                sl.cells.push(f);
+            } else {
+                sl.outside.push(e as u32);
+                sl.cells.push(NONE);
+            }
+        }
+        for c in 0..n.div_ceil(CHUNK) {
+            sl.boxes.push(box_of(samples, n, c));
+        }
+        sl.alive = true;
+        self.slots[s as usize] = sl;
+    }
+
+    /// Adds a path at the end of the set's order (the index must be built).
+    pub(crate) fn insert(&mut self, cells: &[Cell], samples: &[Point]) {
+        self.purge();
+        let s = match self.spare.pop() {
+            Some(s) => s,
+            None => {
+                self.slots.push(Slot::default());
+                (self.slots.len() - 1) as u32
+            }
+        };
+        self.fill(s, cells, samples);
+        self.slots[s as usize].pos = self.order.len();
+        self.order.push(s);
+    }
+
+    /// Builds the index for `grid` if it is not, then adds a path.
+    pub(crate) fn insert_on(&mut self, grid: &Grid, cells: &[Cell], samples: &[Point]) {
+        if self.grid.as_ref() != Some(grid) {
+            self.grid = Some(grid.clone());
+            self.head = vec![NONE; grid.len()];
+            self.clear();
+        }
+        self.insert(cells, samples);
+    }
+
+    /// Deletes the path at position `pos` of the set's order (its slot dies; the
+    /// entries are unlinked at the next insertion).
+    pub(crate) fn remove(&mut self, pos: usize) {
+        let s = self.order.remove(pos);
+        self.slots[s as usize].alive = false;
+        self.dead.push(s);
+        for (p, s) in self.order.iter().enumerate() {
+            self.slots[*s as usize].pos = p;
+        }
+    }
+
+    /// Replaces the path at `pos` by new cells and samples (every entry rebuilt).
+    pub(crate) fn replace(&mut self, pos: usize, cells: &[Cell], samples: &[Point]) {
+        let s = self.order[pos];
+        let old = std::mem::take(&mut self.slots[s as usize]);
+        for (e, c) in old.cells.iter().enumerate() {
+            if *c != NONE {
+                self.unlink(*c, s, e as u32);
+            }
+        }
+        for (c, e) in &old.stale {
+            self.unlink(*c, s, *e);
+        }
+        self.slots[s as usize] = old;
+        self.fill(s, cells, samples);
+        self.slots[s as usize].pos = pos;
+    }
+
+    /// Step 8, the join: the path at `pos` (`cells`, `samples`, `length` of the
+    /// stored path, rewritten in place) becomes `head` followed by its cells after
+    /// sample `i`, where `head` ends in `cells[i]` and runs through free cells of
+    /// `world`. Returns `false` and changes nothing when the result would visit a
+    /// cell twice (the caller then cuts the loop and calls [`PathIndex::replace`]),
+    /// so the result is always the loop-free sequence.
+    pub(crate) fn join(
+        &mut self,
+        pos: usize,
+        world: &World,
+        cells: &mut Vec<Cell>,
+        samples: &mut Vec<Point>,
+        length: &mut f64,
+        i: usize,
+        head: &[Cell],
+    ) -> bool {
+        let grid = &world.grid;
+        let s = self.order[pos];
+        let n = cells.len();
+        let h = head.len();
+        if h == 0 || head[h - 1] != cells[i] || !self.slots[s as usize].simple {
+            return false;
+        }
+        let keep = (n - 1 - i) as u32;
+        for c in &head[..h - 1] {
+            if !grid.contains(*c) || self.passes_below(grid.index(*c) as u32, s, keep) {
+                return false;
+            }
+        }
+        let step = steps(grid.resolution);
+        let mut sl = std::mem::take(&mut self.slots[s as usize]);
+        let keep = keep as usize;
+        for e in keep + 1..n {
+            let c = sl.cells[e];
+            if c != NONE {
+                sl.stale.push((c, e as u32));
+            }
+        }
+        sl.cells.truncate(keep + 1);
+        sl.rest.truncate(keep + 1);
+        sl.seg.truncate(keep);
+        sl.outside.retain(|e| (*e as usize) <= keep);
+        sl.boxes.truncate((keep + 1) / CHUNK);
+        let mut obstacle = sl.obstacle.filter(|e| (*e as usize) <= keep);
+        let centres: Vec<Point> = head.iter().map(|c| grid.center(*c)).collect();
+        for k in (0..h - 1).rev() {
+            let e = sl.cells.len();
+            let f = grid.index(head[k]) as u32;
+            if !self.has_exact(f, s, e as u32) {
+                self.link(f, s, e as u32);
+            }
+            sl.cells.push(f);
+            let r = sl.rest[e - 1] + step_between(&step, head[k], head[k + 1]);
+            sl.rest.push(r);
+            sl.seg.push((centres[k + 1] - centres[k]).norm());
+            if obstacle.is_none() && world.is_obstacle(head[k]) {
+                obstacle = Some(e as u32);
+            }
+        }
+        sl.obstacle = obstacle;
+        cells.splice(0..=i, head.iter().copied());
+        samples.splice(0..=i, centres);
+        *length = sl.seg.iter().rev().sum();
+        let m = cells.len();
+        for c in sl.boxes.len()..m.div_ceil(CHUNK) {
+            sl.boxes.push(box_of(samples, m, c));
+        }
+        self.slots[s as usize] = sl;
+        true
+    }
+
+    /// Brings every path's obstacle sample up to date with `world` (generation
+    /// `gen`): all paths when the world changed since the last call, else only the
+    /// paths added since.
+    pub(crate) fn sync_obstacles(&mut self, world: &World, gen: u64) {
+        let all = self.world_gen != Some(gen);
+        let occ = world.occupancy();
+        for s in &self.order {
+            let sl = &mut self.slots[*s as usize];
+            if all || !sl.obstacle_synced {
+                sl.obstacle = sl
+                    .cells
+                    .iter()
+                    .position(|c| *c == NONE || occ[*c as usize])
+                    .map(|e| e as u32);
+                sl.obstacle_synced = true;
+            }
+        }
+        self.world_gen = Some(gen);
+    }
+
+    /// Records that `cells` became obstacles, the world now at generation `gen`
+    /// (the index must have been synced with the world just before the change).
+    pub(crate) fn mark_obstacles(&mut self, cells: &[Cell], gen: u64) {
+        let Some(grid) = &self.grid else { return };
+        for c in cells {
+            if !grid.contains(*c) {
+                continue;
+            }
+            let f = grid.index(*c) as u32;
+            let mut cur = self.head[f as usize];
+            while cur != NONE {
+                let e = self.pool[cur as usize];
+                let sl = &mut self.slots[e.slot as usize];
+                if sl.alive
+                    && sl.cells.get(e.from_end as usize) == Some(&f)
+                    && sl.obstacle.is_none_or(|o| e.from_end < o)
+                {
+                    sl.obstacle = Some(e.from_end);
+                }
+                cur = e.next;
+            }
+        }
+        self.world_gen = Some(gen);
+    }
+
+    /// Calls `f(pos, i)` for every sample `i` of a stored path (at position `pos`
+    /// of the set's order) in the cell with flat index `cell`.
+    #[inline]
+    pub(crate) fn for_each_in(&self, cell: usize, mut f: impl FnMut(usize, usize)) {
+        let mut cur = self.head[cell];
+        while cur != NONE {
+            let e = &self.pool[cur as usize];
+            let sl = &self.slots[e.slot as usize];
+            let k = e.from_end as usize;
+            if sl.alive && sl.cells.get(k) == Some(&(cell as u32)) {
+                f(sl.pos, sl.cells.len() - 1 - k);
+            }
+            cur = e.next;
+        }
+    }
+
+    /// The flat indices of the grid cells whose centre may lie within `sqrt(r2)`
+    /// of `x` (a box with a cell of margin), as per-axis ranges.
+    fn cell_box(&self, x: &Point, r2: f64) -> Option<[(usize, usize); 3]> {
+        let grid = self.grid.as_ref()?;
+        let r = r2.sqrt();
+        let mut out = [(0usize, 0usize); 3];
+        for k in 0..grid.dims {
+            let lo = ((x[k] - r) / grid.resolution - 0.5).floor() - 1.0;
+            let hi = ((x[k] + r) / grid.resolution - 0.5).ceil() + 1.0;
+            let top = grid.shape[k] as f64 - 1.0;
+            let (lo, hi) = (lo.max(0.0), hi.min(top));
+            if lo > hi || lo.is_nan() || hi.is_nan() {
+                return None;
+            }
+            out[k] = (lo as usize, hi as usize);
+        }
+        Some(out)
+    }
+
+    /// Step 8, which stored paths the obstacle blocks: for each path (by position),
+    /// the index of its last sample within `sqrt(r2)` of `x` or in one of `cells`,
+    /// `None` for paths with neither; `samples(pos)` gives a path's samples.
+    pub(crate) fn last_near<'a>(
+        &self,
+        x: &Point,
+        r2: f64,
+        cells: &[Cell],
+        samples: impl Fn(usize) -> &'a [Point],
+    ) -> Vec<Option<usize>> {
+        let mut last: Vec<Option<usize>> = vec![None; self.order.len()];
+        let Some(grid) = &self.grid else { return last };
+        let mut note = |pos: usize, i: usize| {
+            if last[pos].is_none_or(|l| i > l) {
+                last[pos] = Some(i);
+            }
+        };
+        if let Some(b) = self.cell_box(x, r2) {
+            let [nx, ny, _] = grid.shape;
+            for z in b[2].0..=b[2].1 {
+                for y in b[1].0..=b[1].1 {
+                    for xx in b[0].0..=b[0].1 {
+                        let f = xx + nx * (y + ny * z);
+                        self.for_each_in(f, |pos, i| {
+                            if (samples(pos)[i] - x).norm_squared() <= r2 {
+                                note(pos, i);
+                            }
+                        });
+                    }
+                }
+            }
+        }
+        for s in &self.order {
+            let sl = &self.slots[*s as usize];
+            for e in &sl.outside {
+                let i = sl.cells.len() - 1 - *e as usize;
+                if (samples(sl.pos)[i] - x).norm_squared() <= r2 {
+                    note(sl.pos, i);
+                }
+            }
+        }
+        for c in cells {
+            if grid.contains(*c) {
+                self.for_each_in(grid.index(*c), &mut note);
+            }
+        }
+        last
+    }
+
+    /// The index of the sample of the path at `pos` nearest to `x`, the first of
+    /// equal distances (0 when no distance is below infinity), as a forward scan
+    /// with a strict comparison finds it.
+    pub(crate) fn nearest(&self, pos: usize, samples: &[Point], x: &Point) -> usize {
+        let sl = &self.slots[self.order[pos] as usize];
+        let n = samples.len();
+        let mut best = (f64::INFINITY, 0usize);
+        let scan = |c: usize, best: &mut (f64, usize)| {
+            for e in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let j = n - 1 - e;
+                let d = (samples[j] - x).norm_squared();
+                if d < best.0 || (d == best.0 && j < best.1) {
+                    *best = (d, j);
+                }
+            }
+        };
+        let first = (0..sl.boxes.len())
+            .map(|c| (box_bound(&sl.boxes[c], x), c))
+            .fold(
+                (f64::INFINITY, usize::MAX),
+                |a, b| if b.0 < a.0 { b } else { a },
+            );
+        if first.1 != usize::MAX {
+            scan(first.1, &mut best);
+        }
+        for (c, b) in sl.boxes.iter().enumerate() {
+            if c == first.1 {
+                continue;
+            }
+            let lb = box_bound(b, x);
+            let lowest_j = n - ((c + 1) * CHUNK).min(n);
+            if lb > best.0 || (lb >= best.0 && lowest_j > best.1) {
+                continue;
+            }
+            scan(c, &mut best);
+        }
+        best.1
+    }
+
+    /// The smallest `(s - x).norm_squared()` over the samples after index `i` of the
+    /// path at `pos` (infinity when there are none).
+    pub(crate) fn min_d2_after(&self, pos: usize, samples: &[Point], x: &Point, i: usize) -> f64 {
+        let sl = &self.slots[self.order[pos] as usize];
+        let n = samples.len();
+        let below = n - 1 - i;
+        let mut best = f64::INFINITY;
+        let scan = |c: usize, best: &mut f64| {
+            for e in c * CHUNK..((c + 1) * CHUNK).min(below) {
+                let d = (samples[n - 1 - e] - x).norm_squared();
+                if d < *best {
+                    *best = d;
+                }
+            }
+        };
+        let chunks = below.div_ceil(CHUNK);
+        let first = (0..chunks).map(|c| (box_bound(&sl.boxes[c], x), c)).fold(
+            (f64::INFINITY, usize::MAX),
+            |a, b| if b.0 < a.0 { b } else { a },
+        );
+        if first.1 != usize::MAX {
+            scan(first.1, &mut best);
+        }
+        for c in 0..chunks {
+            if c != first.1 && box_bound(&sl.boxes[c], x) < best {
+                scan(c, &mut best);
+            }
+        }
+        best
+    }
+
+    /// The join's "rest" of the path at `pos` from sample `i`: the length to its end
+    /// along the moves, as the switch sums it from the end.
+    #[inline]
+    pub(crate) fn rest(&self, pos: usize, i: usize) -> f64 {
+        let sl = &self.slots[self.order[pos] as usize];
+        sl.rest[sl.rest.len() - 1 - i]
+    }
+
+    /// Whether a sample after index `i` of the path at `pos` lies in a known
+    /// obstacle cell (or off the grid).
+    pub(crate) fn obstacle_after(&self, pos: usize, i: usize) -> bool {
+        let sl = &self.slots[self.order[pos] as usize];
+        sl.obstacle
+            .is_some_and(|e| (e as usize) < sl.cells.len() - 1 - i)
+    }
+
+    /// Test support: the index agrees with a recomputation from `paths` against
+    /// `world` (entries, suffix sums, segments, boxes, obstacle samples).
+    #[cfg(test)]
+    pub(crate) fn check<'a>(
+        &self,
+        world: Option<&World>,
+        paths: impl Iterator<Item = (&'a [Cell], &'a [Point])>,
+    ) -> Result<(), String> {
+        let paths: Vec<_> = paths.collect();
+        let Some(grid) = self.grid.clone() else {
+            return if paths.is_empty() {
+                Ok(())
+            } else {
+                Err("not built".into())
+            };
+        };
+        let mut fresh = PathIndex::default();
+        fresh.rebuild(&grid, paths.iter().copied());
+        if fresh.order.len() != self.order.len() {
+            return Err("path count".into());
+        }
+        for (pos, (cells, samples)) in paths.iter().enumerate() {
+            let a = &self.slots[self.order[pos] as usize];
+            let b = &fresh.slots[fresh.order[pos] as usize];
+            if a.pos != pos || !a.alive {
+                return Err(format!("slot of {pos}"));
+            }
+            if a.cells != b.cells || a.outside != b.outside || a.simple != b.simple {
+                return Err(format!("cells of {pos}"));
+            }
+            if a.rest != b.rest || a.seg != b.seg || a.boxes != b.boxes {
+                return Err(format!("rest / seg / boxes of {pos}"));
+            }
+            let len: f64 = a.seg.iter().rev().sum();
+            if len != crate::world::polyline_length(samples) {
+                return Err(format!("length of {pos}"));
+            }
+            if let Some(w) = world {
+                let ob = cells
+                    .iter()
+                    .rposition(|c| w.is_obstacle(*c))
+                    .map(|j| (cells.len() - 1 - j) as u32);
+                if a.obstacle_synced && a.obstacle != ob {
+                    return Err(format!("obstacle of {pos}: {:?} vs {:?}", a.obstacle, ob));
+                }
+            }
+            for (i, c) in cells.iter().enumerate() {
+                if !grid.contains(*c) {
+                    continue;
+                }
+                let mut n = 0;
+                self.for_each_in(grid.index(*c), |p, j| {
+                    if p == pos && j == i {
+                        n += 1;
+                    }
+                });
+                if n != 1 {
+                    return Err(format!("entry of {pos} sample {i}: {n}"));
+                }
+            }
+        }
+        let mut live = 0;
+        for f in 0..self.head.len() {
+            self.for_each_in(f, |_, _| live += 1);
+            let mut cur = self.head[f];
+            while cur != NONE {
+                let e = self.pool[cur as usize];
+                let sl = &self.slots[e.slot as usize];
+                let valid = sl.alive && sl.cells.get(e.from_end as usize) == Some(&(f as u32));
+                let listed = !sl.alive || sl.stale.contains(&(f as u32, e.from_end));
+                if !valid && !listed {
+                    return Err(format!(
+                        "entry ({}, {}) in cell {f} is lost",
+                        e.slot, e.from_end
+                    ));
+                }
+                cur = e.next;
+            }
+        }
+        let want: usize = paths
+            .iter()
+            .map(|(c, _)| c.iter().filter(|c| grid.contains(**c)).count())
+            .sum();
+        if live != want {
+            return Err(format!("{live} live entries, {want} samples"));
+        }
+        Ok(())
+    }
+}
