@@ -40,7 +40,32 @@ use crate::world::{Cell, Grid, Point, World};
 
 const NONE: u32 = u32::MAX;
 /// Samples per chunk bounding box.
-pub(crate) const CHUNK: usize = 16;
+const CHUNK: usize = 16;
+/// Chunks per super-chunk box.
+const SUPER: usize = 8;
+/// The granularity (2^-20 m) below which a sum of segment lengths is exact.
+const DYADIC: f64 = 1.0 / 1_048_576.0;
+/// Sums of multiples of [`DYADIC`] below this (2^33 m) are exact in f64.
+const EXACT_SUM: f64 = 8_589_934_592.0;
+
+/// Whether `v` is a multiple of [`DYADIC`] below 2^20 m.
+fn dyadic(v: f64) -> bool {
+    (0.0..1_048_576.0).contains(&v) && (v / DYADIC).fract() == 0.0
+}
+
+/// Replaces `v[..=upto]` by `new` with one move of the rest.
+fn replace_prefix<T: Copy>(v: &mut Vec<T>, upto: usize, new: &[T]) {
+    let (old, h) = (upto + 1, new.len());
+    if h <= old {
+        v.copy_within(old.., h);
+        v.truncate(v.len() - (old - h));
+    } else {
+        let n = v.len();
+        v.resize(n + (h - old), new[0]);
+        v.copy_within(old..n, h);
+    }
+    v[..h].copy_from_slice(new);
+}
 
 #[derive(Debug, Clone, Copy)]
 struct Entry {
@@ -63,9 +88,15 @@ struct Slot {
     rest: Vec<f64>,
     /// `seg[e]`: distance between the samples `e + 1` and `e` from the end.
     seg: Vec<f64>,
+    /// `seg_sum[e]`: the segments from sample `e` to the end, summed from the end.
+    seg_sum: Vec<f64>,
+    /// `seg[..run]` are all multiples of [`DYADIC`] (see [`PathIndex::join`]).
+    run: usize,
     /// Bounding box (min xyz, max xyz) of the samples `CHUNK c .. CHUNK (c + 1)`
     /// from the end.
     boxes: Vec<[f64; 6]>,
+    /// Bounding box of the chunks `SUPER k .. SUPER (k + 1)`.
+    supers: Vec<[f64; 6]>,
     /// From-the-end indices of samples off the grid (normally none).
     outside: Vec<u32>,
     /// (cell, from-the-end index) of entries left linked by a rewrite.
@@ -116,7 +147,10 @@ impl Clone for Slot {
             cells: roomy(&self.cells),
             rest: roomy(&self.rest),
             seg: roomy(&self.seg),
+            seg_sum: roomy(&self.seg_sum),
+            run: self.run,
             boxes: roomy(&self.boxes),
+            supers: roomy(&self.supers),
             outside: self.outside.clone(),
             stale: roomy(&self.stale),
             simple: self.simple,
@@ -135,7 +169,7 @@ impl Clone for PathIndex {
             free: self.free,
             slots: self.slots.clone(),
             order: self.order.clone(),
-            dead: self.dead.clone(),
+            dead: roomy(&self.dead),
             spare: self.spare.clone(),
             world_gen: self.world_gen,
         }
@@ -191,6 +225,137 @@ fn box_of(samples: &[Point], n: usize, c: usize) -> [f64; 6] {
         }
     }
     b
+}
+
+/// A search over a path's samples by chunks ([`PathIndex::visit`]).
+trait ChunkQuery {
+    /// The query point.
+    fn x(&self) -> &Point;
+    /// Whether a box of bound `lb` over from-the-end samples below `e1` cannot
+    /// change the result.
+    fn prune(&self, lb: f64, e1: usize) -> bool;
+    /// Scans the from-the-end samples `e0 .. e1`.
+    fn scan(&mut self, e0: usize, e1: usize);
+    /// Whether the result is settled.
+    fn done(&self) -> bool {
+        false
+    }
+}
+
+/// The nearest sample, lexicographic in (squared distance, index).
+struct Nearest<'a> {
+    samples: &'a [Point],
+    x: &'a Point,
+    best: (f64, usize),
+}
+
+impl ChunkQuery for Nearest<'_> {
+    fn x(&self) -> &Point {
+        self.x
+    }
+    fn prune(&self, lb: f64, e1: usize) -> bool {
+        // The box's samples have indices from n - e1 on.
+        let lowest = self.samples.len() - e1;
+        lb > self.best.0 || (lb >= self.best.0 && lowest > self.best.1)
+    }
+    fn scan(&mut self, e0: usize, e1: usize) {
+        let n = self.samples.len();
+        for e in e0..e1 {
+            let j = n - 1 - e;
+            let d = (self.samples[j] - self.x).norm_squared();
+            if d < self.best.0 || (d == self.best.0 && j < self.best.1) {
+                self.best = (d, j);
+            }
+        }
+    }
+}
+
+/// The smallest squared distance, stopping below `floor`.
+struct MinAfter<'a> {
+    samples: &'a [Point],
+    x: &'a Point,
+    best: f64,
+    floor: f64,
+}
+
+impl ChunkQuery for MinAfter<'_> {
+    fn x(&self) -> &Point {
+        self.x
+    }
+    fn prune(&self, lb: f64, _e1: usize) -> bool {
+        lb >= self.best
+    }
+    fn scan(&mut self, e0: usize, e1: usize) {
+        let n = self.samples.len();
+        for e in e0..e1 {
+            let d = (self.samples[n - 1 - e] - self.x).norm_squared();
+            if d < self.best {
+                self.best = d;
+            }
+        }
+    }
+    fn done(&self) -> bool {
+        self.best < self.floor
+    }
+}
+
+/// The box with the smallest bound (the first of equal ones), `usize::MAX` for none.
+fn argmin_bound(boxes: &[[f64; 6]], x: &Point) -> usize {
+    let mut best = (f64::INFINITY, usize::MAX);
+    for (k, b) in boxes.iter().enumerate() {
+        let lb = box_bound(b, x);
+        if lb < best.0 {
+            best = (lb, k);
+        }
+    }
+    best.1
+}
+
+/// [`PathIndex::visit`] inside super-chunk `k`.
+fn visit_super(sl: &Slot, k: usize, below: usize, q: &mut impl ChunkQuery) {
+    let chunks = k * SUPER..((k + 1) * SUPER).min(below.div_ceil(CHUNK));
+    let range = |c: usize| (c * CHUNK, ((c + 1) * CHUNK).min(below));
+    let first = chunks.start + argmin_bound(&sl.boxes[chunks.clone()], q.x());
+    if first < chunks.end {
+        let (e0, e1) = range(first);
+        q.scan(e0, e1);
+    }
+    for c in chunks {
+        let (e0, e1) = range(c);
+        if c == first || q.done() || q.prune(box_bound(&sl.boxes[c], q.x()), e1) {
+            continue;
+        }
+        q.scan(e0, e1);
+    }
+}
+
+/// The bounding box of boxes.
+fn union(boxes: &[[f64; 6]]) -> [f64; 6] {
+    let mut u = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for b in boxes {
+        for k in 0..3 {
+            u[k] = u[k].min(b[k]);
+            u[k + 3] = u[k + 3].max(b[k + 3]);
+        }
+    }
+    u
+}
+
+impl Slot {
+    /// Recomputes the super-chunk boxes from `supers.len()` on.
+    fn extend_supers(&mut self) {
+        for k in self.supers.len()..self.boxes.len().div_ceil(SUPER) {
+            let b = union(&self.boxes[k * SUPER..((k + 1) * SUPER).min(self.boxes.len())]);
+            self.supers.push(b);
+        }
+    }
 }
 
 impl PathIndex {
@@ -353,21 +518,30 @@ impl PathIndex {
         sl.cells.clear();
         sl.rest.clear();
         sl.seg.clear();
+        sl.seg_sum.clear();
         sl.boxes.clear();
+        sl.supers.clear();
         sl.outside.clear();
         sl.stale.clear();
         sl.simple = true;
         sl.obstacle = None;
         sl.obstacle_synced = false;
+        sl.run = 0;
         for e in 0..n {
             let j = n - 1 - e;
             let c = cells[j];
             if e == 0 {
                 sl.rest.push(0.0);
+                sl.seg_sum.push(0.0);
             } else {
                 sl.rest
                     .push(sl.rest[e - 1] + step_between(&step, c, cells[j + 1]));
-                sl.seg.push((samples[j + 1] - samples[j]).norm());
+                let d = (samples[j + 1] - samples[j]).norm();
+                sl.seg.push(d);
+                sl.seg_sum.push(sl.seg_sum[e - 1] + d);
+                if sl.run == e - 1 && dyadic(d) {
+                    sl.run = e;
+                }
             }
             if grid.contains(c) {
                 let f = grid.index(c) as u32;
@@ -384,6 +558,7 @@ impl PathIndex {
         for c in 0..n.div_ceil(CHUNK) {
             sl.boxes.push(box_of(samples, n, c));
         }
+        sl.extend_supers();
         sl.alive = true;
         self.slots[s as usize] = sl;
     }
@@ -482,10 +657,21 @@ impl PathIndex {
         sl.cells.truncate(keep + 1);
         sl.rest.truncate(keep + 1);
         sl.seg.truncate(keep);
+        sl.seg_sum.truncate(keep + 1);
         sl.outside.retain(|e| (*e as usize) <= keep);
         sl.boxes.truncate((keep + 1) / CHUNK);
+        sl.supers.truncate(sl.boxes.len() / SUPER);
         let mut obstacle = sl.obstacle.filter(|e| (*e as usize) <= keep);
-        let centres: Vec<Point> = head.iter().map(|c| grid.center(*c)).collect();
+        let tail_exact = keep <= sl.run;
+        sl.run = sl.run.min(keep);
+        // The head's segments in the path's (forward) order, summed that way.
+        let mut head_sum = 0.0;
+        let mut head_exact = true;
+        for k in 0..h - 1 {
+            let d = (grid.center(head[k + 1]) - grid.center(head[k])).norm();
+            head_sum += d;
+            head_exact &= dyadic(d);
+        }
         for k in (0..h - 1).rev() {
             let e = sl.cells.len();
             let f = grid.index(head[k]) as u32;
@@ -495,19 +681,37 @@ impl PathIndex {
             sl.cells.push(f);
             let r = sl.rest[e - 1] + step_between(&step, head[k], head[k + 1]);
             sl.rest.push(r);
-            sl.seg.push((centres[k + 1] - centres[k]).norm());
+            let d = (grid.center(head[k + 1]) - grid.center(head[k])).norm();
+            sl.seg.push(d);
+            let t = sl.seg_sum[e - 1] + d;
+            sl.seg_sum.push(t);
+            if sl.run == e - 1 && dyadic(d) {
+                sl.run = e;
+            }
             if obstacle.is_none() && world.is_obstacle(head[k]) {
                 obstacle = Some(e as u32);
             }
         }
         sl.obstacle = obstacle;
-        cells.splice(0..=i, head.iter().copied());
-        samples.splice(0..=i, centres);
-        *length = sl.seg.iter().rev().sum();
+        replace_prefix(cells, i, head);
+        let centres: Vec<Point> = head.iter().map(|c| grid.center(*c)).collect();
+        replace_prefix(samples, i, &centres);
+        // `length` is the polyline's length summed from the start (as
+        // `polyline_length` sums it). When every segment is a multiple of 2^-20 m
+        // and the total is below 2^33 m, every partial sum is exact, so the sum is
+        // the same in any order: the head's sum plus the kept part's, summed from
+        // the end. Otherwise (diagonal moves, odd resolutions) it is summed again.
+        let split = head_sum + sl.seg_sum[keep];
+        *length = if tail_exact && head_exact && split < EXACT_SUM {
+            split
+        } else {
+            sl.seg.iter().rev().sum()
+        };
         let m = cells.len();
         for c in sl.boxes.len()..m.div_ceil(CHUNK) {
             sl.boxes.push(box_of(samples, m, c));
         }
+        sl.extend_supers();
         self.slots[s as usize] = sl;
         true
     }
@@ -573,18 +777,18 @@ impl PathIndex {
         }
     }
 
-    /// The flat indices of the grid cells whose centre may lie within `sqrt(r2)`
-    /// of `x` (a box with a cell of margin), as per-axis ranges.
+    /// Per axis, the range of grid cells whose centre may lie within `sqrt(r2)` of
+    /// `x` (with a margin far above rounding), `None` when none does.
     fn cell_box(&self, x: &Point, r2: f64) -> Option<[(usize, usize); 3]> {
         let grid = self.grid.as_ref()?;
-        let r = r2.sqrt();
+        let r = r2.sqrt() / grid.resolution;
         let mut out = [(0usize, 0usize); 3];
         for k in 0..grid.dims {
-            let lo = ((x[k] - r) / grid.resolution - 0.5).floor() - 1.0;
-            let hi = ((x[k] + r) / grid.resolution - 0.5).ceil() + 1.0;
-            let top = grid.shape[k] as f64 - 1.0;
-            let (lo, hi) = (lo.max(0.0), hi.min(top));
-            if lo > hi || lo.is_nan() || hi.is_nan() {
+            let m = x[k] / grid.resolution - 0.5;
+            let eps = 1e-9 * (1.0 + m.abs() + r);
+            let lo = (m - r - eps).ceil().max(0.0);
+            let hi = (m + r + eps).floor().min(grid.shape[k] as f64 - 1.0);
+            if !(lo <= hi) {
                 return None;
             }
             out[k] = (lo as usize, hi as usize);
@@ -645,70 +849,55 @@ impl PathIndex {
     /// equal distances (0 when no distance is below infinity), as a forward scan
     /// with a strict comparison finds it.
     pub(crate) fn nearest(&self, pos: usize, samples: &[Point], x: &Point) -> usize {
-        let sl = &self.slots[self.order[pos] as usize];
-        let n = samples.len();
-        let mut best = (f64::INFINITY, 0usize);
-        let scan = |c: usize, best: &mut (f64, usize)| {
-            for e in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let j = n - 1 - e;
-                let d = (samples[j] - x).norm_squared();
-                if d < best.0 || (d == best.0 && j < best.1) {
-                    *best = (d, j);
-                }
-            }
+        let mut q = Nearest {
+            samples,
+            x,
+            best: (f64::INFINITY, 0),
         };
-        let first = (0..sl.boxes.len())
-            .map(|c| (box_bound(&sl.boxes[c], x), c))
-            .fold(
-                (f64::INFINITY, usize::MAX),
-                |a, b| if b.0 < a.0 { b } else { a },
-            );
-        if first.1 != usize::MAX {
-            scan(first.1, &mut best);
-        }
-        for (c, b) in sl.boxes.iter().enumerate() {
-            if c == first.1 {
-                continue;
-            }
-            let lb = box_bound(b, x);
-            let lowest_j = n - ((c + 1) * CHUNK).min(n);
-            if lb > best.0 || (lb >= best.0 && lowest_j > best.1) {
-                continue;
-            }
-            scan(c, &mut best);
-        }
-        best.1
+        self.visit(pos, samples.len(), &mut q);
+        q.best.1
     }
 
     /// The smallest `(s - x).norm_squared()` over the samples after index `i` of the
-    /// path at `pos` (infinity when there are none).
-    pub(crate) fn min_d2_after(&self, pos: usize, samples: &[Point], x: &Point, i: usize) -> f64 {
-        let sl = &self.slots[self.order[pos] as usize];
-        let n = samples.len();
-        let below = n - 1 - i;
-        let mut best = f64::INFINITY;
-        let scan = |c: usize, best: &mut f64| {
-            for e in c * CHUNK..((c + 1) * CHUNK).min(below) {
-                let d = (samples[n - 1 - e] - x).norm_squared();
-                if d < *best {
-                    *best = d;
-                }
-            }
+    /// path at `pos` (infinity when there are none), or, once a value below `floor`
+    /// is found, that value (the caller only needs to know it is below `floor`).
+    pub(crate) fn min_d2_after(
+        &self,
+        pos: usize,
+        samples: &[Point],
+        x: &Point,
+        i: usize,
+        floor: f64,
+    ) -> f64 {
+        let mut q = MinAfter {
+            samples,
+            x,
+            best: f64::INFINITY,
+            floor,
         };
-        let chunks = below.div_ceil(CHUNK);
-        let first = (0..chunks).map(|c| (box_bound(&sl.boxes[c], x), c)).fold(
-            (f64::INFINITY, usize::MAX),
-            |a, b| if b.0 < a.0 { b } else { a },
-        );
-        if first.1 != usize::MAX {
-            scan(first.1, &mut best);
+        self.visit(pos, samples.len() - 1 - i, &mut q);
+        q.best
+    }
+
+    /// Visits the chunks of the path at `pos` holding from-the-end samples below
+    /// `below`: the super-chunk, then the chunk, with the smallest bound first, then
+    /// the others in order, each unless `q` prunes it by its bound.
+    fn visit(&self, pos: usize, below: usize, q: &mut impl ChunkQuery) {
+        let sl = &self.slots[self.order[pos] as usize];
+        let supers = below.div_ceil(SUPER * CHUNK);
+        let seed = argmin_bound(&sl.supers[..supers], q.x());
+        if seed != usize::MAX {
+            visit_super(sl, seed, below, q);
         }
-        for c in 0..chunks {
-            if c != first.1 && box_bound(&sl.boxes[c], x) < best {
-                scan(c, &mut best);
+        for k in 0..supers {
+            if k == seed || q.done() {
+                continue;
+            }
+            let e1 = ((k + 1) * SUPER * CHUNK).min(below);
+            if !q.prune(box_bound(&sl.supers[k], q.x()), e1) {
+                visit_super(sl, k, below, q);
             }
         }
-        best
     }
 
     /// The join's "rest" of the path at `pos` from sample `i`: the length to its end
@@ -757,7 +946,13 @@ impl PathIndex {
             if a.cells != b.cells || a.outside != b.outside || a.simple != b.simple {
                 return Err(format!("cells of {pos}"));
             }
-            if a.rest != b.rest || a.seg != b.seg || a.boxes != b.boxes {
+            if a.rest != b.rest
+                || a.seg != b.seg
+                || a.seg_sum != b.seg_sum
+                || a.run != b.run
+                || a.boxes != b.boxes
+                || a.supers != b.supers
+            {
                 return Err(format!("rest / seg / boxes of {pos}"));
             }
             let len: f64 = a.seg.iter().rev().sum();

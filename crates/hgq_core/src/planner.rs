@@ -975,7 +975,22 @@ impl HgqPlanner {
             if hit {
                 continue;
             }
-            min_d2 = min_d2.min(index.min_d2_after(pos, &p.samples, &obs.mean, i));
+            // Once the clearance is surely below the best one by more than the
+            // tie tolerance, this path cannot be chosen: stop looking.
+            let floor = match &best {
+                Some((bc, _, _, _)) if *bc - 1e-9 > 0.0 => {
+                    let t = *bc - 1e-9;
+                    t * t * (1.0 - 1e-12)
+                }
+                _ => f64::NEG_INFINITY,
+            };
+            if min_d2 < floor {
+                continue;
+            }
+            min_d2 = min_d2.min(index.min_d2_after(pos, &p.samples, &obs.mean, i, floor));
+            if min_d2 < floor {
+                continue;
+            }
             let clear = min_d2.sqrt();
             let better = match &best {
                 None => true,
@@ -1406,28 +1421,26 @@ impl LocalBfs {
         }
         let (sx, sxy) = (side[0], side[0] * side[1]);
         let (gsx, gsxy) = (gx as i64, gx as i64 * gy as i64);
-        let moves: Vec<WinMove> = world
-            .connectivity
-            .offsets()
-            .iter()
-            .map(|o| {
-                let mut m = WinMove {
-                    w: o[0] + sx * o[1] + sxy * o[2],
-                    g: o[0] as i64 + gsx * o[1] as i64 + gsxy * o[2] as i64,
-                    corners: [0; 3],
-                    n_corners: 0,
-                };
-                if o.iter().filter(|v| **v != 0).count() > 1 {
-                    for k in 0..3 {
-                        if o[k] != 0 {
-                            m.corners[m.n_corners] = [o[k], sx * o[k], sxy * o[k]][k];
-                            m.n_corners += 1;
-                        }
+        let offsets = world.connectivity.offsets();
+        let mut moves = [WinMove {
+            w: 0,
+            g: 0,
+            corners: [0; 3],
+            n_corners: 0,
+        }; 26];
+        for (m, o) in moves.iter_mut().zip(offsets) {
+            m.w = o[0] + sx * o[1] + sxy * o[2];
+            m.g = o[0] as i64 + gsx * o[1] as i64 + gsxy * o[2] as i64;
+            if o.iter().filter(|v| **v != 0).count() > 1 {
+                for k in 0..3 {
+                    if o[k] != 0 {
+                        m.corners[m.n_corners] = [o[k], sx * o[k], sxy * o[k]][k];
+                        m.n_corners += 1;
                     }
                 }
-                m
-            })
-            .collect();
+            }
+        }
+        let moves = &moves[..offsets.len()];
         let s = b.idx(from).expect("the window's centre");
         // The start counts as an obstacle for the corner rule when it is one.
         let s_blocked = world.is_obstacle(from);
@@ -1438,7 +1451,7 @@ impl LocalBfs {
             let (ci, gi) = b.reached[head];
             head += 1;
             let dc = b.dist[ci as usize] + 1;
-            for m in &moves {
+            for m in moves {
                 let ni = (ci as i32 + m.w) as usize;
                 if b.dist[ni] != UNREACHED {
                     continue;
@@ -1514,8 +1527,9 @@ impl LocalBfs {
     }
     /// Cells from the window's centre to `c` (inclusive); `c` must be reached.
     fn path_to(&self, c: Cell) -> Vec<Cell> {
-        let mut out = vec![c];
         let mut i = self.idx(c).unwrap();
+        let mut out = Vec::with_capacity(self.dist[i].min(BLOCKED - 1) as usize + 1);
+        out.push(c);
         while self.parent[i] != u32::MAX {
             i = self.parent[i] as usize;
             out.push(self.cell(i));
