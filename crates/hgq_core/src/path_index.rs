@@ -53,18 +53,20 @@ fn dyadic(v: f64) -> bool {
     (0.0..1_048_576.0).contains(&v) && (v / DYADIC).fract() == 0.0
 }
 
-/// Replaces `v[..=upto]` by `new` with one move of the rest.
-fn replace_prefix<T: Copy>(v: &mut Vec<T>, upto: usize, new: &[T]) {
-    let (old, h) = (upto + 1, new.len());
+/// Replaces `v[..=upto]` by `new(0) .. new(h - 1)` with one move of the rest.
+fn replace_prefix<T: Copy>(v: &mut Vec<T>, upto: usize, h: usize, new: impl Fn(usize) -> T) {
+    let old = upto + 1;
     if h <= old {
         v.copy_within(old.., h);
         v.truncate(v.len() - (old - h));
     } else {
         let n = v.len();
-        v.resize(n + (h - old), new[0]);
+        v.resize(n + (h - old), new(0));
         v.copy_within(old..n, h);
     }
-    v[..h].copy_from_slice(new);
+    for (k, x) in v[..h].iter_mut().enumerate() {
+        *x = new(k);
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -99,8 +101,10 @@ struct Slot {
     supers: Vec<[f64; 6]>,
     /// From-the-end indices of samples off the grid (normally none).
     outside: Vec<u32>,
-    /// (cell, from-the-end index) of entries left linked by a rewrite.
-    stale: Vec<(u32, u32)>,
+    /// Cells of the samples a rewrite dropped (their entries are still linked),
+    /// in runs of `(first from-the-end index, count)`.
+    stale: Vec<u32>,
+    stale_runs: Vec<(u32, u32)>,
     /// No cell occurs twice on the path.
     simple: bool,
     /// Smallest from-the-end index of a sample in a known obstacle cell.
@@ -153,6 +157,7 @@ impl Clone for Slot {
             supers: roomy(&self.supers),
             outside: self.outside.clone(),
             stale: roomy(&self.stale),
+            stale_runs: roomy(&self.stale_runs),
             simple: self.simple,
             obstacle: self.obstacle,
             obstacle_synced: self.obstacle_synced,
@@ -349,6 +354,16 @@ fn union(boxes: &[[f64; 6]]) -> [f64; 6] {
 }
 
 impl Slot {
+    /// The (cell, from-the-end index) pairs of the stale entries.
+    fn stale_entries(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        let mut at = 0usize;
+        self.stale_runs.iter().flat_map(move |(e0, k)| {
+            let cells = &self.stale[at..at + *k as usize];
+            at += *k as usize;
+            cells.iter().zip(*e0..).map(|(c, e)| (*c, e))
+        })
+    }
+
     /// Recomputes the super-chunk boxes from `supers.len()` on.
     fn extend_supers(&mut self) {
         for k in self.supers.len()..self.boxes.len().div_ceil(SUPER) {
@@ -487,25 +502,28 @@ impl PathIndex {
                     self.unlink(*c, s, e as u32);
                 }
             }
-            for (c, e) in &sl.stale {
-                self.unlink(*c, s, *e);
+            for (c, e) in sl.stale_entries() {
+                if c != NONE {
+                    self.unlink(c, s, e);
+                }
             }
             sl.cells.clear();
             sl.stale.clear();
+            sl.stale_runs.clear();
             self.slots[s as usize] = sl;
             self.spare.push(s);
         }
         for k in 0..self.order.len() {
             let s = self.order[k];
-            let mut stale = std::mem::take(&mut self.slots[s as usize].stale);
-            for (c, e) in &stale {
-                let cells = &self.slots[s as usize].cells;
-                if cells.get(*e as usize) != Some(c) {
-                    self.unlink(*c, s, *e);
+            let mut sl = std::mem::take(&mut self.slots[s as usize]);
+            for (c, e) in sl.stale_entries() {
+                if c != NONE && sl.cells.get(e as usize) != Some(&c) {
+                    self.unlink(c, s, e);
                 }
             }
-            stale.clear();
-            self.slots[s as usize].stale = stale;
+            sl.stale.clear();
+            sl.stale_runs.clear();
+            self.slots[s as usize] = sl;
         }
     }
 
@@ -523,6 +541,7 @@ impl PathIndex {
         sl.supers.clear();
         sl.outside.clear();
         sl.stale.clear();
+        sl.stale_runs.clear();
         sl.simple = true;
         sl.obstacle = None;
         sl.obstacle_synced = false;
@@ -608,8 +627,10 @@ impl PathIndex {
                 self.unlink(*c, s, e as u32);
             }
         }
-        for (c, e) in &old.stale {
-            self.unlink(*c, s, *e);
+        for (c, e) in old.stale_entries() {
+            if c != NONE {
+                self.unlink(c, s, e);
+            }
         }
         self.slots[s as usize] = old;
         self.fill(s, cells, samples);
@@ -648,11 +669,9 @@ impl PathIndex {
         let step = steps(grid.resolution);
         let mut sl = std::mem::take(&mut self.slots[s as usize]);
         let keep = keep as usize;
-        for e in keep + 1..n {
-            let c = sl.cells[e];
-            if c != NONE {
-                sl.stale.push((c, e as u32));
-            }
+        if keep + 1 < n {
+            sl.stale.extend_from_slice(&sl.cells[keep + 1..n]);
+            sl.stale_runs.push((keep as u32 + 1, (n - keep - 1) as u32));
         }
         sl.cells.truncate(keep + 1);
         sl.rest.truncate(keep + 1);
@@ -693,9 +712,8 @@ impl PathIndex {
             }
         }
         sl.obstacle = obstacle;
-        replace_prefix(cells, i, head);
-        let centres: Vec<Point> = head.iter().map(|c| grid.center(*c)).collect();
-        replace_prefix(samples, i, &centres);
+        replace_prefix(cells, i, head.len(), |k| head[k]);
+        replace_prefix(samples, i, head.len(), |k| grid.center(head[k]));
         // `length` is the polyline's length summed from the start (as
         // `polyline_length` sums it). When every segment is a multiple of 2^-20 m
         // and the total is below 2^33 m, every partial sum is exact, so the sum is
@@ -738,13 +756,13 @@ impl PathIndex {
 
     /// Records that `cells` became obstacles, the world now at generation `gen`
     /// (the index must have been synced with the world just before the change).
-    pub(crate) fn mark_obstacles(&mut self, cells: &[Cell], gen: u64) {
+    pub(crate) fn mark_obstacles(&mut self, cells: impl Iterator<Item = Cell>, gen: u64) {
         let Some(grid) = &self.grid else { return };
         for c in cells {
-            if !grid.contains(*c) {
+            if !grid.contains(c) {
                 continue;
             }
-            let f = grid.index(*c) as u32;
+            let f = grid.index(c) as u32;
             let mut cur = self.head[f as usize];
             while cur != NONE {
                 let e = self.pool[cur as usize];
@@ -805,9 +823,10 @@ impl PathIndex {
         r2: f64,
         cells: &[Cell],
         samples: impl Fn(usize) -> &'a [Point],
-    ) -> Vec<Option<usize>> {
-        let mut last: Vec<Option<usize>> = vec![None; self.order.len()];
-        let Some(grid) = &self.grid else { return last };
+        last: &mut [Option<usize>],
+    ) {
+        last.iter_mut().for_each(|l| *l = None);
+        let Some(grid) = &self.grid else { return };
         let mut note = |pos: usize, i: usize| {
             if last[pos].is_none_or(|l| i > l) {
                 last[pos] = Some(i);
@@ -842,7 +861,6 @@ impl PathIndex {
                 self.for_each_in(grid.index(*c), &mut note);
             }
         }
-        last
     }
 
     /// The index of the sample of the path at `pos` nearest to `x`, the first of
@@ -916,12 +934,13 @@ impl PathIndex {
             .is_some_and(|e| (e as usize) < sl.cells.len() - 1 - i)
     }
 
-    /// Test support: the index agrees with a recomputation from `paths` against
-    /// `world` (entries, suffix sums, segments, boxes, obstacle samples).
+    /// Test support: the index agrees with a recomputation from `paths` (entries,
+    /// suffix sums, segments, boxes) and, when it was last synced with the world at
+    /// generation `gen`, with `world` (obstacle samples).
     #[cfg(test)]
     pub(crate) fn check<'a>(
         &self,
-        world: Option<&World>,
+        world: Option<(&World, u64)>,
         paths: impl Iterator<Item = (&'a [Cell], &'a [Point])>,
     ) -> Result<(), String> {
         let paths: Vec<_> = paths.collect();
@@ -959,7 +978,10 @@ impl PathIndex {
             if len != crate::world::polyline_length(samples) {
                 return Err(format!("length of {pos}"));
             }
-            if let Some(w) = world {
+            if let Some(w) = world
+                .filter(|(_, g)| self.world_gen == Some(*g))
+                .map(|w| w.0)
+            {
                 let ob = cells
                     .iter()
                     .rposition(|c| w.is_obstacle(*c))
@@ -991,7 +1013,7 @@ impl PathIndex {
                 let e = self.pool[cur as usize];
                 let sl = &self.slots[e.slot as usize];
                 let valid = sl.alive && sl.cells.get(e.from_end as usize) == Some(&(f as u32));
-                let listed = !sl.alive || sl.stale.contains(&(f as u32, e.from_end));
+                let listed = !sl.alive || sl.stale_entries().any(|p| p == (f as u32, e.from_end));
                 if !valid && !listed {
                     return Err(format!(
                         "entry ({}, {}) in cell {f} is lost",

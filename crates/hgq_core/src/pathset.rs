@@ -229,14 +229,16 @@ impl PathSet {
         self.index.sync_obstacles(world, gen);
     }
     /// Records that `cells` just became obstacles of the known map (now at
-    /// generation `gen`); call [`PathSet::sync_obstacles`] before changing it.
-    pub(crate) fn mark_obstacles(&mut self, cells: &[Cell], gen: u64) {
+    /// generation `gen`; cells that already were may be listed too); call
+    /// [`PathSet::sync_obstacles`] before changing it.
+    pub(crate) fn mark_obstacles(&mut self, cells: impl Iterator<Item = Cell>, gen: u64) {
         self.index.mark_obstacles(cells, gen);
     }
     /// Test support: the index describes exactly the stored paths (and, when its
-    /// obstacle samples were synced, the known map `world`).
+    /// obstacle samples were synced with the known map `world` at generation `gen`,
+    /// that map).
     #[cfg(test)]
-    pub(crate) fn check_index(&self, world: Option<&World>) -> Result<(), String> {
+    pub(crate) fn check_index(&self, world: Option<(&World, u64)>) -> Result<(), String> {
         self.index.check(
             world,
             self.paths
@@ -379,5 +381,268 @@ mod tests {
         assert_eq!(st.attempts, 5);
         assert_eq!((st.duplicates, st.too_long), (1, 1));
         assert!(set.diversity() > 0.0);
+    }
+
+    /// The index against brute force over random sequences of insertions,
+    /// deletions, joins, rewrites and new obstacles, with paths long enough for
+    /// several chunk and super-chunk boxes, loops and ties.
+    mod index_props {
+        use super::*;
+        use crate::world::World;
+        use proptest::prelude::*;
+
+        #[derive(Debug, Clone)]
+        enum Op {
+            Push(u32, Vec<u8>, bool),
+            Remove(usize),
+            Join(usize, f64, Vec<u8>),
+            Replace(usize, u32, Vec<u8>, bool),
+            Obstacles(Vec<u32>),
+            ClearObstacles,
+            Query([f64; 3], [u8; 3], f64, usize, f64),
+        }
+
+        fn op() -> impl Strategy<Value = Op> {
+            let walk = || prop::collection::vec(any::<u8>(), 0..300);
+            prop_oneof![
+                3 => (any::<u32>(), walk(), any::<bool>()).prop_map(|(a, w, s)| Op::Push(a, w, s)),
+                1 => any::<usize>().prop_map(Op::Remove),
+                3 => (any::<usize>(), 0.0f64..1.0, prop::collection::vec(any::<u8>(), 0..12))
+                    .prop_map(|(k, at, w)| Op::Join(k, at, w)),
+                1 => (any::<usize>(), any::<u32>(), walk(), any::<bool>())
+                    .prop_map(|(k, a, w, s)| Op::Replace(k, a, w, s)),
+                1 => prop::collection::vec(any::<u32>(), 1..8).prop_map(Op::Obstacles),
+                1 => Just(Op::ClearObstacles),
+                4 => (
+                    (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0),
+                    (0u8..4, 0u8..4, 0u8..4),
+                    0.0f64..3.0,
+                    any::<usize>(),
+                    -1.0f64..30.0
+                )
+                    .prop_map(|(x, f, r, i, fl)| Op::Query([x.0, x.1, x.2], [f.0, f.1, f.2], r, i, fl)),
+            ]
+        }
+
+        fn grid_of(three: bool, res: f64) -> Grid {
+            if three {
+                Grid::new(3, &[10.0 * res, 9.0 * res, 8.0 * res], res).unwrap()
+            } else {
+                Grid::new(2, &[40.0 * res, 35.0 * res], res).unwrap()
+            }
+        }
+
+        /// A random walk of neighbour moves from cell `a` (flat index), staying on the
+        /// grid; loops cut when `simple`.
+        fn walk(g: &Grid, a: u32, moves: &[u8], simple: bool) -> Vec<Cell> {
+            let mut c = g.cell(a as usize % g.len());
+            let mut out = vec![c];
+            for m in moves {
+                let m = *m as i32 % 27;
+                let o = [
+                    m % 3 - 1,
+                    (m / 3) % 3 - 1,
+                    if g.dims == 3 { m / 9 - 1 } else { 0 },
+                ];
+                let n = c.offset(o);
+                if n != c && g.contains(n) {
+                    c = n;
+                    out.push(c);
+                }
+            }
+            if simple {
+                cut(out)
+            } else {
+                out
+            }
+        }
+
+        fn cut(cells: Vec<Cell>) -> Vec<Cell> {
+            let mut out: Vec<Cell> = Vec::new();
+            for c in cells {
+                if let Some(k) = out.iter().position(|x| *x == c) {
+                    out.truncate(k + 1);
+                } else {
+                    out.push(c);
+                }
+            }
+            out
+        }
+
+        fn check_queries(
+            set: &mut PathSet,
+            world: &World,
+            x: &Point,
+            r: f64,
+            i: usize,
+            floor: f64,
+        ) -> Result<(), TestCaseError> {
+            let g = world.grid.clone();
+            let (index, paths) = set.indexed(&g);
+            let ocs: Vec<Cell> = g.cell_of(x).into_iter().collect();
+            let mut last = vec![Some(7usize); paths.len()];
+            index.last_near(x, r * r, &ocs, |p| paths[p].samples.as_slice(), &mut last);
+            for (pos, p) in paths.iter().enumerate() {
+                let n = p.samples.len();
+                // Nearest sample, the first of equal distances.
+                let mut best = (f64::INFINITY, 0usize);
+                for (j, s) in p.samples.iter().enumerate() {
+                    let d = (s - x).norm_squared();
+                    if d < best.0 {
+                        best = (d, j);
+                    }
+                }
+                prop_assert_eq!(index.nearest(pos, &p.samples, x), best.1);
+                prop_assert_eq!(p.nearest_sample(x), best.1);
+                let j = i % n;
+                let min_after = p.samples[j + 1..]
+                    .iter()
+                    .map(|s| (s - x).norm_squared())
+                    .fold(f64::INFINITY, f64::min);
+                prop_assert_eq!(
+                    index.min_d2_after(pos, &p.samples, x, j, f64::NEG_INFINITY),
+                    min_after
+                );
+                let fl = floor * floor;
+                let got = index.min_d2_after(pos, &p.samples, x, j, fl);
+                if min_after < fl {
+                    prop_assert!(got < fl, "{} {} {}", got, fl, min_after);
+                } else {
+                    prop_assert_eq!(got, min_after);
+                }
+                let near = (0..n).rev().find(|k| {
+                    (p.samples[*k] - x).norm_squared() <= r * r || ocs.contains(&p.cells[*k])
+                });
+                prop_assert_eq!(last[pos], near);
+                let ahead = p.cells[j + 1..].iter().any(|c| world.is_obstacle(*c));
+                prop_assert_eq!(index.obstacle_after(pos, j), ahead);
+                let mut rest = 0.0;
+                let step = [
+                    0.0,
+                    g.resolution,
+                    2f64.sqrt() * g.resolution,
+                    3f64.sqrt() * g.resolution,
+                ];
+                for k in (j..n - 1).rev() {
+                    let (a, b) = (p.cells[k], p.cells[k + 1]);
+                    rest += step[usize::from(a.x != b.x)
+                        + usize::from(a.y != b.y)
+                        + usize::from(a.z != b.z)];
+                }
+                prop_assert_eq!(index.rest(pos, j), rest);
+            }
+            if let Some(c) = g.cell_of(x) {
+                let mut got = Vec::new();
+                index.for_each_in(g.index(c), |p, k| got.push((p, k)));
+                got.sort();
+                let mut want = Vec::new();
+                for (pos, p) in paths.iter().enumerate() {
+                    for (k, pc) in p.cells.iter().enumerate() {
+                        if *pc == c {
+                            want.push((pos, k));
+                        }
+                    }
+                }
+                prop_assert_eq!(got, want);
+            }
+            Ok(())
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(64))]
+
+            #[test]
+            fn index_matches_brute_force(
+                three in any::<bool>(),
+                res in prop::sample::select(vec![1.0, 0.5, 0.3]),
+                ops in prop::collection::vec(op(), 1..40),
+            ) {
+                let g = grid_of(three, res);
+                let mut world = World::new(g.clone(), Point::zeros(), Point::zeros());
+                let mut gen = 1u64;
+                let mut set = PathSet::new();
+                for op in ops {
+                    match op {
+                        Op::Push(a, w, simple) => {
+                            set.push(&g, walk(&g, a, &w, simple));
+                        }
+                        Op::Remove(k) => {
+                            if !set.is_empty() {
+                                let id = set.paths()[k % set.len()].id;
+                                prop_assert!(set.remove(id).is_some());
+                            }
+                        }
+                        Op::Join(k, at, w) => {
+                            if set.is_empty() {
+                                continue;
+                            }
+                            let p = set.paths()[k % set.len()].clone();
+                            let i = ((at * p.cells.len() as f64) as usize).min(p.cells.len() - 1);
+                            if world.is_obstacle(p.cells[i]) {
+                                continue;
+                            }
+                            // A self-avoiding walk over free cells ending in cells[i].
+                            let mut head = vec![p.cells[i]];
+                            for m in &w {
+                                let m = *m as i32 % 27;
+                                let o = [m % 3 - 1, (m / 3) % 3 - 1, if three { m / 9 - 1 } else { 0 }];
+                                let n = head.last().unwrap().offset(o);
+                                if world.is_free(n) && !head.contains(&n) {
+                                    head.push(n);
+                                }
+                            }
+                            head.reverse();
+                            let mut want = head.clone();
+                            want.extend_from_slice(&p.cells[i + 1..]);
+                            let want = cut(want);
+                            set.sync_obstacles(&world, gen);
+                            if !set.join(&world, p.id, i, &head) {
+                                set.replace(&g, p.id, want.clone());
+                            }
+                            let q = set.get(p.id).unwrap();
+                            prop_assert_eq!(&q.cells, &want);
+                            prop_assert_eq!(q, &CandidatePath::new(p.id, &g, want));
+                        }
+                        Op::Replace(k, a, w, simple) => {
+                            if !set.is_empty() {
+                                let id = set.paths()[k % set.len()].id;
+                                set.replace(&g, id, walk(&g, a, &w, simple));
+                            }
+                        }
+                        Op::Obstacles(cs) => {
+                            set.sync_obstacles(&world, gen);
+                            let cells: Vec<Cell> =
+                                cs.iter().map(|c| g.cell(*c as usize % g.len())).collect();
+                            for c in &cells {
+                                if world.set_obstacle(*c, true) {
+                                    gen += 1;
+                                }
+                            }
+                            set.mark_obstacles(cells.into_iter(), gen);
+                        }
+                        Op::ClearObstacles => {
+                            world = World::new(g.clone(), Point::zeros(), Point::zeros());
+                            gen += 1;
+                        }
+                        Op::Query(x, f, r, i, floor) => {
+                            // Cell centres, faces and corners give ties.
+                            let p = Point::new(
+                                ((x[0] * g.shape[0] as f64).floor() + f[0] as f64 * 0.25) * res,
+                                ((x[1] * g.shape[1] as f64).floor() + f[1] as f64 * 0.25) * res,
+                                if three {
+                                    ((x[2] * g.shape[2] as f64).floor() + f[2] as f64 * 0.25) * res
+                                } else {
+                                    0.0
+                                },
+                            );
+                            set.sync_obstacles(&world, gen);
+                            check_queries(&mut set, &world, &p, r * res, i, floor * res)?;
+                        }
+                    }
+                    let ok = set.check_index(Some((&world, gen)));
+                    prop_assert!(ok.is_ok(), "{:?}", ok);
+                }
+            }
+        }
     }
 }

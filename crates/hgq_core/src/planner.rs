@@ -882,19 +882,20 @@ impl HgqPlanner {
         // The index's obstacle samples describe the known map before this obstacle.
         self.set.sync_obstacles(&self.world, self.world_gen);
         let mut ocs = obs.cells(&grid, self.params.mark_radius_m);
-        let mut marked = Vec::with_capacity(ocs.len());
         for oc in &ocs {
             if Some(*oc) != vc && self.world.set_obstacle(*oc, true) {
                 self.world_gen += 1;
-                marked.push(*oc);
             }
         }
         if self.close_new_passages {
             let closed = self.close_passages_beside(&ocs, vc);
-            marked.extend_from_slice(&closed);
             ocs.extend(closed);
         }
-        self.set.mark_obstacles(&marked, self.world_gen);
+        // Every cell of `ocs` but the vehicle's is an obstacle now.
+        self.set.mark_obstacles(
+            ocs.iter().copied().filter(|c| Some(*c) != vc),
+            self.world_gen,
+        );
         self.new_obstacles.push(*obs);
         self.pending.push(*obs);
         let r2 = self.params.block_radius_m * self.params.block_radius_m;
@@ -902,24 +903,33 @@ impl HgqPlanner {
         // in its cells) is not behind the sample nearest to the vehicle (the first
         // of equal distances).
         let (index, paths) = self.set.indexed(&grid);
-        let last = index.last_near(&obs.mean, r2, &ocs, |pos| paths[pos].samples.as_slice());
-        let ids: Vec<usize> = paths
-            .iter()
-            .enumerate()
-            .filter(|(pos, p)| {
-                last[*pos].is_some_and(|j| j >= index.nearest(*pos, &p.samples, position))
-            })
-            .map(|(_, p)| p.id)
-            .collect();
+        let k = paths.len();
+        let mut last = Buf::<Option<usize>, 32>::new(k, None);
+        index.last_near(
+            &obs.mean,
+            r2,
+            &ocs,
+            |pos| paths[pos].samples.as_slice(),
+            last.as_mut(),
+        );
+        let mut ids = Buf::<usize, 32>::new(k, usize::MAX);
+        let mut deleted = 0;
+        for (pos, p) in paths.iter().enumerate() {
+            if last.as_mut()[pos].is_some_and(|j| j >= index.nearest(pos, &p.samples, position)) {
+                ids.as_mut()[deleted] = p.id;
+                deleted += 1;
+            }
+        }
+        let ids = &ids.as_mut()[..deleted];
         choice.affected = match self.current {
             None => true,
             Some(id) => ids.contains(&id),
         };
-        for id in &ids {
+        for id in ids.iter() {
             self.set.remove(*id);
         }
-        choice.deleted = ids.len();
-        self.stats.deleted += ids.len() as u64;
+        choice.deleted = deleted;
+        self.stats.deleted += deleted as u64;
         if !choice.affected {
             return choice;
         }
@@ -932,7 +942,8 @@ impl HgqPlanner {
         choice.checked = paths.len();
         // Per stored path, the join minimising window distance + rest of the path,
         // the first of equal totals (smallest sample index).
-        let mut join: Vec<Option<(f64, usize)>> = vec![None; paths.len()];
+        let mut join = Buf::<Option<(f64, usize)>, 32>::new(paths.len(), None);
+        let join = join.as_mut();
         for (w, g) in &win.reached {
             let base = win.dist[*w as usize] as f64 * grid.resolution;
             index.for_each_in(*g as usize, |pos, i| {
@@ -1350,6 +1361,30 @@ fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>, pos: &mut Vec<u32>) ->
         pos[grid.index(*c)] = u32::MAX;
     }
     out
+}
+
+/// `n` values, on the stack when there are at most `N` (the K stored paths).
+struct Buf<T: Copy, const N: usize> {
+    arr: [T; N],
+    heap: Vec<T>,
+    n: usize,
+}
+
+impl<T: Copy, const N: usize> Buf<T, N> {
+    fn new(n: usize, v: T) -> Self {
+        Buf {
+            arr: [v; N],
+            heap: if n > N { vec![v; n] } else { Vec::new() },
+            n,
+        }
+    }
+    fn as_mut(&mut self) -> &mut [T] {
+        if self.n > N {
+            &mut self.heap
+        } else {
+            &mut self.arr[..self.n]
+        }
+    }
 }
 
 /// Breadth-first search in a window of `rad` cells around a cell (the short free
@@ -2324,9 +2359,17 @@ mod switch_equivalence {
     }
 
     fn case() -> impl Strategy<Value = Case> {
+        case_in(8..26, 5..9)
+    }
+
+    /// Cases on maps of `side` cells (2D) or `side3` (3D).
+    fn case_in(
+        side: std::ops::Range<usize>,
+        side3: std::ops::Range<usize>,
+    ) -> impl Strategy<Value = Case> {
         (
             prop::bool::weighted(0.25),
-            (8usize..26, 8usize..26, 5usize..9),
+            (side.clone(), side, side3),
             0.0f64..0.3,
             any::<u64>(),
             0usize..3,
@@ -2400,7 +2443,7 @@ mod switch_equivalence {
         prop_assert_eq!(a.stats, b.stats);
         prop_assert_eq!(&a.new_obstacles, &b.new_obstacles);
         // The index describes the stored paths and the known map.
-        let synced = a.set.check_index(Some(&a.world));
+        let synced = a.set.check_index(Some((&a.world, a.world_gen)));
         prop_assert!(synced.is_ok(), "index: {:?}", synced);
         Ok(())
     }
@@ -2479,6 +2522,18 @@ mod switch_equivalence {
         /// cells) and the whole path set after it are identical to the scan's.
         #[test]
         fn index_switch_equals_the_scan(c in case()) {
+            run(&c)?;
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("HGQ_SWITCH_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(96) / 8
+        ))]
+
+        /// The same on larger maps, where paths span several chunk boxes.
+        #[test]
+        fn index_switch_equals_the_scan_on_larger_maps(c in case_in(60..110, 14..22)) {
             run(&c)?;
         }
     }
