@@ -11,9 +11,16 @@
 //!   diversity;
 //! - one switch: a new obstacle placed ON the followed path at 1/3 of its length,
 //!   the vehicle 3 cells before it. [`HgqPlanner::switch_path`] (the stored-path
-//!   switch, step 8) and, separately, [`HgqPlanner::relearn`] (steps 10-11) against
-//!   an A* replan from scratch from the vehicle's cell and a D* Lite update
-//!   (`move_start` + `set_obstacle` + `compute`) for the same obstacle;
+//!   switch, steps 8-9, the whole call) and, separately, [`HgqPlanner::relearn`]
+//!   (steps 10-11) against an A* replan from scratch from the vehicle's cell and a
+//!   D* Lite update (`move_start` + `set_obstacle` + `compute`) for the same
+//!   obstacle. The switch and the D* Lite update change their state, so each repeat
+//!   makes two fresh clones and times the call on both: the first call right after
+//!   the clones ("after a clone": copying the planner's megabytes displaces the
+//!   call's code and branch history from the caches), then the second, on the clone
+//!   copied last ("warm": code, branch history and state in cache, as for A*'s
+//!   repeated searches on one map, whose median is warm too). Ratios and targets
+//!   compare the warm figures; the after-a-clone ones are reported beside them;
 //! - flat against hierarchical Q-learning convergence (paper Fig. 1,
 //!   [`hgq_core::convergence`]) in environment steps and seconds, within budgets;
 //! - the growth exponent of each cost against the number of cells (least squares
@@ -25,9 +32,10 @@
 //! kept free, and a seed whose goal cannot be reached is replaced by the next one
 //! (counted as `resampled`). Wall time is measured with `std::time::Instant` around
 //! each call only (world generation, cloning and checks are outside the timed
-//! regions); sub-millisecond operations are repeated `repeats` times per seed on
-//! fresh clones and the median is kept. Tables give medians and 95th percentiles
-//! over seeds.
+//! regions); sub-millisecond operations are repeated `repeats` times per seed (the
+//! switch and the D* Lite update on fresh clones, two timed calls per repeat, see
+//! above) and the median is kept. Tables give medians and 95th percentiles over
+//! seeds.
 
 use hgq_core::astar::astar;
 use hgq_core::convergence::{flat_convergence, hierarchical_convergence, ConvergenceParams};
@@ -220,12 +228,15 @@ pub struct MapResult {
     /// Lower-level sweeps and learning calls of one plan.
     pub sweeps: Summary,
     pub learn_calls: Summary,
-    /// One switch (see the module documentation): `switch_path`, us; `relearn`, ms;
-    /// A* from scratch, ms; D* Lite update, ms.
+    /// One switch (see the module documentation): `switch_path`, us (warm, and the
+    /// first call after a clone); `relearn`, ms; A* from scratch, ms; D* Lite update,
+    /// ms (warm, and the first call after a clone).
     pub switch_us: Summary,
+    pub switch_cold_us: Summary,
     pub relearn_ms: Summary,
     pub astar_replan_ms: Summary,
     pub dstar_update_ms: Summary,
+    pub dstar_update_cold_ms: Summary,
     /// Length of the path switched to (from the vehicle) over A*'s replan.
     pub switch_ratio: Summary,
     pub switch_counts: SwitchCounts,
@@ -336,9 +347,11 @@ struct SeedRun {
     sweeps: f64,
     learn_calls: f64,
     switch_us: f64,
+    switch_cold_us: f64,
     relearn_ms: f64,
     astar_replan_ms: f64,
     dstar_update_ms: f64,
+    dstar_update_cold_ms: f64,
     switch_ratio: f64,
 }
 
@@ -407,9 +420,11 @@ fn measure_world(w: &World, blocks: &[usize], repeats: usize) -> Option<(SeedRun
     // The switch: obstacle on the followed path at 1/3, vehicle 3 cells before it.
     let nan = |r: &mut SeedRun| {
         r.switch_us = f64::NAN;
+        r.switch_cold_us = f64::NAN;
         r.relearn_ms = f64::NAN;
         r.astar_replan_ms = f64::NAN;
         r.dstar_update_ms = f64::NAN;
+        r.dstar_update_cold_ms = f64::NAN;
         r.switch_ratio = f64::NAN;
     };
     let cur = pl.current()?.clone();
@@ -431,17 +446,26 @@ fn measure_world(w: &World, blocks: &[usize], repeats: usize) -> Option<(SeedRun
     w2.set_obstacle(oc, true);
 
     let mut sw = Vec::new();
+    let mut sw_cold = Vec::new();
     let mut after = None;
     let mut choice = None;
     for _ in 0..repeats.max(1) {
+        // The whole `switch_path` call, on two fresh clones: right after them, then
+        // again (warm) on the second, copied last.
+        let mut p1 = pl.clone();
         let mut p2 = pl.clone();
+        let t = Instant::now();
+        let first = p1.switch_path(&ob, &pos);
+        sw_cold.push(t.elapsed().as_secs_f64() * 1e6);
         let t = Instant::now();
         let ch = p2.switch_path(&ob, &pos);
         sw.push(t.elapsed().as_secs_f64() * 1e6);
+        debug_assert_eq!(first, ch);
         choice = Some(ch);
         after = Some(p2);
     }
     r.switch_us = median(&sw);
+    r.switch_cold_us = median(&sw_cold);
     let mut p2 = after?;
     let ch = choice?;
     let switched_len = p2.current().map(|p| p.length);
@@ -460,15 +484,21 @@ fn measure_world(w: &World, blocks: &[usize], repeats: usize) -> Option<(SeedRun
     r.astar_replan_ms = median(&ar);
 
     let mut du = Vec::new();
+    let mut du_cold = Vec::new();
     for _ in 0..repeats.max(1) {
+        // As the switch: right after two fresh clones, then again (warm).
+        let mut d1 = ds.clone();
         let mut d2 = ds.clone();
-        let t = Instant::now();
-        d2.move_start(vc);
-        d2.set_obstacle(oc, true);
-        let _ = d2.compute();
-        du.push(ms(t));
+        for (d, out) in [(&mut d1, &mut du_cold), (&mut d2, &mut du)] {
+            let t = Instant::now();
+            d.move_start(vc);
+            d.set_obstacle(oc, true);
+            let _ = d.compute();
+            out.push(ms(t));
+        }
     }
     r.dstar_update_ms = median(&du);
+    r.dstar_update_cold_ms = median(&du_cold);
     r.switch_ratio = match (switched_len, replan_len) {
         (Some(a), Some(b)) if b > 0.0 && ch.to_id.is_some() => a / b,
         _ => f64::NAN,
@@ -526,9 +556,11 @@ fn summarise(
         sweeps: col(|r| r.sweeps),
         learn_calls: col(|r| r.learn_calls),
         switch_us: col(|r| r.switch_us),
+        switch_cold_us: col(|r| r.switch_cold_us),
         relearn_ms: col(|r| r.relearn_ms),
         astar_replan_ms: col(|r| r.astar_replan_ms),
         dstar_update_ms: col(|r| r.dstar_update_ms),
+        dstar_update_cold_ms: col(|r| r.dstar_update_cold_ms),
         switch_ratio: col(|r| r.switch_ratio),
         switch_counts: counts,
     }
@@ -734,11 +766,14 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
     progress("done", done, total);
 
     // Growth exponents over the 2D sizes.
-    let metrics: [(&str, Metric); 8] = [
+    let metrics: [(&str, Metric); 9] = [
         ("A* initial", |m| m.astar_ms.median),
         ("D* Lite initial", |m| m.dstar_ms.median),
         ("HGQ plan", |m| m.hgq_plan_ms.median),
         ("HGQ switch_path", |m| m.switch_us.median),
+        ("HGQ switch_path, after a clone", |m| {
+            m.switch_cold_us.median
+        }),
         ("HGQ relearn", |m| m.relearn_ms.median),
         ("A* replan", |m| m.astar_replan_ms.median),
         ("D* Lite update", |m| m.dstar_update_ms.median),
@@ -835,20 +870,25 @@ fn targets(paper: &MapResult, maps: &[MapResult], conv: &[ConvResult]) -> Vec<Ta
     for m in &at200 {
         let d = m.density * 100.0;
         let speed = m.astar_replan_ms.median * 1e3 / m.switch_us.median;
+        let cold = m.astar_replan_ms.median * 1e3 / m.switch_cold_us.median;
         t.push(Target {
             target: format!("switch >= 100x faster than A* replan, 200x200 {d:.0}%"),
             measured: format!(
-                "{speed:.0}x (switch {:.0} us, A* {:.2} ms)",
-                m.switch_us.median, m.astar_replan_ms.median
+                "{speed:.0}x (switch {:.1} us, A* {:.2} ms; first call after a clone {:.1} us, {cold:.0}x)",
+                m.switch_us.median, m.astar_replan_ms.median, m.switch_cold_us.median
             ),
             met: speed >= 100.0,
         });
         let dsp = m.dstar_update_ms.median * 1e3 / m.switch_us.median;
+        let dcold = m.dstar_update_cold_ms.median / m.switch_cold_us.median * 1e3;
         t.push(Target {
             target: format!("switch faster than D* Lite update, 200x200 {d:.0}%"),
             measured: format!(
-                "{dsp:.1}x (switch {:.0} us, D* Lite {:.3} ms)",
-                m.switch_us.median, m.dstar_update_ms.median
+                "{dsp:.1}x (switch {:.1} us, D* Lite {:.1} us; after a clone {:.1} vs {:.1} us, {dcold:.1}x)",
+                m.switch_us.median,
+                m.dstar_update_ms.median * 1e3,
+                m.switch_cold_us.median,
+                m.dstar_update_cold_ms.median * 1e3
             ),
             met: dsp > 1.0,
         });
@@ -989,19 +1029,22 @@ pub fn print_tables(r: &BenchReport) -> String {
     let _ = writeln!(
         o,
         "\n### One switch: new obstacle on the path at 1/3, vehicle 3 cells before it (median / p95)\n\n\
-         | map | obstacles | HGQ switch_path (us) | HGQ relearn (ms) | A* replan (ms) | D* Lite update (ms) | A* / switch | D* / switch | switched / no stored path | switched length / A* |\n\
-         |---|---|---|---|---|---|---|---|---|---|"
+         Warm calls; \"after a clone\": the first call on a fresh clone of the state.\n\n\
+         | map | obstacles | HGQ switch_path (us) | switch_path after a clone (us) | HGQ relearn (ms) | A* replan (ms) | D* Lite update (ms) | D* Lite after a clone (ms) | A* / switch | D* / switch | switched / no stored path | switched length / A* |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for m in &all {
         let _ = writeln!(
             o,
-            "| {} | {:.0}% | {} | {} | {} | {} | {:.0}x | {:.1}x | {} / {} | {} |",
+            "| {} | {:.0}% | {} | {} | {} | {} | {} | {} | {:.0}x | {:.1}x | {} / {} | {} |",
             m.name,
             m.density * 100.0,
             mp(&m.switch_us, 1),
+            mp(&m.switch_cold_us, 1),
             mp(&m.relearn_ms, 2),
             mp(&m.astar_replan_ms, 3),
             mp(&m.dstar_update_ms, 3),
+            mp(&m.dstar_update_cold_ms, 3),
             m.astar_replan_ms.median * 1e3 / m.switch_us.median,
             m.dstar_update_ms.median * 1e3 / m.switch_us.median,
             m.switch_counts.switched,
@@ -1150,6 +1193,17 @@ mod tests {
         assert!(r.maps[0].best_ratio.median >= 1.0 - 1e-9);
         let t = print_tables(&r);
         assert!(t.contains("| paper_2d |") && t.contains("### Targets"));
+        assert!(t.contains("switch_path after a clone (us)"));
+        let m = &r.maps[0];
+        assert_eq!(m.switch_us.n, m.switch_cold_us.n);
+        assert_eq!(m.dstar_update_ms.n, m.dstar_update_cold_ms.n);
+        if m.switch_us.n > 0 {
+            assert!(m.switch_us.median > 0.0 && m.switch_cold_us.median > 0.0);
+        }
+        assert!(r
+            .exponents
+            .iter()
+            .any(|e| e.metric == "HGQ switch_path" && e.points == 1));
         serde_json::to_string(&r).unwrap();
     }
 }

@@ -795,6 +795,33 @@ impl PathIndex {
         }
     }
 
+    /// Whether a stored path passes a cell within `rad` cells of `c` on every axis
+    /// (on the x-y plane in 2D).
+    pub(crate) fn any_in_window(&self, c: Cell, rad: i32) -> bool {
+        let Some(grid) = &self.grid else { return false };
+        let [nx, ny, nz] = grid.shape.map(|v| v as i32);
+        let rz = if grid.dims == 3 { rad } else { 0 };
+        let range = |v: i32, r: i32, n: i32| (v - r).max(0)..(v + r + 1).min(n);
+        for z in range(c.z, rz, nz) {
+            for y in range(c.y, rad, ny) {
+                let row = (nx as usize) * (y as usize + ny as usize * z as usize);
+                for x in range(c.x, rad, nx) {
+                    let f = row + x as usize;
+                    let mut cur = self.head[f];
+                    while cur != NONE {
+                        let e = &self.pool[cur as usize];
+                        let sl = &self.slots[e.slot as usize];
+                        if sl.alive && sl.cells.get(e.from_end as usize) == Some(&(f as u32)) {
+                            return true;
+                        }
+                        cur = e.next;
+                    }
+                }
+            }
+        }
+        false
+    }
+
     /// Per axis, the range of grid cells whose centre may lie within `sqrt(r2)` of
     /// `x` (with a margin far above rounding), `None` when none does.
     fn cell_box(&self, x: &Point, r2: f64) -> Option<[(usize, usize); 3]> {
@@ -874,6 +901,28 @@ impl PathIndex {
         };
         self.visit(pos, samples.len(), &mut q);
         q.best.1
+    }
+
+    /// Step 8, whether the part of the path at `pos` near the obstacle, whose last
+    /// sample is `last`, is not behind the vehicle at `x`: whether
+    /// [`PathIndex::nearest`] is at most `last`, i.e. no sample after `last` is
+    /// strictly nearer to `x` than the nearest up to `last`. Bounds the nearest up to
+    /// `last` by the samples just before it, then looks after `last` only for one
+    /// strictly nearer than that bound; only then is the nearest sample computed.
+    pub(crate) fn ahead(&self, pos: usize, samples: &[Point], x: &Point, last: usize) -> bool {
+        let n = samples.len();
+        if last + 1 >= n {
+            return true;
+        }
+        let bound = samples[last.saturating_sub(CHUNK)..=last]
+            .iter()
+            .map(|s| (s - x).norm_squared())
+            .fold(f64::INFINITY, f64::min);
+        if self.min_d2_after(pos, samples, x, last, bound) >= bound {
+            // Every sample after `last` is at least as far as one up to `last`.
+            return true;
+        }
+        self.nearest(pos, samples, x) <= last
     }
 
     /// The smallest `(s - x).norm_squared()` over the samples after index `i` of the

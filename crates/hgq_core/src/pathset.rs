@@ -114,6 +114,9 @@ pub struct PathSet {
     next_id: usize,
     #[serde(skip)]
     index: PathIndex,
+    /// Paths deleted by [`PathSet::retire`], freed at the next insertion.
+    #[serde(skip)]
+    retired: Vec<CandidatePath>,
 }
 
 impl PartialEq for PathSet {
@@ -179,6 +182,7 @@ impl PathSet {
     pub fn push(&mut self, grid: &Grid, cells: Vec<Cell>) -> usize {
         let id = self.next_id;
         self.next_id += 1;
+        self.retired.clear();
         self.ensure_index(grid);
         let p = CandidatePath::new(id, grid, cells);
         self.index.insert_on(grid, &p.cells, &p.samples);
@@ -192,6 +196,18 @@ impl PathSet {
             self.index.remove(i);
         }
         Some(self.paths.remove(i))
+    }
+    /// Deletes a path (step 8) the switch found blocked, keeping its memory until
+    /// the next insertion (a relearned path, step 11) so the switch does not spend
+    /// its time freeing it. Returns whether it was stored.
+    pub(crate) fn retire(&mut self, id: usize) -> bool {
+        match self.remove(id) {
+            Some(p) => {
+                self.retired.push(p);
+                true
+            }
+            None => false,
+        }
     }
     /// Step 8, the switch's join: the path `id` becomes `head` (from the vehicle's
     /// cell through free cells of `world` to its cell `i`) followed by its cells
@@ -249,6 +265,7 @@ impl PathSet {
     /// Deletes every path.
     pub fn clear(&mut self) {
         self.paths.clear();
+        self.retired.clear();
         self.index.clear();
     }
     /// Mean pairwise [`path_distance`], m (0 with fewer than two paths).

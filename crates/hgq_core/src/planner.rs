@@ -199,6 +199,8 @@ pub struct HgqPlanner {
     close_new_passages: bool,
     /// Cells closed by [`HgqPlanner::set_close_new_passages`] so far.
     passages_closed: usize,
+    /// The switch's window search, kept to reuse its vectors.
+    window: LocalBfs,
 }
 
 impl HgqPlanner {
@@ -237,6 +239,7 @@ impl HgqPlanner {
         let rng = ChaCha8Rng::seed_from_u64(params.seed);
         let field = RewardField::new(&map.grid, params.gaussian_cutoff_sigmas);
         let n = map.grid.len();
+        let map_grid = map.grid.clone();
         Ok(HgqPlanner {
             world: map.clone(),
             base: map,
@@ -254,6 +257,7 @@ impl HgqPlanner {
             world_gen: 1,
             close_new_passages: false,
             passages_closed: 0,
+            window: LocalBfs::sized(&map_grid, &params),
             learn_gen: 1,
             set: PathSet::new(),
             current: None,
@@ -915,7 +919,7 @@ impl HgqPlanner {
         let mut ids = Buf::<usize, 32>::new(k, usize::MAX);
         let mut deleted = 0;
         for (pos, p) in paths.iter().enumerate() {
-            if last.as_mut()[pos].is_some_and(|j| j >= index.nearest(pos, &p.samples, position)) {
+            if last.as_mut()[pos].is_some_and(|j| index.ahead(pos, &p.samples, position, j)) {
                 ids.as_mut()[deleted] = p.id;
                 deleted += 1;
             }
@@ -926,7 +930,7 @@ impl HgqPlanner {
             Some(id) => ids.contains(&id),
         };
         for id in ids.iter() {
-            self.set.remove(*id);
+            self.set.retire(*id);
         }
         choice.deleted = deleted;
         self.stats.deleted += deleted as u64;
@@ -936,15 +940,20 @@ impl HgqPlanner {
         self.current = None;
         let Some(vc) = vc else { return choice };
         // Local window search from the vehicle's cell on the known map.
-        let rad = ((2.0 * self.params.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3);
-        let win = LocalBfs::new(&self.world, vc, rad);
+        let rad = LocalBfs::radius(&grid, &self.params);
         let (index, paths) = self.set.indexed(&grid);
         choice.checked = paths.len();
+        if !index.any_in_window(vc, rad) {
+            // No stored path passes the window: none can be joined.
+            return choice;
+        }
+        self.window.search(&self.world, vc, rad);
+        let win = &self.window;
         // Per stored path, the join minimising window distance + rest of the path,
         // the first of equal totals (smallest sample index).
         let mut join = Buf::<Option<(f64, usize)>, 32>::new(paths.len(), None);
         let join = join.as_mut();
-        for (w, g) in &win.reached {
+        for (w, g) in &win.reached[..win.n_reached] {
             let base = win.dist[*w as usize] as f64 * grid.resolution;
             index.for_each_in(*g as usize, |pos, i| {
                 let total = base + index.rest(pos, i);
@@ -1389,6 +1398,7 @@ impl<T: Copy, const N: usize> Buf<T, N> {
 
 /// Breadth-first search in a window of `rad` cells around a cell (the short free
 /// connection used to join a stored path).
+#[derive(Debug, Clone)]
 struct LocalBfs {
     lo: Cell,
     side: [i32; 3],
@@ -1396,8 +1406,33 @@ struct LocalBfs {
     /// for an obstacle or a cell off the grid or outside the window.
     dist: Vec<u32>,
     parent: Vec<u32>,
-    /// The reached cells in the order found: (window index, flat grid index).
+    /// The reached cells in the order found, `(window index, flat grid index)`:
+    /// the first `n_reached` of a vector as long as the window (so a clone keeps
+    /// its room).
     reached: Vec<(u32, u32)>,
+    n_reached: usize,
+}
+
+impl LocalBfs {
+    /// The switch's window radius, cells: twice the block radius plus 2, at least 3.
+    fn radius(grid: &crate::world::Grid, p: &HgqParams) -> i32 {
+        ((2.0 * p.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3)
+    }
+
+    /// An empty search with its vectors sized for the switch's window on `grid`.
+    fn sized(grid: &crate::world::Grid, p: &HgqParams) -> LocalBfs {
+        let rad = LocalBfs::radius(grid, p);
+        let pz = if grid.dims == 3 { 2 * rad + 3 } else { 1 };
+        let n = ((2 * rad + 3) * (2 * rad + 3) * pz) as usize;
+        LocalBfs {
+            lo: Cell::new(0, 0, 0),
+            side: [0; 3],
+            dist: vec![BLOCKED; n],
+            parent: vec![u32::MAX; n],
+            reached: vec![(0, 0); n],
+            n_reached: 0,
+        }
+    }
 }
 
 const UNREACHED: u32 = u32::MAX;
@@ -1417,21 +1452,23 @@ impl LocalBfs {
     /// The search from `from` over the world's moves (each with its corner rule), in
     /// the order of [`World::free_neighbours`]: the window's occupancy is copied
     /// into `dist` with a border of one blocked cell (none across z in 2D), so a
-    /// move never leaves the array and needs no bounds or grid checks.
-    fn new(world: &World, from: Cell, rad: i32) -> LocalBfs {
+    /// move never leaves the array and needs no bounds or grid checks. Reuses the
+    /// vectors of the previous search.
+    fn search(&mut self, world: &World, from: Cell, rad: i32) {
         let grid = &world.grid;
         let three = grid.dims == 3;
         let (rz, pz) = if three { (rad, 1) } else { (0, 0) };
         let lo = Cell::new(from.x - rad - 1, from.y - rad - 1, from.z - rz - pz);
         let side = [2 * rad + 3, 2 * rad + 3, 2 * (rz + pz) + 1];
         let n = (side[0] * side[1] * side[2]) as usize;
-        let mut b = LocalBfs {
-            lo,
-            side,
-            dist: vec![BLOCKED; n],
-            parent: vec![u32::MAX; n],
-            reached: Vec::with_capacity(n),
-        };
+        let b = self;
+        b.lo = lo;
+        b.side = side;
+        b.dist.clear();
+        b.dist.resize(n, BLOCKED);
+        b.parent.clear();
+        b.parent.resize(n, u32::MAX);
+        b.reached.resize(n.max(b.reached.len()), (0, 0));
         let occ = world.occupancy();
         let [gx, gy, gz] = grid.shape.map(|v| v as i32);
         let (xa, xb) = ((-lo.x).max(1), (gx - lo.x).min(side[0] - 1));
@@ -1480,9 +1517,10 @@ impl LocalBfs {
         // The start counts as an obstacle for the corner rule when it is one.
         let s_blocked = world.is_obstacle(from);
         b.dist[s] = 0;
-        b.reached.push((s as u32, grid.index(from) as u32));
+        b.reached[0] = (s as u32, grid.index(from) as u32);
+        let mut len = 1;
         let mut head = 0;
-        while head < b.reached.len() {
+        while head < len {
             let (ci, gi) = b.reached[head];
             head += 1;
             let dc = b.dist[ci as usize] + 1;
@@ -1499,10 +1537,11 @@ impl LocalBfs {
                 }
                 b.dist[ni] = dc;
                 b.parent[ni] = ci;
-                b.reached.push((ni as u32, (gi as i64 + m.g) as u32));
+                b.reached[len] = (ni as u32, (gi as i64 + m.g) as u32);
+                len += 1;
             }
         }
-        b
+        b.n_reached = len;
     }
 
     /// The search as it was written first (cells, `free_neighbours`): the
@@ -1519,6 +1558,7 @@ impl LocalBfs {
             dist: vec![u32::MAX; n],
             parent: vec![u32::MAX; n],
             reached: Vec::new(),
+            n_reached: 0,
         };
         let Some(s) = b.idx(from) else { return b };
         b.dist[s] = 0;
