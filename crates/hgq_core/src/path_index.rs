@@ -113,6 +113,13 @@ struct Slot {
     obstacle_synced: bool,
 }
 
+/// The stored path a join rewrites in place: its cells, samples and length.
+pub(crate) struct JoinedPath<'a> {
+    pub cells: &'a mut Vec<Cell>,
+    pub samples: &'a mut Vec<Point>,
+    pub length: &'a mut f64,
+}
+
 /// The index; see the module documentation.
 #[derive(Default)]
 pub(crate) struct PathIndex {
@@ -320,14 +327,21 @@ fn argmin_bound(boxes: &[[f64; 6]], x: &Point) -> usize {
 fn visit_super(sl: &Slot, k: usize, below: usize, q: &mut impl ChunkQuery) {
     let chunks = k * SUPER..((k + 1) * SUPER).min(below.div_ceil(CHUNK));
     let range = |c: usize| (c * CHUNK, ((c + 1) * CHUNK).min(below));
-    let first = chunks.start + argmin_bound(&sl.boxes[chunks.clone()], q.x());
-    if first < chunks.end {
-        let (e0, e1) = range(first);
+    let mut lbs = [0.0; SUPER];
+    let mut first = (f64::INFINITY, usize::MAX);
+    for (c, lb) in chunks.clone().zip(lbs.iter_mut()) {
+        *lb = box_bound(&sl.boxes[c], q.x());
+        if *lb < first.0 {
+            first = (*lb, c);
+        }
+    }
+    if first.1 != usize::MAX {
+        let (e0, e1) = range(first.1);
         q.scan(e0, e1);
     }
-    for c in chunks {
+    for (c, lb) in chunks.zip(lbs) {
         let (e0, e1) = range(c);
-        if c == first || q.done() || q.prune(box_bound(&sl.boxes[c], q.x()), e1) {
+        if c == first.1 || q.done() || q.prune(lb, e1) {
             continue;
         }
         q.scan(e0, e1);
@@ -637,8 +651,8 @@ impl PathIndex {
         self.slots[s as usize].pos = pos;
     }
 
-    /// Step 8, the join: the path at `pos` (`cells`, `samples`, `length` of the
-    /// stored path, rewritten in place) becomes `head` followed by its cells after
+    /// Step 8, the join: the path at `pos` (`path`: the stored path's cells,
+    /// samples and length, rewritten in place) becomes `head` followed by its cells after
     /// sample `i`, where `head` ends in `cells[i]` and runs through free cells of
     /// `world`. Returns `false` and changes nothing when the result would visit a
     /// cell twice (the caller then cuts the loop and calls [`PathIndex::replace`]),
@@ -647,12 +661,15 @@ impl PathIndex {
         &mut self,
         pos: usize,
         world: &World,
-        cells: &mut Vec<Cell>,
-        samples: &mut Vec<Point>,
-        length: &mut f64,
+        path: JoinedPath<'_>,
         i: usize,
         head: &[Cell],
     ) -> bool {
+        let JoinedPath {
+            cells,
+            samples,
+            length,
+        } = path;
         let grid = &world.grid;
         let s = self.order[pos];
         let n = cells.len();
@@ -833,7 +850,7 @@ impl PathIndex {
             let eps = 1e-9 * (1.0 + m.abs() + r);
             let lo = (m - r - eps).ceil().max(0.0);
             let hi = (m + r + eps).floor().min(grid.shape[k] as f64 - 1.0);
-            if !(lo <= hi) {
+            if lo.is_nan() || hi.is_nan() || lo > hi {
                 return None;
             }
             out[k] = (lo as usize, hi as usize);

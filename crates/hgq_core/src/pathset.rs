@@ -31,7 +31,7 @@
 //! mean over all pairs (0 with fewer than two paths).
 
 use crate::params::HgqParams;
-use crate::path_index::PathIndex;
+use crate::path_index::{JoinedPath, PathIndex};
 use crate::world::{polyline_length, Cell, Grid, Point, World};
 use serde::{Deserialize, Serialize};
 
@@ -220,15 +220,12 @@ impl PathSet {
         };
         self.ensure_index(&world.grid);
         let p = &mut self.paths[pos];
-        self.index.join(
-            pos,
-            world,
-            &mut p.cells,
-            &mut p.samples,
-            &mut p.length,
-            i,
-            head,
-        )
+        let path = JoinedPath {
+            cells: &mut p.cells,
+            samples: &mut p.samples,
+            length: &mut p.length,
+        };
+        self.index.join(pos, world, path, i, head)
     }
     /// Replaces the cells of path `id` (same id, same place in the order).
     pub(crate) fn replace(&mut self, grid: &Grid, id: usize, cells: Vec<Cell>) {

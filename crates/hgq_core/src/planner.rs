@@ -964,26 +964,23 @@ impl HgqPlanner {
         }
         // Of the joinable paths free of known obstacles, the farthest from the
         // obstacle (clearance), then the shortest; the first in the set's order.
+        // Every connection starts in the vehicle's cell; the search entered only
+        // free cells after it.
         let mut best: Option<(f64, f64, usize, usize)> = None;
+        let root_blocked = self.world.is_obstacle(vc);
         for (pos, p) in paths.iter().enumerate() {
             let Some((total, i)) = join[pos] else {
                 continue;
             };
-            if index.obstacle_after(pos, i) {
+            if root_blocked || index.obstacle_after(pos, i) {
                 continue;
             }
             let mut min_d2 = f64::INFINITY;
-            let mut hit = false;
             let mut w = win
                 .idx(p.cells[i])
                 .expect("a joined cell lies in the window");
             loop {
-                let c = win.cell(w);
-                if self.world.is_obstacle(c) {
-                    hit = true;
-                    break;
-                }
-                let d2 = (grid.center(c) - obs.mean).norm_squared();
+                let d2 = (grid.center(win.reached_cell(w)) - obs.mean).norm_squared();
                 if d2 < min_d2 {
                     min_d2 = d2;
                 }
@@ -991,9 +988,6 @@ impl HgqPlanner {
                     break;
                 }
                 w = win.parent[w] as usize;
-            }
-            if hit {
-                continue;
             }
             // Once the clearance is surely below the best one by more than the
             // tie tolerance, this path cannot be chosen: stop looking.
@@ -1411,6 +1405,8 @@ struct LocalBfs {
     /// its room).
     reached: Vec<(u32, u32)>,
     n_reached: usize,
+    /// The cell of each reached window index (empty for the reference search).
+    cell_at: Vec<Cell>,
 }
 
 impl LocalBfs {
@@ -1431,6 +1427,7 @@ impl LocalBfs {
             parent: vec![u32::MAX; n],
             reached: vec![(0, 0); n],
             n_reached: 0,
+            cell_at: vec![Cell::new(0, 0, 0); n],
         }
     }
 }
@@ -1438,10 +1435,11 @@ impl LocalBfs {
 const UNREACHED: u32 = u32::MAX;
 const BLOCKED: u32 = u32::MAX - 1;
 
-/// One move of the window search: window and grid index steps, and the window
-/// steps to the axis-aligned cells a diagonal passes between.
+/// One move of the window search: the offset, window and grid index steps, and the
+/// window steps to the axis-aligned cells a diagonal passes between.
 #[derive(Clone, Copy)]
 struct WinMove {
+    o: [i32; 3],
     w: i32,
     g: i64,
     corners: [i32; 3],
@@ -1469,6 +1467,7 @@ impl LocalBfs {
         b.parent.clear();
         b.parent.resize(n, u32::MAX);
         b.reached.resize(n.max(b.reached.len()), (0, 0));
+        b.cell_at.resize(n.max(b.cell_at.len()), from);
         let occ = world.occupancy();
         let [gx, gy, gz] = grid.shape.map(|v| v as i32);
         let (xa, xb) = ((-lo.x).max(1), (gx - lo.x).min(side[0] - 1));
@@ -1495,12 +1494,14 @@ impl LocalBfs {
         let (gsx, gsxy) = (gx as i64, gx as i64 * gy as i64);
         let offsets = world.connectivity.offsets();
         let mut moves = [WinMove {
+            o: [0; 3],
             w: 0,
             g: 0,
             corners: [0; 3],
             n_corners: 0,
         }; 26];
         for (m, o) in moves.iter_mut().zip(offsets) {
+            m.o = *o;
             m.w = o[0] + sx * o[1] + sxy * o[2];
             m.g = o[0] as i64 + gsx * o[1] as i64 + gsxy * o[2] as i64;
             if o.iter().filter(|v| **v != 0).count() > 1 {
@@ -1518,30 +1519,61 @@ impl LocalBfs {
         let s_blocked = world.is_obstacle(from);
         b.dist[s] = 0;
         b.reached[0] = (s as u32, grid.index(from) as u32);
+        b.cell_at[s] = from;
+        let len = if moves.iter().all(|m| m.n_corners == 0) {
+            b.expand::<false>(moves, s, s_blocked)
+        } else {
+            b.expand::<true>(moves, s, s_blocked)
+        };
+        b.n_reached = len;
+    }
+
+    /// The breadth-first loop of [`LocalBfs::search`] from window index `s`
+    /// (`DIAGONAL`: some moves have corner cells to check); returns the number of
+    /// cells reached.
+    fn expand<const DIAGONAL: bool>(
+        &mut self,
+        moves: &[WinMove],
+        s: usize,
+        s_blocked: bool,
+    ) -> usize {
         let mut len = 1;
         let mut head = 0;
         while head < len {
-            let (ci, gi) = b.reached[head];
+            let (ci, gi) = self.reached[head];
             head += 1;
-            let dc = b.dist[ci as usize] + 1;
+            let dc = self.dist[ci as usize] + 1;
+            let cc = self.cell_at[ci as usize];
             for m in moves {
                 let ni = (ci as i32 + m.w) as usize;
-                if b.dist[ni] != UNREACHED {
+                if self.dist[ni] != UNREACHED {
                     continue;
                 }
-                if m.corners[..m.n_corners].iter().any(|d| {
-                    let k = (ci as i32 + d) as usize;
-                    b.dist[k] == BLOCKED || (k == s && s_blocked)
-                }) {
+                if DIAGONAL
+                    && m.corners[..m.n_corners].iter().any(|d| {
+                        let k = (ci as i32 + d) as usize;
+                        self.dist[k] == BLOCKED || (k == s && s_blocked)
+                    })
+                {
                     continue;
                 }
-                b.dist[ni] = dc;
-                b.parent[ni] = ci;
-                b.reached[len] = (ni as u32, (gi as i64 + m.g) as u32);
+                self.dist[ni] = dc;
+                self.parent[ni] = ci;
+                self.cell_at[ni] = cc.offset(m.o);
+                self.reached[len] = (ni as u32, (gi as i64 + m.g) as u32);
                 len += 1;
             }
         }
-        b.n_reached = len;
+        len
+    }
+
+    /// The cell of window index `i`, reached by the search.
+    fn reached_cell(&self, i: usize) -> Cell {
+        if self.cell_at.is_empty() {
+            self.cell(i)
+        } else {
+            self.cell_at[i]
+        }
     }
 
     /// The search as it was written first (cells, `free_neighbours`): the
@@ -1559,6 +1591,7 @@ impl LocalBfs {
             parent: vec![u32::MAX; n],
             reached: Vec::new(),
             n_reached: 0,
+            cell_at: Vec::new(),
         };
         let Some(s) = b.idx(from) else { return b };
         b.dist[s] = 0;
@@ -1607,7 +1640,7 @@ impl LocalBfs {
         out.push(c);
         while self.parent[i] != u32::MAX {
             i = self.parent[i] as usize;
-            out.push(self.cell(i));
+            out.push(self.reached_cell(i));
         }
         out.reverse();
         out
