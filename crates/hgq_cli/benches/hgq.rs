@@ -7,6 +7,7 @@ use hgq_cli::bench::random_world;
 use hgq_core::astar::astar;
 use hgq_core::dstar_lite::DStarLite;
 use hgq_core::gaussian::{goal_gaussian, Region};
+use hgq_core::planner::reachable;
 use hgq_core::kalman::{KalmanFilter, KalmanParams};
 use hgq_core::{
     block_stats, learn_block_route, BlockGrid, GaussianQ, HgqParams, HgqPlanner, ObstacleEstimate,
@@ -29,7 +30,12 @@ fn config() -> Criterion {
 }
 
 fn planning(c: &mut Criterion) {
-    let w = random_world(2, 100, 0.2, 1);
+    // The first seed from 1 whose goal is reachable (seed 1 at 20 % is not, and the
+    // plan and switch benches need a path), as `hgq bench` resamples.
+    let w = (1..)
+        .map(|seed| random_world(2, 100, 0.2, seed))
+        .find(|w| reachable(w, w.start_cell(), w.goal_cell()))
+        .expect("a reachable seed");
     let (sc, gc) = (w.start_cell(), w.goal_cell());
     let p = HgqParams::default();
 
