@@ -105,7 +105,7 @@ pub fn path_distance(a: &CandidatePath, b: &CandidatePath) -> f64 {
 }
 
 /// The stored paths (steps 6, 9, 10), with their index for the switch
-/// ([`crate::path_index`]): every addition, deletion and rewrite goes through this
+/// (`path_index`): every addition, deletion and rewrite goes through this
 /// type, so the index always describes exactly the stored paths. The index is not
 /// serialised; it is rebuilt when first needed.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -509,6 +509,7 @@ mod tests {
                 prop_assert_eq!(index.nearest(pos, &p.samples, x), best.1);
                 prop_assert_eq!(p.nearest_sample(x), best.1);
                 let j = i % n;
+                prop_assert_eq!(index.ahead(pos, &p.samples, x, j), best.1 <= j);
                 let min_after = p.samples[j + 1..]
                     .iter()
                     .map(|s| (s - x).norm_squared())

@@ -39,7 +39,9 @@
 //! takes, of the other stored paths, the one farthest from the obstacle that can be
 //! joined from the vehicle's cell by a short free connection (a breadth-first
 //! search in a small window around the vehicle on the known map; the join is at the
-//! sample that makes the rest of the way shortest). [`HgqPlanner::relearn`] adds the
+//! sample that makes the rest of the way shortest); both questions are lookups in the
+//! path set's index of which stored path passes which cell (`path_index`),
+//! with the same answers as a scan of the paths. [`HgqPlanner::relearn`] adds the
 //! obstacle's negative Gaussian, relearns (warm start) from the vehicle's cell and
 //! adds the new policy's path to the set (steps 10, 11). [`HgqPlanner::new_obstacle`]
 //! calls both.
@@ -862,7 +864,7 @@ impl HgqPlanner {
     /// obstacle's Gaussian is added by the next [`HgqPlanner::relearn`] or
     /// [`HgqPlanner::plan`].
     ///
-    /// Both questions are lookups in the path set's index ([`crate::path_index`]):
+    /// Both questions are lookups in the path set's index (`path_index`):
     /// the paths a new obstacle blocks are found from the entries of the cells within
     /// `block_radius_m` of it and of its own cells, then confirmed against the sample
     /// nearest to the vehicle; the join candidates from the entries of the window's
