@@ -39,7 +39,9 @@
 //! takes, of the other stored paths, the one farthest from the obstacle that can be
 //! joined from the vehicle's cell by a short free connection (a breadth-first
 //! search in a small window around the vehicle on the known map; the join is at the
-//! sample that makes the rest of the way shortest). [`HgqPlanner::relearn`] adds the
+//! sample that makes the rest of the way shortest); both questions are lookups in the
+//! path set's index of which stored path passes which cell (`path_index`),
+//! with the same answers as a scan of the paths. [`HgqPlanner::relearn`] adds the
 //! obstacle's negative Gaussian, relearns (warm start) from the vehicle's cell and
 //! adds the new policy's path to the set (steps 10, 11). [`HgqPlanner::new_obstacle`]
 //! calls both.
@@ -199,6 +201,8 @@ pub struct HgqPlanner {
     close_new_passages: bool,
     /// Cells closed by [`HgqPlanner::set_close_new_passages`] so far.
     passages_closed: usize,
+    /// The switch's window search, kept to reuse its vectors.
+    window: LocalBfs,
 }
 
 impl HgqPlanner {
@@ -237,6 +241,7 @@ impl HgqPlanner {
         let rng = ChaCha8Rng::seed_from_u64(params.seed);
         let field = RewardField::new(&map.grid, params.gaussian_cutoff_sigmas);
         let n = map.grid.len();
+        let map_grid = map.grid.clone();
         Ok(HgqPlanner {
             world: map.clone(),
             base: map,
@@ -254,6 +259,7 @@ impl HgqPlanner {
             world_gen: 1,
             close_new_passages: false,
             passages_closed: 0,
+            window: LocalBfs::sized(&map_grid, &params),
             learn_gen: 1,
             set: PathSet::new(),
             current: None,
@@ -467,6 +473,7 @@ impl HgqPlanner {
         });
         self.learn_tol = self.params.tolerance;
         self.set = set;
+        self.set.sync_obstacles(&self.world, self.world_gen);
         self.stats.draws += st.attempts as u64;
         self.stats.duplicates += st.duplicates as u64;
         self.stats.too_long += st.too_long as u64;
@@ -868,14 +875,197 @@ impl HgqPlanner {
         }
     }
 
-    /// Step 8-9, the cheap part of switching (no learning): marks the obstacle's cell
+    /// Steps 8-9, the cheap part of switching (no learning): marks the obstacle's cell
     /// known, deletes every stored path whose samples ahead of the vehicle come within
     /// `block_radius_m` of it (or enter its cell) and, when the current path was among
     /// them, switches to the remaining stored path farthest from the obstacle that can
     /// be joined from the vehicle's cell (see the module documentation). The
     /// obstacle's Gaussian is added by the next [`HgqPlanner::relearn`] or
     /// [`HgqPlanner::plan`].
+    ///
+    /// Both questions are lookups in the path set's index (`path_index`):
+    /// the paths a new obstacle blocks are found from the entries of the cells within
+    /// `block_radius_m` of it and of its own cells, then confirmed against the sample
+    /// nearest to the vehicle; the join candidates from the entries of the window's
+    /// reached cells, with each path's length to its end kept per sample. The cost
+    /// depends on the window and the obstacle's neighbourhood, not on the paths'
+    /// lengths (besides rewriting the joined path's first cells). The choice is
+    /// exactly the one of a scan of every path (same distances, same tie-breaking).
     pub fn switch_path(&mut self, obs: &ObstacleEstimate, position: &Point) -> SwitchChoice {
+        let mut choice = SwitchChoice {
+            affected: false,
+            deleted: 0,
+            from_id: self.current,
+            to_id: None,
+            checked: 0,
+        };
+        if !obs.is_valid() {
+            return choice;
+        }
+        let grid = self.world.grid.clone();
+        let vc = grid.cell_of(position);
+        // The index's obstacle samples describe the known map before this obstacle.
+        self.set.sync_obstacles(&self.world, self.world_gen);
+        let mut ocs = obs.cells(&grid, self.params.mark_radius_m);
+        for oc in &ocs {
+            if Some(*oc) != vc && self.world.set_obstacle(*oc, true) {
+                self.world_gen += 1;
+            }
+        }
+        if self.close_new_passages {
+            let closed = self.close_passages_beside(&ocs, vc);
+            ocs.extend(closed);
+        }
+        // Every cell of `ocs` but the vehicle's is an obstacle now.
+        self.set.mark_obstacles(
+            ocs.iter().copied().filter(|c| Some(*c) != vc),
+            self.world_gen,
+        );
+        self.new_obstacles.push(*obs);
+        self.pending.push(*obs);
+        let r2 = self.params.block_radius_m * self.params.block_radius_m;
+        // Blocked (step 8): the last sample near the obstacle (within the radius or
+        // in its cells) is not behind the sample nearest to the vehicle (the first
+        // of equal distances).
+        let (index, paths) = self.set.indexed(&grid);
+        let k = paths.len();
+        let mut last = Buf::<Option<usize>, 32>::new(k, None);
+        index.last_near(
+            &obs.mean,
+            r2,
+            &ocs,
+            |pos| paths[pos].samples.as_slice(),
+            last.as_mut(),
+        );
+        let mut ids = Buf::<usize, 32>::new(k, usize::MAX);
+        let mut deleted = 0;
+        for (pos, p) in paths.iter().enumerate() {
+            if last.as_mut()[pos].is_some_and(|j| index.ahead(pos, &p.samples, position, j)) {
+                ids.as_mut()[deleted] = p.id;
+                deleted += 1;
+            }
+        }
+        let ids = &ids.as_mut()[..deleted];
+        choice.affected = match self.current {
+            None => true,
+            Some(id) => ids.contains(&id),
+        };
+        for id in ids.iter() {
+            self.set.retire(*id);
+        }
+        choice.deleted = deleted;
+        self.stats.deleted += deleted as u64;
+        if !choice.affected {
+            return choice;
+        }
+        self.current = None;
+        let Some(vc) = vc else { return choice };
+        // Local window search from the vehicle's cell on the known map.
+        let rad = LocalBfs::radius(&grid, &self.params);
+        let (index, paths) = self.set.indexed(&grid);
+        choice.checked = paths.len();
+        if !index.any_in_window(vc, rad) {
+            // No stored path passes the window: none can be joined.
+            return choice;
+        }
+        self.window.search(&self.world, vc, rad);
+        let win = &self.window;
+        // Per stored path, the join minimising window distance + rest of the path,
+        // the first of equal totals (smallest sample index).
+        let mut join = Buf::<Option<(f64, usize)>, 32>::new(paths.len(), None);
+        let join = join.as_mut();
+        for (w, g) in &win.reached[..win.n_reached] {
+            let base = win.dist[*w as usize] as f64 * grid.resolution;
+            index.for_each_in(*g as usize, |pos, i| {
+                let total = base + index.rest(pos, i);
+                if join[pos].is_none_or(|(t, j)| total < t || (total == t && i < j)) {
+                    join[pos] = Some((total, i));
+                }
+            });
+        }
+        // Of the joinable paths free of known obstacles, the farthest from the
+        // obstacle (clearance), then the shortest; the first in the set's order.
+        // Every connection starts in the vehicle's cell; the search entered only
+        // free cells after it.
+        let mut best: Option<(f64, f64, usize, usize)> = None;
+        let root_blocked = self.world.is_obstacle(vc);
+        for (pos, p) in paths.iter().enumerate() {
+            let Some((total, i)) = join[pos] else {
+                continue;
+            };
+            if root_blocked || index.obstacle_after(pos, i) {
+                continue;
+            }
+            let mut min_d2 = f64::INFINITY;
+            let mut w = win
+                .idx(p.cells[i])
+                .expect("a joined cell lies in the window");
+            loop {
+                let d2 = (grid.center(win.reached_cell(w)) - obs.mean).norm_squared();
+                if d2 < min_d2 {
+                    min_d2 = d2;
+                }
+                if win.parent[w] == u32::MAX {
+                    break;
+                }
+                w = win.parent[w] as usize;
+            }
+            // Once the clearance is surely below the best one by more than the
+            // tie tolerance, this path cannot be chosen: stop looking.
+            let floor = match &best {
+                Some((bc, _, _, _)) if *bc - 1e-9 > 0.0 => {
+                    let t = *bc - 1e-9;
+                    t * t * (1.0 - 1e-12)
+                }
+                _ => f64::NEG_INFINITY,
+            };
+            if min_d2 < floor {
+                continue;
+            }
+            min_d2 = min_d2.min(index.min_d2_after(pos, &p.samples, &obs.mean, i, floor));
+            if min_d2 < floor {
+                continue;
+            }
+            let clear = min_d2.sqrt();
+            let better = match &best {
+                None => true,
+                Some((bc, bt, _, _)) => {
+                    clear > *bc + 1e-9 || ((clear - bc).abs() <= 1e-9 && total < *bt)
+                }
+            };
+            if better {
+                best = Some((clear, total, pos, i));
+            }
+        }
+        if let Some((_, _, pos, i)) = best {
+            let id = paths[pos].id;
+            let head = win.path_to(paths[pos].cells[i]);
+            if !self.set.join(&self.world, id, i, &head) {
+                // The connection meets the path again further on: cut the loop.
+                let mut cells = head;
+                if let Some(p) = self.set.get(id) {
+                    cells.extend_from_slice(&p.cells[i + 1..]);
+                }
+                let cells = cut_loops(&grid, cells, &mut self.loop_scratch);
+                self.set.replace(&grid, id, cells);
+                self.set.sync_obstacles(&self.world, self.world_gen);
+            }
+            self.current = Some(id);
+            choice.to_id = Some(id);
+            self.stats.switches += 1;
+        }
+        choice
+    }
+
+    /// The switch as it was before the path index (a scan of every stored path's
+    /// samples and a backward pass over every path's cells): the reference the
+    /// index-based [`HgqPlanner::switch_path`] must agree with exactly.
+    #[cfg(test)]
+    pub(crate) fn switch_path_reference(
+        &mut self,
+        obs: &ObstacleEstimate,
+        position: &Point,
+    ) -> SwitchChoice {
         let mut choice = SwitchChoice {
             affected: false,
             deleted: 0,
@@ -941,7 +1131,7 @@ impl HgqPlanner {
         let Some(vc) = vc else { return choice };
         // Local window search from the vehicle's cell on the known map.
         let rad = ((2.0 * self.params.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3);
-        let win = LocalBfs::new(&self.world, vc, rad);
+        let win = LocalBfs::new_reference(&self.world, vc, rad);
         let mut best: Option<(f64, f64, usize, usize, Vec<Cell>)> = None;
         // Move lengths by the number of axes a move changes (cells are neighbours).
         let step = [
@@ -1006,9 +1196,7 @@ impl HgqPlanner {
                 cells.extend_from_slice(&p.cells[i + 1..]);
             }
             let cells = cut_loops(&grid, cells, &mut self.loop_scratch);
-            if let Some(p) = self.set.get_mut(id) {
-                *p = CandidatePath::new(id, &grid, cells);
-            }
+            self.set.replace(&grid, id, cells);
             self.current = Some(id);
             choice.to_id = Some(id);
             self.stats.switches += 1;
@@ -1059,6 +1247,7 @@ impl HgqPlanner {
             Some(p) => (p.id, false),
             None => (self.set.push(&grid, cells), true),
         };
+        self.set.sync_obstacles(&self.world, self.world_gen);
         if self.current.is_none() {
             self.current = Some(id);
         }
@@ -1198,17 +1387,220 @@ fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>, pos: &mut Vec<u32>) ->
     out
 }
 
+/// `n` values, on the stack when there are at most `N` (the K stored paths).
+struct Buf<T: Copy, const N: usize> {
+    arr: [T; N],
+    heap: Vec<T>,
+    n: usize,
+}
+
+impl<T: Copy, const N: usize> Buf<T, N> {
+    fn new(n: usize, v: T) -> Self {
+        Buf {
+            arr: [v; N],
+            heap: if n > N { vec![v; n] } else { Vec::new() },
+            n,
+        }
+    }
+    fn as_mut(&mut self) -> &mut [T] {
+        if self.n > N {
+            &mut self.heap
+        } else {
+            &mut self.arr[..self.n]
+        }
+    }
+}
+
 /// Breadth-first search in a window of `rad` cells around a cell (the short free
 /// connection used to join a stored path).
+#[derive(Debug, Clone)]
 struct LocalBfs {
     lo: Cell,
     side: [i32; 3],
+    /// Moves from the centre; [`UNREACHED`] for a free cell not reached, [`BLOCKED`]
+    /// for an obstacle or a cell off the grid or outside the window.
     dist: Vec<u32>,
     parent: Vec<u32>,
+    /// The reached cells in the order found, `(window index, flat grid index)`:
+    /// the first `n_reached` of a vector as long as the window (so a clone keeps
+    /// its room).
+    reached: Vec<(u32, u32)>,
+    n_reached: usize,
+    /// The cell of each reached window index (empty for the reference search).
+    cell_at: Vec<Cell>,
 }
 
 impl LocalBfs {
-    fn new(world: &World, from: Cell, rad: i32) -> LocalBfs {
+    /// The switch's window radius, cells: twice the block radius plus 2, at least 3.
+    fn radius(grid: &crate::world::Grid, p: &HgqParams) -> i32 {
+        ((2.0 * p.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3)
+    }
+
+    /// An empty search with its vectors sized for the switch's window on `grid`.
+    fn sized(grid: &crate::world::Grid, p: &HgqParams) -> LocalBfs {
+        let rad = LocalBfs::radius(grid, p);
+        let pz = if grid.dims == 3 { 2 * rad + 3 } else { 1 };
+        let n = ((2 * rad + 3) * (2 * rad + 3) * pz) as usize;
+        LocalBfs {
+            lo: Cell::new(0, 0, 0),
+            side: [0; 3],
+            dist: vec![BLOCKED; n],
+            parent: vec![u32::MAX; n],
+            reached: vec![(0, 0); n],
+            n_reached: 0,
+            cell_at: vec![Cell::new(0, 0, 0); n],
+        }
+    }
+}
+
+const UNREACHED: u32 = u32::MAX;
+const BLOCKED: u32 = u32::MAX - 1;
+
+/// One move of the window search: the offset, window and grid index steps, and the
+/// window steps to the axis-aligned cells a diagonal passes between.
+#[derive(Clone, Copy)]
+struct WinMove {
+    o: [i32; 3],
+    w: i32,
+    g: i64,
+    corners: [i32; 3],
+    n_corners: usize,
+}
+
+impl LocalBfs {
+    /// The search from `from` over the world's moves (each with its corner rule), in
+    /// the order of [`World::free_neighbours`]: the window's occupancy is copied
+    /// into `dist` with a border of one blocked cell (none across z in 2D), so a
+    /// move never leaves the array and needs no bounds or grid checks. Reuses the
+    /// vectors of the previous search.
+    fn search(&mut self, world: &World, from: Cell, rad: i32) {
+        let grid = &world.grid;
+        let three = grid.dims == 3;
+        let (rz, pz) = if three { (rad, 1) } else { (0, 0) };
+        let lo = Cell::new(from.x - rad - 1, from.y - rad - 1, from.z - rz - pz);
+        let side = [2 * rad + 3, 2 * rad + 3, 2 * (rz + pz) + 1];
+        let n = (side[0] * side[1] * side[2]) as usize;
+        let b = self;
+        b.lo = lo;
+        b.side = side;
+        b.dist.clear();
+        b.dist.resize(n, BLOCKED);
+        b.parent.clear();
+        b.parent.resize(n, u32::MAX);
+        b.reached.resize(n.max(b.reached.len()), (0, 0));
+        b.cell_at.resize(n.max(b.cell_at.len()), from);
+        let occ = world.occupancy();
+        let [gx, gy, gz] = grid.shape.map(|v| v as i32);
+        let (xa, xb) = ((-lo.x).max(1), (gx - lo.x).min(side[0] - 1));
+        for z in pz..side[2] - pz {
+            let cz = lo.z + z;
+            if cz < 0 || cz >= gz {
+                continue;
+            }
+            for y in 1..side[1] - 1 {
+                let cy = lo.y + y;
+                if cy < 0 || cy >= gy {
+                    continue;
+                }
+                let row = gx as i64 * (cy as i64 + gy as i64 * cz as i64) + lo.x as i64;
+                let w0 = (side[0] * (y + side[1] * z)) as usize;
+                for x in xa..xb {
+                    if !occ[(row + x as i64) as usize] {
+                        b.dist[w0 + x as usize] = UNREACHED;
+                    }
+                }
+            }
+        }
+        let (sx, sxy) = (side[0], side[0] * side[1]);
+        let (gsx, gsxy) = (gx as i64, gx as i64 * gy as i64);
+        let offsets = world.connectivity.offsets();
+        let mut moves = [WinMove {
+            o: [0; 3],
+            w: 0,
+            g: 0,
+            corners: [0; 3],
+            n_corners: 0,
+        }; 26];
+        for (m, o) in moves.iter_mut().zip(offsets) {
+            m.o = *o;
+            m.w = o[0] + sx * o[1] + sxy * o[2];
+            m.g = o[0] as i64 + gsx * o[1] as i64 + gsxy * o[2] as i64;
+            if o.iter().filter(|v| **v != 0).count() > 1 {
+                for k in 0..3 {
+                    if o[k] != 0 {
+                        m.corners[m.n_corners] = [o[k], sx * o[k], sxy * o[k]][k];
+                        m.n_corners += 1;
+                    }
+                }
+            }
+        }
+        let moves = &moves[..offsets.len()];
+        let s = b.idx(from).expect("the window's centre");
+        // The start counts as an obstacle for the corner rule when it is one.
+        let s_blocked = world.is_obstacle(from);
+        b.dist[s] = 0;
+        b.reached[0] = (s as u32, grid.index(from) as u32);
+        b.cell_at[s] = from;
+        let len = if moves.iter().all(|m| m.n_corners == 0) {
+            b.expand::<false>(moves, s, s_blocked)
+        } else {
+            b.expand::<true>(moves, s, s_blocked)
+        };
+        b.n_reached = len;
+    }
+
+    /// The breadth-first loop of [`LocalBfs::search`] from window index `s`
+    /// (`DIAGONAL`: some moves have corner cells to check); returns the number of
+    /// cells reached.
+    fn expand<const DIAGONAL: bool>(
+        &mut self,
+        moves: &[WinMove],
+        s: usize,
+        s_blocked: bool,
+    ) -> usize {
+        let mut len = 1;
+        let mut head = 0;
+        while head < len {
+            let (ci, gi) = self.reached[head];
+            head += 1;
+            let dc = self.dist[ci as usize] + 1;
+            let cc = self.cell_at[ci as usize];
+            for m in moves {
+                let ni = (ci as i32 + m.w) as usize;
+                if self.dist[ni] != UNREACHED {
+                    continue;
+                }
+                if DIAGONAL
+                    && m.corners[..m.n_corners].iter().any(|d| {
+                        let k = (ci as i32 + d) as usize;
+                        self.dist[k] == BLOCKED || (k == s && s_blocked)
+                    })
+                {
+                    continue;
+                }
+                self.dist[ni] = dc;
+                self.parent[ni] = ci;
+                self.cell_at[ni] = cc.offset(m.o);
+                self.reached[len] = (ni as u32, (gi as i64 + m.g) as u32);
+                len += 1;
+            }
+        }
+        len
+    }
+
+    /// The cell of window index `i`, reached by the search.
+    fn reached_cell(&self, i: usize) -> Cell {
+        if self.cell_at.is_empty() {
+            self.cell(i)
+        } else {
+            self.cell_at[i]
+        }
+    }
+
+    /// The search as it was written first (cells, `free_neighbours`): the
+    /// reference of [`LocalBfs::new`].
+    #[cfg(test)]
+    fn new_reference(world: &World, from: Cell, rad: i32) -> LocalBfs {
         let rz = if world.grid.dims == 3 { rad } else { 0 };
         let lo = Cell::new(from.x - rad, from.y - rad, from.z - rz);
         let side = [2 * rad + 1, 2 * rad + 1, 2 * rz + 1];
@@ -1218,6 +1610,9 @@ impl LocalBfs {
             side,
             dist: vec![u32::MAX; n],
             parent: vec![u32::MAX; n],
+            reached: Vec::new(),
+            n_reached: 0,
+            cell_at: Vec::new(),
         };
         let Some(s) = b.idx(from) else { return b };
         b.dist[s] = 0;
@@ -1254,17 +1649,19 @@ impl LocalBfs {
         Cell::new(self.lo.x + x, self.lo.y + y, self.lo.z + z)
     }
     /// Moves from the window's centre to `c`, if reached.
+    #[cfg(test)]
     fn dist(&self, c: Cell) -> Option<f64> {
         let d = self.dist[self.idx(c)?];
-        (d != u32::MAX).then_some(d as f64)
+        (d < BLOCKED).then_some(d as f64)
     }
     /// Cells from the window's centre to `c` (inclusive); `c` must be reached.
     fn path_to(&self, c: Cell) -> Vec<Cell> {
-        let mut out = vec![c];
         let mut i = self.idx(c).unwrap();
+        let mut out = Vec::with_capacity(self.dist[i].min(BLOCKED - 1) as usize + 1);
+        out.push(c);
         while self.parent[i] != u32::MAX {
             i = self.parent[i] as usize;
-            out.push(self.cell(i));
+            out.push(self.reached_cell(i));
         }
         out.reverse();
         out
@@ -1830,7 +2227,8 @@ mod tests {
     /// Measurement harness (ignored): `HgqPlanner::plan` and one `switch_path` at
     /// 200 x 200, 20 % obstacles, 4-connected (`HGQ_EIGHT=1`: 8-connected), as in
     /// `timing_200x200_20_percent`; prints the medians of `HGQ_PLAN_REPS` (default 7)
-    /// plans and 201 switches, each on a fresh clone. Under callgrind use
+    /// plans and 201 switches, each on a fresh clone (`HGQ_REFERENCE=1`: the scan
+    /// the path index replaced). Under callgrind use
     /// `--toggle-collect='*HgqPlanner::plan_inner'` or `'*HgqPlanner::switch_path'`
     /// with `HGQ_PLAN_REPS=1`.
     #[test]
@@ -1863,13 +2261,26 @@ mod tests {
             plans.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let cur = pl.current().unwrap().clone();
-        let pos = cur.samples[5];
-        let ob = ObstacleEstimate::exact(cur.samples[40]);
+        // `HGQ_SWITCH_AT_THIRD=1`: `hgq bench`'s geometry (the obstacle at a third of
+        // the path, the vehicle 3 cells before it).
+        let (vi, oi) = if std::env::var("HGQ_SWITCH_AT_THIRD").is_ok() {
+            let oi = cur.cells.len() / 3;
+            (oi - 3, oi)
+        } else {
+            (5, 40)
+        };
+        let pos = cur.samples[vi];
+        let ob = ObstacleEstimate::exact(cur.samples[oi]);
         let mut sw = Vec::new();
         for _ in 0..if reps > 1 { 201 } else { 1 } {
             let mut pl2 = pl.clone();
+            let reference = std::env::var("HGQ_REFERENCE").is_ok();
             let t = Instant::now();
-            let ch = pl2.switch_path(&ob, &pos);
+            let ch = if reference {
+                pl2.switch_path_reference(&ob, &pos)
+            } else {
+                pl2.switch_path(&ob, &pos)
+            };
             sw.push(t.elapsed().as_secs_f64() * 1e6);
             assert!(ch.to_id.is_some());
         }
@@ -1973,5 +2384,273 @@ mod debug_print {
             }
         }
         println!("{:?}", pl.stats());
+    }
+}
+
+/// The index-based switch (steps 8-9) against the scan it replaces, on random worlds,
+/// obstacles and vehicle positions, over sequences of switches and relearns.
+#[cfg(test)]
+mod switch_equivalence {
+    use super::*;
+    use crate::world::Grid;
+    use proptest::prelude::*;
+
+    #[derive(Debug, Clone)]
+    struct Step {
+        /// Where on the current path the obstacle goes (fraction of its samples).
+        at: f64,
+        /// Offset of the obstacle's mean from that sample, m.
+        off: [f64; 3],
+        /// Samples the vehicle is behind the obstacle, and its offset, m.
+        back: usize,
+        voff: [f64; 2],
+        /// Put the obstacle and the vehicle anywhere on the map instead.
+        anywhere: Option<([f64; 3], [f64; 3])>,
+        relearn: bool,
+    }
+
+    #[derive(Debug, Clone)]
+    struct Case {
+        dims: usize,
+        side: [usize; 3],
+        density: f64,
+        seed: u64,
+        conn: usize,
+        paths: usize,
+        block_radius_m: f64,
+        mark_radius_m: f64,
+        resolution: f64,
+        close: bool,
+        steps: Vec<Step>,
+    }
+
+    fn step() -> impl Strategy<Value = Step> {
+        (
+            0.0f64..1.0,
+            prop_oneof![
+                3 => (-0.5f64..0.5, -0.5f64..0.5, -0.3f64..0.3),
+                1 => (-2.0f64..2.0, -2.0f64..2.0, -1.0f64..1.0),
+            ],
+            0usize..6,
+            (-0.45f64..0.45, -0.45f64..0.45),
+            prop::option::weighted(
+                0.15,
+                (
+                    (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0),
+                    (-0.1f64..1.1, 0.0f64..1.0, 0.0f64..1.0),
+                ),
+            ),
+            prop::bool::weighted(0.6),
+        )
+            .prop_map(|(at, off, back, voff, anywhere, relearn)| Step {
+                at,
+                off: [off.0, off.1, off.2],
+                back,
+                voff: [voff.0, voff.1],
+                anywhere: anywhere.map(|(o, v)| ([o.0, o.1, o.2], [v.0, v.1, v.2])),
+                relearn,
+            })
+    }
+
+    fn case() -> impl Strategy<Value = Case> {
+        case_in(8..26, 5..9)
+    }
+
+    /// Cases on maps of `side` cells (2D) or `side3` (3D).
+    fn case_in(
+        side: std::ops::Range<usize>,
+        side3: std::ops::Range<usize>,
+    ) -> impl Strategy<Value = Case> {
+        (
+            prop::bool::weighted(0.25),
+            (side.clone(), side, side3),
+            0.0f64..0.3,
+            any::<u64>(),
+            0usize..3,
+            1usize..9,
+            (0.3f64..2.5, prop::option::weighted(0.3, 0.0f64..1.2)),
+            prop::sample::select(vec![1.0, 1.0, 0.5, 2.0]),
+            prop::bool::weighted(0.3),
+            prop::collection::vec(step(), 1..6),
+        )
+            .prop_map(
+                |(three, (a, b, c), density, seed, conn, paths, (br, mr), res, close, steps)| {
+                    let dims = if three { 3 } else { 2 };
+                    let side = if three { [c, c + 1, c] } else { [a, b, 1] };
+                    Case {
+                        dims,
+                        side,
+                        density,
+                        seed,
+                        conn,
+                        paths,
+                        block_radius_m: br,
+                        mark_radius_m: mr.unwrap_or(0.0),
+                        resolution: res,
+                        close,
+                        steps,
+                    }
+                },
+            )
+    }
+
+    fn world(c: &Case) -> World {
+        use rand::Rng;
+        let size: Vec<f64> = (0..c.dims)
+            .map(|k| c.side[k] as f64 * c.resolution)
+            .collect();
+        let grid = Grid::new(c.dims, &size, c.resolution).unwrap();
+        let z = |k: f64| if c.dims == 3 { k } else { 0.0 };
+        let r = c.resolution;
+        let start = Point::new(1.5 * r, 1.5 * r, z(1.5 * r));
+        let goal = Point::new(
+            size[0] - 1.5 * r,
+            size[1] - 1.5 * r,
+            z(size.get(2).copied().unwrap_or(0.0) - 1.5 * r),
+        );
+        let mut w = World::new(grid, start, goal);
+        w.connectivity = match (c.dims, c.conn) {
+            (2, 0) | (2, 2) => Connectivity::Four,
+            (2, _) => Connectivity::Eight,
+            (_, 0) => Connectivity::Paper10,
+            (_, 1) => Connectivity::Six,
+            _ => Connectivity::TwentySix,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+        for cell in w.grid.cells().collect::<Vec<_>>() {
+            if rng.gen::<f64>() < c.density {
+                w.set_obstacle(cell, true);
+            }
+        }
+        let (s, g) = (w.start_cell(), w.goal_cell());
+        w.set_obstacle(s, false);
+        w.set_obstacle(g, false);
+        w
+    }
+
+    /// Same observable state: paths, current path, known map, counters.
+    fn same(a: &HgqPlanner, b: &HgqPlanner) -> Result<(), TestCaseError> {
+        prop_assert_eq!(a.path_set().paths(), b.path_set().paths());
+        prop_assert_eq!(a.current, b.current);
+        prop_assert_eq!(a.world.occupancy(), b.world.occupancy());
+        prop_assert_eq!(a.world_gen, b.world_gen);
+        prop_assert_eq!(a.stats, b.stats);
+        prop_assert_eq!(&a.new_obstacles, &b.new_obstacles);
+        // The index describes the stored paths and the known map.
+        let synced = a.set.check_index(Some((&a.world, a.world_gen)));
+        prop_assert!(synced.is_ok(), "index: {:?}", synced);
+        Ok(())
+    }
+
+    /// Runs the case; returns (switches, current path blocked, joins to another
+    /// path, deletions).
+    fn run(c: &Case) -> Result<(u64, u64, u64, u64), TestCaseError> {
+        let w = world(c);
+        let blocks = vec![2; c.dims];
+        let params = HgqParams {
+            paths: c.paths,
+            block_radius_m: c.block_radius_m,
+            mark_radius_m: c.mark_radius_m,
+            ..Default::default()
+        };
+        let Ok(mut a) = HgqPlanner::new(w.clone(), &blocks, params) else {
+            return Ok((0, 0, 0, 0));
+        };
+        a.set_close_new_passages(c.close);
+        if a.plan(w.start, w.goal).is_err() {
+            return Ok((0, 0, 0, 0));
+        }
+        let mut b = a.clone();
+        same(&a, &b)?;
+        let size = w.grid.size;
+        let mut n = (0, 0, 0, 0);
+        for st in &c.steps {
+            let (mean, pos) = match (a.current().cloned(), st.anywhere) {
+                (Some(cur), None) => {
+                    let k =
+                        ((st.at * cur.samples.len() as f64) as usize).min(cur.samples.len() - 1);
+                    let v = k.saturating_sub(st.back);
+                    let o = cur.samples[k];
+                    let z = if c.dims == 3 { st.off[2] } else { 0.0 };
+                    let mean = Point::new(o.x + st.off[0], o.y + st.off[1], o.z + z);
+                    let s = cur.samples[v];
+                    (mean, Point::new(s.x + st.voff[0], s.y + st.voff[1], s.z))
+                }
+                (_, any) => {
+                    let (o, v) = any.unwrap_or(([0.5; 3], [0.3; 3]));
+                    let p = |f: [f64; 3]| {
+                        Point::new(
+                            f[0] * size[0],
+                            f[1] * size[1],
+                            if c.dims == 3 { f[2] * size[2] } else { 0.0 },
+                        )
+                    };
+                    (p(o), p(v))
+                }
+            };
+            let ob = ObstacleEstimate::exact(mean);
+            let ca = a.switch_path(&ob, &pos);
+            let cb = b.switch_path_reference(&ob, &pos);
+            prop_assert_eq!(ca, cb, "obstacle {:?} vehicle {:?}", mean, pos);
+            same(&a, &b)?;
+            n.0 += 1;
+            n.1 += u64::from(ca.affected);
+            n.2 += u64::from(ca.to_id.is_some());
+            n.3 += ca.deleted as u64;
+            if st.relearn && ca.affected {
+                let ra = a.relearn(&pos);
+                let rb = b.relearn(&pos);
+                prop_assert_eq!(ra, rb);
+                same(&a, &b)?;
+            }
+        }
+        Ok(n)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("HGQ_SWITCH_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(96)
+        ))]
+
+        /// The switch's choice (deleted paths, path switched to, join point, joined
+        /// cells) and the whole path set after it are identical to the scan's.
+        #[test]
+        fn index_switch_equals_the_scan(c in case()) {
+            run(&c)?;
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("HGQ_SWITCH_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(96) / 8
+        ))]
+
+        /// The same on larger maps, where paths span several chunk boxes.
+        #[test]
+        fn index_switch_equals_the_scan_on_larger_maps(c in case_in(60..110, 14..22)) {
+            run(&c)?;
+        }
+    }
+
+    /// The proptest's cases do exercise the switch: over fixed seeds, paths are
+    /// deleted and joins happen (the equivalence is not vacuous).
+    #[test]
+    fn the_cases_switch_and_join() {
+        use proptest::strategy::ValueTree;
+        use proptest::test_runner::{Config, TestRng, TestRunner};
+        let mut runner = TestRunner::new_with_rng(
+            Config::default(),
+            TestRng::from_seed(proptest::test_runner::RngAlgorithm::ChaCha, &[7; 32]),
+        );
+        let mut total = (0, 0, 0, 0);
+        for _ in 0..40 {
+            let c = case().new_tree(&mut runner).unwrap().current();
+            let n = run(&c).unwrap();
+            total = (total.0 + n.0, total.1 + n.1, total.2 + n.2, total.3 + n.3);
+        }
+        eprintln!("switches, blocked, joins, deletions: {total:?}");
+        assert!(total.0 >= 40, "{total:?}");
+        assert!(total.2 >= 20, "joins {total:?}");
+        assert!(total.3 >= 40, "deletions {total:?}");
     }
 }
