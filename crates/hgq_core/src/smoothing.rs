@@ -102,15 +102,6 @@ pub fn segment_clearance(world: &World, a: &Point, b: &Point, max_m: f64) -> f64
     best
 }
 
-/// Distance from `p` to the map's edge, m (0 outside the map).
-pub fn edge_distance(world: &World, p: &Point) -> f64 {
-    let g = &world.grid;
-    (0..g.dims)
-        .map(|i| p[i].min(g.size[i] - p[i]))
-        .fold(f64::INFINITY, f64::min)
-        .max(0.0)
-}
-
 /// Whether the segment `a -> b` keeps at least `clearance` m from every known
 /// obstacle cell (1e-9 m of rounding allowed, so a line along cell centres next to
 /// a wall passes a clearance of half a cell).
@@ -165,10 +156,7 @@ pub fn keep_clear(world: &World, samples: &[Point], desired: f64, max_shift: f64
     }
     let dims = world.grid.dims;
     let step = (0.1 * world.grid.resolution).min(max_shift);
-    // The map's edge counts as an obstacle here: a path along its first row is
-    // pushed off it like one along a wall (outside the map is no water, and a
-    // disc across the edge has left the chart).
-    let at = |p: &Point| segment_clearance(world, p, p, desired).min(edge_distance(world, p));
+    let at = |p: &Point| segment_clearance(world, p, p, desired);
     for k in 1..samples.len() - 1 {
         let (prev, next) = (out[k - 1], samples[k + 1]);
         let origin = samples[k];
@@ -409,9 +397,6 @@ mod tests {
             5.0,
         );
         assert!((d - 2f64.sqrt()).abs() < 1e-6, "{d}");
-        // The map's edge (keep_clear pushes away from it): 1 m from (1, 1).
-        assert!((edge_distance(&w, &Point::new(1.0, 1.0, 0.0)) - 1.0).abs() < 1e-12);
-        assert_eq!(edge_distance(&w, &Point::new(-1.0, 5.0, 0.0)), 0.0);
         // Capped at max_m, and no obstacle gives max_m.
         let far = segment_clearance(
             &w,
