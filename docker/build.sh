@@ -73,8 +73,8 @@ fi
 
 # The crates, and the source replacement that points cargo at them inside the build.
 log "vendoring crates (cargo vendor --locked)"
-(cd "$HGQ_ROOT" && cargo vendor --locked --versioned-dirs --quiet docker/.ctx/vendor) \
-    >"$ctx/vendor.toml" || hgq_die "cargo vendor failed"
+(cd "$HGQ_ROOT" && cargo vendor --locked --versioned-dirs docker/.ctx/vendor 2>"$ctx/vendor.log") \
+    >"$ctx/vendor.toml" || { tail -n 20 "$ctx/vendor.log" >&2; hgq_die "cargo vendor failed"; }
 sed 's|^directory = .*|directory = "/ctx/vendor"|' "$ctx/vendor.toml" >"$ctx/cargo-config.toml"
 rm -f "$ctx/vendor.toml"
 grep -q '^directory = "/ctx/vendor"' "$ctx/cargo-config.toml" ||
@@ -176,6 +176,14 @@ make_base() {  # make_base KIND PACKAGES -> prints the image name
     rm -rf "$dir" "$dir.log"
     echo "$name"
 }
+# make_base, then also tag it hgq-base-KIND:SUITE (the Dockerfile's default BASE/RUN_BASE,
+# for a plain `build` or compose's).
+base_image() {  # base_image KIND PACKAGES MIRROR SECURITY
+    local name
+    name="$(make_base "$@")"
+    eng tag "$name" "hgq-base-$1:$suite" >&2
+    echo "$name"
+}
 
 base="${HGQ_BASE:-}"
 run_base="${HGQ_RUN_BASE:-}"
@@ -183,8 +191,8 @@ if [[ -z "$base" || -z "$run_base" ]]; then
     mirror="${HGQ_DEBIAN_MIRROR:-$(apt_mirror "$suite")}"
     [[ -n "$mirror" ]] || mirror="http://deb.debian.org/debian"
     security="${HGQ_DEBIAN_SECURITY:-$(apt_mirror "$suite-security")}"
-    [[ -n "$base" ]] || base="$(make_base build "$build_pkgs" "$mirror" "$security")"
-    [[ -n "$run_base" ]] || run_base="$(make_base run "$run_pkgs" "$mirror" "$security")"
+    [[ -n "$base" ]] || base="$(base_image build "$build_pkgs" "$mirror" "$security")"
+    [[ -n "$run_base" ]] || run_base="$(base_image run "$run_pkgs" "$mirror" "$security")"
 fi
 log "bases: BASE=$base RUN_BASE=$run_base"
 

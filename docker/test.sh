@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# Build the image offline and run the suite in it; exit non-zero on any failure.
+# Not part of CI (tests/run.sh and .ci/run do not call it).
+#
+#   docker/test.sh [--no-build]
+#
+# 1. docker/build.sh (vendored crates, wheelhouse, bases, build with the network off);
+#    prints the time it took and the image size.
+# 2. docker/run.sh: in one container with --network none, launch_scripts/sim.sh runs
+#    the mission on paper_2d (--rtf $HGQ_TEST_RTF, default 2) while docker/echo_path.py
+#    (rclpy from the wheelhouse) waits for /hgq/path. Checks: only a loopback in the
+#    container, the echo got a path, sim.sh exited 0 (goal reached).
+# 3. Removes dangling images (`image prune`).
+set -euo pipefail
+HGQ_SCRIPT=test.sh
+# shellcheck source=docker/lib.sh
+. "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/lib.sh"
+hgq_pick_engine
+
+passed=0
+failed=0
+check() {  # check NAME CONDITION-EXIT-CODE
+    if [[ "$2" == 0 ]]; then
+        echo "test.sh: PASS $1"; passed=$((passed + 1))
+    else
+        echo "test.sh: FAIL $1" >&2; failed=$((failed + 1))
+    fi
+}
+t0=$SECONDS
+
+if [[ "${1:-}" != "--no-build" ]]; then
+    rc=0
+    "$HGQ_DOCKER_DIR/build.sh" || rc=$?
+    build_s=$((SECONDS - t0))
+    check "docker/build.sh (${build_s} s)" "$rc"
+    if [[ "$rc" != 0 ]]; then
+        echo "test.sh: $passed passed, $failed failed"
+        exit 1
+    fi
+fi
+size="$(eng image inspect --format '{{.Size}}' "$HGQ_IMAGE")"
+echo "test.sh: image $HGQ_IMAGE: $((size / 1000000)) MB"
+
+out="$(mktemp /tmp/hgq-docker-test.XXXXXX)"
+rtf="${HGQ_TEST_RTF:-2}"
+t_run=$SECONDS
+rc=0
+# Everything below runs inside one container (one private network namespace).
+# shellcheck disable=SC2016  # expanded inside the container
+"$HGQ_DOCKER_DIR/run.sh" -- bash -c '
+    set -u
+    echo "links: $(ip -o link show | awk -F": " "{print \$2}" | tr "\n" " ")"
+    links_ok=0; ip -o link show | grep -v ": lo:" | grep -q . && links_ok=1
+    /hgq/launch_scripts/sim.sh --rtf '"$rtf"' --timeout 600 &
+    sim=$!
+    echo_rc=0; python3 /hgq/docker/echo_path.py --timeout 120 || echo_rc=$?
+    sim_rc=0; wait "$sim" || sim_rc=$?
+    echo "result: links=$links_ok echo=$echo_rc sim=$sim_rc"
+' 2>&1 | tee "$out" || rc=$?
+run_s=$((SECONDS - t_run))
+result="$(sed -n 's/^result: //p' "$out" | tail -n 1)"
+check "docker/run.sh exit status ($run_s s)" "$rc"
+[[ "$result" == *links=0* ]]; check "only a loopback in the container" $?
+[[ "$result" == *echo=0* ]] && grep -q '^/hgq/path: [1-9][0-9]* poses' "$out"
+check "rclpy echo of /hgq/path in the container" $?
+[[ "$result" == *sim=0* ]] && grep -q 'sim.sh: goal reached' "$out"
+check "sim.sh reached the goal (exit 0)" $?
+rm -f "$out"
+
+eng image prune -f >/dev/null 2>&1 || true
+echo "test.sh: total $((SECONDS - t0)) s"
+echo "test.sh: $passed passed, $failed failed"
+[[ "$failed" == 0 ]]
