@@ -2,9 +2,10 @@
 #
 # The container engine: a running Docker engine if there is one, else podman.
 #   HGQ_ENGINE=docker|podman   force one
-#   HGQ_PODMAN_ARGS="..."      podman's global options (default: --storage-driver vfs,
-#                              which works where overlay mounts are not allowed; use
-#                              one value per storage root, podman refuses to mix drivers)
+#   HGQ_PODMAN_ARGS="..."      podman's global options (default none: podman's default
+#                              storage root, whose driver podman picks: overlay where the
+#                              kernel allows it, else vfs; a root keeps the driver it was
+#                              made with). "--storage-driver vfs" where overlay fails.
 #   HGQ_IMAGE=NAME             the image (default hgq:latest)
 # With podman, CONTAINERS_CONF defaults to docker/containers.conf (runc, cgroupfs, no
 # default ulimits: what the project's machines need).
@@ -31,7 +32,7 @@ hgq_pick_engine() {
     if [[ "$e" == podman ]]; then
         export CONTAINERS_CONF="${CONTAINERS_CONF:-$HGQ_DOCKER_DIR/containers.conf}"
         # shellcheck disable=SC2206  # word splitting of the option list is intended
-        HGQ_ENGINE_ARGS=(${HGQ_PODMAN_ARGS:---storage-driver vfs})
+        HGQ_ENGINE_ARGS=(${HGQ_PODMAN_ARGS:-})
     fi
 }
 

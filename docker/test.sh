@@ -60,11 +60,12 @@ rc=0
 run_s=$((SECONDS - t_run))
 result="$(sed -n 's/^result: //p' "$out" | tail -n 1)"
 check "docker/run.sh exit status ($run_s s)" "$rc"
-[[ "$result" == *links=0* ]]; check "only a loopback in the container" $?
-[[ "$result" == *echo=0* ]] && grep -q '^/hgq/path: [1-9][0-9]* poses' "$out"
-check "rclpy echo of /hgq/path in the container" $?
-[[ "$result" == *sim=0* ]] && grep -q 'sim.sh: goal reached' "$out"
-check "sim.sh reached the goal (exit 0)" $?
+c=0; [[ "$result" == *links=0* ]] || c=1
+check "only a loopback in the container" "$c"
+c=0; [[ "$result" == *echo=0* ]] && grep -q '^/hgq/path: [1-9][0-9]* poses' "$out" || c=1
+check "rclpy echo of /hgq/path in the container" "$c"
+c=0; [[ "$result" == *sim=0* ]] && grep -q 'sim.sh: goal reached' "$out" || c=1
+check "sim.sh reached the goal (exit 0)" "$c"
 rm -f "$out"
 
 eng image prune -f >/dev/null 2>&1 || true
