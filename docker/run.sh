@@ -7,7 +7,8 @@
 #                                                         sleep 5; python3 docker/echo_path.py'
 #
 # The container gets `--network none` (only a loopback: no DDS packet leaves it) and
-# NET_ADMIN in that namespace, which the entrypoint needs to enable multicast on `lo`.
+# NET_ADMIN in that namespace, which the entrypoint needs to enable multicast on `lo`
+# (with HGQ_NETWORK set to anything else, no NET_ADMIN and the entrypoint changes nothing).
 # Exit status: sim.sh's (0 at the goal; see launch_scripts/sim.sh).
 #
 # Environment:
@@ -31,7 +32,10 @@ else
     cmd=(/hgq/launch_scripts/sim.sh "$@")
 fi
 
-opts=(--rm --network "${HGQ_NETWORK:-none}" --cap-add NET_ADMIN)
+net="${HGQ_NETWORK:-none}"
+opts=(--rm --network "$net")
+# NET_ADMIN only for the container's own namespace; not with the host's network.
+[[ "$net" == none ]] && opts+=(--cap-add NET_ADMIN)
 [[ -t 0 && -t 1 ]] && opts+=(-it)
 [[ -n "${ROS_DOMAIN_ID:-}" ]] && opts+=(-e "ROS_DOMAIN_ID=$ROS_DOMAIN_ID")
 # shellcheck disable=SC2206  # word splitting of the option list is intended
