@@ -15,7 +15,9 @@
 #    their package lists are unchanged:
 #    hgq-base-build:bookworm-<hash>  minbase + C/C++ compiler, pkg-config, fontconfig headers
 #    hgq-base-run:bookworm-<hash>    minbase + python3 (3.11), venv, iproute2, fontconfig
-# 3. `build --network none -f docker/Dockerfile -t $HGQ_IMAGE .` with BASE and RUN_BASE.
+# 3. `build --network none -f docker/Dockerfile -t $HGQ_IMAGE .` with BASE and RUN_BASE;
+#    the build stage is also tagged ${HGQ_IMAGE%:*}-build-cache (its layers are the cache
+#    of the next build; `image prune` leaves them).
 #
 # Environment:
 #   HGQ_IMAGE=NAME            image to make (default hgq:latest)
@@ -42,7 +44,7 @@ run_pkgs="python3 python3-venv iproute2 libfontconfig1 fonts-dejavu-core"
 log() { echo "build.sh: $*"; }
 t_start=$SECONDS
 hgq_pick_engine
-log "engine: $HGQ_ENGINE ${HGQ_ENGINE_ARGS[*]}"
+log "engine: $HGQ_ENGINE${HGQ_ENGINE_ARGS[*]:+ ${HGQ_ENGINE_ARGS[*]}}"
 mkdir -p "$ctx"
 
 # --- 1. inputs --------------------------------------------------------------------
@@ -203,5 +205,11 @@ log "building $HGQ_IMAGE (network none)"
 eng build --network none -f "$HGQ_DOCKER_DIR/Dockerfile" \
     --build-arg "BASE=$base" --build-arg "RUN_BASE=$run_base" \
     -t "$HGQ_IMAGE" "$@" "$HGQ_ROOT" || hgq_die "image build failed"
+# The build stage as an image of its own (from the cache, seconds), so that pruning
+# dangling images keeps its layers: the next build does not compile everything again.
+eng build --network none -f "$HGQ_DOCKER_DIR/Dockerfile" \
+    --build-arg "BASE=$base" --build-arg "RUN_BASE=$run_base" \
+    --target build -t "${HGQ_IMAGE%%:*}-build-cache:latest" "$@" "$HGQ_ROOT" >/dev/null ||
+    hgq_die "tagging the build stage failed"
 size="$(eng image inspect --format '{{.Size}}' "$HGQ_IMAGE")"
 log "built $HGQ_IMAGE: $((size / 1000000)) MB; image build $((SECONDS - t_build)) s, total $((SECONDS - t_start)) s"
