@@ -209,7 +209,7 @@ eng build --network none -f "$HGQ_DOCKER_DIR/Dockerfile" \
 # dangling images keeps its layers: the next build does not compile everything again.
 eng build --network none -f "$HGQ_DOCKER_DIR/Dockerfile" \
     --build-arg "BASE=$base" --build-arg "RUN_BASE=$run_base" \
-    --target build -t "${HGQ_IMAGE%%:*}-build-cache:latest" "$@" "$HGQ_ROOT" >/dev/null ||
+    --target build -t "${HGQ_IMAGE%%:*}-build-cache:latest" "$HGQ_ROOT" >/dev/null ||
     hgq_die "tagging the build stage failed"
 size="$(eng image inspect --format '{{.Size}}' "$HGQ_IMAGE")"
 log "built $HGQ_IMAGE: $((size / 1000000)) MB; image build $((SECONDS - t_build)) s, total $((SECONDS - t_start)) s"
