@@ -10,7 +10,9 @@
 #    the mission on paper_2d (--rtf $HGQ_TEST_RTF, default 2) while docker/echo_path.py
 #    (rclpy from the wheelhouse) waits for /hgq/path. Checks: only a loopback in the
 #    container, the echo got a path, sim.sh exited 0 (goal reached).
-# 3. Removes dangling images (`image prune`).
+# 3. docker/compose.yaml, if docker compose or podman-compose is there: the echo
+#    service gets /hgq/path from the hgq service (one private network namespace).
+# 4. Removes dangling images (`image prune`).
 set -euo pipefail
 HGQ_SCRIPT=test.sh
 # shellcheck source=docker/lib.sh
@@ -67,6 +69,30 @@ check "rclpy echo of /hgq/path in the container" "$c"
 c=0; [[ "$result" == *sim=0* ]] && grep -q 'sim.sh: goal reached' "$out" || c=1
 check "sim.sh reached the goal (exit 0)" "$c"
 rm -f "$out"
+
+# docker/compose.yaml, where a compose tool is at hand (docker compose, podman-compose):
+# `up --exit-code-from echo` is 0 once echo got the path; hgq is stopped then.
+compose=()
+if [[ "$HGQ_ENGINE" == docker ]] && docker compose version >/dev/null 2>&1; then
+    compose=(docker compose)
+elif [[ "$HGQ_ENGINE" == podman ]] && command -v podman-compose >/dev/null 2>&1; then
+    compose=(podman-compose)
+    [[ -n "${HGQ_PODMAN_ARGS:-}" ]] && compose+=(--podman-args "$HGQ_PODMAN_ARGS")
+fi
+if [[ ${#compose[@]} -gt 0 ]]; then
+    out="$(mktemp /tmp/hgq-docker-test.XXXXXX)"
+    proj="hgq-test-$$"
+    rc=0
+    timeout 300 "${compose[@]}" -p "$proj" -f "$HGQ_DOCKER_DIR/compose.yaml" up --exit-code-from echo \
+        >"$out" 2>&1 || rc=$?
+    "${compose[@]}" -p "$proj" -f "$HGQ_DOCKER_DIR/compose.yaml" down >/dev/null 2>&1 || true
+    c=0; [[ "$rc" == 0 ]] && grep -q '/hgq/path: [1-9][0-9]* poses' "$out" || c=1
+    [[ "$c" == 0 ]] || tail -n 30 "$out" >&2
+    check "compose: echo got /hgq/path from hgq (${compose[*]})" "$c"
+    rm -f "$out"
+else
+    echo "test.sh: compose: skipped (no docker compose or podman-compose)"
+fi
 
 eng image prune -f >/dev/null 2>&1 || true
 echo "test.sh: total $((SECONDS - t0)) s"
