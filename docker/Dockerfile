@@ -67,8 +67,10 @@ WORKDIR /hgq
 COPY --from=build /out/ /hgq/target/release/
 COPY launch_scripts /hgq/launch_scripts
 COPY docker/entrypoint.sh docker/echo_path.py /hgq/docker/
-# sim.sh finds the prebuilt binaries and skips cargo.
-ENV HGQ_PREBUILT=1
+# sim.sh finds the prebuilt binaries and skips cargo; the binaries are commands too
+# (`hgq plan ...`, `hgq_monitor`).
+ENV HGQ_PREBUILT=1 \
+    PATH=/hgq/target/release:/opt/hgq/venv/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 # The entrypoint enables multicast on the loopback of a private network namespace
 # (--network none; needs --cap-add NET_ADMIN), then runs the command.
 ENTRYPOINT ["/hgq/docker/entrypoint.sh"]
