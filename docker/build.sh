@@ -168,7 +168,7 @@ make_base() {  # make_base KIND PACKAGES MIRROR SECURITY [EXTRA] -> prints the i
     command -v debootstrap >/dev/null || hgq_die "debootstrap missing (apt-get install debootstrap)"
     [[ "$(id -u)" == 0 ]] || hgq_die "debootstrap needs root"
     local dir
-    dir="$(mktemp -d /var/tmp/hgq-base-$kind.XXXXXX)"
+    dir="$(mktemp -d "/var/tmp/hgq-base-$kind.XXXXXX")"
     log "base $name: debootstrap --variant=minbase $suite from $mirror" >&2
     debootstrap --variant=minbase --include="${pkgs// /,}" "$suite" "$dir" "$mirror" \
         >"$dir.log" 2>&1 || { tail -n 20 "$dir.log" >&2; rm -rf "$dir"; hgq_die "debootstrap failed"; }

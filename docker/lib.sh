@@ -1,3 +1,4 @@
+# shellcheck shell=bash disable=SC2034  # sourced; HGQ_ROOT etc. are for the scripts
 # Shared by docker/build.sh, run.sh and test.sh (sourced, not run).
 #
 # The container engine: a running Docker engine if there is one, else podman.

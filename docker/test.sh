@@ -52,17 +52,17 @@ rc=0
 "$HGQ_DOCKER_DIR/run.sh" -- bash -c '
     set -u
     echo "links: $(ip -o link show | awk -F": " "{print \$2}" | tr "\n" " ")"
-    links_ok=0; ip -o link show | grep -v ": lo:" | grep -q . && links_ok=1
+    others=0; ip -o link show | grep -v ": lo:" | grep -q . && others=1
     /hgq/launch_scripts/sim.sh --rtf '"$rtf"' --timeout 600 &
     sim=$!
     echo_rc=0; python3 /hgq/docker/echo_path.py --timeout 120 || echo_rc=$?
     sim_rc=0; wait "$sim" || sim_rc=$?
-    echo "result: links=$links_ok echo=$echo_rc sim=$sim_rc"
+    echo "result: others=$others echo=$echo_rc sim=$sim_rc"
 ' 2>&1 | tee "$out" || rc=$?
 run_s=$((SECONDS - t_run))
 result="$(sed -n 's/^result: //p' "$out" | tail -n 1)"
 check "docker/run.sh exit status ($run_s s)" "$rc"
-c=0; [[ "$result" == *links=0* ]] || c=1
+c=0; [[ "$result" == *others=0* ]] || c=1
 check "only a loopback in the container" "$c"
 c=0; [[ "$result" == *echo=0* ]] && grep -q '^/hgq/path: [1-9][0-9]* poses' "$out" || c=1
 check "rclpy echo of /hgq/path in the container" "$c"
