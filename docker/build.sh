@@ -232,7 +232,7 @@ if [[ -z "$base" || -z "$run_base" ]]; then
     [[ -n "$base" ]] || base="$(base_image build "$build_pkgs" "$mirror" "$security" "$build_extra")"
     [[ -n "$run_base" ]] || run_base="$(base_image run "$run_pkgs" "$mirror" "$security")"
 fi
-log "bases: BASE=$base RUN_BASE=$run_base"
+log "bases: BASE=$base RUN_BASE=$run_base (inputs and bases: $((SECONDS - t_start)) s)"
 
 # --- 3. the image, built with the network off -------------------------------------
 
