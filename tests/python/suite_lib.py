@@ -196,6 +196,7 @@ class SuiteIO:
         self.sim_time = None
         self.status = {}  # status name -> dict of the latest values
         self.max_collisions = 0
+        self.yaw = None
         node.create_subscription(PathMsg, "/hgq/path", self._on_path, qos_latched())
         node.create_subscription(Odometry, "/auv/ground_truth", self._on_truth, qos_best_effort(20))
         node.create_subscription(Clock, "/clock", self._on_clock, qos_best_effort(1))
@@ -210,8 +211,10 @@ class SuiteIO:
 
     def _on_truth(self, m):
         p = m.pose.pose.position
+        q = m.pose.pose.orientation
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
         self.truth.append((time.monotonic(), t, (p.x, p.y, p.z)[: self.dims]))
+        self.yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
     def _on_diag(self, m):
         for s in m.status:

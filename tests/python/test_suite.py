@@ -212,9 +212,23 @@ def test_mission_paper_2d_reaches_goal_without_collision(suite, io_factory):
     assert len(held) > 50 and max(held) < 1.0, (max(held) if held else None, io.diag("path_selector"))
 
 
+SONAR_HALF_FOV_DEG = 55.0  # inside the simulated sonar's 120 degrees
+
+
+def in_sonar_view(io, point):
+    """Whether `point` lies within the sonar's field of view from the vehicle now."""
+    here, yaw = io.position(), io.yaw
+    if here is None or yaw is None:
+        return False
+    bearing = math.atan2(point[1] - here[1], point[0] - here[0]) - yaw
+    bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
+    return abs(math.degrees(bearing)) <= SONAR_HALF_FOV_DEG
+
+
 def spawn_ahead(io, scn, watch, procs, min_ahead, max_ahead):
     """Drops an obstacle on the cell of a pose `min_ahead..max_ahead` m ahead of the
-    vehicle along the followed /hgq/path (waits up to 30 s for such a pose);
+    vehicle along the followed /hgq/path and inside the sonar's field of view (an
+    obstacle that appears ahead of the vehicle; waits up to 30 s for such a pose);
     returns (centre, cell, index of the paths seen before it, wall and sim time)."""
     j = None
     deadline = time.monotonic() + 30
@@ -222,6 +236,8 @@ def spawn_ahead(io, scn, watch, procs, min_ahead, max_ahead):
         watch()
         pts = io.latest_points()
         j = sl.pick_spawn(scn, pts, io.position(), min_ahead=min_ahead, max_ahead=max_ahead)
+        if j is not None and not in_sonar_view(io, scn.centre(scn.cell_of(pts[j]))):
+            j = None
         if j is None:
             io.spin_until(lambda: False, timeout=0.05)
     assert j is not None, f"no pose {min_ahead}-{max_ahead} m ahead of {io.position()} on {io.latest_points()}"
@@ -258,7 +274,9 @@ def wait_avoiding(io, scn, watch, procs, centre, n_paths):
 
 def test_two_obstacles_spawned_2_to_3_m_ahead_are_avoided_without_contact(suite, io_factory):
     """Issue 8's live case: an obstacle dropped 2-3 m ahead on the followed path, and a
-    second one 2-3 m ahead on the path the first switched to, as soon as it switched.
+    second one 2-3 m ahead on the path the first switched to, as soon as it switched
+    and a pose 2-3 m ahead on it lies in the sonar's view (README, known limitations:
+    an obstacle that appears outside the sonar's view can be met before it is seen).
     The mission must reach the goal with no contact of the vehicle's disc (auv_sim's
     collision count) and its centre never in a true cell."""
     scn = sl.Scenario(PAPER_2D)
