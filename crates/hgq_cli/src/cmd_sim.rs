@@ -15,7 +15,7 @@ use crate::common::{
     CliResult,
 };
 use clap::Args;
-use hgq_core::mission::SelectorConfig;
+use hgq_core::mission::{PeerPlanner, SelectorConfig};
 use hgq_core::Grid;
 use hgq_sim::mission::{run_mission, MissionConfig, MissionReport};
 use hgq_sim::Scenario;
@@ -60,6 +60,28 @@ pub struct SimArgs {
     /// Results do not depend on it: each mission is deterministic under its seed.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub jobs: Option<u64>,
+    /// The lower level's planner: `hgq` (the method), `astar` (A* replanning on
+    /// every map change), `dstar_lite` (D* Lite repairs); several, comma-separated,
+    /// run the same missions with each and print them side by side.
+    #[arg(
+        long,
+        value_name = "P[,P...]",
+        value_delimiter = ',',
+        default_value = "hgq"
+    )]
+    pub planner: Vec<String>,
+}
+
+/// A `--planner` name.
+fn peer_planner(name: &str) -> CliResult<PeerPlanner> {
+    match name {
+        "hgq" => Ok(PeerPlanner::Hgq),
+        "astar" => Ok(PeerPlanner::Astar),
+        "dstar_lite" => Ok(PeerPlanner::DstarLite),
+        other => Err(CliError::usage(format!(
+            "--planner: unknown planner {other:?} (hgq, astar, dstar_lite)"
+        ))),
+    }
 }
 
 /// Reads a `SelectorConfig` from YAML; an unknown key or a bad value names itself.
@@ -120,6 +142,8 @@ pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
         "stop_ticks": r.reaction.stop_ticks,
         "recoveries": r.reaction.recoveries,
         "reaction_s": r.reaction_s,
+        "plan_compute_ms": r.plan_compute_ms,
+        "peer_expanded": r.peer_expanded,
         "contacts": r.contacts.iter().map(|c| json!({
             "t": c.t,
             "position": point_json(grid, &c.position),
@@ -205,6 +229,10 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         .iter()
         .flat_map(|r| r.reaction_s.iter().copied())
         .collect();
+    let computes: Vec<f64> = runs
+        .iter()
+        .flat_map(|r| r.plan_compute_ms.iter().copied())
+        .collect();
     let min_or_nan = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     let max_or_nan = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     json!({
@@ -228,7 +256,79 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         "reaction_s_p95": num(quantile(&reactions, 0.95)),
         "reaction_s_max": num(max_or_nan(&reactions)),
         "reactions": reactions.len(),
+        "plan_compute_ms_p50": num(quantile(&computes, 0.5)),
+        "plan_compute_ms_p95": num(quantile(&computes, 0.95)),
+        "path_length_mean": num(f(|r| r.path_length).iter().sum::<f64>() / n.max(1) as f64),
     })
+}
+
+/// The same missions with each planner in `planners`: one table row and one
+/// aggregate each (`{"planners": {name: aggregate}}` with `--json`).
+fn compare_planners(
+    args: &SimArgs,
+    sc: &Scenario,
+    base: SelectorConfig,
+    planners: &[PeerPlanner],
+) -> CliResult<()> {
+    let n = args.seeds.unwrap_or(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0) as usize)
+        .build()
+        .map_err(|e| CliError::failure(format!("thread pool: {e}")))?;
+    let mut text = format!(
+        "scenario {}, {} mission(s) per planner, seeds {}..{}\n\n| planner | reached | runs with a contact | median mission s | mean path m | switches median | plan compute per path change p50 / p95 ms | reaction p50 / p95 s |\n|---|---|---|---|---|---|---|---|\n",
+        sc.name,
+        n,
+        args.seed,
+        args.seed + n - 1
+    );
+    let mut all = serde_json::Map::new();
+    for p in planners {
+        let cfg_for = |seed: u64| {
+            let mut cfg = mission_config(seed, !args.no_noise, args.max_time);
+            cfg.selector = SelectorConfig {
+                planner: *p,
+                ..base.clone()
+            };
+            cfg
+        };
+        let runs = pool.install(|| {
+            (0..n)
+                .into_par_iter()
+                .map(|k| {
+                    let seed = args.seed.wrapping_add(k);
+                    run_mission(sc, &cfg_for(seed), &mut |_, _| {}).map_err(|e| {
+                        CliError::failure(format!("mission on {} (seed {seed}): {e}", sc.name))
+                    })
+                })
+                .collect::<CliResult<Vec<_>>>()
+        })?;
+        let a = aggregate_json(&runs);
+        let name = serde_json::to_value(p)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let g = |k: &str| a[k].as_f64().unwrap_or(f64::NAN);
+        text.push_str(&format!(
+            "| {name} | {}/{} | {} | {:.1} | {:.1} | {} | {:.3} / {:.3} | {:.2} / {:.2} |\n",
+            a["reached"],
+            a["runs"],
+            a["runs_with_collisions"],
+            g("mission_s_median"),
+            g("path_length_mean"),
+            a["switches_median"],
+            g("plan_compute_ms_p50"),
+            g("plan_compute_ms_p95"),
+            g("reaction_s_p50"),
+            g("reaction_s_p95"),
+        ));
+        all.insert(name, a);
+    }
+    print_stdout(text.trim_end())?;
+    if let Some(path) = &args.json {
+        write_json(path, &json!({"scenario": sc.name, "planners": all}))?;
+    }
+    Ok(())
 }
 
 /// Runs `hgq sim`.
@@ -249,6 +349,18 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
         None => sc,
     };
     let selector = args.selector.as_deref().map(load_selector).transpose()?;
+    let planners = args
+        .planner
+        .iter()
+        .map(|p| peer_planner(p.trim()))
+        .collect::<CliResult<Vec<_>>>()?;
+    if planners.len() > 1 {
+        return compare_planners(args, &sc, selector.unwrap_or_default(), &planners);
+    }
+    let selector = Some(SelectorConfig {
+        planner: planners.first().copied().unwrap_or_default(),
+        ..selector.unwrap_or_default()
+    });
     let noise = !args.no_noise;
     let n = args.seeds.unwrap_or(1);
     let cfg_for = |seed: u64| {

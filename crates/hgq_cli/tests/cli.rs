@@ -398,3 +398,51 @@ fn sim_selector_file_sets_the_follower_and_bad_keys_are_named() {
         stderr(&o)
     );
 }
+
+#[test]
+fn sim_compares_the_planners_side_by_side_and_names_a_bad_one() {
+    let d = tmpdir("sim_planners");
+    let f = d.join("cmp.json");
+    let o = hgq(&[
+        "sim",
+        "--scenario",
+        &scenario("paper_2d"),
+        "--seeds",
+        "2",
+        "--near-m",
+        "2.5",
+        "--planner",
+        "hgq,astar,dstar_lite",
+        "--json",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    for p in ["| hgq |", "| astar |", "| dstar_lite |"] {
+        assert!(table.contains(p), "{p} missing from\n{table}");
+    }
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+    for p in ["hgq", "astar", "dstar_lite"] {
+        let a = &v["planners"][p];
+        assert_eq!(a["runs"], 2, "{p}");
+        assert_eq!(a["reached"], 2, "{p}: {a}");
+        assert!(a["plan_compute_ms_p50"].is_number(), "{p}: {a}");
+        assert!(a["reactions"].as_u64().unwrap() >= 2, "{p}: {a}");
+    }
+    let o = hgq(&[
+        "sim",
+        "--scenario",
+        &scenario("paper_2d"),
+        "--planner",
+        "rrt",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("unknown planner \"rrt\""),
+        "{}",
+        stderr(&o)
+    );
+    let o = hgq(&["sim", "--scenario", &scenario("paper_2d"), "--near-m", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--near-m"), "{}", stderr(&o));
+}

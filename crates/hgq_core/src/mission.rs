@@ -491,6 +491,22 @@ fn clamp_into(map: &World, p: &Point) -> Point {
     q
 }
 
+/// The path planner of the lower level. `Hgq` is the method; the others are the
+/// peers it is compared with in the same missions (`hgq sim --planner`), with the
+/// same vehicle, sonar, follower and safety layer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PeerPlanner {
+    /// HGQ: the block route, the path set, switching (steps 3-11).
+    #[default]
+    Hgq,
+    /// A* from the vehicle to the goal on the whole known map, again on every
+    /// change of the map (as Nav2's planner server replans on a costmap update).
+    Astar,
+    /// D* Lite: one search, repaired on every change of the map.
+    DstarLite,
+}
+
 /// Settings of the lower level's node that are not the method's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -582,6 +598,8 @@ pub struct SelectorConfig {
     pub stall_timeout_s: f64,
     /// Progress along the line that counts as not stalled, m. Default 0.5.
     pub stall_progress_m: f64,
+    /// The path planner: HGQ, or a peer for comparison. Default `hgq`.
+    pub planner: PeerPlanner,
     /// The reactive safety layer ([`crate::safety`]): speed that stops short of
     /// what the vehicle sees.
     pub safety: SafetyParams,
@@ -611,6 +629,7 @@ impl Default for SelectorConfig {
             station_max_speed: 0.3,
             station_deadband_m: 0.1,
             drift: DriftParams::default(),
+            planner: PeerPlanner::Hgq,
             stall_timeout_s: 20.0,
             stall_progress_m: 0.5,
             safety: SafetyParams::default(),
@@ -747,6 +766,10 @@ pub struct PathSelectorCore {
     returns: Vec<SeenReturn>,
     safety: SafetyLimit,
     reaction: ReactionStats,
+    /// D* Lite's search, kept between map changes (`PeerPlanner::DstarLite`).
+    dstar: Option<crate::dstar_lite::DStarLite>,
+    /// Cells expanded by the peer planners' searches so far.
+    peer_expanded: u64,
     /// Stall watch: the least length left on the followed line since
     /// `stall_since` (path version, s).
     stall_best: f64,
@@ -803,6 +826,8 @@ impl PathSelectorCore {
             reaction: ReactionStats::default(),
             stall_best: f64::INFINITY,
             stall_since: None,
+            dstar: None,
+            peer_expanded: 0,
             cfg,
         })
     }
@@ -973,6 +998,7 @@ impl PathSelectorCore {
             self.reaction.tentative_dropped += 1;
             self.known.retain(|k| *k != taken.estimate);
             self.planner.remove_obstacle(&taken.estimate);
+            self.dstar = None; // a peer's repaired search holds the old cell
             self.followed_key = (u64::MAX, 0);
             if taken.switched {
                 self.reaction.false_alarm_switches += 1;
@@ -1134,7 +1160,62 @@ impl PathSelectorCore {
         Ok(true)
     }
 
+    /// The peer planners' path from the vehicle to the goal on the known map
+    /// (A* afresh, or D* Lite's repaired search), followed; `false` when the goal
+    /// cannot be reached.
+    fn peer_plan(&mut self, start: Point) -> Result<bool, MissionError> {
+        let world = self.planner.world();
+        let grid = &world.grid;
+        let (Some(sc), Some(gc)) = (grid.cell_of(&start), grid.cell_of(&self.goal)) else {
+            return Err(MissionError::Setup("start or goal outside the map".into()));
+        };
+        let path = match self.cfg.planner {
+            PeerPlanner::Astar | PeerPlanner::Hgq => crate::astar::astar(world, sc, gc),
+            PeerPlanner::DstarLite => {
+                let d = self.dstar.get_or_insert_with(|| {
+                    crate::dstar_lite::DStarLite::new(world.clone(), sc, gc)
+                });
+                if d.goal() != gc {
+                    *d = crate::dstar_lite::DStarLite::new(world.clone(), sc, gc);
+                }
+                d.move_start(sc);
+                d.compute()
+            }
+        };
+        let Some(path) = path else {
+            return Ok(false);
+        };
+        self.peer_expanded += path.expanded as u64;
+        let goal = self.goal;
+        self.planner.follow_cells(goal, path.cells);
+        Ok(true)
+    }
+
+    /// Cells expanded by the peer planners' searches so far (0 for HGQ).
+    pub fn peer_expanded(&self) -> u64 {
+        self.peer_expanded
+    }
+
     fn replan(&mut self) -> Result<(), MissionError> {
+        if self.cfg.planner != PeerPlanner::Hgq {
+            let Some(k) = &self.kalman else {
+                return Ok(());
+            };
+            if self.route.is_none() {
+                return Ok(());
+            }
+            let start = free_start(self.planner.world(), &clamp_into(&self.map, &k.position()));
+            if self.peer_plan(start)? {
+                self.phase = Phase::Following;
+                self.guidance.reset();
+            } else {
+                self.phase =
+                    Phase::Unreachable("the goal cannot be reached on the known map".into());
+            }
+            self.path_version += 1;
+            self.planned_version = self.path_version;
+            return Ok(());
+        }
         let (Some(k), Some(route)) = (&self.kalman, &self.route) else {
             return Ok(());
         };
@@ -1193,9 +1274,57 @@ impl PathSelectorCore {
         out
     }
 
+    /// A new obstacle for a peer planner: mark its cells; when the map changed,
+    /// A* replans from the vehicle (D* Lite repairs its search) and the new path is
+    /// followed if it differs (counted as a switch).
+    fn peer_switch(&mut self, o: ObstacleEstimate, position: Point) -> SwitchOutcome {
+        let vc = self.planner.world().grid.cell_of(&position);
+        let changed = self.planner.mark_obstacle(o, vc);
+        self.followed_key = (u64::MAX, 0);
+        if changed.is_empty() || !matches!(self.phase, Phase::Following) {
+            return SwitchOutcome::Unaffected { deleted: 0 };
+        }
+        let start = free_start(self.planner.world(), &position);
+        if let Some(d) = &mut self.dstar {
+            // The move first, then the changed edges (D* Lite's km follows the move).
+            if let Some(sc) = self.planner.world().grid.cell_of(&start) {
+                d.move_start(sc);
+            }
+            let ch: Vec<(crate::world::Cell, bool)> = changed.iter().map(|c| (*c, true)).collect();
+            d.set_obstacles(&ch);
+        }
+        let before = self.planner.current().map(|p| p.cells.clone());
+        match self.peer_plan(start) {
+            Ok(true) => {
+                let after = self.planner.current().map(|p| p.cells.clone());
+                let id = self.planner.current().map(|p| p.id).unwrap_or(0);
+                self.path_version += 1;
+                if after != before {
+                    self.switches += 1;
+                    self.guidance.reset();
+                }
+                SwitchOutcome::Switched {
+                    from_id: id,
+                    to_id: id,
+                    relearned_added: false,
+                    deleted: 0,
+                }
+            }
+            Ok(false) | Err(_) => {
+                let reason = "the goal cannot be reached on the known map".to_string();
+                self.phase = Phase::Unreachable(reason.clone());
+                self.path_version += 1;
+                SwitchOutcome::Unreachable { reason, deleted: 0 }
+            }
+        }
+    }
+
     /// Steps 8-11 for one new obstacle `o` (already in `known`) with the vehicle
     /// at `position`: switch, relearn or give up, and count it.
     fn switch_for(&mut self, o: ObstacleEstimate, position: Point) -> SwitchOutcome {
+        if self.cfg.planner != PeerPlanner::Hgq {
+            return self.peer_switch(o, position);
+        }
         if !matches!(self.phase, Phase::Following) {
             self.planner.add_obstacle(o);
             return SwitchOutcome::Unaffected { deleted: 0 };

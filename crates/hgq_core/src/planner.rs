@@ -396,6 +396,42 @@ impl HgqPlanner {
         }
     }
 
+    /// For the peer planners of `hgq sim --planner` (A*, D* Lite): follow `cells`
+    /// (start to goal, neighbours) as the only stored path, towards `goal`. The
+    /// HGQ set, route and field are not used by those; this keeps one place that
+    /// holds "the path being followed" for the lower level. Returns its id.
+    pub fn follow_cells(&mut self, goal: Point, cells: Vec<Cell>) -> usize {
+        let grid = self.world.grid.clone();
+        if let Some(gc) = grid.cell_of(&goal) {
+            self.goal = Some((goal, gc));
+        }
+        self.set.clear();
+        let id = self.set.push(&grid, cells);
+        self.current = Some(id);
+        id
+    }
+
+    /// For the peer planners: marks an obstacle's cells on the known map (never
+    /// `keep_free`, the vehicle's cell) without switching; returns the cells that
+    /// changed.
+    pub fn mark_obstacle(&mut self, obs: ObstacleEstimate, keep_free: Option<Cell>) -> Vec<Cell> {
+        if !obs.is_valid() {
+            return Vec::new();
+        }
+        let grid = self.world.grid.clone();
+        let mut changed = Vec::new();
+        for c in obs.cells(&grid, self.params.mark_radius_m) {
+            if Some(c) != keep_free && self.world.set_obstacle(c, true) {
+                changed.push(c);
+            }
+        }
+        if !changed.is_empty() {
+            self.world_gen += 1;
+        }
+        self.new_obstacles.push(obs);
+        changed
+    }
+
     /// Removes an obstacle taken in earlier (a tentative one that was not seen
     /// again, see [`crate::tentative`]): its cells are free again unless the chart
     /// or another obstacle holds them, and its Gaussian leaves the field at the

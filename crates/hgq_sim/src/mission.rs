@@ -108,6 +108,12 @@ pub struct MissionReport {
     /// path (the reaction latency, s). Obstacles that never changed the path
     /// (they did not block it) are left out.
     pub reaction_s: Vec<f64>,
+    /// Wall time of each lower-level call that changed the followed path while
+    /// following (a switch, a relearn, a peer's replan), ms. Not deterministic:
+    /// the only wall-clock figure of a mission.
+    pub plan_compute_ms: Vec<f64>,
+    /// Cells expanded by a peer planner's searches (A*, D* Lite), 0 for HGQ.
+    pub peer_expanded: u64,
 }
 
 /// The state of the mission when the vehicle's disc first touched a true obstacle
@@ -207,6 +213,8 @@ pub fn run_mission(
         path_set: Vec::new(),
         reaction: ReactionStats::default(),
         reaction_s: Vec::new(),
+        plan_compute_ms: Vec::new(),
+        peer_expanded: 0,
     };
     // New obstacles' cells, with the time the sonar first saw one of them.
     let mut watch_new: Vec<(Vec<hgq_core::Cell>, Option<f64>)> = Vec::new();
@@ -239,6 +247,7 @@ pub fn run_mission(
             watch_new.push((cells, None));
         }
         let version_before = selector.path_version();
+        let mut compute = std::time::Duration::ZERO;
         // Odometry -> both levels (the nodes' /auv/odom).
         let odo = auv.odometry();
         let cov = Matrix3::from_fn(|r, c| odo.cov_pose[r * 6 + c]);
@@ -262,7 +271,9 @@ pub fn run_mission(
             }
             let var = position_variance(&cov, chart.grid.dims);
             let _ = upper.on_detections(&odo.position, odo.yaw, var, &dets);
+            let t0 = std::time::Instant::now();
             let scan = selector.on_scan(t, &odo.position, odo.yaw, var, &dets);
+            compute += t0.elapsed();
             for o in &scan.taken {
                 if matches!(
                     o,
@@ -281,7 +292,10 @@ pub fn run_mission(
             selector.on_route(blocks)?;
         }
         // Obstacles -> the lower level (the nodes' /hgq/obstacles).
-        for o in selector.on_obstacles(&upper.obstacles()) {
+        let t0 = std::time::Instant::now();
+        let outcomes = selector.on_obstacles(&upper.obstacles());
+        compute += t0.elapsed();
+        for o in outcomes {
             if matches!(
                 o,
                 SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
@@ -290,6 +304,9 @@ pub fn run_mission(
             }
         }
         if selector.path_version() != version_before {
+            if version_before > 0 {
+                report.plan_compute_ms.push(compute.as_secs_f64() * 1e3);
+            }
             watch_new.retain(|(_, seen)| match seen {
                 Some(t0) => {
                     report.reaction_s.push(t - t0);
@@ -399,6 +416,7 @@ pub fn run_mission(
     report.switches = selector.switches();
     report.relearns = selector.relearns();
     report.reaction = selector.reaction();
+    report.peer_expanded = selector.peer_expanded();
     report.known_obstacles = selector.known_obstacles().iter().map(|o| o.mean).collect();
     report.routes = upper.routes_planned();
     report.astar_length = hgq_core::astar::astar_length(
@@ -412,6 +430,7 @@ pub fn run_mission(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hgq_core::mission::PeerPlanner;
 
     fn paper_2d() -> Scenario {
         let path = concat!(
@@ -473,6 +492,33 @@ mod tests {
                 "seed {seed}: {}",
                 r.max_estimate_error_m
             );
+        }
+    }
+
+    #[test]
+    fn the_peer_planners_drive_the_same_missions_and_replan_on_new_obstacles() {
+        // `hgq sim --planner astar|dstar_lite`: the same vehicle, sonar, follower and
+        // safety layer with A* replanning or D* Lite repairs in place of HGQ.
+        let sc = paper_2d();
+        for planner in [PeerPlanner::Astar, PeerPlanner::DstarLite] {
+            let cfg = MissionConfig {
+                noise: false,
+                selector: SelectorConfig {
+                    planner,
+                    ..SelectorConfig::default()
+                },
+                ..Default::default()
+            };
+            let r = run_mission(&sc, &cfg, &mut |_, _| {}).unwrap();
+            assert!(r.reached_goal, "{planner:?}: {:?}", r.reason);
+            assert_eq!(r.new_obstacles, 3, "{planner:?}");
+            assert!(r.switches >= 2, "{planner:?}: {} switches", r.switches);
+            assert!(r.peer_expanded > 0, "{planner:?}");
+            assert_eq!(r.path_set.len(), 1, "{planner:?}: one path, not a set");
+            // The path followed first is a shortest one (A* on the chart).
+            let first = &r.followed[0];
+            let len: f64 = first.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+            assert!((len - 28.0).abs() < 1e-9, "{planner:?}: {len}");
         }
     }
 
