@@ -358,7 +358,26 @@ pub fn run_mission(
         if hit && !in_collision {
             report.collisions += 1;
             report.collision_points.push(p);
-            if let Some((cell, _)) = nearest_obstacle_within(&truth_world, &p, radius + 1e-6) {
+            // A contact with no cell in reach is the disc across the map's edge: the
+            // cell index just outside the map it reaches into.
+            let edge_cell = || {
+                let g = &truth_world.grid;
+                let mut q = p;
+                for i in 0..g.dims {
+                    if q[i] - radius < 0.0 {
+                        q[i] = -0.5 * g.resolution;
+                    } else if q[i] + radius > g.size[i] {
+                        q[i] = g.size[i] + 0.5 * g.resolution;
+                    }
+                }
+                let k = |i: usize| (q[i] / g.resolution).floor() as i32;
+                hgq_core::Cell::new(k(0), k(1), if g.dims == 3 { k(2) } else { 0 })
+            };
+            let touched = nearest_obstacle_within(&truth_world, &p, radius + 1e-6)
+                .map(|(c, _)| c)
+                .unwrap_or_else(edge_cell);
+            {
+                let cell = touched;
                 let line = selector.followed_line().to_vec();
                 let known = selector.planner().world();
                 let line_clearance_m = line
