@@ -262,6 +262,36 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
     })
 }
 
+/// Missions for seeds `args.seed ..` (`args.seeds` of them) in parallel on
+/// `args.jobs` threads (each is deterministic under its seed), in seed order.
+fn run_seeds(
+    args: &SimArgs,
+    sc: &Scenario,
+    cfg_for: &(dyn Fn(u64) -> MissionConfig + Sync),
+) -> CliResult<Vec<MissionReport>> {
+    let n = args.seeds.unwrap_or(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0) as usize)
+        .build()
+        .map_err(|e| CliError::failure(format!("thread pool: {e}")))?;
+    let outer = bar(n, "missions");
+    let runs = pool.install(|| {
+        (0..n)
+            .into_par_iter()
+            .map(|k| {
+                let seed = args.seed.wrapping_add(k);
+                let r = run_mission(sc, &cfg_for(seed), &mut |_, _| {}).map_err(|e| {
+                    CliError::failure(format!("mission on {} (seed {seed}): {e}", sc.name))
+                });
+                outer.inc(1);
+                r
+            })
+            .collect::<CliResult<Vec<_>>>()
+    });
+    outer.finish_and_clear();
+    runs
+}
+
 /// The same missions with each planner in `planners`: one table row and one
 /// aggregate each (`{"planners": {name: aggregate}}` with `--json`).
 fn compare_planners(
@@ -271,10 +301,6 @@ fn compare_planners(
     planners: &[PeerPlanner],
 ) -> CliResult<()> {
     let n = args.seeds.unwrap_or(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0) as usize)
-        .build()
-        .map_err(|e| CliError::failure(format!("thread pool: {e}")))?;
     let mut text = format!(
         "scenario {}, {} mission(s) per planner, seeds {}..{}\n\n| planner | reached | runs with a contact | median mission s | mean path m | switches median | plan compute per path change p50 / p95 ms | reaction p50 / p95 s |\n|---|---|---|---|---|---|---|---|\n",
         sc.name,
@@ -292,17 +318,7 @@ fn compare_planners(
             };
             cfg
         };
-        let runs = pool.install(|| {
-            (0..n)
-                .into_par_iter()
-                .map(|k| {
-                    let seed = args.seed.wrapping_add(k);
-                    run_mission(sc, &cfg_for(seed), &mut |_, _| {}).map_err(|e| {
-                        CliError::failure(format!("mission on {} (seed {seed}): {e}", sc.name))
-                    })
-                })
-                .collect::<CliResult<Vec<_>>>()
-        })?;
+        let runs = run_seeds(args, sc, &cfg_for)?;
         let a = aggregate_json(&runs);
         let name = serde_json::to_value(p)
             .ok()
@@ -377,28 +393,7 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
             &format!("{} seed {}", sc.name, args.seed),
         )?]
     } else {
-        // Missions in parallel (each is deterministic under its seed), reported in
-        // seed order.
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(args.jobs.unwrap_or(0) as usize)
-            .build()
-            .map_err(|e| CliError::failure(format!("thread pool: {e}")))?;
-        let outer = bar(n, "missions");
-        let runs = pool.install(|| {
-            (0..n)
-                .into_par_iter()
-                .map(|k| {
-                    let seed = args.seed.wrapping_add(k);
-                    let r = run_mission(&sc, &cfg_for(seed), &mut |_, _| {}).map_err(|e| {
-                        CliError::failure(format!("mission on {} (seed {seed}): {e}", sc.name))
-                    });
-                    outer.inc(1);
-                    r
-                })
-                .collect::<CliResult<Vec<_>>>()
-        })?;
-        outer.finish_and_clear();
-        runs
+        run_seeds(args, &sc, &cfg_for)?
     };
     let mut text = format!(
         "scenario {} ({}), {} noise, {} mission(s)\n",
