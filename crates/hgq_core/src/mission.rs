@@ -1863,6 +1863,17 @@ mod tests {
         q
     }
 
+    /// Starts `s` at the map's start on `route()` and drives it `ticks` control
+    /// ticks along its path; returns the position and time reached.
+    fn following(s: &mut PathSelectorCore, ticks: usize) -> (Point, f64) {
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        let mut t = 0.0;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        s.on_route(route()).unwrap();
+        drive(s, &mut p, &mut t, ticks);
+        (p, t)
+    }
+
     /// A selector that follows the path's samples themselves (no string-pulling),
     /// so "on the followed line" and "on the path" are the same in these tests.
     fn raw_selector(cfg: SelectorConfig) -> PathSelectorCore {
@@ -1876,11 +1887,7 @@ mod tests {
     #[test]
     fn an_obstacle_seen_close_ahead_is_taken_in_before_confirmation_and_avoided() {
         let mut s = raw_selector(SelectorConfig::default());
-        let mut p = Point::new(0.5, 0.5, 0.0);
-        let mut t = 0.0;
-        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
-        s.on_route(route()).unwrap();
-        drive(&mut s, &mut p, &mut t, 30);
+        let (p, t) = following(&mut s, 30);
         let o = ahead_on(&mut s, &p, 2.5);
         let cell = s.planner().world().grid.cell_of(&o).unwrap();
         let ret = |p: &Point| [det(o.x - p.x, o.y - p.y)];
@@ -1913,11 +1920,7 @@ mod tests {
     #[test]
     fn a_false_alarm_is_dropped_and_the_better_path_taken_back() {
         let mut s = raw_selector(SelectorConfig::default());
-        let mut p = Point::new(0.5, 0.5, 0.0);
-        let mut t = 0.0;
-        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
-        s.on_route(route()).unwrap();
-        drive(&mut s, &mut p, &mut t, 30);
+        let (mut p, mut t) = following(&mut s, 30);
         let o = ahead_on(&mut s, &p, 3.0);
         let cell = s.planner().world().grid.cell_of(&o).unwrap();
         let r = [det(o.x - p.x, o.y - p.y)];
@@ -1959,11 +1962,7 @@ mod tests {
             ..SelectorConfig::default()
         };
         let mut s = raw_selector(cfg);
-        let mut p = Point::new(0.5, 0.5, 0.0);
-        let mut t = 0.0;
-        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
-        s.on_route(route()).unwrap();
-        drive(&mut s, &mut p, &mut t, 20);
+        let (mut p, mut t) = following(&mut s, 20);
         let o = ahead_on(&mut s, &p, 2.0);
         // The return is seen in every scan; the vehicle (velocity = command) must
         // never bring its disc within the stop margin of the return's disc.
