@@ -418,17 +418,23 @@ impl HgqPlanner {
         if !obs.is_valid() {
             return Vec::new();
         }
-        let grid = self.world.grid.clone();
+        let cells = obs.cells(&self.world.grid, self.params.mark_radius_m);
+        let changed = self.mark_cells(&cells, keep_free);
+        self.new_obstacles.push(obs);
+        changed
+    }
+
+    /// Marks `cells` as obstacles on the known map, but never `keep_free` (the
+    /// vehicle's cell); each change moves the map's generation. Returns the cells
+    /// that changed.
+    fn mark_cells(&mut self, cells: &[Cell], keep_free: Option<Cell>) -> Vec<Cell> {
         let mut changed = Vec::new();
-        for c in obs.cells(&grid, self.params.mark_radius_m) {
-            if Some(c) != keep_free && self.world.set_obstacle(c, true) {
-                changed.push(c);
+        for c in cells {
+            if Some(*c) != keep_free && self.world.set_obstacle(*c, true) {
+                self.world_gen += 1;
+                changed.push(*c);
             }
         }
-        if !changed.is_empty() {
-            self.world_gen += 1;
-        }
-        self.new_obstacles.push(obs);
         changed
     }
 
@@ -943,11 +949,7 @@ impl HgqPlanner {
         // The index's obstacle samples describe the known map before this obstacle.
         self.set.sync_obstacles(&self.world, self.world_gen);
         let mut ocs = obs.cells(&grid, self.params.mark_radius_m);
-        for oc in &ocs {
-            if Some(*oc) != vc && self.world.set_obstacle(*oc, true) {
-                self.world_gen += 1;
-            }
-        }
+        self.mark_cells(&ocs, vc);
         if self.close_new_passages {
             let closed = self.close_passages_beside(&ocs, vc);
             ocs.extend(closed);
