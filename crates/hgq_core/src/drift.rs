@@ -19,7 +19,8 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::mission::{body_to_map, Detection};
+use crate::detection::Detection;
+use crate::frames::body_to_map;
 use crate::world::{Cell, Point, World};
 
 /// Settings of the [`ChartDrift`] observer.
@@ -146,7 +147,7 @@ pub fn charted_cell(chart: &World, z: &Point) -> Option<Cell> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::map_vector_to_body;
+    use crate::frames::map_vector_to_body;
     use crate::world::Grid;
     use rand::{Rng, SeedableRng};
 

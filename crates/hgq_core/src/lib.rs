@@ -11,6 +11,8 @@
 //! - [`params`]: every tunable, with the paper's defaults.
 //! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
+//! - [`frames`]: frame transforms of the vehicle's pose (`base_link` <-> `map`).
+//! - [`detection`]: one sonar return in `base_link`, the planners' sensor input.
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
 //! - [`mission`]: the two planning nodes' logic as pure state machines.
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
@@ -28,9 +30,11 @@ pub mod astar;
 pub mod belief;
 pub mod blocks;
 pub mod convergence;
+pub mod detection;
 pub mod drift;
 pub mod dstar_lite;
 pub mod flat_q;
+pub mod frames;
 pub mod gaussian;
 pub mod guidance;
 pub mod kalman;

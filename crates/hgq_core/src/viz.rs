@@ -222,40 +222,9 @@ pub fn field_slice(grid: &Grid, z: f64, field: impl Fn(&Point) -> f64) -> FieldS
     }
 }
 
-/// An angle wrapped into (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let two_pi = std::f64::consts::TAU;
-    let mut r = a.rem_euclid(two_pi);
-    if r > std::f64::consts::PI {
-        r -= two_pi;
-    }
-    r
-}
-
-/// Yaw rate that turns a vehicle at `yaw` towards the horizontal direction of
-/// `velocity` (so a forward-looking sonar looks where the vehicle goes):
-/// `gain * wrap(atan2(vy, vx) - yaw)`, clamped to `max_rate`. Zero when the
-/// horizontal speed is below `min_speed` or anything is not finite.
-pub fn heading_rate(
-    yaw: f64,
-    velocity: &Vector3<f64>,
-    gain: f64,
-    max_rate: f64,
-    min_speed: f64,
-) -> f64 {
-    let speed = velocity.x.hypot(velocity.y);
-    if !(speed.is_finite() && yaw.is_finite() && gain.is_finite()) || speed < min_speed {
-        return 0.0;
-    }
-    let err = wrap_angle(velocity.y.atan2(velocity.x) - yaw);
-    let m = max_rate.abs();
-    (gain * err).clamp(-m, m)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::PI;
 
     fn bg2() -> BlockGrid {
         BlockGrid::new(&Grid::cells2(20, 20), &[3, 3]).unwrap()
@@ -366,20 +335,5 @@ mod tests {
         assert!(s.data.iter().all(|&v| v == 50));
         assert_eq!(field_slice(&g, 99.0, |p| p.z).z, 3.5);
         assert_eq!(field_slice(&g, f64::NAN, |p| p.z).z, 0.5);
-    }
-
-    #[test]
-    fn angles_and_heading() {
-        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(-PI / 2.0 - 2.0 * PI) + PI / 2.0).abs() < 1e-12);
-        let v = Vector3::new(0.0, 1.0, 0.0);
-        assert!((heading_rate(0.0, &v, 1.0, 10.0, 0.01) - PI / 2.0).abs() < 1e-12);
-        assert_eq!(heading_rate(0.0, &v, 1.0, 0.5, 0.01), 0.5);
-        // Wrapping: from yaw 3.0 towards -3.0 is a short left turn.
-        let v = Vector3::new((-3.0f64).cos(), (-3.0f64).sin(), 0.0);
-        let r = heading_rate(3.0, &v, 1.0, 10.0, 0.01);
-        assert!(r > 0.0 && r < 0.3, "{r}");
-        assert_eq!(heading_rate(0.0, &Vector3::zeros(), 1.0, 1.0, 0.01), 0.0);
-        assert_eq!(heading_rate(f64::NAN, &Vector3::x(), 1.0, 1.0, 0.01), 0.0);
     }
 }

@@ -1,0 +1,323 @@
+//! The block_planner node's logic as a pure state machine (paper 3.1, steps 2-3):
+//! the obstacle belief from sonar detections, the exploration phase, block
+//! statistics and the block route, replanned when the statistics or the goal change.
+
+use super::messages::{check_goal, clamp_into};
+use super::MissionError;
+use crate::belief::{BeliefEvent, ObstacleBelief};
+use crate::blocks::BlockGrid;
+use crate::detection::Detection;
+use crate::drift::{charted_cell, ChartDrift, DriftParams};
+use crate::frames::body_to_map;
+use crate::obstacle::ObstacleEstimate;
+use crate::params::HgqParams;
+use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
+use crate::world::{Point, World};
+use nalgebra::Matrix3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the upper level's node that are not the method's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UpperConfig {
+    /// Exploration phase (paper step 2) before the first route, s. Default 0: with a
+    /// prior chart the route can be planned at once; set it for an unknown map.
+    pub exploration_s: f64,
+    /// Replan the route when any block's reward changes by more than this fraction
+    /// of the largest block reward magnitude (or by one obstacle's reward when all
+    /// are 0). Default 0.25.
+    pub replan_threshold: f64,
+    /// Odometry drift seen against the chart ([`crate::drift`]); sonar returns are
+    /// placed with the corrected pose.
+    #[serde(default)]
+    pub drift: DriftParams,
+}
+
+impl Default for UpperConfig {
+    fn default() -> Self {
+        UpperConfig {
+            exploration_s: 0.0,
+            replan_threshold: 0.25,
+            drift: DriftParams::default(),
+        }
+    }
+}
+
+/// The upper level's phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum UpperPhase {
+    /// No vehicle position yet.
+    WaitingForPosition,
+    /// Exploring (paper step 2) for this many more seconds.
+    Exploring { remaining_s: f64 },
+    /// A route is published.
+    Routed,
+}
+
+/// The block_planner node's logic (paper 3.1, steps 2-3).
+#[derive(Debug, Clone)]
+pub struct BlockPlannerCore {
+    map: World,
+    blocks: BlockGrid,
+    params: HgqParams,
+    cfg: UpperConfig,
+    belief: ObstacleBelief,
+    goal: Point,
+    position: Option<Point>,
+    t_first: Option<f64>,
+    route: Option<BlockRoute>,
+    route_stats: Vec<BlockStats>,
+    route_goal: Option<Point>,
+    rng: ChaCha8Rng,
+    routes_planned: u64,
+    drift: ChartDrift,
+}
+
+impl BlockPlannerCore {
+    /// `map` holds the prior chart (its obstacle cells) and the goal.
+    pub fn new(
+        map: World,
+        block_counts: &[usize],
+        params: HgqParams,
+        cfg: UpperConfig,
+    ) -> Result<Self, MissionError> {
+        params.validate().map_err(PlanError::from)?;
+        let blocks = BlockGrid::new(&map.grid, block_counts)
+            .map_err(|e| MissionError::Setup(e.to_string()))?;
+        let goal = map.goal;
+        check_goal(&map, &goal)?;
+        let drift = ChartDrift::new(cfg.drift);
+        Ok(BlockPlannerCore {
+            belief: ObstacleBelief::new(&params),
+            rng: ChaCha8Rng::seed_from_u64(params.seed),
+            map,
+            blocks,
+            params,
+            cfg,
+            goal,
+            position: None,
+            t_first: None,
+            route: None,
+            route_stats: Vec::new(),
+            route_goal: None,
+            routes_planned: 0,
+            drift,
+        })
+    }
+
+    /// The block split.
+    pub fn blocks(&self) -> &BlockGrid {
+        &self.blocks
+    }
+    /// The current goal.
+    pub fn goal(&self) -> Point {
+        self.goal
+    }
+    /// The current route, if planned.
+    pub fn route(&self) -> Option<&BlockRoute> {
+        self.route.as_ref()
+    }
+    /// Routes planned so far.
+    pub fn routes_planned(&self) -> u64 {
+        self.routes_planned
+    }
+    /// The obstacle belief.
+    pub fn belief(&self) -> &ObstacleBelief {
+        &self.belief
+    }
+
+    /// A new goal (RViz "2D Goal Pose"); refused when outside the map, not finite or
+    /// inside a known obstacle, and then the mission carries on with the old goal.
+    pub fn set_goal(&mut self, goal: Point) -> Result<(), MissionError> {
+        check_goal(&self.map, &goal)?;
+        self.goal = goal;
+        Ok(())
+    }
+
+    /// The odometry drift observed so far (odometry = truth + drift).
+    pub fn drift(&self) -> &ChartDrift {
+        &self.drift
+    }
+
+    /// The vehicle's position from odometry (corrected by the observed drift).
+    pub fn on_position(&mut self, t: f64, position: Point) -> Result<(), MissionError> {
+        let position = self.drift.correct(&position);
+        if !position.iter().all(|v| v.is_finite()) || !t.is_finite() {
+            return Err(MissionError::OdometryNotFinite(format!(
+                "t {t}, position {:?}",
+                [position.x, position.y, position.z]
+            )));
+        }
+        self.t_first.get_or_insert(t);
+        self.position = Some(position);
+        Ok(())
+    }
+
+    /// One sonar scan in `base_link`, taken at the vehicle pose (`position`, `yaw`)
+    /// with `position_var` (m^2) of pose uncertainty. Detections are moved to `map`
+    /// and merged into the belief (paper step 2). Returns the tracks confirmed by
+    /// this scan that are new obstacles (not in a charted cell: returns from the
+    /// chart's rocks confirm tracks too, but they are no news, as in
+    /// [`BlockPlannerCore::obstacles`]). Non-finite detections are skipped and
+    /// counted in the error, the rest are used.
+    pub fn on_detections(
+        &mut self,
+        position: &Point,
+        yaw: f64,
+        position_var: f64,
+        detections: &[Detection],
+    ) -> (Vec<u64>, Option<MissionError>) {
+        let mut confirmed = Vec::new();
+        let mut error = None;
+        if !position.iter().all(|v| v.is_finite()) || !yaw.is_finite() {
+            return (
+                confirmed,
+                Some(MissionError::OdometryNotFinite(format!(
+                    "pose {:?} yaw {yaw}",
+                    [position.x, position.y, position.z]
+                ))),
+            );
+        }
+        let pv = if position_var.is_finite() && position_var >= 0.0 {
+            position_var
+        } else {
+            0.0
+        };
+        // The chart's cells among the returns show the odometry's drift: observe it,
+        // then place every return with the corrected pose.
+        self.drift.observe(&self.map, position, yaw, detections);
+        let position = &self.drift.correct(position);
+        for d in detections {
+            if !d.point.iter().all(|v| v.is_finite()) || !d.sigma.is_finite() {
+                error = Some(MissionError::DetectionNotFinite([
+                    d.point.x, d.point.y, d.point.z,
+                ]));
+                continue;
+            }
+            let p = body_to_map(position, yaw, &d.point);
+            let mut var = d.sigma * d.sigma + pv;
+            if self.map.grid.dims == 2 {
+                var = var.max(1e-9);
+            }
+            let mut cov = Matrix3::identity() * var.max(1e-9);
+            if self.map.grid.dims == 2 {
+                cov[(2, 2)] = 1e-9;
+            }
+            let p = if self.map.grid.dims == 2 {
+                Point::new(p.x, p.y, 0.0)
+            } else {
+                p
+            };
+            if !self.map.grid.contains_point(&p) {
+                continue; // beyond the map: nothing to plan around
+            }
+            if let Ok(BeliefEvent::Confirmed { id }) = self.belief.observe(p, cov) {
+                let charted = self
+                    .belief
+                    .track(id)
+                    .is_some_and(|t| charted_cell(&self.map, &t.estimate().mean).is_some());
+                if !charted {
+                    confirmed.push(id);
+                }
+            }
+        }
+        self.belief.end_scan();
+        (confirmed, error)
+    }
+
+    /// Confirmed obstacles of the belief that the prior chart does not already
+    /// hold (a detection of a charted rock is no news to the planners).
+    pub fn obstacles(&self) -> Vec<ObstacleEstimate> {
+        self.belief
+            .confirmed()
+            .into_iter()
+            .filter(|o| charted_cell(&self.map, &o.mean).is_none())
+            .collect()
+    }
+
+    /// Every obstacle the upper level weighs: the chart's cells and the belief's.
+    fn all_obstacles(&self) -> Vec<ObstacleEstimate> {
+        let mut v: Vec<ObstacleEstimate> = self
+            .map
+            .obstacle_cells()
+            .into_iter()
+            .map(|c| ObstacleEstimate::exact(self.map.grid.center(c)))
+            .collect();
+        v.extend(self.obstacles());
+        v
+    }
+
+    /// The phase at time `t`.
+    pub fn phase(&self, t: f64) -> UpperPhase {
+        match (self.position, self.t_first) {
+            (Some(_), Some(t0)) if t - t0 < self.cfg.exploration_s => UpperPhase::Exploring {
+                remaining_s: self.cfg.exploration_s - (t - t0),
+            },
+            (Some(_), Some(_)) if self.route.is_some() => UpperPhase::Routed,
+            (Some(_), Some(_)) => UpperPhase::Exploring { remaining_s: 0.0 },
+            _ => UpperPhase::WaitingForPosition,
+        }
+    }
+
+    /// Plans the block route (paper step 3) when due: after exploration, on a new
+    /// goal, or when block statistics changed past the threshold. Returns the new
+    /// route when one was planned.
+    pub fn update(&mut self, t: f64) -> Result<Option<&BlockRoute>, MissionError> {
+        let Some(position) = self.position else {
+            return Ok(None);
+        };
+        if matches!(self.phase(t), UpperPhase::Exploring { remaining_s } if remaining_s > 0.0) {
+            return Ok(None);
+        }
+        let stats = block_stats(&self.blocks, &self.all_obstacles(), &self.params);
+        let due = self.route.is_none()
+            || self.route_goal != Some(self.goal)
+            || stats_changed(
+                &self.route_stats,
+                &stats,
+                self.cfg.replan_threshold,
+                &self.params,
+            );
+        if !due {
+            return Ok(None);
+        }
+        let start = self
+            .blocks
+            .block_of_point(&clamp_into(&self.map, &position))
+            .ok_or_else(|| MissionError::Setup("vehicle outside the map".into()))?;
+        let goal = self
+            .blocks
+            .block_of_point(&self.goal)
+            .ok_or_else(|| MissionError::Setup("goal outside the map".into()))?;
+        let route = learn_block_route(
+            &self.blocks,
+            &stats,
+            start,
+            goal,
+            &self.params,
+            &mut self.rng,
+        )?;
+        self.route = Some(route);
+        self.route_stats = stats;
+        self.route_goal = Some(self.goal);
+        self.routes_planned += 1;
+        Ok(self.route.as_ref())
+    }
+}
+
+/// Whether any block reward moved by more than `threshold` of the scale.
+fn stats_changed(old: &[BlockStats], new: &[BlockStats], threshold: f64, p: &HgqParams) -> bool {
+    if old.len() != new.len() {
+        return true;
+    }
+    let scale = old
+        .iter()
+        .chain(new)
+        .map(|s| s.reward.abs())
+        .fold(p.obstacle_reward.abs(), f64::max);
+    old.iter()
+        .zip(new)
+        .any(|(a, b)| (a.reward - b.reward).abs() > threshold * scale)
+}

@@ -1,0 +1,61 @@
+//! What an input message means to the planners, one rule each for the nodes and
+//! `hgq sim`: whether a goal is usable, the pose variance a sonar scan inherits,
+//! where an odometry position lies on the map.
+
+use super::MissionError;
+use crate::world::{Point, World};
+use nalgebra::Matrix3;
+
+/// Checks a goal against the map and the known obstacles.
+pub fn check_goal(map: &World, goal: &Point) -> Result<(), MissionError> {
+    if !goal.iter().all(|v| v.is_finite()) {
+        return Err(MissionError::GoalNotFinite([goal.x, goal.y, goal.z]));
+    }
+    match map.grid.cell_of(goal) {
+        None => Err(MissionError::GoalOutsideMap {
+            point: map.grid.coords(goal),
+            size: map.grid.size[..map.grid.dims].to_vec(),
+        }),
+        Some(c) if map.is_obstacle(c) => Err(MissionError::GoalInObstacle(map.grid.coords(goal))),
+        Some(_) => Ok(()),
+    }
+}
+
+/// The position variance a sonar scan's returns inherit from the vehicle's pose:
+/// the mean of the position covariance's diagonal over the map's `dims` axes
+/// (the trace over `dims`), m^2; 0 when it is not a usable number. One rule for
+/// the nodes and `hgq sim`.
+pub fn position_variance(cov: &Matrix3<f64>, dims: usize) -> f64 {
+    let d = dims.clamp(1, 3);
+    let v = (0..d).map(|i| cov[(i, i)]).sum::<f64>() / d as f64;
+    if v.is_finite() && v >= 0.0 {
+        v
+    } else {
+        0.0
+    }
+}
+
+/// `p`, or when it lies in a known obstacle cell (drift, a closed passage, a new
+/// obstacle on the vehicle) the centre of the nearest free cell.
+pub(crate) fn free_start(map: &World, p: &Point) -> Point {
+    let g = &map.grid;
+    let Some(c) = g.cell_of(p) else { return *p };
+    if !map.is_obstacle(c) {
+        return *p;
+    }
+    let best = g.cells().filter(|n| !map.is_obstacle(*n)).min_by(|a, b| {
+        (g.center(*a) - p)
+            .norm_squared()
+            .total_cmp(&(g.center(*b) - p).norm_squared())
+    });
+    best.map(|n| g.center(n)).unwrap_or(*p)
+}
+
+/// A point moved into the map (odometry noise can put it just outside).
+pub(crate) fn clamp_into(map: &World, p: &Point) -> Point {
+    let mut q = *p;
+    for i in 0..map.grid.dims {
+        q[i] = q[i].clamp(0.0, map.grid.size[i]);
+    }
+    q
+}

@@ -1,0 +1,248 @@
+//! The control tick of the lower level: the followed line (the path
+//! string-pulled with clearance), line-of-sight guidance along it, the current
+//! observer, station keeping, the stall watch and the safety layer's speed.
+
+use super::*;
+use crate::safety::{line_ahead, Surroundings, Zone};
+use crate::smoothing::{
+    keep_clear, segment_clearance, segment_is_clear, string_pull, string_pull_keeping,
+};
+
+impl PathSelectorCore {
+    /// The line the guidance steers along: the current path's samples pushed out
+    /// towards [`SelectorConfig::desired_clearance_m`] and string-pulled keeping
+    /// at least [`SelectorConfig::clearance_m`] on the known map (the samples themselves
+    /// when `smooth_path` is off). Empty when no path is followed.
+    pub fn followed_line(&mut self) -> &[Point] {
+        let key = (self.path_version, self.known.len());
+        if key != self.followed_key {
+            self.followed_key = key;
+            let here = self.kalman.as_ref().map(|k| k.position());
+            self.followed = match self.planner.current() {
+                None => Vec::new(),
+                Some(p) if self.cfg.smooth_path => {
+                    let world = self.planner.world();
+                    let c = self.cfg.clearance_m() + self.cfg.shortcut_margin_m.max(0.0);
+                    let want = self.cfg.desired_clearance_m;
+                    // A path starts at the centre of the cell the vehicle was in
+                    // when it was made; the line starts at the vehicle, so that
+                    // cell centre (half a cell from a rock, say) can be pushed
+                    // clear like any other sample.
+                    let mut samples = p.samples.clone();
+                    let near = world.grid.resolution * 1.5;
+                    if let (Some(h), Some(first)) = (here, samples.first()) {
+                        let d = (h - first).norm();
+                        if d > 1e-6 && d <= near && samples.len() >= 2 {
+                            samples.insert(0, h);
+                        }
+                    }
+                    if want > c && self.cfg.max_push_m > 0.0 {
+                        let pushed = keep_clear(world, &samples, want, self.cfg.max_push_m);
+                        string_pull_keeping(world, &pushed, want, c)
+                    } else {
+                        string_pull(world, &samples, c)
+                    }
+                }
+                Some(p) => p.samples.clone(),
+            };
+        }
+        &self.followed
+    }
+
+    /// The current observer's step over `dt` s (before this tick's command).
+    fn observe_current(&mut self, dt: f64) {
+        let (Some(k), true) = (&self.kalman, dt > 0.0) else {
+            return;
+        };
+        let lag = self.cfg.guidance.vehicle_lag_s;
+        let a = if lag > 0.0 {
+            1.0 - (-dt / lag).exp()
+        } else {
+            1.0
+        };
+        self.lagged_cmd += (self.last_cmd - self.lagged_cmd) * a;
+        let tc = self.cfg.current_observer_s;
+        if !(tc > 0.0 && tc.is_finite()) {
+            self.current = Vector3::zeros();
+            return;
+        }
+        let residual = k.velocity() - self.lagged_cmd;
+        if !residual.iter().all(|v| v.is_finite()) {
+            return;
+        }
+        self.current += (residual - self.current) * (1.0 - (-dt / tc).exp());
+        if self.map.grid.dims == 2 {
+            self.current.z = 0.0;
+        }
+        let n = self.current.norm();
+        let top = self.cfg.max_current_mps.max(0.0);
+        if n > top {
+            self.current *= top / n;
+        }
+    }
+
+    /// At the goal the vehicle holds station instead of drifting off with the
+    /// current: a proportional pull toward the goal (`station_gain`, at most
+    /// `station_max_speed`) with the current estimate fed forward; zero inside
+    /// `station_deadband_m` when there is no current to hold against.
+    fn station_keeping(&self, pos: &Point) -> Vector3<f64> {
+        let mut e = self.goal - pos;
+        if self.map.grid.dims == 2 {
+            e.z = 0.0;
+        }
+        let mut v = if e.norm() <= self.cfg.station_deadband_m {
+            Vector3::zeros()
+        } else {
+            e * self.cfg.station_gain
+        };
+        let n = v.norm();
+        if n > self.cfg.station_max_speed {
+            v *= self.cfg.station_max_speed / n;
+        }
+        v - self.current
+    }
+
+    /// Replans on the route from where the vehicle is when it has made no
+    /// progress along the followed line (its length left from the vehicle's foot
+    /// point) for `stall_timeout_s` while following: a path the guidance cannot
+    /// make headway on, a stop the safety layer holds. A recovery, counted in
+    /// [`ReactionStats::recoveries`]; a new path starts the watch again.
+    fn watch_stall(&mut self, t: f64) {
+        let timeout = self.cfg.stall_timeout_s;
+        let pos = self.kalman.as_ref().map(|k| k.position());
+        let (Phase::Following, Some(pos), true) = (&self.phase, pos, timeout > 0.0) else {
+            self.stall_since = None;
+            return;
+        };
+        let version = self.path_version;
+        let ahead = line_ahead(self.followed_line(), &pos);
+        let left: f64 = ahead.windows(2).skip(1).map(|w| (w[1] - w[0]).norm()).sum();
+        match self.stall_since {
+            Some((v, _)) if v != version => {
+                self.stall_best = left;
+                self.stall_since = Some((version, t));
+            }
+            Some(_) if left < self.stall_best - self.cfg.stall_progress_m => {
+                self.stall_best = left;
+                self.stall_since = Some((version, t));
+            }
+            Some((_, since)) if t - since >= timeout => {
+                self.reaction.recoveries += 1;
+                if let Err(e) = self.replan() {
+                    self.phase = Phase::Unreachable(format!("recovery replan failed: {e}"));
+                }
+                self.stall_since = None;
+            }
+            Some(_) => {}
+            None => {
+                self.stall_best = left;
+                self.stall_since = Some((version, t));
+            }
+        }
+    }
+
+    /// One control tick at time `t`: the velocity command in `map` along the
+    /// followed path (line-of-sight guidance) while following, station keeping at
+    /// the goal once reached, zero otherwise.
+    pub fn tick(&mut self, t: f64) -> Tick {
+        let dt = match self.last_tick {
+            Some(l) if t > l => (t - l).min(1.0),
+            _ => 0.0,
+        };
+        self.last_tick = Some(t);
+        self.observe_current(dt);
+        let mut velocity = Vector3::zeros();
+        let mut safety = SafetyLimit::clear(self.cfg.safety.range_m);
+        if let (Phase::Following, Some(pos)) =
+            (&self.phase, self.kalman.as_ref().map(|k| k.position()))
+        {
+            if self.planner.current().is_some() {
+                let line = self.followed_line().to_vec();
+                let world = self.planner.world();
+                let clearance = self.cfg.clearance_m();
+                let cmd = if self.cfg.smooth_path {
+                    // Never aim closer to a known obstacle than the clearance or, when
+                    // the vehicle is already nearer than that, than it is now.
+                    let here = segment_clearance(world, &pos, &pos, clearance);
+                    let need = clearance.min(here - 0.02).max(0.0);
+                    let clear = |a: &Point, b: &Point| segment_is_clear(world, a, b, need);
+                    self.guidance.command_with(&line, pos, dt.max(1e-3), &clear)
+                } else {
+                    self.guidance.command(&line, pos, dt.max(1e-3))
+                };
+                if cmd.done || (pos - self.goal).norm() <= self.cfg.guidance.goal_tolerance_m {
+                    self.phase = Phase::Reached;
+                } else {
+                    let mut scale = 1.0;
+                    let prox = self.cfg.proximity_slowdown_m;
+                    if self.cfg.smooth_path && prox > 0.0 {
+                        let look = (cmd.target - pos).norm().max(1e-6);
+                        let reach: Point = pos
+                            + (cmd.target - pos) * (look.min(self.cfg.guidance.lookahead_m) / look);
+                        let c = segment_clearance(
+                            world,
+                            &pos,
+                            &reach,
+                            self.cfg.vehicle_radius_m + prox,
+                        );
+                        scale = ((c - self.cfg.vehicle_radius_m) / prox).clamp(0.15, 1.0);
+                    }
+                    let mut ground = cmd.velocity * scale;
+                    let ahead = line_ahead(&line, &pos);
+                    let returns: Vec<Point> = self
+                        .returns
+                        .iter()
+                        .filter(|r| t - r.t <= self.cfg.safety.return_memory_s)
+                        .map(|r| r.point)
+                        .collect();
+                    let around = Surroundings {
+                        world,
+                        returns: &returns,
+                        vehicle_radius_m: self.cfg.vehicle_radius_m,
+                    };
+                    let lag = self.cfg.guidance.vehicle_lag_s;
+                    let lim =
+                        crate::safety::limit(&around, &pos, &ground, &ahead, lag, &self.cfg.safety);
+                    let n = ground.norm();
+                    if n > lim.speed_limit_mps {
+                        ground *= lim.speed_limit_mps / n;
+                    }
+                    match lim.zone {
+                        Zone::Clear => {}
+                        Zone::Slowdown => self.reaction.slowdown_ticks += 1,
+                        Zone::Stop => self.reaction.stop_ticks += 1,
+                    }
+                    safety = lim;
+                    velocity = ground - self.current;
+                    let top = self.cfg.guidance.max_speed;
+                    let n = velocity.norm();
+                    if n > top {
+                        velocity *= top / n;
+                    }
+                    let vz = velocity.z.abs();
+                    let vmax = self.cfg.max_vertical_speed;
+                    if self.map.grid.dims == 3 && vmax > 0.0 && vz > vmax {
+                        velocity *= vmax / vz;
+                    }
+                }
+            }
+        }
+        if let (Phase::Reached, Some(pos)) =
+            (&self.phase, self.kalman.as_ref().map(|k| k.position()))
+        {
+            velocity = self.station_keeping(&pos);
+        }
+        self.last_cmd = velocity;
+        if self.map.grid.dims == 2 {
+            self.last_cmd.z = 0.0;
+        }
+        self.watch_stall(t);
+        self.safety = safety;
+        Tick {
+            velocity,
+            phase: self.phase.clone(),
+            path_version: self.path_version,
+            safety,
+        }
+    }
+}

@@ -1,0 +1,344 @@
+//! The path_selector node's logic as a pure state machine (paper 3.2, steps
+//! 4-12): the Kalman filter, Gaussian Q-learning over the route and the path set,
+//! following one path, switching on new obstacles.
+//!
+//! - this file: the state, its inputs (odometry, route, goal) and what it reports;
+//! - [`config`]: its settings;
+//! - `react`: a new obstacle or a sonar scan, the switch (steps 8-11);
+//! - `follow`: the control tick, the followed line, the safety layer's speed.
+
+mod config;
+mod follow;
+mod react;
+
+pub use config::{PeerPlanner, SelectorConfig};
+
+use super::messages::check_goal;
+use super::MissionError;
+use crate::blocks::Block;
+use crate::drift::ChartDrift;
+use crate::guidance::LosGuidance;
+use crate::kalman::KalmanFilter;
+use crate::obstacle::ObstacleEstimate;
+use crate::params::HgqParams;
+use crate::planner::{HgqPlanner, SwitchOutcome};
+use crate::safety::{SafetyLimit, SeenReturn};
+use crate::smoothing::close_narrow_passages;
+use crate::tentative::TentativeObstacles;
+use crate::world::{Point, World};
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// The lower level's phase, as /diagnostics reports it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Phase {
+    WaitingForOdometry,
+    WaitingForRoute,
+    Following,
+    Reached,
+    Unreachable(String),
+}
+
+impl Phase {
+    /// A short name for logs and diagnostics.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Phase::WaitingForOdometry => "waiting_for_odometry",
+            Phase::WaitingForRoute => "waiting_for_route",
+            Phase::Following => "following",
+            Phase::Reached => "reached",
+            Phase::Unreachable(_) => "unreachable",
+        }
+    }
+}
+
+/// What one control tick decided.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tick {
+    /// Velocity command in `map`, m/s.
+    pub velocity: Vector3<f64>,
+    pub phase: Phase,
+    /// Increases every time the followed path changes (plan, switch, relearn).
+    pub path_version: u64,
+    /// What the safety layer did to this tick's speed.
+    pub safety: SafetyLimit,
+}
+
+/// What one sonar scan did in the lower level.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ScanOutcome {
+    /// Returns of charted cells matched for the drift estimate.
+    pub drift_matched: usize,
+    /// Tentative obstacles taken in, and what each did (steps 8-11).
+    pub taken: Vec<SwitchOutcome>,
+    /// Tentative obstacles dropped (not seen again).
+    pub dropped: usize,
+    /// Whether a drop made the lower level replan (the better path back).
+    pub replanned: bool,
+}
+
+/// Counters of the reaction to new obstacles, for reports and /diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ReactionStats {
+    /// Tentative obstacles taken in on first sight.
+    pub tentative_taken: u64,
+    /// Of those, dropped as not seen again (false alarms).
+    pub tentative_dropped: u64,
+    /// Switches caused by tentative obstacles that were later dropped.
+    pub false_alarm_switches: u64,
+    /// Control ticks the safety layer limited the speed, and stopped.
+    pub slowdown_ticks: u64,
+    pub stop_ticks: u64,
+    /// Replans after a stall (no progress towards the goal for
+    /// `stall_timeout_s`).
+    pub recoveries: u64,
+}
+
+/// The path_selector node's logic (paper 3.2, steps 4-12).
+#[derive(Debug, Clone)]
+pub struct PathSelectorCore {
+    planner: HgqPlanner,
+    map: World,
+    cfg: SelectorConfig,
+    kalman: Option<KalmanFilter>,
+    guidance: LosGuidance,
+    goal: Point,
+    route: Option<Vec<Block>>,
+    known: Vec<ObstacleEstimate>,
+    gate_m: f64,
+    phase: Phase,
+    last_t: Option<f64>,
+    last_tick: Option<f64>,
+    last_cmd: Vector3<f64>,
+    path_version: u64,
+    planned_version: u64,
+    switches: u64,
+    relearns: u64,
+    /// The line the guidance follows: the current path string-pulled on the known
+    /// map, with the path version and the known-obstacle count it was made for.
+    followed: Vec<Point>,
+    followed_key: (u64, usize),
+    /// The commanded velocity through the vehicle's lag (what the water-relative
+    /// velocity should be) and the current estimate, m/s, `map`.
+    lagged_cmd: Vector3<f64>,
+    current: Vector3<f64>,
+    /// Whether the planner's map has the chart's narrow passages closed.
+    passages_closed: bool,
+    drift: ChartDrift,
+    tentative: TentativeObstacles,
+    /// Recent sonar returns that no known obstacle cell explains (safety layer).
+    returns: Vec<SeenReturn>,
+    safety: SafetyLimit,
+    reaction: ReactionStats,
+    /// D* Lite's search, kept between map changes (`PeerPlanner::DstarLite`).
+    dstar: Option<crate::dstar_lite::DStarLite>,
+    /// Cells expanded by the peer planners' searches so far.
+    peer_expanded: u64,
+    /// Stall watch: the least length left on the followed line since
+    /// `stall_since` (path version, s).
+    stall_best: f64,
+    stall_since: Option<(u64, f64)>,
+}
+
+impl PathSelectorCore {
+    /// `map` holds the prior chart and the goal; `block_counts` the upper split.
+    pub fn new(
+        map: World,
+        block_counts: &[usize],
+        params: HgqParams,
+        cfg: SelectorConfig,
+    ) -> Result<Self, MissionError> {
+        let gate_m = params.merge_gate_m;
+        let plan_map = if cfg.close_narrow_passages {
+            close_narrow_passages(&map)
+        } else {
+            map.clone()
+        };
+        let passages_closed = plan_map.occupancy() != map.occupancy();
+        cfg.validate().map_err(MissionError::Setup)?;
+        let tentative = TentativeObstacles::new(&params, cfg.tentative);
+        let mut planner = HgqPlanner::new(plan_map, block_counts, params)?;
+        planner.set_close_new_passages(cfg.close_narrow_passages);
+        let goal = map.goal;
+        check_goal(&map, &goal)?;
+        Ok(PathSelectorCore {
+            guidance: LosGuidance::new(cfg.guidance),
+            drift: ChartDrift::new(cfg.drift),
+            planner,
+            map,
+            kalman: None,
+            goal,
+            route: None,
+            known: Vec::new(),
+            gate_m,
+            phase: Phase::WaitingForOdometry,
+            last_t: None,
+            last_tick: None,
+            last_cmd: Vector3::zeros(),
+            path_version: 0,
+            planned_version: 0,
+            switches: 0,
+            relearns: 0,
+            followed: Vec::new(),
+            followed_key: (u64::MAX, 0),
+            lagged_cmd: Vector3::zeros(),
+            current: Vector3::zeros(),
+            passages_closed,
+            tentative,
+            returns: Vec::new(),
+            safety: SafetyLimit::clear(cfg.safety.range_m),
+            reaction: ReactionStats::default(),
+            stall_best: f64::INFINITY,
+            stall_since: None,
+            dstar: None,
+            peer_expanded: 0,
+            cfg,
+        })
+    }
+
+    /// The planner (path set, route, Q field).
+    pub fn planner(&self) -> &HgqPlanner {
+        &self.planner
+    }
+    pub fn phase(&self) -> &Phase {
+        &self.phase
+    }
+    pub fn goal(&self) -> Point {
+        self.goal
+    }
+    pub fn switches(&self) -> u64 {
+        self.switches
+    }
+    pub fn relearns(&self) -> u64 {
+        self.relearns
+    }
+    pub fn path_version(&self) -> u64 {
+        self.path_version
+    }
+    /// Obstacles taken in as new so far.
+    pub fn known_obstacles(&self) -> &[ObstacleEstimate] {
+        &self.known
+    }
+    /// The Kalman estimate (position, velocity) once odometry has arrived.
+    pub fn estimate(&self) -> Option<(Point, Vector3<f64>, Matrix3<f64>)> {
+        self.kalman
+            .as_ref()
+            .map(|k| (k.position(), k.velocity(), k.position_covariance()))
+    }
+    /// The water current estimated by the observer, m/s, `map` (see
+    /// [`SelectorConfig::current_observer_s`]).
+    pub fn current_estimate(&self) -> Vector3<f64> {
+        self.current
+    }
+
+    /// The samples of the followed path.
+    pub fn current_path(&self) -> Option<Vec<Point>> {
+        self.planner.current().map(|p| p.samples.clone())
+    }
+
+    /// Counters of the reaction to new obstacles.
+    pub fn reaction(&self) -> ReactionStats {
+        self.reaction
+    }
+
+    /// The safety layer's verdict at the last control tick.
+    pub fn safety(&self) -> SafetyLimit {
+        self.safety
+    }
+
+    /// The odometry drift observed so far (odometry = truth + drift).
+    pub fn drift(&self) -> &ChartDrift {
+        &self.drift
+    }
+
+    /// Odometry (paper step 12): position with covariance at time `t`, corrected
+    /// by the observed drift. The first message starts the filter; later ones
+    /// predict with the last command and update.
+    pub fn on_odometry(
+        &mut self,
+        t: f64,
+        position: Point,
+        cov: Matrix3<f64>,
+    ) -> Result<(), MissionError> {
+        if !t.is_finite() || !position.iter().all(|v| v.is_finite()) {
+            return Err(MissionError::OdometryNotFinite(format!(
+                "t {t}, position {:?}",
+                [position.x, position.y, position.z]
+            )));
+        }
+        let position = self.drift.correct(&position);
+        let position = if self.map.grid.dims == 2 {
+            Point::new(position.x, position.y, 0.0)
+        } else {
+            position
+        };
+        match &mut self.kalman {
+            None => {
+                let k = KalmanFilter::new(self.map.grid.dims, position, self.cfg.kalman)
+                    .map_err(|e| MissionError::Setup(e.to_string()))?;
+                self.kalman = Some(k);
+                self.last_t = Some(t);
+                if self.phase == Phase::WaitingForOdometry {
+                    self.phase = Phase::WaitingForRoute;
+                }
+            }
+            Some(k) => {
+                let dt = (t - self.last_t.unwrap_or(t)).max(0.0);
+                if dt > 0.0 {
+                    k.predict(dt, Some(self.last_cmd))
+                        .map_err(|e| MissionError::OdometryCovariance(e.to_string()))?;
+                }
+                self.last_t = Some(t);
+                let mut c = cov;
+                if self.map.grid.dims == 2 {
+                    c[(2, 2)] = c[(2, 2)].max(1e-9);
+                }
+                k.update_position(position, c)
+                    .map_err(|e| MissionError::OdometryCovariance(e.to_string()))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A new block route from the upper level: plan the lower level on it (steps
+    /// 4-6) from the current estimate.
+    pub fn on_route(&mut self, route: Vec<Block>) -> Result<(), MissionError> {
+        if route.is_empty() {
+            return Err(MissionError::BadRoute("empty".into()));
+        }
+        let bg = self.planner.blocks();
+        if let Some(b) = route.iter().find(|b| !bg.contains(**b)) {
+            return Err(MissionError::BadRoute(format!(
+                "block {b:?} is not on the map"
+            )));
+        }
+        if route.windows(2).any(|w| !w[0].is_adjacent(w[1])) {
+            return Err(MissionError::BadRoute("blocks are not adjacent".into()));
+        }
+        if self.route.as_ref() == Some(&route) && self.planned_version > 0 {
+            return Ok(());
+        }
+        self.route = Some(route);
+        self.replan()
+    }
+
+    /// A new goal; refused like [`check_goal`].
+    pub fn set_goal(&mut self, goal: Point) -> Result<(), MissionError> {
+        check_goal(&self.map, &goal)?;
+        self.goal = goal;
+        // The route for the old goal no longer applies; wait for the new one.
+        self.route = None;
+        self.guidance.reset();
+        self.phase = if self.kalman.is_some() {
+            Phase::WaitingForRoute
+        } else {
+            Phase::WaitingForOdometry
+        };
+        Ok(())
+    }
+
+    /// Cells expanded by the peer planners' searches so far (0 for HGQ).
+    pub fn peer_expanded(&self) -> u64 {
+        self.peer_expanded
+    }
+}

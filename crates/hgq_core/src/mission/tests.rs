@@ -1,0 +1,581 @@
+//! The two node cores driven through whole missions on small maps.
+
+use super::*;
+use crate::blocks::Block;
+use crate::drift::DriftParams;
+use crate::obstacle::ObstacleEstimate;
+use crate::params::HgqParams;
+use crate::planner::SwitchOutcome;
+use crate::smoothing::{segment_box_distance, segment_clearance, segment_is_clear};
+use crate::tentative::TentativeParams;
+use crate::world::{Cell, Grid};
+use crate::world::{Point, World};
+use nalgebra::{Matrix3, Vector3};
+use std::f64::consts::FRAC_PI_2;
+
+/// 12 x 12 m, 1 m cells, start (0.5, 0.5), goal (10.5, 10.5), a charted wall
+/// x = 6, y = 2..7.
+fn map() -> World {
+    let mut w = World::new(
+        Grid::cells2(12, 12),
+        Point::new(0.5, 0.5, 0.0),
+        Point::new(10.5, 10.5, 0.0),
+    );
+    for y in 2..8 {
+        w.set_obstacle(Cell::new(6, y, 0), true);
+    }
+    w
+}
+
+fn upper(cfg: UpperConfig) -> BlockPlannerCore {
+    BlockPlannerCore::new(map(), &[2, 2], HgqParams::default(), cfg).unwrap()
+}
+
+fn det(x: f64, y: f64) -> Detection {
+    Detection {
+        point: Point::new(x, y, 0.0),
+        sigma: 0.05,
+    }
+}
+
+/// Feeds `n` identical scans from the pose.
+fn scans(u: &mut BlockPlannerCore, pos: Point, yaw: f64, d: &[Detection], n: usize) {
+    for _ in 0..n {
+        let (_, err) = u.on_detections(&pos, yaw, 0.0, d);
+        assert!(err.is_none());
+    }
+}
+
+#[test]
+fn returns_from_a_charted_cell_are_not_reported_as_new_obstacles() {
+    // The chart's wall x = 6, y = 2..7: returns from (6.5, 3.5) confirm a track
+    // but are no news; a return from open water at (4.5, 3.5) is.
+    let mut u = upper(UpperConfig {
+        drift: DriftParams {
+            enabled: false,
+            ..DriftParams::default()
+        },
+        ..UpperConfig::default()
+    });
+    let pos = Point::new(2.5, 3.5, 0.0);
+    let mut reported = Vec::new();
+    for _ in 0..3 {
+        let (c, err) = u.on_detections(&pos, 0.0, 0.0, &[det(4.0, 0.0), det(2.0, 0.0)]);
+        assert!(err.is_none());
+        reported.extend(c);
+    }
+    assert_eq!(reported.len(), 1, "{reported:?}");
+    let obs = u.obstacles();
+    assert_eq!(obs.len(), 1, "{obs:?}");
+    assert!((obs[0].mean - Point::new(4.5, 3.5, 0.0)).norm() < 1e-9);
+}
+
+#[test]
+fn detections_in_base_link_land_in_map_for_a_rotated_vehicle() {
+    let mut u = upper(UpperConfig::default());
+    // Facing +y (yaw 90 deg): 2 m ahead and 1 m to the left is (-1, +2) in map.
+    let pos = Point::new(3.5, 3.5, 0.0);
+    scans(&mut u, pos, FRAC_PI_2, &[det(2.0, 1.0)], 3);
+    let obs = u.obstacles();
+    assert_eq!(obs.len(), 1, "{obs:?}");
+    assert!((obs[0].mean - Point::new(2.5, 5.5, 0.0)).norm() < 1e-9);
+    assert_eq!(obs[0].hits, 3);
+    // Two scans are not enough to confirm (confirm_hits 3).
+    let mut u = upper(UpperConfig::default());
+    scans(&mut u, pos, FRAC_PI_2, &[det(2.0, 1.0)], 2);
+    assert!(u.obstacles().is_empty());
+    // Non-finite detections are skipped and reported, the rest used.
+    let bad = Detection {
+        point: Point::new(f64::NAN, 0.0, 0.0),
+        sigma: 0.1,
+    };
+    let (_, err) = u.on_detections(&pos, FRAC_PI_2, 0.0, &[bad, det(2.0, 1.0)]);
+    assert!(matches!(err, Some(MissionError::DetectionNotFinite(_))));
+    assert_eq!(u.obstacles().len(), 1);
+    // A non-finite pose is refused.
+    let (c, err) = u.on_detections(&pos, f64::NAN, 0.0, &[det(1.0, 0.0)]);
+    assert!(c.is_empty() && matches!(err, Some(MissionError::OdometryNotFinite(_))));
+}
+
+#[test]
+fn charted_obstacles_are_not_reported_as_new() {
+    let mut u = upper(UpperConfig::default());
+    // The wall cell (6, 4) seen from (3.5, 4.5) facing +x: 3 m ahead.
+    scans(&mut u, Point::new(3.5, 4.5, 0.0), 0.0, &[det(3.0, 0.0)], 5);
+    assert_eq!(u.belief().confirmed().len(), 1);
+    assert!(u.obstacles().is_empty());
+}
+
+#[test]
+fn route_after_exploration_and_replans_on_goal_and_stats_not_on_noise() {
+    let mut u = upper(UpperConfig {
+        exploration_s: 5.0,
+        ..Default::default()
+    });
+    assert_eq!(u.phase(0.0), UpperPhase::WaitingForPosition);
+    assert!(u.update(0.0).unwrap().is_none());
+    u.on_position(0.0, Point::new(0.5, 0.5, 0.0)).unwrap();
+    assert!(
+        matches!(u.phase(1.0), UpperPhase::Exploring { remaining_s } if (remaining_s - 4.0).abs() < 1e-9)
+    );
+    assert!(u.update(1.0).unwrap().is_none());
+    let route = u
+        .update(5.0)
+        .unwrap()
+        .expect("route after exploration")
+        .clone();
+    assert_eq!(route.blocks.first(), Some(&Block::new(0, 0, 0)));
+    assert_eq!(route.blocks.last(), Some(&Block::new(1, 1, 0)));
+    assert_eq!(u.phase(5.0), UpperPhase::Routed);
+    assert_eq!(u.routes_planned(), 1);
+    // Nothing changed: no replan.
+    assert!(u.update(6.0).unwrap().is_none());
+    // Noise: one tentative detection (unconfirmed) changes no statistics.
+    scans(&mut u, Point::new(0.5, 0.5, 0.0), 0.0, &[det(2.0, 8.0)], 1);
+    assert!(u.update(7.0).unwrap().is_none());
+    assert_eq!(u.routes_planned(), 1);
+    // A new goal: replanned.
+    u.set_goal(Point::new(10.5, 1.5, 0.0)).unwrap();
+    let r = u
+        .update(8.0)
+        .unwrap()
+        .expect("replanned on a new goal")
+        .clone();
+    assert_eq!(r.blocks.last(), Some(&Block::new(1, 0, 0)));
+    assert_eq!(u.routes_planned(), 2);
+    // A cluster of confirmed obstacles in block (0, 1) changes its reward past the
+    // threshold: replanned.
+    let dets: Vec<Detection> = (0..4)
+        .flat_map(|i| (0..3).map(move |j| det(1.0 + i as f64, 6.0 + j as f64)))
+        .collect();
+    scans(&mut u, Point::new(0.5, 0.5, 0.0), 0.0, &dets, 3);
+    assert!(u.obstacles().len() >= 10);
+    assert!(u.update(9.0).unwrap().is_some());
+    assert_eq!(u.routes_planned(), 3);
+}
+
+#[test]
+fn bad_goals_are_refused_and_the_old_goal_kept() {
+    let mut u = upper(UpperConfig::default());
+    let old = u.goal();
+    assert!(matches!(
+        u.set_goal(Point::new(f64::NAN, 1.0, 0.0)),
+        Err(MissionError::GoalNotFinite(_))
+    ));
+    assert!(matches!(
+        u.set_goal(Point::new(13.0, 1.0, 0.0)),
+        Err(MissionError::GoalOutsideMap { .. })
+    ));
+    assert!(matches!(
+        u.set_goal(Point::new(6.5, 3.5, 0.0)),
+        Err(MissionError::GoalInObstacle(_))
+    ));
+    assert_eq!(u.goal(), old);
+    let mut s = selector();
+    assert!(s.set_goal(Point::new(6.5, 3.5, 0.0)).is_err());
+    assert_eq!(s.goal(), old);
+}
+
+fn selector() -> PathSelectorCore {
+    PathSelectorCore::new(
+        map(),
+        &[2, 2],
+        HgqParams::default(),
+        SelectorConfig::default(),
+    )
+    .unwrap()
+}
+
+fn route() -> Vec<Block> {
+    vec![
+        Block::new(0, 0, 0),
+        Block::new(0, 1, 0),
+        Block::new(1, 1, 0),
+    ]
+}
+
+const COV: f64 = 1e-4;
+
+/// Drives a kinematic vehicle (velocity = command) for up to `steps` ticks of
+/// 0.1 s; returns the last tick and the positions.
+fn drive(s: &mut PathSelectorCore, p: &mut Point, t: &mut f64, steps: usize) -> Tick {
+    let mut last = s.tick(*t);
+    for _ in 0..steps {
+        *p += last.velocity * 0.1;
+        *t += 0.1;
+        s.on_odometry(*t, *p, Matrix3::identity() * COV).unwrap();
+        last = s.tick(*t);
+        if last.phase != Phase::Following {
+            break;
+        }
+    }
+    last
+}
+
+#[test]
+fn waits_for_odometry_then_route_then_follows_to_the_goal() {
+    let mut s = selector();
+    let tick = s.tick(0.0);
+    assert_eq!(tick.phase, Phase::WaitingForOdometry);
+    assert_eq!(tick.velocity, Vector3::zeros());
+    // A route before odometry is kept but not planned on.
+    s.on_route(route()).unwrap();
+    assert_eq!(s.path_version(), 0);
+    let mut p = Point::new(0.5, 0.5, 0.0);
+    s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+    assert_eq!(s.phase(), &Phase::WaitingForRoute);
+    s.on_route(route()).unwrap();
+    assert_eq!(s.phase(), &Phase::Following);
+    assert_eq!(s.path_version(), 1);
+    let path = s.current_path().unwrap();
+    assert_eq!(path.first(), Some(&Point::new(0.5, 0.5, 0.0)));
+    assert_eq!(path.last(), Some(&Point::new(10.5, 10.5, 0.0)));
+    // The followed line is the path string-pulled: fewer points, same ends,
+    // every segment clear of the wall by the clearance.
+    let line = s.followed_line().to_vec();
+    assert!(line.len() < path.len());
+    assert_eq!(
+        (line[0], line[line.len() - 1]),
+        (path[0], path[path.len() - 1])
+    );
+    for w in line.windows(2) {
+        assert!(segment_is_clear(s.planner().world(), &w[0], &w[1], 0.5));
+    }
+    // The same route again changes nothing.
+    s.on_route(route()).unwrap();
+    assert_eq!(s.path_version(), 1);
+    let mut t = 0.0;
+    let mut min_clear = f64::INFINITY;
+    let mut last = s.tick(t);
+    for _ in 0..600 {
+        assert!(last.velocity.norm() <= 1.0 + 1e-9);
+        p += last.velocity * 0.1;
+        t += 0.1;
+        min_clear = min_clear.min(segment_clearance(&map(), &p, &p, 5.0));
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        last = s.tick(t);
+        if last.phase == Phase::Reached {
+            break;
+        }
+    }
+    assert_eq!(last.phase, Phase::Reached, "at {p:?}");
+    assert!((p - Point::new(10.5, 10.5, 0.0)).norm() <= 0.5 + 1e-9);
+    assert!(min_clear >= 0.45, "clearance {min_clear}");
+    // Reached stays reached and holds station: the command pulls toward the goal
+    // (no current in this test), and within the deadband it is zero.
+    let goal = Point::new(10.5, 10.5, 0.0);
+    let hold = s.tick(t + 0.1);
+    assert_eq!(hold.phase, Phase::Reached);
+    assert!(hold.velocity.norm() <= 0.3 + 1e-9);
+    if (goal - p).norm() > 0.1 {
+        assert!(hold.velocity.dot(&(goal - p)) > 0.0, "{:?}", hold.velocity);
+    }
+    let mut q = p;
+    for k in 0..200 {
+        q += s.tick(t + 0.2 + 0.1 * k as f64).velocity * 0.1;
+        s.on_odometry(t + 0.2 + 0.1 * k as f64, q, Matrix3::identity() * COV)
+            .unwrap();
+    }
+    assert!((q - goal).norm() <= 0.2, "held at {q:?}");
+    assert_eq!(s.phase(), &Phase::Reached);
+    assert!(t < 40.0, "took {t} s");
+}
+
+/// The point `d` m ahead of `from` on the followed (string-pulled) line, within
+/// `block_radius_m` of the path's samples, so it blocks the path.
+fn ahead_on(s: &mut PathSelectorCore, from: &Point, d: f64) -> Point {
+    let line = crate::safety::line_ahead(s.followed_line(), from);
+    let mut left = d;
+    let mut q = *line.last().unwrap();
+    for w in line.windows(2).skip(1) {
+        let l = (w[1] - w[0]).norm();
+        if l >= left {
+            q = w[0] + (w[1] - w[0]) * (left / l);
+            break;
+        }
+        left -= l;
+    }
+    let path = s.current_path().unwrap();
+    let near = path
+        .iter()
+        .map(|a| (a - q).norm())
+        .fold(f64::INFINITY, f64::min);
+    assert!(near <= 1.0, "{q:?} is {near} m from the path's samples");
+    q
+}
+
+/// Starts `s` at the map's start on `route()` and drives it `ticks` control
+/// ticks along its path; returns the position and time reached.
+fn following(s: &mut PathSelectorCore, ticks: usize) -> (Point, f64) {
+    let mut p = Point::new(0.5, 0.5, 0.0);
+    let mut t = 0.0;
+    s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+    s.on_route(route()).unwrap();
+    drive(s, &mut p, &mut t, ticks);
+    (p, t)
+}
+
+/// A selector that follows the path's samples themselves (no string-pulling),
+/// so "on the followed line" and "on the path" are the same in these tests.
+fn raw_selector(cfg: SelectorConfig) -> PathSelectorCore {
+    let cfg = SelectorConfig {
+        smooth_path: false,
+        ..cfg
+    };
+    PathSelectorCore::new(map(), &[2, 2], HgqParams::default(), cfg).unwrap()
+}
+
+#[test]
+fn an_obstacle_seen_close_ahead_is_taken_in_before_confirmation_and_avoided() {
+    let mut s = raw_selector(SelectorConfig::default());
+    let (p, t) = following(&mut s, 30);
+    let o = ahead_on(&mut s, &p, 2.5);
+    let cell = s.planner().world().grid.cell_of(&o).unwrap();
+    let ret = |p: &Point| [det(o.x - p.x, o.y - p.y)];
+    let version = s.path_version();
+    // First sight: not taken yet (min_hits 2), but the safety layer sees it.
+    let first = s.on_scan(t, &p, 0.0, 0.0, &ret(&p));
+    assert!(first.taken.is_empty());
+    let tick = s.tick(t + 0.01);
+    assert!(tick.safety.free_path_m < 2.5, "{:?}", tick.safety);
+    // Second sight: a tentative obstacle, the path switches away from it.
+    let second = s.on_scan(t + 0.2, &p, 0.0, 0.0, &ret(&p));
+    assert_eq!(second.taken.len(), 1, "{second:?}");
+    assert!(s.path_version() > version);
+    assert!(s.switches() >= 1);
+    assert!(s.planner().world().is_obstacle(cell));
+    let new_line = s.followed_line().to_vec();
+    for w in new_line.windows(2) {
+        assert!(segment_box_distance(s.planner().world(), cell, &w[0], &w[1]) >= 0.45);
+    }
+    assert_eq!(s.reaction().tentative_taken, 1);
+    // Seen again: confirmed by its own hits, never dropped.
+    s.on_scan(t + 0.4, &p, 0.0, 0.0, &ret(&p));
+    for k in 0..6 {
+        let out = s.on_scan(t + 0.6 + 0.2 * k as f64, &p, 0.0, 0.0, &[]);
+        assert_eq!(out.dropped, 0);
+    }
+    assert!(s.planner().world().is_obstacle(cell));
+}
+
+#[test]
+fn a_false_alarm_is_dropped_and_the_better_path_taken_back() {
+    let mut s = raw_selector(SelectorConfig::default());
+    let (mut p, mut t) = following(&mut s, 30);
+    let o = ahead_on(&mut s, &p, 3.0);
+    let cell = s.planner().world().grid.cell_of(&o).unwrap();
+    let r = [det(o.x - p.x, o.y - p.y)];
+    s.on_scan(t, &p, 0.0, 0.0, &r);
+    let taken = s.on_scan(t + 0.2, &p, 0.0, 0.0, &r);
+    assert_eq!(taken.taken.len(), 1);
+    assert!(s.planner().world().is_obstacle(cell));
+    let switched = s.path_version();
+    // Not seen again for three scans: dropped, the cell is free, and the
+    // lower level replans (the false alarm cost one switch).
+    let mut dropped = 0;
+    let mut replanned = false;
+    for k in 0..4 {
+        let out = s.on_scan(t + 0.4 + 0.2 * k as f64, &p, 0.0, 0.0, &[]);
+        dropped += out.dropped;
+        replanned |= out.replanned;
+    }
+    assert_eq!(dropped, 1);
+    assert!(replanned);
+    assert!(!s.planner().world().is_obstacle(cell));
+    assert!(s.path_version() > switched);
+    assert_eq!(s.reaction().false_alarm_switches, 1);
+    assert!(s.known_obstacles().is_empty());
+    // And the mission goes on to the goal.
+    let last = drive(&mut s, &mut p, &mut t, 600);
+    assert_eq!(last.phase, Phase::Reached, "at {p:?}");
+}
+
+#[test]
+fn the_safety_layer_stops_the_vehicle_short_of_a_return_on_its_way() {
+    // Tentative obstacles off: only the safety layer acts on the return. The
+    // test vehicle follows the command at once, so no current is fed forward.
+    let cfg = SelectorConfig {
+        current_observer_s: 0.0,
+        tentative: TentativeParams {
+            enabled: false,
+            ..TentativeParams::default()
+        },
+        ..SelectorConfig::default()
+    };
+    let mut s = raw_selector(cfg);
+    let (mut p, mut t) = following(&mut s, 20);
+    let o = ahead_on(&mut s, &p, 2.0);
+    // The return is seen in every scan; the vehicle (velocity = command) must
+    // never bring its disc within the stop margin of the return's disc.
+    let mut nearest = f64::INFINITY;
+    let mut stopped = false;
+    for k in 0..100 {
+        if k % 2 == 0 {
+            s.on_scan(t, &p, 0.0, 0.0, &[det(o.x - p.x, o.y - p.y)]);
+        }
+        let tick = s.tick(t);
+        stopped |= tick.safety.zone == crate::safety::Zone::Stop;
+        p += tick.velocity * 0.1;
+        t += 0.1;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+        nearest = nearest.min((p - o).norm());
+    }
+    assert!(stopped);
+    assert!(
+        nearest >= 0.3 + 0.5 + 0.1,
+        "came within {nearest} m of the return"
+    );
+    assert!(s.reaction().stop_ticks > 0);
+}
+
+#[test]
+fn a_new_obstacle_on_the_path_switches_it() {
+    let mut s = selector();
+    let mut p = Point::new(0.5, 0.5, 0.0);
+    let mut t = 0.0;
+    s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+    s.on_route(route()).unwrap();
+    drive(&mut s, &mut p, &mut t, 10);
+    let v0 = s.path_version();
+    // An obstacle on a sample 3 samples ahead of the vehicle.
+    let path = s.current_path().unwrap();
+    let k = path
+        .iter()
+        .position(|q| (q - p).norm() > 2.5)
+        .expect("a sample ahead");
+    let o = ObstacleEstimate::exact(path[k]);
+    let out = s.on_obstacles(&[o]);
+    assert_eq!(out.len(), 1);
+    assert!(
+        matches!(
+            out[0],
+            SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
+        ),
+        "{out:?}"
+    );
+    assert!(s.path_version() > v0);
+    assert_eq!(s.switches(), 1);
+    let cell = s.planner().world().grid.cell_of(&path[k]).unwrap();
+    let new_path = s.current_path().unwrap();
+    assert!(new_path
+        .iter()
+        .all(|q| s.planner().world().grid.cell_of(q) != Some(cell)));
+    // The same obstacle again (within the merge gate) is no news.
+    let again = ObstacleEstimate::exact(path[k] + Vector3::new(0.2, 0.0, 0.0));
+    assert!(s.on_obstacles(&[again]).is_empty());
+    assert_eq!(s.known_obstacles().len(), 1);
+    // The vehicle still gets there.
+    let last = drive(&mut s, &mut p, &mut t, 600);
+    assert_eq!(last.phase, Phase::Reached);
+}
+
+#[test]
+fn drifted_odometry_is_corrected_by_returns_of_the_charted_wall() {
+    // The odometry reads 0.3 m east and 0.2 m north of the truth. Returns of the
+    // charted wall (x = 6, y = 2..7: cell centres (6.5, y + 0.5)) seen from the
+    // true pose bring both levels' positions back onto the truth.
+    let drift = Point::new(0.3, 0.2, 0.0);
+    let truth = Point::new(3.5, 4.5, 0.0);
+    let odom = truth + drift;
+    let returns: Vec<Detection> = (2..8)
+        .map(|y| det(6.5 - truth.x, y as f64 + 0.5 - truth.y))
+        .collect();
+    let mut s = selector();
+    let mut u = upper(UpperConfig::default());
+    s.on_odometry(0.0, odom, Matrix3::identity() * COV).unwrap();
+    for k in 1..=60 {
+        assert_eq!(
+            s.on_scan(k as f64 * 0.2, &odom, 0.0, 0.0, &returns)
+                .drift_matched,
+            6
+        );
+        let _ = u.on_detections(&odom, 0.0, 0.0, &returns);
+        s.on_odometry(k as f64 * 0.05, odom, Matrix3::identity() * COV)
+            .unwrap();
+    }
+    assert!(
+        (s.drift().bias() - drift).norm() < 0.02,
+        "{:?}",
+        s.drift().bias()
+    );
+    assert!(
+        (u.drift().bias() - drift).norm() < 0.02,
+        "{:?}",
+        u.drift().bias()
+    );
+    let (est, _, _) = s.estimate().unwrap();
+    assert!((est - truth).norm() < 0.05, "estimate {est:?}");
+    // Off: the estimate stays on the drifted odometry.
+    let mut off = PathSelectorCore::new(
+        map(),
+        &[2, 2],
+        HgqParams::default(),
+        SelectorConfig {
+            drift: DriftParams {
+                enabled: false,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    off.on_odometry(0.0, odom, Matrix3::identity() * COV)
+        .unwrap();
+    assert_eq!(off.on_scan(0.0, &odom, 0.0, 0.0, &returns).drift_matched, 0);
+    let (est, _, _) = off.estimate().unwrap();
+    assert!((est - odom).norm() < 1e-9);
+}
+
+#[test]
+fn nan_odometry_is_refused_without_poisoning_the_filter() {
+    let mut s = selector();
+    let p = Point::new(0.5, 0.5, 0.0);
+    assert!(matches!(
+        s.on_odometry(0.0, Point::new(f64::NAN, 0.0, 0.0), Matrix3::identity()),
+        Err(MissionError::OdometryNotFinite(_))
+    ));
+    assert!(s.estimate().is_none());
+    s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+    let before = s.estimate().unwrap();
+    assert!(s
+        .on_odometry(0.1, p, Matrix3::identity() * f64::NAN)
+        .is_err());
+    assert!(s
+        .on_odometry(f64::NAN, p, Matrix3::identity() * COV)
+        .is_err());
+    let after = s.estimate().unwrap();
+    assert!(after.0.iter().all(|v| v.is_finite()));
+    assert!((after.0 - before.0).norm() < 1e-6);
+    s.on_odometry(0.2, p, Matrix3::identity() * COV).unwrap();
+    assert!(s.estimate().unwrap().0.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn bad_routes_are_refused() {
+    let mut s = selector();
+    s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+        .unwrap();
+    assert!(matches!(s.on_route(vec![]), Err(MissionError::BadRoute(_))));
+    assert!(matches!(
+        s.on_route(vec![Block::new(0, 0, 0), Block::new(0, 2, 0)]),
+        Err(MissionError::BadRoute(_))
+    ));
+    assert!(matches!(
+        s.on_route(vec![Block::new(0, 0, 0), Block::new(1, 1, 0)]),
+        Err(MissionError::BadRoute(_))
+    ));
+    assert_eq!(s.phase(), &Phase::WaitingForRoute);
+    assert_eq!(s.path_version(), 0);
+}
+
+#[test]
+fn body_command_compensates_the_yaw_rate() {
+    let v = Vector3::new(1.0, 0.0, 0.0);
+    // Not turning: a plain rotation into the body frame.
+    let u = velocity_to_body(FRAC_PI_2, 0.0, 1.0, &v);
+    assert!((u - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12);
+    // Turning left at 0.5 rad/s with a 1 s lag: aim right of the wanted
+    // velocity, at the same speed.
+    let u = velocity_to_body(0.0, 0.5, 1.0, &v);
+    assert!(u.y < -0.3 && (u.norm() - 1.0).abs() < 1e-12, "{u:?}");
+}
