@@ -16,7 +16,7 @@ use std::time::Duration;
 use futures::StreamExt;
 use hgq_core::blocks::Block;
 use hgq_core::drift::DriftParams;
-use hgq_core::mission::{BlockPlannerCore, Detection, MissionError, UpperConfig, UpperPhase};
+use hgq_core::mission::{BlockPlannerCore, UpperConfig, UpperPhase};
 use hgq_core::params::HgqParams;
 use hgq_core::viz;
 use hgq_core::world::Point;
@@ -80,8 +80,6 @@ struct Planner {
     published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
     params_dirty: bool,
     last_error: Option<String>,
-    /// Routes planned by cores replaced after parameter changes.
-    routes_before: u64,
 }
 
 impl Planner {
@@ -89,49 +87,18 @@ impl Planner {
         Header::new("map", self.node.clock().stamp())
     }
 
-    fn build_core(
-        scenario: &Scenario,
-        params: HgqParams,
-        cfg: UpperConfig,
-    ) -> Result<BlockPlannerCore, MissionError> {
-        BlockPlannerCore::new(scenario.world(), &scenario.blocks, params, cfg)
-    }
-
-    /// Applies changed parameters: a new core with them, the goal and position
-    /// kept, so the route is planned again at once.
+    /// Applies changed parameters: the core goes on with them, keeping what it
+    /// has seen ([`BlockPlannerCore::with_params`]), and plans the route again.
     fn apply_params(&mut self) {
         self.params_dirty = false;
-        let rebuilt = hgq_from_node(&self.node, &self.scenario.hgq)
+        let next = hgq_from_node(&self.node, &self.scenario.hgq)
             .map_err(|e| e.to_string())
             .and_then(|p| {
                 let cfg = upper_from_node(&self.node).map_err(|e| e.to_string())?;
-                let confirm = p.confirm_hits.max(1);
-                Self::build_core(&self.scenario, p, cfg)
-                    .map(|c| (c, confirm))
-                    .map_err(|e| e.to_string())
+                self.core.with_params(p, cfg).map_err(|e| e.to_string())
             });
-        match rebuilt {
-            Ok((mut core, confirm)) => {
-                let goal = self.core.goal();
-                if let Err(e) = core.set_goal(goal) {
-                    self.node
-                        .logger()
-                        .error(format!("parameters: goal kept at the scenario's: {e}"));
-                }
-                // Obstacles found so far stay known: fed again as exact scans.
-                for o in self.core.obstacles() {
-                    let d = Detection {
-                        point: Point::zeros(),
-                        sigma: o.var.max(0.0).sqrt(),
-                    };
-                    for _ in 0..o.hits.clamp(confirm, confirm.max(20)) {
-                        let _ = core.on_detections(&o.mean, 0.0, 0.0, &[d]);
-                    }
-                }
-                if let Some(s) = self.odom {
-                    let _ = core.on_position(self.node.clock().now_secs(), s.position);
-                }
-                self.routes_before += self.core.routes_planned();
+        match next {
+            Ok(core) => {
                 self.core = core;
                 self.node
                     .logger()
@@ -204,29 +171,15 @@ impl Planner {
     }
 
     fn on_goal(&mut self, m: &PoseStamped) -> bool {
-        let frame = m.header.frame_id.as_str();
-        if !(frame.is_empty() || frame == "map") {
-            self.node.logger().error(format!(
-                "goal refused: frame {frame:?} is not map; keeping goal {:?}",
-                coords(&self.core.goal())
-            ));
-            return false;
-        }
-        let mut g = match convert::pose_position(m) {
-            Ok(g) => g,
-            Err(e) => {
-                self.node.logger().error(format!(
-                    "goal refused: {e}; keeping goal {:?}",
-                    coords(&self.core.goal())
-                ));
-                return false;
-            }
-        };
-        if self.scenario.dims() == 2 {
-            g.z = 0.0;
-        }
-        match self.core.set_goal(g) {
-            Ok(()) => {
+        let goal = convert::pose_position(m)
+            .map_err(|e| e.to_string())
+            .and_then(|g| {
+                self.core
+                    .set_goal_pose(&m.header.frame_id, g)
+                    .map_err(|e| e.to_string())
+            });
+        match goal {
+            Ok(g) => {
                 self.node
                     .logger()
                     .info(format!("new goal {:?}", coords(&g)));
@@ -256,7 +209,7 @@ impl Planner {
                 self.node.logger().info(format!(
                     "block route {} (route {})",
                     fmt_route(&blocks),
-                    self.routes()
+                    self.core.routes_planned()
                 ));
                 self.publish_route(&blocks);
             }
@@ -349,7 +302,7 @@ impl Planner {
         let values = [
             ("phase", phase.to_string()),
             ("known_obstacles", self.core.obstacles().len().to_string()),
-            ("routes", self.routes().to_string()),
+            ("routes", self.core.routes_planned().to_string()),
             ("route", route),
             ("goal", format!("{:?}", coords(&self.core.goal()))),
             ("exploration_remaining_s", format!("{remaining:.1}")),
@@ -365,13 +318,6 @@ impl Planner {
         if let Err(e) = self.out.diagnostics.publish(vec![main, input]) {
             self.latch.report("publish_diagnostics", e);
         }
-    }
-}
-
-impl Planner {
-    /// Routes planned since start.
-    fn routes(&self) -> u64 {
-        self.routes_before + self.core.routes_planned()
     }
 }
 
@@ -428,7 +374,7 @@ async fn run() -> Result<(), String> {
     }
     let params = hgq_from_node(&node, &scenario.hgq).map_err(|e| e.to_string())?;
     let cfg = upper_from_node(&node).map_err(|e| e.to_string())?;
-    let core = Planner::build_core(&scenario, params, cfg)
+    let core = BlockPlannerCore::new(scenario.world(), &scenario.blocks, params, cfg)
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
 
     let out = Outputs {
@@ -481,7 +427,6 @@ async fn run() -> Result<(), String> {
         published_obstacles: None,
         params_dirty: false,
         last_error: None,
-        routes_before: 0,
     };
     p.publish_obstacles();
     p.publish_blocks(&[]);

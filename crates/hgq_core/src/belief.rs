@@ -167,6 +167,17 @@ impl ObstacleBelief {
         }
     }
 
+    /// The same tracks under the gate and confirmation count of `params` (a
+    /// parameter change keeps what has been seen). A tentative track with enough
+    /// hits for the new count is confirmed at its next observation.
+    pub fn with_params(&self, params: &HgqParams) -> Self {
+        ObstacleBelief {
+            gate_m: params.merge_gate_m,
+            confirm_hits: params.confirm_hits.max(1),
+            ..self.clone()
+        }
+    }
+
     /// The same belief with another tentative-track lifetime in rounds.
     pub fn with_tentative_ttl(mut self, rounds: u64) -> Self {
         self.tentative_ttl = rounds;

@@ -8,6 +8,7 @@
 use crate::blocks::{Block, BlockGrid};
 use crate::obstacle::ObstacleEstimate;
 use crate::params::{HgqParams, ParamError};
+use crate::world::Point;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -322,9 +323,79 @@ fn extract_route(bg: &BlockGrid, q: &[f64], start: Block, goal: Block) -> Vec<Bl
     stack
 }
 
+/// Why a list of points is not a block route.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RouteError {
+    #[error("block route is empty")]
+    Empty,
+    #[error("block {0:?} of the route is not on the map")]
+    OffMap(Block),
+    #[error("block route point {index} {point:?} is outside the map or not finite")]
+    Outside { index: usize, point: [f64; 3] },
+    #[error("block route blocks {a:?} and {b:?} are not face neighbours")]
+    NotAdjacent { a: Block, b: Block },
+}
+
+/// Points (e.g. the poses of `/hgq/block_route`) back to blocks: the block of
+/// each point, consecutive repeats merged. Consecutive blocks must share a face.
+pub fn route_from_points(blocks: &BlockGrid, points: &[Point]) -> Result<Vec<Block>, RouteError> {
+    if points.is_empty() {
+        return Err(RouteError::Empty);
+    }
+    let mut out: Vec<Block> = Vec::with_capacity(points.len());
+    for (index, p) in points.iter().enumerate() {
+        let mut q = *p;
+        if blocks.grid.dims == 2 {
+            q.z = 0.0;
+        }
+        let b = blocks.block_of_point(&q).ok_or(RouteError::Outside {
+            index,
+            point: [p.x, p.y, p.z],
+        })?;
+        match out.last() {
+            Some(&last) if last == b => {}
+            Some(&last) if !last.is_adjacent(b) => {
+                return Err(RouteError::NotAdjacent { a: last, b })
+            }
+            _ => out.push(b),
+        }
+    }
+    Ok(out)
+}
+
+/// Whether a block route leads to the block holding `goal` (a route planned for
+/// an older goal does not).
+pub fn route_ends_at(blocks: &BlockGrid, route: &[Block], goal: &Point) -> bool {
+    let mut g = *goal;
+    if blocks.grid.dims == 2 {
+        g.z = 0.0;
+    }
+    match (route.last(), blocks.block_of_point(&g)) {
+        (Some(last), Some(b)) => *last == b,
+        _ => false,
+    }
+}
+
+/// Whether `route` is a block route of `blocks`: not empty, every block on the
+/// map, consecutive blocks face neighbours (the upper level's moves, paper 3.1).
+/// The one check of a route, wherever it comes from.
+pub fn check_route(blocks: &BlockGrid, route: &[Block]) -> Result<(), RouteError> {
+    if route.is_empty() {
+        return Err(RouteError::Empty);
+    }
+    if let Some(b) = route.iter().find(|b| !blocks.contains(**b)) {
+        return Err(RouteError::OffMap(*b));
+    }
+    match route.windows(2).find(|w| !w[0].is_adjacent(w[1])) {
+        Some(w) => Err(RouteError::NotAdjacent { a: w[0], b: w[1] }),
+        None => Ok(()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::viz::route_centres;
     use crate::world::{Grid, Point};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -530,5 +601,64 @@ mod tests {
         assert!((q(1) - 49.0).abs() < 1e-3, "{}", q(1));
         assert!((q(0) - 23.5).abs() < 1e-3, "{}", q(0));
         assert_eq!(r.blocks.len(), 4);
+    }
+
+    #[test]
+    fn route_round_trip() {
+        let bg = BlockGrid::new(&crate::world::Grid::cells2(20, 20), &[3, 3]).unwrap();
+        let route = vec![
+            Block::new(0, 0, 0),
+            Block::new(1, 0, 0),
+            Block::new(1, 1, 0),
+            Block::new(2, 1, 0),
+            Block::new(2, 2, 0),
+        ];
+        let pts = route_centres(&bg, &route);
+        assert_eq!(route_from_points(&bg, &pts).unwrap(), route);
+        assert!(route_ends_at(&bg, &route, &Point::new(15.5, 15.5, 0.0)));
+        assert!(!route_ends_at(&bg, &route, &Point::new(1.5, 15.5, 0.0)));
+        assert!(!route_ends_at(&bg, &[], &Point::new(15.5, 15.5, 0.0)));
+        // Repeats merge; a z in 2D is ignored.
+        let mut dup = pts.clone();
+        dup.insert(1, Point::new(1.0, 1.0, 5.0));
+        assert_eq!(route_from_points(&bg, &dup).unwrap(), route);
+    }
+
+    #[test]
+    fn bad_routes_are_refused() {
+        let bg = BlockGrid::new(&crate::world::Grid::cells2(20, 20), &[3, 3]).unwrap();
+        assert_eq!(route_from_points(&bg, &[]), Err(RouteError::Empty));
+        assert!(matches!(
+            route_from_points(&bg, &[Point::new(f64::NAN, 1.0, 0.0)]),
+            Err(RouteError::Outside { index: 0, .. })
+        ));
+        assert!(matches!(
+            route_from_points(
+                &bg,
+                &[Point::new(1.0, 1.0, 0.0), Point::new(30.0, 1.0, 0.0)]
+            ),
+            Err(RouteError::Outside { index: 1, .. })
+        ));
+        assert!(matches!(
+            route_from_points(
+                &bg,
+                &[Point::new(1.0, 1.0, 0.0), Point::new(18.0, 18.0, 0.0)]
+            ),
+            Err(RouteError::NotAdjacent { .. })
+        ));
+    }
+
+    #[test]
+    fn check_route_names_the_fault() {
+        let bg = BlockGrid::new(&crate::world::Grid::cells2(20, 20), &[3, 3]).unwrap();
+        assert_eq!(check_route(&bg, &[]), Err(RouteError::Empty));
+        let off = Block::new(5, 0, 0);
+        assert_eq!(check_route(&bg, &[off]), Err(RouteError::OffMap(off)));
+        let (a, b) = (Block::new(0, 0, 0), Block::new(1, 1, 0));
+        assert_eq!(
+            check_route(&bg, &[a, b]),
+            Err(RouteError::NotAdjacent { a, b })
+        );
+        assert_eq!(check_route(&bg, &[a, Block::new(1, 0, 0), b]), Ok(()));
     }
 }

@@ -97,57 +97,6 @@ pub fn route_centres(blocks: &BlockGrid, route: &[Block]) -> Vec<Point> {
     route.iter().map(|b| blocks.center(*b)).collect()
 }
 
-/// Why a list of points is not a block route.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RouteError {
-    #[error("block route is empty")]
-    Empty,
-    #[error("block route point {index} {point:?} is outside the map or not finite")]
-    Outside { index: usize, point: [f64; 3] },
-    #[error("block route blocks {a:?} and {b:?} are not face neighbours")]
-    NotAdjacent { a: Block, b: Block },
-}
-
-/// Points (e.g. the poses of `/hgq/block_route`) back to blocks: the block of
-/// each point, consecutive repeats merged. Consecutive blocks must share a face.
-pub fn route_from_points(blocks: &BlockGrid, points: &[Point]) -> Result<Vec<Block>, RouteError> {
-    if points.is_empty() {
-        return Err(RouteError::Empty);
-    }
-    let mut out: Vec<Block> = Vec::with_capacity(points.len());
-    for (index, p) in points.iter().enumerate() {
-        let mut q = *p;
-        if blocks.grid.dims == 2 {
-            q.z = 0.0;
-        }
-        let b = blocks.block_of_point(&q).ok_or(RouteError::Outside {
-            index,
-            point: [p.x, p.y, p.z],
-        })?;
-        match out.last() {
-            Some(&last) if last == b => {}
-            Some(&last) if !last.is_adjacent(b) => {
-                return Err(RouteError::NotAdjacent { a: last, b })
-            }
-            _ => out.push(b),
-        }
-    }
-    Ok(out)
-}
-
-/// Whether a block route leads to the block holding `goal` (a route planned for
-/// an older goal does not).
-pub fn route_ends_at(blocks: &BlockGrid, route: &[Block], goal: &Point) -> bool {
-    let mut g = *goal;
-    if blocks.grid.dims == 2 {
-        g.z = 0.0;
-    }
-    match (route.last(), blocks.block_of_point(&g)) {
-        (Some(last), Some(b)) => *last == b,
-        _ => false,
-    }
-}
-
 /// A 2D slice of a scalar field on the grid, scaled to 0..=100 (`-1` where the
 /// field is not finite), row-major from cell (0, 0) with x fastest, as
 /// `nav_msgs/OccupancyGrid` wants.
@@ -262,51 +211,6 @@ mod tests {
         let (c, s) = block_box(&bg, Block::new(2, 1, 0), 0.1);
         assert_eq!(c, Point::new(17.0, 10.5, 0.0));
         assert_eq!(s, Vector3::new(6.0, 7.0, 0.1));
-    }
-
-    #[test]
-    fn route_round_trip() {
-        let bg = bg2();
-        let route = vec![
-            Block::new(0, 0, 0),
-            Block::new(1, 0, 0),
-            Block::new(1, 1, 0),
-            Block::new(2, 1, 0),
-            Block::new(2, 2, 0),
-        ];
-        let pts = route_centres(&bg, &route);
-        assert_eq!(route_from_points(&bg, &pts).unwrap(), route);
-        assert!(route_ends_at(&bg, &route, &Point::new(15.5, 15.5, 0.0)));
-        assert!(!route_ends_at(&bg, &route, &Point::new(1.5, 15.5, 0.0)));
-        assert!(!route_ends_at(&bg, &[], &Point::new(15.5, 15.5, 0.0)));
-        // Repeats merge; a z in 2D is ignored.
-        let mut dup = pts.clone();
-        dup.insert(1, Point::new(1.0, 1.0, 5.0));
-        assert_eq!(route_from_points(&bg, &dup).unwrap(), route);
-    }
-
-    #[test]
-    fn bad_routes_are_refused() {
-        let bg = bg2();
-        assert_eq!(route_from_points(&bg, &[]), Err(RouteError::Empty));
-        assert!(matches!(
-            route_from_points(&bg, &[Point::new(f64::NAN, 1.0, 0.0)]),
-            Err(RouteError::Outside { index: 0, .. })
-        ));
-        assert!(matches!(
-            route_from_points(
-                &bg,
-                &[Point::new(1.0, 1.0, 0.0), Point::new(30.0, 1.0, 0.0)]
-            ),
-            Err(RouteError::Outside { index: 1, .. })
-        ));
-        assert!(matches!(
-            route_from_points(
-                &bg,
-                &[Point::new(1.0, 1.0, 0.0), Point::new(18.0, 18.0, 0.0)]
-            ),
-            Err(RouteError::NotAdjacent { .. })
-        ));
     }
 
     #[test]

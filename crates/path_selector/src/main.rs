@@ -18,16 +18,16 @@ use std::pin::pin;
 use std::time::Duration;
 
 use futures::StreamExt;
-use hgq_core::blocks::Block;
 use hgq_core::drift::DriftParams;
 use hgq_core::mission::{
-    body_command, map_vector_to_body, PathSelectorCore, Phase, SelectorConfig,
+    body_command, map_vector_to_body, MissionError, PathSelectorCore, Phase, RouteUse,
+    SelectorConfig,
 };
 use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::safety::Zone;
+use hgq_core::upper::route_from_points;
 use hgq_core::viz;
-use hgq_core::world::Point;
 use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
 use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
@@ -129,10 +129,6 @@ struct Selector {
     /// Recent raw odometry poses by stamp: a sonar scan is matched to the chart
     /// with the pose it was taken at.
     poses: PoseBuffer,
-    /// The last block route received (applied when it leads to the goal).
-    pending_route: Option<Vec<Block>>,
-    /// (route, goal) last handed to the core, so a failing one is not retried.
-    tried: Option<(Vec<Block>, Point)>,
     published_version: Option<u64>,
     last_phase: &'static str,
     last_error: Option<String>,
@@ -157,12 +153,13 @@ impl Selector {
         let t = self.node.clock().now_secs();
         let cov = s.position_cov_floored(ODOM_VAR_FLOOR);
         match self.core.on_odometry(t, s.position, cov) {
-            Ok(()) => {
+            Ok(used) => {
                 self.latch.clear("odometry");
                 self.odom = Some(s);
                 self.poses.push(m.header.stamp.as_secs_f64(), s);
-                self.try_route();
+                self.log_route(Ok(used));
             }
+            Err(e @ MissionError::Plan(_)) => self.log_route(Err(e)),
             Err(e) => {
                 self.latch
                     .report("odometry", format!("odometry ignored: {e}"));
@@ -225,14 +222,18 @@ impl Selector {
         let route = convert::path_points(m)
             .map_err(|e| e.to_string())
             .and_then(|pts| {
-                viz::route_from_points(self.core.planner().blocks(), &pts)
-                    .map_err(|e| e.to_string())
+                route_from_points(self.core.planner().blocks(), &pts).map_err(|e| e.to_string())
             });
         match route {
             Ok(r) => {
                 self.latch.clear("route");
-                self.pending_route = Some(r);
-                self.try_route();
+                let used = self.core.on_route(r);
+                if let Err(MissionError::BadRoute(e)) = &used {
+                    self.latch
+                        .report("route", format!("block route ignored: {e}"));
+                } else {
+                    self.log_route(used);
+                }
             }
             Err(e) => {
                 self.latch
@@ -241,36 +242,18 @@ impl Selector {
         }
     }
 
-    /// Hands the last route to the core when it is waiting for one, has a
-    /// position, and the route leads to the current goal's block.
-    fn try_route(&mut self) {
-        if !matches!(self.core.phase(), Phase::WaitingForRoute) || self.core.estimate().is_none() {
-            return;
-        }
-        let Some(route) = self.pending_route.clone() else {
-            return;
-        };
-        let goal = self.core.goal();
-        if !viz::route_ends_at(self.core.planner().blocks(), &route, &goal) {
-            return; // planned for another goal; the new one is on its way
-        }
-        let attempt = (route.clone(), goal);
-        if self.tried.as_ref() == Some(&attempt) {
-            return;
-        }
-        self.tried = Some(attempt);
-        let t0 = std::time::Instant::now();
-        match self.core.on_route(route) {
-            Ok(()) => {
+    /// Logs what the core did with the block route (planned, or planning failed).
+    fn log_route(&mut self, used: Result<RouteUse, MissionError>) {
+        match used {
+            Ok(RouteUse::Planned { paths }) => {
                 self.last_error = None;
                 self.latch.clear("plan");
-                let n = self.core.planner().path_set().len();
                 self.node.logger().info(format!(
-                    "planned on the block route: {} ({n} stored path(s), {:.0} ms)",
+                    "planned on the block route: {} ({paths} stored path(s))",
                     self.core.phase().name(),
-                    t0.elapsed().as_secs_f64() * 1e3
                 ));
             }
+            Ok(_) => {}
             Err(e) => {
                 self.last_error = Some(e.to_string());
                 self.latch.report("plan", format!("planning failed: {e}"));
@@ -301,35 +284,26 @@ impl Selector {
     }
 
     fn on_goal(&mut self, m: &PoseStamped) {
-        let frame = m.header.frame_id.as_str();
         let old = self.core.goal();
-        let refuse = |s: &Self, why: String| {
-            s.node.logger().error(format!(
-                "goal refused: {why}; keeping goal [{:.2}, {:.2}, {:.2}]",
-                old.x, old.y, old.z
-            ))
-        };
-        if !(frame.is_empty() || frame == "map") {
-            refuse(self, format!("frame {frame:?} is not map"));
-            return;
-        }
-        let mut g = match convert::pose_position(m) {
-            Ok(g) => g,
-            Err(e) => return refuse(self, e.to_string()),
-        };
-        if self.dims == 2 {
-            g.z = 0.0;
-        }
-        match self.core.set_goal(g) {
-            Ok(()) => {
+        let used = convert::pose_position(m)
+            .map_err(|e| e.to_string())
+            .and_then(|g| match self.core.set_goal_pose(&m.header.frame_id, g) {
+                Err(e) if e.refuses_goal() => Err(e.to_string()),
+                used => Ok(used),
+            });
+        match used {
+            Ok(used) => {
+                let g = self.core.goal();
                 self.node.logger().info(format!(
                     "new goal [{:.2}, {:.2}, {:.2}]: waiting for its block route",
                     g.x, g.y, g.z
                 ));
-                self.tried = None;
-                self.try_route();
+                self.log_route(used);
             }
-            Err(e) => refuse(self, e.to_string()),
+            Err(why) => self.node.logger().error(format!(
+                "goal refused: {why}; keeping goal [{:.2}, {:.2}, {:.2}]",
+                old.x, old.y, old.z
+            )),
         }
     }
 
@@ -662,8 +636,6 @@ async fn run() -> Result<(), String> {
         latch: ErrorLatch::new(log.clone()).with_level(LogLevel::Error),
         odom: None,
         poses: PoseBuffer::new(POSE_HISTORY),
-        pending_route: None,
-        tried: None,
         // Version 0 is "nothing planned yet": no empty path before the first plan.
         published_version: Some(0),
         last_phase: "waiting_for_odometry",

@@ -2,7 +2,7 @@
 //! the obstacle belief from sonar detections, the exploration phase, block
 //! statistics and the block route, replanned when the statistics or the goal change.
 
-use super::messages::{check_goal, clamp_into};
+use super::messages::{check_goal, clamp_into, goal_in_map};
 use super::MissionError;
 use crate::belief::{BeliefEvent, ObstacleBelief};
 use crate::blocks::BlockGrid;
@@ -134,6 +134,38 @@ impl BlockPlannerCore {
         check_goal(&self.map, &goal)?;
         self.goal = goal;
         Ok(())
+    }
+
+    /// A goal as a message gives it (`/goal_pose`), in frame `frame_id`: see
+    /// [`goal_in_map`].
+    pub fn set_goal_pose(&mut self, frame_id: &str, goal: Point) -> Result<Point, MissionError> {
+        let g = goal_in_map(&self.map, frame_id, goal)?;
+        self.set_goal(g)?;
+        Ok(g)
+    }
+
+    /// The same upper level with new parameters (a node parameter change): the
+    /// obstacle belief, the observed drift, the goal, the vehicle's position and
+    /// the exploration clock are kept; the belief's gate and confirmation count
+    /// become the new ones, and the route is planned again at the next
+    /// [`BlockPlannerCore::update`]. The new seed restarts the random choices.
+    /// `Err` (and `self` unchanged) when the parameters are refused.
+    pub fn with_params(&self, params: HgqParams, cfg: UpperConfig) -> Result<Self, MissionError> {
+        let mut next = BlockPlannerCore::new(
+            self.map.clone(),
+            &self.blocks.counts[..self.map.grid.dims],
+            params,
+            cfg,
+        )?;
+        next.belief = self.belief.with_params(&next.params);
+        if next.cfg.drift == self.cfg.drift {
+            next.drift = self.drift.clone();
+        }
+        next.set_goal(self.goal)?;
+        next.position = self.position;
+        next.t_first = self.t_first;
+        next.routes_planned = self.routes_planned;
+        Ok(next)
     }
 
     /// The odometry drift observed so far (odometry = truth + drift).

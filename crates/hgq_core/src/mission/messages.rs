@@ -21,6 +21,21 @@ pub fn check_goal(map: &World, goal: &Point) -> Result<(), MissionError> {
     }
 }
 
+/// A goal from a message in frame `frame_id`: it must be given in `map` (an empty
+/// frame is taken as `map`), z is 0 on a 2D map, and it must pass [`check_goal`].
+/// One rule for both planners and every goal interface.
+pub fn goal_in_map(map: &World, frame_id: &str, goal: Point) -> Result<Point, MissionError> {
+    if !(frame_id.is_empty() || frame_id == "map") {
+        return Err(MissionError::GoalFrame(frame_id.to_string()));
+    }
+    let mut g = goal;
+    if map.grid.dims == 2 {
+        g.z = 0.0;
+    }
+    check_goal(map, &g)?;
+    Ok(g)
+}
+
 /// The position variance a sonar scan's returns inherit from the vehicle's pose:
 /// the mean of the position covariance's diagonal over the map's `dims` axes
 /// (the trace over `dims`), m^2; 0 when it is not a usable number. One rule for

@@ -22,9 +22,10 @@ mod tests;
 
 pub use block_planner::{BlockPlannerCore, UpperConfig, UpperPhase};
 pub use command::{body_command, heading_rate, BodyCommand};
-pub use messages::{check_goal, position_variance};
+pub use messages::{check_goal, goal_in_map, position_variance};
 pub use selector::{
-    PathSelectorCore, PeerPlanner, Phase, ReactionStats, ScanOutcome, SelectorConfig, Tick,
+    PathSelectorCore, PeerPlanner, Phase, ReactionStats, RouteUse, ScanOutcome, SelectorConfig,
+    Tick,
 };
 // The frame transforms and the sensor type, where the nodes have always found them.
 pub use crate::detection::Detection;
@@ -36,6 +37,8 @@ use thiserror::Error;
 /// Why a message was refused. Every variant names what was wrong, for a log line.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum MissionError {
+    #[error("goal frame {0:?} is not map")]
+    GoalFrame(String),
     #[error("goal {0:?} is not finite")]
     GoalNotFinite([f64; 3]),
     #[error("goal {point:?} is outside the map [0, {size:?}]")]
@@ -54,4 +57,18 @@ pub enum MissionError {
     Plan(#[from] PlanError),
     #[error("{0}")]
     Setup(String),
+}
+
+impl MissionError {
+    /// Whether this error refused a goal (the old goal is kept), rather than
+    /// failing what the new goal set off.
+    pub fn refuses_goal(&self) -> bool {
+        matches!(
+            self,
+            MissionError::GoalFrame(_)
+                | MissionError::GoalNotFinite(_)
+                | MissionError::GoalOutsideMap { .. }
+                | MissionError::GoalInObstacle(_)
+        )
+    }
 }

@@ -218,14 +218,23 @@ fn waits_for_odometry_then_route_then_follows_to_the_goal() {
     let tick = s.tick(0.0);
     assert_eq!(tick.phase, Phase::WaitingForOdometry);
     assert_eq!(tick.velocity, Vector3::zeros());
-    // A route before odometry is kept but not planned on.
-    s.on_route(route()).unwrap();
+    // A route before odometry is kept but not planned on...
+    assert_eq!(
+        s.on_route(route()).unwrap(),
+        RouteUse::Waiting("no odometry yet")
+    );
     assert_eq!(s.path_version(), 0);
+    // ... until the first odometry gives a position to plan from.
     let mut p = Point::new(0.5, 0.5, 0.0);
-    s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
-    assert_eq!(s.phase(), &Phase::WaitingForRoute);
-    s.on_route(route()).unwrap();
+    let used = s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+    assert!(
+        matches!(used, RouteUse::Planned { paths } if paths >= 1),
+        "{used:?}"
+    );
     assert_eq!(s.phase(), &Phase::Following);
+    assert_eq!(s.path_version(), 1);
+    // The same route again changes nothing.
+    assert_eq!(s.on_route(route()).unwrap(), RouteUse::Kept);
     assert_eq!(s.path_version(), 1);
     let path = s.current_path().unwrap();
     assert_eq!(path.first(), Some(&Point::new(0.5, 0.5, 0.0)));
@@ -578,4 +587,90 @@ fn body_command_compensates_the_yaw_rate() {
     // velocity, at the same speed.
     let u = velocity_to_body(0.0, 0.5, 1.0, &v);
     assert!(u.y < -0.3 && (u.norm() - 1.0).abs() < 1e-12, "{u:?}");
+}
+
+#[test]
+fn a_route_for_another_goal_waits_for_it_and_a_goal_pose_must_be_in_map() {
+    let mut s = selector();
+    s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+        .unwrap();
+    // The route ends in block (1, 1); a goal in block (0, 1) does not take it.
+    assert!(s.set_goal(Point::new(2.5, 10.5, 0.0)).is_ok());
+    assert_eq!(
+        s.on_route(route()).unwrap(),
+        RouteUse::Waiting("the route leads to another goal")
+    );
+    assert_eq!(s.phase(), &Phase::WaitingForRoute);
+    // Back to a goal in (1, 1): the route kept is planned on at once.
+    let used = s.set_goal_pose("map", Point::new(10.5, 10.5, 3.0)).unwrap();
+    assert!(matches!(used, RouteUse::Planned { .. }), "{used:?}");
+    assert_eq!(s.goal(), Point::new(10.5, 10.5, 0.0), "z is 0 in 2D");
+    assert_eq!(s.phase(), &Phase::Following);
+    // A goal in another frame is refused and the old one kept.
+    assert_eq!(
+        s.set_goal_pose("odom", Point::new(2.5, 10.5, 0.0)),
+        Err(MissionError::GoalFrame("odom".into()))
+    );
+    assert_eq!(s.goal(), Point::new(10.5, 10.5, 0.0));
+    let mut u = upper(UpperConfig::default());
+    assert_eq!(
+        u.set_goal_pose("", Point::new(2.5, 10.5, 1.0)).unwrap(),
+        Point::new(2.5, 10.5, 0.0)
+    );
+    assert!(u
+        .set_goal_pose("base_link", Point::new(2.5, 10.5, 0.0))
+        .is_err());
+}
+
+#[test]
+fn a_route_that_failed_for_a_goal_is_not_tried_again() {
+    // Wall the goal (10.5, 10.5) in: cells around (10, 10) blocked in the chart.
+    let mut m = map();
+    for (x, y) in [(9, 9), (10, 9), (11, 9), (9, 10), (9, 11)] {
+        m.set_obstacle(Cell::new(x, y, 0), true);
+    }
+    let mut s =
+        PathSelectorCore::new(m, &[2, 2], HgqParams::default(), SelectorConfig::default()).unwrap();
+    s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+        .unwrap();
+    let first = s.on_route(route());
+    assert!(
+        first.is_err() || matches!(s.phase(), Phase::Unreachable(_)),
+        "{first:?} {:?}",
+        s.phase()
+    );
+    let v = s.path_version();
+    assert_eq!(
+        s.on_route(route()).unwrap(),
+        RouteUse::Waiting("this route failed for this goal")
+    );
+    assert_eq!(s.path_version(), v, "not planned again");
+}
+
+#[test]
+fn new_parameters_keep_what_the_upper_level_has_seen() {
+    let mut u = upper(UpperConfig::default());
+    let pos = Point::new(2.5, 3.5, 0.0);
+    u.on_position(1.0, pos).unwrap();
+    scans(&mut u, pos, 0.0, &[det(2.0, 0.0)], 3);
+    assert_eq!(u.obstacles().len(), 1);
+    u.update(1.0).unwrap().expect("a route");
+    let p = HgqParams {
+        confirm_hits: 5,
+        ..HgqParams::default()
+    };
+    let next = u.with_params(p, UpperConfig::default()).unwrap();
+    assert_eq!(next.obstacles(), u.obstacles(), "the belief is kept");
+    assert_eq!(next.goal(), u.goal());
+    assert_eq!(next.routes_planned(), 1);
+    assert!(next.route().is_none(), "planned again with the new values");
+    let mut next = next;
+    assert!(next.update(1.5).unwrap().is_some());
+    assert_eq!(next.routes_planned(), 2);
+    // Refused parameters leave nothing half-changed.
+    let bad = HgqParams {
+        gamma: 2.0,
+        ..HgqParams::default()
+    };
+    assert!(u.with_params(bad, UpperConfig::default()).is_err());
 }

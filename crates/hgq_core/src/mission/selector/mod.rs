@@ -13,7 +13,7 @@ mod react;
 
 pub use config::{PeerPlanner, SelectorConfig};
 
-use super::messages::check_goal;
+use super::messages::{check_goal, goal_in_map};
 use super::MissionError;
 use crate::blocks::Block;
 use crate::drift::ChartDrift;
@@ -25,6 +25,7 @@ use crate::planner::{HgqPlanner, SwitchOutcome};
 use crate::safety::{SafetyLimit, SeenReturn};
 use crate::smoothing::close_narrow_passages;
 use crate::tentative::TentativeObstacles;
+use crate::upper::{check_route, route_ends_at};
 use crate::world::{Point, World};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -94,6 +95,18 @@ pub struct ReactionStats {
     pub recoveries: u64,
 }
 
+/// What became of a block route handed to the lower level (or of the route
+/// waiting when odometry or a goal arrived).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RouteUse {
+    /// The lower level planned on it: the path set has this many paths.
+    Planned { paths: usize },
+    /// It is the route followed already.
+    Kept,
+    /// Not planned on (yet), and why.
+    Waiting(&'static str),
+}
+
 /// The path_selector node's logic (paper 3.2, steps 4-12).
 #[derive(Debug, Clone)]
 pub struct PathSelectorCore {
@@ -104,6 +117,10 @@ pub struct PathSelectorCore {
     guidance: LosGuidance,
     goal: Point,
     route: Option<Vec<Block>>,
+    /// The last block route received, and the (route, goal) last planned on, so
+    /// a failing one is not retried.
+    received_route: Option<Vec<Block>>,
+    tried_route: Option<(Vec<Block>, Point)>,
     known: Vec<ObstacleEstimate>,
     gate_m: f64,
     phase: Phase,
@@ -169,6 +186,8 @@ impl PathSelectorCore {
             kalman: None,
             goal,
             route: None,
+            received_route: None,
+            tried_route: None,
             known: Vec::new(),
             gate_m,
             phase: Phase::WaitingForOdometry,
@@ -259,7 +278,7 @@ impl PathSelectorCore {
         t: f64,
         position: Point,
         cov: Matrix3<f64>,
-    ) -> Result<(), MissionError> {
+    ) -> Result<RouteUse, MissionError> {
         if !t.is_finite() || !position.iter().all(|v| v.is_finite()) {
             return Err(MissionError::OdometryNotFinite(format!(
                 "t {t}, position {:?}",
@@ -281,6 +300,7 @@ impl PathSelectorCore {
                 if self.phase == Phase::WaitingForOdometry {
                     self.phase = Phase::WaitingForRoute;
                 }
+                return self.try_route();
             }
             Some(k) => {
                 let dt = (t - self.last_t.unwrap_or(t)).max(0.0);
@@ -297,44 +317,73 @@ impl PathSelectorCore {
                     .map_err(|e| MissionError::OdometryCovariance(e.to_string()))?;
             }
         }
-        Ok(())
+        Ok(RouteUse::Waiting("odometry only"))
     }
 
-    /// A new block route from the upper level: plan the lower level on it (steps
-    /// 4-6) from the current estimate.
-    pub fn on_route(&mut self, route: Vec<Block>) -> Result<(), MissionError> {
-        if route.is_empty() {
-            return Err(MissionError::BadRoute("empty".into()));
+    /// A block route from the upper level (`/hgq/block_route`). It is checked
+    /// ([`check_route`]) and kept as the last route received, then planned on (steps
+    /// 4-6) from the current estimate when it can be: at once, or when the first
+    /// odometry or the goal it leads to arrives (see `try_route`). `Err` when the
+    /// route is malformed (it is then not kept) or planning on it failed.
+    pub fn on_route(&mut self, route: Vec<Block>) -> Result<RouteUse, MissionError> {
+        check_route(self.planner.blocks(), &route)
+            .map_err(|e| MissionError::BadRoute(e.to_string()))?;
+        self.received_route = Some(route);
+        self.try_route()
+    }
+
+    /// Plans on the last route received when it applies: the core has a position,
+    /// the route leads to the current goal's block (one planned for another goal
+    /// waits for that goal's route), and this route was not tried for this goal
+    /// before (a failing route is not retried until a new route or goal comes).
+    /// The route being followed already is kept as it is.
+    fn try_route(&mut self) -> Result<RouteUse, MissionError> {
+        let Some(route) = self.received_route.clone() else {
+            return Ok(RouteUse::Waiting("no block route yet"));
+        };
+        if self.kalman.is_none() {
+            return Ok(RouteUse::Waiting("no odometry yet"));
         }
-        let bg = self.planner.blocks();
-        if let Some(b) = route.iter().find(|b| !bg.contains(**b)) {
-            return Err(MissionError::BadRoute(format!(
-                "block {b:?} is not on the map"
-            )));
-        }
-        if route.windows(2).any(|w| !w[0].is_adjacent(w[1])) {
-            return Err(MissionError::BadRoute("blocks are not adjacent".into()));
+        if !route_ends_at(self.planner.blocks(), &route, &self.goal) {
+            return Ok(RouteUse::Waiting("the route leads to another goal"));
         }
         if self.route.as_ref() == Some(&route) && self.planned_version > 0 {
-            return Ok(());
+            return Ok(RouteUse::Kept);
         }
+        let attempt = (route.clone(), self.goal);
+        if self.tried_route.as_ref() == Some(&attempt) {
+            return Ok(RouteUse::Waiting("this route failed for this goal"));
+        }
+        self.tried_route = Some(attempt);
         self.route = Some(route);
-        self.replan()
+        self.replan()?;
+        Ok(RouteUse::Planned {
+            paths: self.planner.path_set().len(),
+        })
     }
 
-    /// A new goal; refused like [`check_goal`].
-    pub fn set_goal(&mut self, goal: Point) -> Result<(), MissionError> {
+    /// A new goal; refused like [`check_goal`]. The route for the old goal no
+    /// longer applies: the last route received is planned on when it leads to the
+    /// new goal's block, else the core waits for the new goal's route.
+    pub fn set_goal(&mut self, goal: Point) -> Result<RouteUse, MissionError> {
         check_goal(&self.map, &goal)?;
         self.goal = goal;
-        // The route for the old goal no longer applies; wait for the new one.
         self.route = None;
+        self.tried_route = None;
         self.guidance.reset();
         self.phase = if self.kalman.is_some() {
             Phase::WaitingForRoute
         } else {
             Phase::WaitingForOdometry
         };
-        Ok(())
+        self.try_route()
+    }
+
+    /// A goal as a message gives it (`/goal_pose`, RViz's "2D Goal Pose"), in
+    /// frame `frame_id`: see [`goal_in_map`].
+    pub fn set_goal_pose(&mut self, frame_id: &str, goal: Point) -> Result<RouteUse, MissionError> {
+        let g = goal_in_map(&self.map, frame_id, goal)?;
+        self.set_goal(g)
     }
 
     /// Cells expanded by the peer planners' searches so far (0 for HGQ).
