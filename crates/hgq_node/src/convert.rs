@@ -123,19 +123,6 @@ impl OdomState {
     pub fn position_var(&self, dims: usize) -> f64 {
         hgq_core::mission::position_variance(&self.position_cov, dims)
     }
-
-    /// The position covariance with every diagonal entry at least `floor`
-    /// (odometry without a covariance, all zeros, is common from simple drivers;
-    /// a filter cannot update on a zero covariance).
-    pub fn position_cov_floored(&self, floor: f64) -> Matrix3<f64> {
-        let mut c = self.position_cov;
-        for i in 0..3 {
-            if c[(i, i)].is_nan() || c[(i, i)] < floor {
-                c[(i, i)] = floor;
-            }
-        }
-        c
-    }
 }
 
 /// `nav_msgs/Odometry` -> [`OdomState`]. Errors when the position, orientation
@@ -527,7 +514,10 @@ mod tests {
     fn odometry_refuses_nan_and_floors_zero_covariance() {
         let mut m = Odometry::default();
         let ok = odometry_from_msg(&m).unwrap();
-        assert_eq!(ok.position_cov_floored(1e-4)[(0, 0)], 1e-4);
+        assert_eq!(
+            hgq_core::mission::messages::odometry_covariance(&ok.position_cov)[(0, 0)],
+            1e-4
+        );
         assert_eq!(ok.position_var(2), 0.0);
         m.pose.pose.position.x = f64::NAN;
         let e = odometry_from_msg(&m).unwrap_err();

@@ -69,8 +69,6 @@ const READ_AT_START: [&str; 21] = [
     "tentative_obstacles",
     "tentative_range_m",
 ];
-/// Odometry without a covariance gets this variance per axis, m^2.
-const ODOM_VAR_FLOOR: f64 = 1e-4;
 
 fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeError> {
     let mut p = base.clone();
@@ -151,8 +149,7 @@ impl Selector {
             }
         };
         let t = self.node.clock().now_secs();
-        let cov = s.position_cov_floored(ODOM_VAR_FLOOR);
-        match self.core.on_odometry(t, s.position, cov) {
+        match self.core.on_odometry(t, s.position, s.position_cov) {
             Ok(used) => {
                 self.latch.clear("odometry");
                 self.odom = Some(s);

@@ -36,6 +36,24 @@ pub fn goal_in_map(map: &World, frame_id: &str, goal: Point) -> Result<Point, Mi
     Ok(g)
 }
 
+/// Odometry without a covariance (all zeros) is common from simple drivers, and
+/// a Kalman filter cannot update on a zero covariance: every diagonal entry of an
+/// odometry position covariance is taken as at least this, m^2.
+pub const ODOMETRY_VARIANCE_FLOOR: f64 = 1e-4;
+
+/// The position covariance the lower level's Kalman filter (paper step 12)
+/// updates with: `cov` with its diagonal floored at [`ODOMETRY_VARIANCE_FLOOR`]
+/// (a NaN diagonal entry too).
+pub fn odometry_covariance(cov: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut c = *cov;
+    for i in 0..3 {
+        if c[(i, i)].is_nan() || c[(i, i)] < ODOMETRY_VARIANCE_FLOOR {
+            c[(i, i)] = ODOMETRY_VARIANCE_FLOOR;
+        }
+    }
+    c
+}
+
 /// The position variance a sonar scan's returns inherit from the vehicle's pose:
 /// the mean of the position covariance's diagonal over the map's `dims` axes
 /// (the trace over `dims`), m^2; 0 when it is not a usable number. One rule for
@@ -73,4 +91,51 @@ pub(crate) fn clamp_into(map: &World, p: &Point) -> Point {
         q[i] = q[i].clamp(0.0, map.grid.size[i]);
     }
     q
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{Cell, Grid};
+
+    #[test]
+    fn zero_and_nan_odometry_variances_are_floored() {
+        let mut cov = Matrix3::zeros();
+        cov[(1, 1)] = f64::NAN;
+        cov[(2, 2)] = 0.5;
+        let c = odometry_covariance(&cov);
+        assert_eq!(c[(0, 0)], ODOMETRY_VARIANCE_FLOOR);
+        assert_eq!(c[(1, 1)], ODOMETRY_VARIANCE_FLOOR);
+        assert_eq!(c[(2, 2)], 0.5);
+    }
+
+    #[test]
+    fn goal_rules_are_the_same_for_every_message() {
+        let mut w = World::new(
+            Grid::cells2(4, 4),
+            Point::new(0.5, 0.5, 0.0),
+            Point::new(3.5, 3.5, 0.0),
+        );
+        w.set_obstacle(Cell::new(2, 2, 0), true);
+        assert_eq!(
+            goal_in_map(&w, "", Point::new(1.5, 1.5, 7.0)),
+            Ok(Point::new(1.5, 1.5, 0.0))
+        );
+        assert_eq!(
+            goal_in_map(&w, "odom", Point::new(1.5, 1.5, 0.0)),
+            Err(MissionError::GoalFrame("odom".into()))
+        );
+        assert!(matches!(
+            goal_in_map(&w, "map", Point::new(2.5, 2.5, 0.0)),
+            Err(MissionError::GoalInObstacle(_))
+        ));
+        assert!(matches!(
+            goal_in_map(&w, "map", Point::new(9.0, 1.0, 0.0)),
+            Err(MissionError::GoalOutsideMap { .. })
+        ));
+        assert!(matches!(
+            goal_in_map(&w, "map", Point::new(f64::NAN, 1.0, 0.0)),
+            Err(MissionError::GoalNotFinite(_))
+        ));
+    }
 }

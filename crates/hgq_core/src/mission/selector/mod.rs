@@ -13,7 +13,7 @@ mod react;
 
 pub use config::{PeerPlanner, SelectorConfig};
 
-use super::messages::{check_goal, goal_in_map};
+use super::messages::{check_goal, goal_in_map, odometry_covariance};
 use super::MissionError;
 use crate::blocks::Block;
 use crate::drift::ChartDrift;
@@ -309,7 +309,7 @@ impl PathSelectorCore {
                         .map_err(|e| MissionError::OdometryCovariance(e.to_string()))?;
                 }
                 self.last_t = Some(t);
-                let mut c = cov;
+                let mut c = odometry_covariance(&cov);
                 if self.map.grid.dims == 2 {
                     c[(2, 2)] = c[(2, 2)].max(1e-9);
                 }
