@@ -33,11 +33,9 @@ pub struct SelectorConfig {
     pub guidance: GuidanceParams,
     /// The vehicle's radius, m. Default 0.3 (hgq_sim's vehicle).
     pub vehicle_radius_m: f64,
-    /// Extra clearance kept from known obstacles beyond the radius, m. Default 0.2:
-    /// the followed line then keeps `vehicle_radius_m + clearance_margin_m` = 0.5 m,
-    /// exactly what a cell-centre path along a wall of the paper's 1 m grid has, so a
-    /// shortcut never comes closer to an obstacle than the grid path itself, and the
-    /// 0.2 m cover tracking error, lag and odometry drift.
+    /// Extra clearance kept from known obstacles beyond the radius, m. Default 0.2,
+    /// so the followed line keeps 0.5 m: what a cell-centre path along a wall of a
+    /// 1 m grid has, so a shortcut never comes closer than the grid path itself.
     pub clearance_margin_m: f64,
     /// Follow the path string-pulled with that clearance (see
     /// [`crate::smoothing::string_pull`]) and keep the LOS aim point's chord clear
@@ -45,45 +43,31 @@ pub struct SelectorConfig {
     /// with plain LOS (which cuts corners).
     pub smooth_path: bool,
     /// Extra clearance a shortcut of the string-pulling must keep beyond
-    /// [`SelectorConfig::clearance_m`], m. Default 0.0: with 0.3 m (shortcuts only
-    /// with 0.8 m of room) the vehicle kept more grid staircases, took longer and
-    /// collided as often on paper_2d over 20 noisy seeds (the collisions were at
-    /// one-cell passages, which `close_narrow_passages` deals with).
+    /// [`SelectorConfig::clearance_m`], m. Default 0.0.
     pub shortcut_margin_m: f64,
     /// Clearance the followed line is pushed out to where open water allows
     /// ([`crate::smoothing::keep_clear`], then
-    /// [`crate::smoothing::string_pull_keeping`]), m. Default 1.0. Most contacts on
-    /// paper_2d come 0.2-0.4 m off a line that kept 0.5 m, where the INS had
-    /// drifted 0.1-0.4 m (`hgq sim --json`'s `contacts`); over 500 noisy seeds
-    /// the push took disc contacts from 99 to 84 (0.8 m: no change). 0, or
-    /// anything up to `clearance_m`, turns it off.
+    /// [`crate::smoothing::string_pull_keeping`]), m. Default 1.0; 0, or anything
+    /// up to `clearance_m`, turns it off.
     pub desired_clearance_m: f64,
     /// Farthest a path sample is pushed by `desired_clearance_m`, m. Default 0.5
-    /// (half a cell of the paper's grid: the pushed line stays in the path's cells
-    /// or on their edges).
+    /// (half a 1 m cell: the pushed line stays in the path's cells or on their edges).
     pub max_push_m: f64,
     /// Plan on the chart with its one-cell passages closed
-    /// ([`crate::smoothing::close_narrow_passages`]) when the goal stays reachable:
-    /// a 0.6 m vehicle in a 1 m gap has 0.2 m a side, less than odometry drift and
-    /// tracking error need. Default true.
+    /// ([`crate::smoothing::close_narrow_passages`]) when the goal stays reachable
+    /// (a 0.6 m vehicle in a 1 m gap has 0.2 m a side). Default true.
     pub close_narrow_passages: bool,
     /// Proximity speed regulation (as Nav2's regulated pure pursuit does): the
     /// guidance's speed is scaled by `(c - vehicle_radius_m) / proximity_slowdown_m`
     /// (within [0.15, 1]), `c` the clearance of the vehicle and of its line of sight
-    /// to the aim point from the known obstacles. Default 0.0 (off): at 0.5 m it
-    /// doubled the mission time on paper_2d and did not reduce collisions, because a
-    /// slow vehicle is pushed off its line by the current and the observer's errors
-    /// for longer; kept for vehicles without those.
+    /// to the aim point from the known obstacles. Default 0.0 (off).
     pub proximity_slowdown_m: f64,
     /// Time constant of the water-current observer, s: the current is estimated as
     /// the low-passed difference between the Kalman filter's velocity over ground and
     /// the commanded velocity passed through the vehicle's lag
-    /// (`guidance.vehicle_lag_s`), and fed forward (subtracted from the command).
-    /// Pure LOS with lookahead `Delta` at speed `U` leaves a cross-track offset of
-    /// `Delta * current / U` (0.2 m for hgq_sim's 0.1 m/s cross current), which the
-    /// guidance's slow integral removes only after ~20 s, i.e. never on a path that
-    /// turns every few metres. Default 3.0 s (averages odometry noise, follows gusts
-    /// of 10 s). 0 disables the feed-forward.
+    /// (`guidance.vehicle_lag_s`), and fed forward (subtracted from the command),
+    /// so LOS does not leave the `lookahead * current / speed` cross-track offset.
+    /// Default 3.0 s; 0 disables the feed-forward.
     pub current_observer_s: f64,
     /// Largest current estimate fed forward, m/s. Default 0.5.
     pub max_current_mps: f64,
@@ -93,9 +77,8 @@ pub struct SelectorConfig {
     /// Largest commanded yaw rate, rad/s. Default 0.8.
     pub max_yaw_rate: f64,
     /// Largest vertical speed the vehicle can make, m/s (3D). A command that asks
-    /// for more is scaled down as a whole, keeping its direction, so the vehicle
-    /// stays on the line instead of lagging behind in depth and cutting the next
-    /// corner. Default 0.5 (hgq_sim's `max_heave_speed`).
+    /// for more is scaled down as a whole, keeping its direction (the vehicle stays
+    /// on the line). Default 0.5 (hgq_sim's `max_heave_speed`).
     pub max_vertical_speed: f64,
     /// Station keeping once the goal is reached (the vehicle would otherwise drift
     /// off with the current): gain of the pull toward the goal, 1/s. Default 0.5.
@@ -111,8 +94,7 @@ pub struct SelectorConfig {
     /// Recovery from a stall (as Nav2's recoveries): when the length left on the
     /// followed line has not shrunk by `stall_progress_m` for this long while
     /// following, s, the lower level replans on the route from where the vehicle
-    /// is. Default 20.0 (a 90 degree grid corner at 0.25 m/s takes a few
-    /// seconds); 0 = never.
+    /// is. Default 20.0; 0 = never.
     pub stall_timeout_s: f64,
     /// Progress along the line that counts as not stalled, m. Default 0.5.
     pub stall_progress_m: f64,
