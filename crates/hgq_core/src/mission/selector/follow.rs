@@ -3,6 +3,7 @@
 //! observer, station keeping, the stall watch and the safety layer's speed.
 
 use super::*;
+use crate::guidance::GuidanceCommand;
 use crate::safety::{line_ahead, Surroundings, Zone};
 use crate::smoothing::{
     keep_clear, segment_clearance, segment_is_clear, string_pull, string_pull_keeping,
@@ -141,6 +142,94 @@ impl PathSelectorCore {
         }
     }
 
+    /// LOS guidance along `line` from `pos` over `dt` s. With `smooth_path`, the
+    /// aim point's chord is kept clear of known obstacles: never closer than the
+    /// clearance or, when the vehicle is nearer than that already, than it is now.
+    fn steer(&mut self, line: &[Point], pos: Point, dt: f64) -> GuidanceCommand {
+        let world = self.planner.world();
+        let clearance = self.cfg.clearance_m();
+        if self.cfg.smooth_path {
+            let here = segment_clearance(world, &pos, &pos, clearance);
+            let need = clearance.min(here - 0.02).max(0.0);
+            let clear = |a: &Point, b: &Point| segment_is_clear(world, a, b, need);
+            self.guidance.command_with(line, pos, dt.max(1e-3), &clear)
+        } else {
+            self.guidance.command(line, pos, dt.max(1e-3))
+        }
+    }
+
+    /// The proximity speed factor ([`SelectorConfig::proximity_slowdown_m`]; 1 when
+    /// it is off) for the vehicle at `pos` aiming at `target`.
+    fn proximity_scale(&self, pos: &Point, target: &Point) -> f64 {
+        let prox = self.cfg.proximity_slowdown_m;
+        if !(self.cfg.smooth_path && prox > 0.0) {
+            return 1.0;
+        }
+        let look = (target - pos).norm().max(1e-6);
+        let reach: Point = pos + (target - pos) * (look.min(self.cfg.guidance.lookahead_m) / look);
+        let c = segment_clearance(
+            self.planner.world(),
+            pos,
+            &reach,
+            self.cfg.vehicle_radius_m + prox,
+        );
+        ((c - self.cfg.vehicle_radius_m) / prox).clamp(0.15, 1.0)
+    }
+
+    /// The safety layer ([`crate::safety::limit`]) on the ground velocity `ground`
+    /// at time `t`: against the known map and the recent unexplained returns, along
+    /// the rest of `line`. Returns the limited velocity and the verdict, counted in
+    /// [`ReactionStats`].
+    fn limit_speed(
+        &mut self,
+        t: f64,
+        pos: &Point,
+        mut ground: Vector3<f64>,
+        line: &[Point],
+    ) -> (Vector3<f64>, SafetyLimit) {
+        let ahead = line_ahead(line, pos);
+        let returns: Vec<Point> = self
+            .returns
+            .iter()
+            .filter(|r| t - r.t <= self.cfg.safety.return_memory_s)
+            .map(|r| r.point)
+            .collect();
+        let around = Surroundings {
+            world: self.planner.world(),
+            returns: &returns,
+            vehicle_radius_m: self.cfg.vehicle_radius_m,
+        };
+        let lag = self.cfg.guidance.vehicle_lag_s;
+        let lim = crate::safety::limit(&around, pos, &ground, &ahead, lag, &self.cfg.safety);
+        let n = ground.norm();
+        if n > lim.speed_limit_mps {
+            ground *= lim.speed_limit_mps / n;
+        }
+        match lim.zone {
+            Zone::Clear => {}
+            Zone::Slowdown => self.reaction.slowdown_ticks += 1,
+            Zone::Stop => self.reaction.stop_ticks += 1,
+        }
+        (ground, lim)
+    }
+
+    /// The water-relative command for the ground velocity `ground`: the current
+    /// estimate fed forward, then `max_speed` and (3D) `max_vertical_speed`.
+    fn water_command(&self, ground: Vector3<f64>) -> Vector3<f64> {
+        let mut velocity = ground - self.current;
+        let top = self.cfg.guidance.max_speed;
+        let n = velocity.norm();
+        if n > top {
+            velocity *= top / n;
+        }
+        let vz = velocity.z.abs();
+        let vmax = self.cfg.max_vertical_speed;
+        if self.map.grid.dims == 3 && vmax > 0.0 && vz > vmax {
+            velocity *= vmax / vz;
+        }
+        velocity
+    }
+
     /// One control tick at time `t`: the velocity command in `map` along the
     /// followed path (line-of-sight guidance) while following, station keeping at
     /// the goal once reached, zero otherwise.
@@ -158,72 +247,14 @@ impl PathSelectorCore {
         {
             if self.planner.current().is_some() {
                 let line = self.followed_line().to_vec();
-                let world = self.planner.world();
-                let clearance = self.cfg.clearance_m();
-                let cmd = if self.cfg.smooth_path {
-                    // Never aim closer to a known obstacle than the clearance or, when
-                    // the vehicle is already nearer than that, than it is now.
-                    let here = segment_clearance(world, &pos, &pos, clearance);
-                    let need = clearance.min(here - 0.02).max(0.0);
-                    let clear = |a: &Point, b: &Point| segment_is_clear(world, a, b, need);
-                    self.guidance.command_with(&line, pos, dt.max(1e-3), &clear)
-                } else {
-                    self.guidance.command(&line, pos, dt.max(1e-3))
-                };
+                let cmd = self.steer(&line, pos, dt);
                 if cmd.done || (pos - self.goal).norm() <= self.cfg.guidance.goal_tolerance_m {
                     self.phase = Phase::Reached;
                 } else {
-                    let mut scale = 1.0;
-                    let prox = self.cfg.proximity_slowdown_m;
-                    if self.cfg.smooth_path && prox > 0.0 {
-                        let look = (cmd.target - pos).norm().max(1e-6);
-                        let reach: Point = pos
-                            + (cmd.target - pos) * (look.min(self.cfg.guidance.lookahead_m) / look);
-                        let c = segment_clearance(
-                            world,
-                            &pos,
-                            &reach,
-                            self.cfg.vehicle_radius_m + prox,
-                        );
-                        scale = ((c - self.cfg.vehicle_radius_m) / prox).clamp(0.15, 1.0);
-                    }
-                    let mut ground = cmd.velocity * scale;
-                    let ahead = line_ahead(&line, &pos);
-                    let returns: Vec<Point> = self
-                        .returns
-                        .iter()
-                        .filter(|r| t - r.t <= self.cfg.safety.return_memory_s)
-                        .map(|r| r.point)
-                        .collect();
-                    let around = Surroundings {
-                        world,
-                        returns: &returns,
-                        vehicle_radius_m: self.cfg.vehicle_radius_m,
-                    };
-                    let lag = self.cfg.guidance.vehicle_lag_s;
-                    let lim =
-                        crate::safety::limit(&around, &pos, &ground, &ahead, lag, &self.cfg.safety);
-                    let n = ground.norm();
-                    if n > lim.speed_limit_mps {
-                        ground *= lim.speed_limit_mps / n;
-                    }
-                    match lim.zone {
-                        Zone::Clear => {}
-                        Zone::Slowdown => self.reaction.slowdown_ticks += 1,
-                        Zone::Stop => self.reaction.stop_ticks += 1,
-                    }
+                    let ground = cmd.velocity * self.proximity_scale(&pos, &cmd.target);
+                    let (ground, lim) = self.limit_speed(t, &pos, ground, &line);
                     safety = lim;
-                    velocity = ground - self.current;
-                    let top = self.cfg.guidance.max_speed;
-                    let n = velocity.norm();
-                    if n > top {
-                        velocity *= top / n;
-                    }
-                    let vz = velocity.z.abs();
-                    let vmax = self.cfg.max_vertical_speed;
-                    if self.map.grid.dims == 3 && vmax > 0.0 && vz > vmax {
-                        velocity *= vmax / vz;
-                    }
+                    velocity = self.water_command(ground);
                 }
             }
         }
