@@ -26,6 +26,7 @@ use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
+use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::{
     qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
@@ -112,20 +113,12 @@ impl Planner {
     }
 
     fn on_odometry(&mut self, m: &Odometry) {
-        match convert::odometry_from_msg(m) {
+        let t = self.node.clock().now_secs();
+        match inputs::block_planner::odometry(&mut self.core, t, m) {
             Ok(s) => {
-                let t = self.node.clock().now_secs();
-                match self.core.on_position(t, s.position) {
-                    Ok(()) => {
-                        self.latch.clear("odometry");
-                        self.odom = Some(s);
-                        self.poses.push(m.header.stamp.as_secs_f64(), s);
-                    }
-                    Err(e) => {
-                        self.latch
-                            .report("odometry", format!("odometry ignored: {e}"));
-                    }
-                }
+                self.latch.clear("odometry");
+                self.odom = Some(s);
+                self.poses.push(m.header.stamp.as_secs_f64(), s);
             }
             Err(e) => {
                 self.latch
@@ -135,8 +128,9 @@ impl Planner {
     }
 
     fn on_detections(&mut self, m: &PointCloud2) {
-        let dets = match convert::sonar_scan(m) {
-            Ok(r) => r,
+        let (confirmed, skipped) = match inputs::block_planner::scan(&mut self.core, m, &self.poses)
+        {
+            Ok(v) => v,
             Err(e) => {
                 self.latch.report(
                     &format!("detections_{}", e.key()),
@@ -145,18 +139,7 @@ impl Planner {
                 return;
             }
         };
-        // The pose at the scan's stamp.
-        let pose = self.poses.at_stamp(m.header.stamp.as_secs_f64());
-        let Some(s) = pose else {
-            self.latch.report(
-                "detections_before_odometry",
-                "sonar detections ignored: no odometry yet",
-            );
-            return;
-        };
-        let var = s.position_var(self.scenario.dims());
-        let (confirmed, err) = self.core.on_detections(&s.position, s.yaw, var, &dets);
-        if let Some(e) = err {
+        if let Some(e) = skipped {
             self.latch
                 .report("detections_values", format!("some detections skipped: {e}"));
         }
@@ -171,14 +154,7 @@ impl Planner {
     }
 
     fn on_goal(&mut self, m: &PoseStamped) -> bool {
-        let goal = convert::pose_position(m)
-            .map_err(|e| e.to_string())
-            .and_then(|g| {
-                self.core
-                    .set_goal_pose(&m.header.frame_id, g)
-                    .map_err(|e| e.to_string())
-            });
-        match goal {
+        match inputs::block_planner::goal(&mut self.core, m) {
             Ok(g) => {
                 self.node
                     .logger()

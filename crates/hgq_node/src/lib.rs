@@ -36,6 +36,7 @@ pub mod clock;
 pub mod convert;
 pub mod diagnostics;
 pub mod env;
+pub mod inputs;
 pub mod logging;
 pub mod names;
 mod node;

@@ -20,13 +20,11 @@ use std::time::Duration;
 use futures::StreamExt;
 use hgq_core::drift::DriftParams;
 use hgq_core::mission::{
-    body_command, map_vector_to_body, MissionError, PathSelectorCore, Phase, RouteUse,
-    SelectorConfig,
+    body_command, map_vector_to_body, PathSelectorCore, Phase, RouteUse, SelectorConfig,
 };
 use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::safety::Zone;
-use hgq_core::upper::route_from_points;
 use hgq_core::viz;
 use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
 use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
@@ -34,6 +32,7 @@ use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
+use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::{
     qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
@@ -119,7 +118,6 @@ struct Outputs {
 
 struct Selector {
     node: HgqNode,
-    dims: usize,
     core: PathSelectorCore,
     out: Outputs,
     latch: ErrorLatch,
@@ -140,23 +138,14 @@ impl Selector {
     }
 
     fn on_odometry(&mut self, m: &Odometry) {
-        let s = match convert::odometry_from_msg(m) {
-            Ok(s) => s,
-            Err(e) => {
-                self.latch
-                    .report("odometry", format!("odometry ignored: {e}"));
-                return;
-            }
-        };
         let t = self.node.clock().now_secs();
-        match self.core.on_odometry(t, s.position, s.position_cov) {
-            Ok(used) => {
+        match inputs::selector::odometry(&mut self.core, t, m) {
+            Ok((s, used)) => {
                 self.latch.clear("odometry");
                 self.odom = Some(s);
                 self.poses.push(m.header.stamp.as_secs_f64(), s);
-                self.log_route(Ok(used));
+                self.log_route(used);
             }
-            Err(e @ MissionError::Plan(_)) => self.log_route(Err(e)),
             Err(e) => {
                 self.latch
                     .report("odometry", format!("odometry ignored: {e}"));
@@ -165,24 +154,20 @@ impl Selector {
     }
 
     /// Sonar returns of charted cells show the odometry's drift
-    /// (`hgq_core::drift`); the rest of the scan is block_planner's.
+    /// (`hgq_core::drift`); unexplained ones feed the safety layer and the
+    /// tentative obstacles.
     fn on_detections(&mut self, m: &PointCloud2) {
-        let dets = match convert::sonar_scan(m) {
-            Ok(d) => d,
+        let t = self.node.clock().now_secs();
+        let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses) {
+            Ok(scan) => scan,
             Err(e) => {
                 self.latch.report(
                     &format!("detections_{}", e.key()),
-                    format!("sonar detections not used for drift: {e}"),
+                    format!("sonar detections ignored: {e}"),
                 );
                 return;
             }
         };
-        let Some(pose) = self.poses.at_stamp(m.header.stamp.as_secs_f64()) else {
-            return;
-        };
-        let t = self.node.clock().now_secs();
-        let var = pose.position_var(self.dims);
-        let scan = self.core.on_scan(t, &pose.position, pose.yaw, var, &dets);
         for o in &scan.taken {
             self.log_switch(o, "tentative obstacle (seen twice, not confirmed yet)");
         }
@@ -216,21 +201,10 @@ impl Selector {
     }
 
     fn on_route_msg(&mut self, m: &Path) {
-        let route = convert::path_points(m)
-            .map_err(|e| e.to_string())
-            .and_then(|pts| {
-                route_from_points(self.core.planner().blocks(), &pts).map_err(|e| e.to_string())
-            });
-        match route {
-            Ok(r) => {
+        match inputs::selector::route(&mut self.core, m) {
+            Ok(used) => {
                 self.latch.clear("route");
-                let used = self.core.on_route(r);
-                if let Err(MissionError::BadRoute(e)) = &used {
-                    self.latch
-                        .report("route", format!("block route ignored: {e}"));
-                } else {
-                    self.log_route(used);
-                }
+                self.log_route(used);
             }
             Err(e) => {
                 self.latch
@@ -240,9 +214,9 @@ impl Selector {
     }
 
     /// Logs what the core did with the block route (planned, or planning failed).
-    fn log_route(&mut self, used: Result<RouteUse, MissionError>) {
+    fn log_route(&mut self, used: RouteUse) {
         match used {
-            Ok(RouteUse::Planned { paths }) => {
+            RouteUse::Planned { paths } => {
                 self.last_error = None;
                 self.latch.clear("plan");
                 self.node.logger().info(format!(
@@ -250,16 +224,16 @@ impl Selector {
                     self.core.phase().name(),
                 ));
             }
-            Ok(_) => {}
-            Err(e) => {
+            RouteUse::Failed(e) => {
                 self.last_error = Some(e.to_string());
                 self.latch.report("plan", format!("planning failed: {e}"));
             }
+            RouteUse::Kept | RouteUse::Waiting(_) => {}
         }
     }
 
     fn on_obstacles(&mut self, m: &PointCloud2) {
-        let (obstacles, dropped) = match convert::cloud_to_obstacles(m) {
+        let (outcomes, dropped) = match inputs::selector::obstacles(&mut self.core, m) {
             Ok(v) => v,
             Err(e) => {
                 self.latch.report(
@@ -275,20 +249,14 @@ impl Selector {
                 format!("{dropped} obstacle(s) with non-finite values or negative sigma skipped"),
             );
         }
-        for o in self.core.on_obstacles(&obstacles) {
+        for o in outcomes {
             self.log_switch(&o, "new obstacle");
         }
     }
 
     fn on_goal(&mut self, m: &PoseStamped) {
         let old = self.core.goal();
-        let used = convert::pose_position(m)
-            .map_err(|e| e.to_string())
-            .and_then(|g| match self.core.set_goal_pose(&m.header.frame_id, g) {
-                Err(e) if e.refuses_goal() => Err(e.to_string()),
-                used => Ok(used),
-            });
-        match used {
+        match inputs::selector::goal(&mut self.core, m) {
             Ok(used) => {
                 let g = self.core.goal();
                 self.node.logger().info(format!(
@@ -625,7 +593,6 @@ async fn run() -> Result<(), String> {
     let mut restart_noted: Vec<String> = Vec::new();
 
     let mut s = Selector {
-        dims: scenario.dims(),
         cmd_cfg: cfg,
         node,
         core,

@@ -58,17 +58,3 @@ pub enum MissionError {
     #[error("{0}")]
     Setup(String),
 }
-
-impl MissionError {
-    /// Whether this error refused a goal (the old goal is kept), rather than
-    /// failing what the new goal set off.
-    pub fn refuses_goal(&self) -> bool {
-        matches!(
-            self,
-            MissionError::GoalFrame(_)
-                | MissionError::GoalNotFinite(_)
-                | MissionError::GoalOutsideMap { .. }
-                | MissionError::GoalInObstacle(_)
-        )
-    }
-}

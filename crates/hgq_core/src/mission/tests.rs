@@ -635,7 +635,7 @@ fn a_route_that_failed_for_a_goal_is_not_tried_again() {
         .unwrap();
     let first = s.on_route(route());
     assert!(
-        first.is_err() || matches!(s.phase(), Phase::Unreachable(_)),
+        matches!(first, Ok(RouteUse::Failed(_))) || matches!(s.phase(), Phase::Unreachable(_)),
         "{first:?} {:?}",
         s.phase()
     );

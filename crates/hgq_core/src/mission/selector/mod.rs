@@ -105,6 +105,8 @@ pub enum RouteUse {
     Kept,
     /// Not planned on (yet), and why.
     Waiting(&'static str),
+    /// Planning on it failed; it is not tried again for this goal.
+    Failed(MissionError),
 }
 
 /// The path_selector node's logic (paper 3.2, steps 4-12).
@@ -300,7 +302,7 @@ impl PathSelectorCore {
                 if self.phase == Phase::WaitingForOdometry {
                     self.phase = Phase::WaitingForRoute;
                 }
-                return self.try_route();
+                return Ok(self.try_route());
             }
             Some(k) => {
                 let dt = (t - self.last_t.unwrap_or(t)).max(0.0);
@@ -323,13 +325,13 @@ impl PathSelectorCore {
     /// A block route from the upper level (`/hgq/block_route`). It is checked
     /// ([`check_route`]) and kept as the last route received, then planned on (steps
     /// 4-6) from the current estimate when it can be: at once, or when the first
-    /// odometry or the goal it leads to arrives (see `try_route`). `Err` when the
-    /// route is malformed (it is then not kept) or planning on it failed.
+    /// odometry or the goal it leads to arrives (see `try_route`). `Err` only
+    /// when the route is malformed (it is then not kept).
     pub fn on_route(&mut self, route: Vec<Block>) -> Result<RouteUse, MissionError> {
         check_route(self.planner.blocks(), &route)
             .map_err(|e| MissionError::BadRoute(e.to_string()))?;
         self.received_route = Some(route);
-        self.try_route()
+        Ok(self.try_route())
     }
 
     /// Plans on the last route received when it applies: the core has a position,
@@ -337,29 +339,31 @@ impl PathSelectorCore {
     /// waits for that goal's route), and this route was not tried for this goal
     /// before (a failing route is not retried until a new route or goal comes).
     /// The route being followed already is kept as it is.
-    fn try_route(&mut self) -> Result<RouteUse, MissionError> {
+    fn try_route(&mut self) -> RouteUse {
         let Some(route) = self.received_route.clone() else {
-            return Ok(RouteUse::Waiting("no block route yet"));
+            return RouteUse::Waiting("no block route yet");
         };
         if self.kalman.is_none() {
-            return Ok(RouteUse::Waiting("no odometry yet"));
+            return RouteUse::Waiting("no odometry yet");
         }
         if !route_ends_at(self.planner.blocks(), &route, &self.goal) {
-            return Ok(RouteUse::Waiting("the route leads to another goal"));
+            return RouteUse::Waiting("the route leads to another goal");
         }
         if self.route.as_ref() == Some(&route) && self.planned_version > 0 {
-            return Ok(RouteUse::Kept);
+            return RouteUse::Kept;
         }
         let attempt = (route.clone(), self.goal);
         if self.tried_route.as_ref() == Some(&attempt) {
-            return Ok(RouteUse::Waiting("this route failed for this goal"));
+            return RouteUse::Waiting("this route failed for this goal");
         }
         self.tried_route = Some(attempt);
         self.route = Some(route);
-        self.replan()?;
-        Ok(RouteUse::Planned {
-            paths: self.planner.path_set().len(),
-        })
+        match self.replan() {
+            Ok(()) => RouteUse::Planned {
+                paths: self.planner.path_set().len(),
+            },
+            Err(e) => RouteUse::Failed(e),
+        }
     }
 
     /// A new goal; refused like [`check_goal`]. The route for the old goal no
@@ -376,7 +380,7 @@ impl PathSelectorCore {
         } else {
             Phase::WaitingForOdometry
         };
-        self.try_route()
+        Ok(self.try_route())
     }
 
     /// A goal as a message gives it (`/goal_pose`, RViz's "2D Goal Pose"), in

@@ -1,0 +1,137 @@
+//! What each planner's subscribed messages become in its core: the conversion
+//! ([`crate::convert`]) and the core call, one function per topic. The planner
+//! binaries call these and only log and publish what they return, so the tests
+//! that drive a core through them run exactly the node's input path.
+
+use hgq_core::mission::{BlockPlannerCore, MissionError, PathSelectorCore, RouteUse, ScanOutcome};
+use hgq_core::planner::SwitchOutcome;
+use hgq_core::upper::{route_from_points, RouteError};
+use hgq_core::world::Point;
+use hgq_msgs::geometry_msgs::PoseStamped;
+use hgq_msgs::nav_msgs::{Odometry, Path};
+use hgq_msgs::sensor_msgs::PointCloud2;
+
+use crate::convert::{self, ConvertError, OdomState};
+use crate::pose_buffer::PoseBuffer;
+
+/// Why an input message was not used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InputError {
+    /// The message could not be read.
+    #[error(transparent)]
+    Message(#[from] ConvertError),
+    /// The block route's points are not a block route.
+    #[error(transparent)]
+    Route(#[from] RouteError),
+    /// The core refused it.
+    #[error(transparent)]
+    Core(#[from] MissionError),
+    /// A sensor message came before any odometry to place it with.
+    #[error("no odometry yet")]
+    NoPose,
+}
+
+impl InputError {
+    /// A short, stable key per cause, for [`crate::ErrorLatch`].
+    pub fn key(&self) -> &'static str {
+        match self {
+            InputError::Message(e) => e.key(),
+            InputError::Route(_) => "route",
+            InputError::Core(_) => "values",
+            InputError::NoPose => "before_odometry",
+        }
+    }
+}
+
+/// path_selector's inputs ([`PathSelectorCore`]).
+pub mod selector {
+    use super::*;
+
+    /// `/auv/odom` at node time `t`: the pose to keep (for placing scans) and what
+    /// became of a block route waiting for a position.
+    pub fn odometry(
+        core: &mut PathSelectorCore,
+        t: f64,
+        m: &Odometry,
+    ) -> Result<(OdomState, RouteUse), InputError> {
+        let s = convert::odometry_from_msg(m)?;
+        let used = core.on_odometry(t, s.position, s.position_cov)?;
+        Ok((s, used))
+    }
+
+    /// `/sonar/detections` at node time `t`, placed with the pose at the scan's
+    /// stamp from `poses`.
+    pub fn scan(
+        core: &mut PathSelectorCore,
+        t: f64,
+        m: &PointCloud2,
+        poses: &PoseBuffer,
+    ) -> Result<ScanOutcome, InputError> {
+        let dets = convert::sonar_scan(m)?;
+        let pose = poses
+            .at_stamp(m.header.stamp.as_secs_f64())
+            .ok_or(InputError::NoPose)?;
+        let var = pose.position_var(core.planner().world().grid.dims);
+        Ok(core.on_scan(t, &pose.position, pose.yaw, var, &dets))
+    }
+
+    /// `/hgq/block_route`: block centres back to blocks, then to the core.
+    pub fn route(core: &mut PathSelectorCore, m: &Path) -> Result<RouteUse, InputError> {
+        let pts = convert::path_points(m)?;
+        let route = route_from_points(core.planner().blocks(), &pts)?;
+        Ok(core.on_route(route)?)
+    }
+
+    /// `/hgq/obstacles`: what each new obstacle did, and how many entries were
+    /// skipped as unusable (non-finite, negative sigma).
+    pub fn obstacles(
+        core: &mut PathSelectorCore,
+        m: &PointCloud2,
+    ) -> Result<(Vec<SwitchOutcome>, usize), InputError> {
+        let (obstacles, dropped) = convert::cloud_to_obstacles(m)?;
+        Ok((core.on_obstacles(&obstacles), dropped))
+    }
+
+    /// `/goal_pose`: `Err` when the goal is refused (the old one is kept).
+    pub fn goal(core: &mut PathSelectorCore, m: &PoseStamped) -> Result<RouteUse, InputError> {
+        let g = convert::pose_position(m)?;
+        Ok(core.set_goal_pose(&m.header.frame_id, g)?)
+    }
+}
+
+/// block_planner's inputs ([`BlockPlannerCore`]).
+pub mod block_planner {
+    use super::*;
+
+    /// `/auv/odom` at node time `t`: the pose to keep.
+    pub fn odometry(
+        core: &mut BlockPlannerCore,
+        t: f64,
+        m: &Odometry,
+    ) -> Result<OdomState, InputError> {
+        let s = convert::odometry_from_msg(m)?;
+        core.on_position(t, s.position)?;
+        Ok(s)
+    }
+
+    /// `/sonar/detections`, placed with the pose at the scan's stamp: the ids of
+    /// the new obstacles it confirmed, and the first detection skipped as unusable.
+    pub fn scan(
+        core: &mut BlockPlannerCore,
+        m: &PointCloud2,
+        poses: &PoseBuffer,
+    ) -> Result<(Vec<u64>, Option<MissionError>), InputError> {
+        let dets = convert::sonar_scan(m)?;
+        let pose = poses
+            .at_stamp(m.header.stamp.as_secs_f64())
+            .ok_or(InputError::NoPose)?;
+        let var = pose.position_var(core.blocks().grid.dims);
+        Ok(core.on_detections(&pose.position, pose.yaw, var, &dets))
+    }
+
+    /// `/goal_pose`: the goal taken, or `Err` when it is refused.
+    pub fn goal(core: &mut BlockPlannerCore, m: &PoseStamped) -> Result<Point, InputError> {
+        let g = convert::pose_position(m)?;
+        Ok(core.set_goal_pose(&m.header.frame_id, g)?)
+    }
+}
