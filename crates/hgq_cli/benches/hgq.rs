@@ -7,8 +7,8 @@ use hgq_cli::bench::random_world;
 use hgq_core::astar::astar;
 use hgq_core::dstar_lite::DStarLite;
 use hgq_core::gaussian::{goal_gaussian, Region};
+use hgq_core::grid_search::reachable;
 use hgq_core::kalman::{KalmanFilter, KalmanParams};
-use hgq_core::planner::reachable;
 use hgq_core::{
     block_stats, learn_block_route, BlockGrid, GaussianQ, HgqParams, HgqPlanner, ObstacleEstimate,
     RewardField,

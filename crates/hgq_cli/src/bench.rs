@@ -40,7 +40,7 @@
 use hgq_core::astar::astar;
 use hgq_core::convergence::{flat_convergence, hierarchical_convergence, ConvergenceParams};
 use hgq_core::dstar_lite::DStarLite;
-use hgq_core::planner::reachable;
+use hgq_core::grid_search::reachable;
 use hgq_core::{
     Connectivity, Grid, HgqParams, HgqPlanner, ObstacleEstimate, PlanOutcome, Point, World,
 };

@@ -5,15 +5,17 @@
 //! so its length is the lower bound every HGQ path length is compared against
 //! (`results.json`: `paths_2d.astar_length`, `three_d[].astar_length`).
 //!
-//! The implementation uses flat per-cell arrays indexed by [`Grid::index`] and a binary
-//! heap with lazy deletion, so it allocates `O(cells)` once and never hashes. On a
+//! The heuristic is the open-space distance ([`open_distance`]). The implementation
+//! uses flat per-cell arrays indexed by [`Grid::index`] and a binary heap with lazy
+//! deletion, so it allocates `O(cells)` once and never hashes. On a
 //! 500 x 500 serpentine that expands 235 k of the 250 k cells it takes ~0.16 s in release
 //! (~0.7 us per expansion, measured on the 2-core dev machine); open ground is far faster.
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use crate::world::{Cell, Connectivity, Grid, Point, World};
+use crate::grid_search::{open_distance, OpenEntry, TotalF64};
+use crate::world::{Cell, Grid, Point, World};
 
 /// A path on the grid.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,68 +36,15 @@ impl GridPath {
     }
 }
 
-/// The admissible and consistent heuristic for `conn`: the length in metres of the
-/// shortest path from `a` to `b` on the same grid without obstacles.
-///
-/// - `Four`, `Six`: Manhattan distance.
-/// - `Eight`: octile distance, `max + (sqrt 2 - 1) min` of the axis differences.
-/// - `Paper10`: octile in the horizontal plane plus `|dz|` (the paper's 10 actions never
-///   move vertically and horizontally at once).
-/// - `TwentySix`: the 3D octile distance, `sqrt 3 d3 + sqrt 2 (d2 - d3) + (d1 - d2)` with
-///   `d1 >= d2 >= d3`.
-///
-/// It is a metric (it satisfies the triangle inequality), which D* Lite's key modifier
-/// `km` relies on.
-pub fn heuristic(conn: Connectivity, resolution: f64, a: Cell, b: Cell) -> f64 {
-    let dx = (a.x - b.x).unsigned_abs() as f64;
-    let dy = (a.y - b.y).unsigned_abs() as f64;
-    let dz = (a.z - b.z).unsigned_abs() as f64;
-    let octile2 = |p: f64, q: f64| {
-        let (hi, lo) = if p >= q { (p, q) } else { (q, p) };
-        hi + (std::f64::consts::SQRT_2 - 1.0) * lo
-    };
-    let d = match conn {
-        Connectivity::Four | Connectivity::Six => dx + dy + dz,
-        Connectivity::Eight => octile2(dx, dy),
-        Connectivity::Paper10 => octile2(dx, dy) + dz,
-        Connectivity::TwentySix => {
-            let mut v = [dx, dy, dz];
-            v.sort_by(|p, q| q.total_cmp(p));
-            let sqrt3 = 3f64.sqrt();
-            sqrt3 * v[2] + std::f64::consts::SQRT_2 * (v[1] - v[2]) + (v[0] - v[1])
-        }
-    };
-    d * resolution
-}
+/// Open-list key: smallest `f` first; among equal `f`, largest `g` first (deeper
+/// nodes, fewer expansions on open ground); then the smallest node
+/// ([`OpenEntry`]).
+type Key = (TotalF64, Reverse<TotalF64>);
 
-/// Heap entry: smallest `f` first; among equal `f`, largest `g` first (deeper nodes,
-/// fewer expansions on open ground).
-#[derive(Debug, Clone, Copy)]
-struct Entry {
-    f: f64,
-    g: f64,
-    node: u32,
-}
-
-impl PartialEq for Entry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        // BinaryHeap is a max-heap: invert f, keep g.
-        other
-            .f
-            .total_cmp(&self.f)
-            .then_with(|| self.g.total_cmp(&other.g))
-            .then_with(|| other.node.cmp(&self.node))
+fn entry(f: f64, g: f64, node: u32) -> OpenEntry<Key> {
+    OpenEntry {
+        key: (TotalF64(f), Reverse(TotalF64(g))),
+        node,
     }
 }
 
@@ -124,13 +73,13 @@ pub fn astar(world: &World, start: Cell, goal: Cell) -> Option<GridPath> {
     let si = grid.index(start);
     let gi = grid.index(goal);
     g[si] = 0.0;
-    heap.push(Entry {
-        f: heuristic(conn, r, start, goal),
-        g: 0.0,
-        node: si as u32,
-    });
+    heap.push(entry(open_distance(conn, r, start, goal), 0.0, si as u32));
     let mut expanded = 0usize;
-    while let Some(Entry { g: gu, node, .. }) = heap.pop() {
+    while let Some(OpenEntry {
+        key: (_, Reverse(TotalF64(gu))),
+        node,
+    }) = heap.pop()
+    {
         let ui = node as usize;
         if closed[ui] || gu > g[ui] {
             continue; // stale entry
@@ -150,11 +99,7 @@ pub fn astar(world: &World, start: Cell, goal: Cell) -> Option<GridPath> {
             if gv < g[vi] {
                 g[vi] = gv;
                 parent[vi] = node;
-                heap.push(Entry {
-                    f: gv + heuristic(conn, r, v, goal),
-                    g: gv,
-                    node: vi as u32,
-                });
+                heap.push(entry(gv + open_distance(conn, r, v, goal), gv, vi as u32));
             }
         }
     }
@@ -189,7 +134,7 @@ pub fn astar_world(world: &World) -> Option<GridPath> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::Grid;
+    use crate::world::{Connectivity, Grid};
 
     const SQRT2: f64 = std::f64::consts::SQRT_2;
 
@@ -292,36 +237,7 @@ mod tests {
             w.connectivity = conn;
             let p = astar(&w, a, b).unwrap();
             assert!((p.length - len).abs() < 1e-9, "{conn:?}: {}", p.length);
-            assert!((heuristic(conn, 1.0, a, b) - len).abs() < 1e-9);
-        }
-    }
-
-    #[test]
-    fn heuristic_is_consistent_for_every_move() {
-        // h(a, goal) <= cost(a -> a + o) + h(a + o, goal) for every move and target.
-        for conn in [
-            Connectivity::Four,
-            Connectivity::Eight,
-            Connectivity::Six,
-            Connectivity::Paper10,
-            Connectivity::TwentySix,
-        ] {
-            let a = Cell::new(3, 3, if conn.fits(3) { 3 } else { 0 });
-            for o in conn.offsets() {
-                let n = a.offset(*o);
-                let c = Connectivity::step_length(*o, 1.0);
-                for x in 0..7 {
-                    for y in 0..7 {
-                        let zs = if conn.fits(3) { 0..7 } else { 0..1 };
-                        for z in zs {
-                            let t = Cell::new(x, y, z);
-                            let lhs = heuristic(conn, 1.0, a, t);
-                            let rhs = c + heuristic(conn, 1.0, n, t);
-                            assert!(lhs <= rhs + 1e-12, "{conn:?} {a:?}->{n:?} to {t:?}");
-                        }
-                    }
-                }
-            }
+            assert!((open_distance(conn, 1.0, a, b) - len).abs() < 1e-9);
         }
     }
 }

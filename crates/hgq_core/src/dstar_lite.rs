@@ -17,7 +17,8 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use crate::astar::{heuristic, GridPath};
+use crate::astar::GridPath;
+use crate::grid_search::{open_distance, OpenEntry};
 use crate::world::{Cell, Connectivity, World};
 
 const INF: f64 = f64::INFINITY;
@@ -30,6 +31,10 @@ const INF: f64 = f64::INFINITY;
 /// `k2` tie-break; a stored `k1` rounded one ulp above an equal current `k1` breaks both
 /// (the search stops early and the path runs through a stale cell). Quantising makes
 /// equal sums compare equal.
+///
+/// The queue's order ([`Ord`]) is `k1`, then `k2` by [`f64::total_cmp`]; `==` (a
+/// queued entry is live when its key equals the cell's current key) is `f64`
+/// equality. The two agree on every key the search makes (no NaN, no `-0`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Key(i64, f64);
 
@@ -37,40 +42,20 @@ struct Key(i64, f64);
 /// two distinct path lengths on grids of practical size, far above rounding error.
 pub const KEY_QUANTUM: f64 = 1e-7;
 
-impl Key {
-    fn lt(self, o: Key) -> bool {
-        self.cmp(o) == Ordering::Less
-    }
-    fn cmp(self, o: Key) -> Ordering {
-        self.0.cmp(&o.0).then_with(|| self.1.total_cmp(&o.1))
-    }
-}
-
-#[derive(Debug, Clone, Copy)]
-struct Entry {
-    key: Key,
-    node: u32,
-}
-impl PartialEq for Entry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Entry {}
-impl PartialOrd for Entry {
+impl Eq for Key {}
+impl PartialOrd for Key {
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
         Some(self.cmp(other))
     }
 }
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        // Max-heap: smallest key on top.
-        other
-            .key
-            .cmp(self.key)
-            .then_with(|| other.node.cmp(&self.node))
+impl Ord for Key {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.0.cmp(&o.0).then_with(|| self.1.total_cmp(&o.1))
     }
 }
+
+/// The open list's entry: smallest key first, then the smallest node.
+type Entry = OpenEntry<Key>;
 
 /// Incremental shortest-path planner on a [`World`] (D* Lite, optimized version).
 #[derive(Debug, Clone)]
@@ -192,7 +177,7 @@ impl DStarLite {
     // ---- internals -------------------------------------------------------------
 
     fn h(&self, a: Cell, b: Cell) -> f64 {
-        heuristic(self.world.connectivity, self.world.grid.resolution, a, b)
+        open_distance(self.world.connectivity, self.world.grid.resolution, a, b)
     }
 
     fn calculate_key(&self, i: usize) -> Key {
@@ -270,14 +255,14 @@ impl DStarLite {
         let mut expanded = 0usize;
         while let Some(top) = self.top() {
             let k_start = self.calculate_key(si);
-            if !(top.key.lt(k_start) || self.rhs[si] > self.g[si]) {
+            if !(top.key < k_start || self.rhs[si] > self.g[si]) {
                 break;
             }
             let ui = top.node as usize;
             let k_old = top.key;
             let k_new = self.calculate_key(ui);
             let u = self.world.grid.cell(ui);
-            if k_old.lt(k_new) {
+            if k_old < k_new {
                 self.push(ui, k_new);
             } else if self.g[ui] > self.rhs[ui] {
                 expanded += 1;

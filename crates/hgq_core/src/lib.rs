@@ -15,6 +15,8 @@
 //! - [`mission`]: the two planning nodes' logic as pure state machines.
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
 //! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
+//! - [`grid_search`]: search on the known grid: reachability, the switch's window
+//!   search, loop cutting, the open-space distance, the open-list entry of A* and D* Lite.
 //! - [`pathset`]: the set of K diverse stored paths (steps 6, 9), with its index
 //!   for the switch (`path_index`: which path passes which cell, steps 8-9).
 //! - [`planner`]: the whole pipeline with switching (steps 3-11).
@@ -32,6 +34,7 @@ pub mod drift;
 pub mod dstar_lite;
 pub mod flat_q;
 pub mod gaussian;
+pub mod grid_search;
 pub mod guidance;
 pub mod kalman;
 pub mod mission;

@@ -50,15 +50,15 @@ use crate::blocks::{Block, BlockGrid};
 use crate::gaussian::{
     assign_state, goal_gaussian, obstacle_gaussian, value_field, GaussianQ, Region, RewardField,
 };
+use crate::grid_search::{cut_loops, open_distance, reachable, LocalBfs};
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::pathset::{draw_paths, CandidatePath, PathSet};
 use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
-use crate::world::{Cell, Connectivity, Point, World};
+use crate::world::{Cell, Point, World};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
 
 /// The result of [`HgqPlanner::plan`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -194,7 +194,7 @@ pub struct HgqPlanner {
     display: Vec<f64>,
     /// Convergence tolerance of the next lower-level learning calls.
     learn_tol: f64,
-    /// Scratch of [`cut_loops`] (one `u32::MAX` per cell between calls).
+    /// Scratch of [`crate::grid_search::cut_loops`] (one `u32::MAX` per cell between calls).
     loop_scratch: Vec<u32>,
     /// Close the one-cell passages a new obstacle opens (see
     /// [`HgqPlanner::set_close_new_passages`]).
@@ -259,7 +259,7 @@ impl HgqPlanner {
             world_gen: 1,
             close_new_passages: false,
             passages_closed: 0,
-            window: LocalBfs::sized(&map_grid, &params),
+            window: LocalBfs::sized(&map_grid, window_radius(&map_grid, &params)),
             learn_gen: 1,
             set: PathSet::new(),
             current: None,
@@ -641,7 +641,7 @@ impl HgqPlanner {
                     .fine
                     .cells_of(tb)
                     .filter(|c| self.world.is_free(*c))
-                    .map(|c| (c, open_distance(conn, c, gc)))
+                    .map(|c| (c, open_distance(conn, 1.0, c, gc)))
                     .collect();
                 let hmin = h.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
                 let targets: Vec<(Cell, f64)> = h
@@ -999,7 +999,7 @@ impl HgqPlanner {
         self.current = None;
         let Some(vc) = vc else { return choice };
         // Local window search from the vehicle's cell on the known map.
-        let rad = LocalBfs::radius(&grid, &self.params);
+        let rad = window_radius(&grid, &self.params);
         let (index, paths) = self.set.indexed(&grid);
         choice.checked = paths.len();
         if !index.any_in_window(vc, rad) {
@@ -1012,8 +1012,8 @@ impl HgqPlanner {
         // the first of equal totals (smallest sample index).
         let mut join = Buf::<Option<(f64, usize)>, 32>::new(paths.len(), None);
         let join = join.as_mut();
-        for (w, g) in &win.reached[..win.n_reached] {
-            let base = win.dist[*w as usize] as f64 * grid.resolution;
+        for (w, g) in win.reached() {
+            let base = win.moves(*w as usize) as f64 * grid.resolution;
             index.for_each_in(*g as usize, |pos, i| {
                 let total = base + index.rest(pos, i);
                 if join[pos].is_none_or(|(t, j)| total < t || (total == t && i < j)) {
@@ -1043,10 +1043,10 @@ impl HgqPlanner {
                 if d2 < min_d2 {
                     min_d2 = d2;
                 }
-                if win.parent[w] == u32::MAX {
-                    break;
+                match win.parent(w) {
+                    Some(up) => w = up,
+                    None => break,
                 }
-                w = win.parent[w] as usize;
             }
             // Once the clearance is surely below the best one by more than the
             // tie tolerance, this path cannot be chosen: stop looking.
@@ -1168,7 +1168,7 @@ impl HgqPlanner {
         self.current = None;
         let Some(vc) = vc else { return choice };
         // Local window search from the vehicle's cell on the known map.
-        let rad = ((2.0 * self.params.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3);
+        let rad = window_radius(&grid, &self.params);
         let win = LocalBfs::new_reference(&self.world, vc, rad);
         let mut best: Option<(f64, f64, usize, usize, Vec<Cell>)> = None;
         // Move lengths by the number of axes a move changes (cells are neighbours).
@@ -1293,138 +1293,6 @@ impl HgqPlanner {
     }
 }
 
-/// Open-space shortest distance in cells between two cells under `conn` (the
-/// sub-goal bootstrap's `h`).
-fn open_distance(conn: Connectivity, a: Cell, b: Cell) -> f64 {
-    let dx = (a.x - b.x).abs() as f64;
-    let dy = (a.y - b.y).abs() as f64;
-    let dz = (a.z - b.z).abs() as f64;
-    let oct = |p: f64, q: f64| p.max(q) + (2f64.sqrt() - 1.0) * p.min(q);
-    match conn {
-        Connectivity::Four | Connectivity::Six => dx + dy + dz,
-        Connectivity::Eight => oct(dx, dy),
-        Connectivity::Paper10 => oct(dx, dy) + dz,
-        Connectivity::TwentySix => {
-            let mut v = [dx, dy, dz];
-            v.sort_by(|a, b| b.total_cmp(a));
-            3f64.sqrt() * v[2] + 2f64.sqrt() * (v[1] - v[2]) + (v[0] - v[1])
-        }
-    }
-}
-
-/// Reachability on the known map (a flood fill on the occupancy array).
-///
-/// Every action set contains all axis moves, and a diagonal move over two axes is
-/// allowed only when both axis-aligned cells it passes between are free
-/// ([`World::corner_free`]), so it can be replaced by two axis moves: with those
-/// action sets (all but `TwentySix`, whose three-axis diagonals do not check the
-/// two-axis cells) the reachable set is that of the axis moves, which is what this
-/// fills (flat indices, no per-move corner checks).
-pub fn reachable(world: &World, from: Cell, to: Cell) -> bool {
-    let g = &world.grid;
-    if !g.contains(to) || world.is_obstacle(to) || !g.contains(from) {
-        return false;
-    }
-    if from == to {
-        return true;
-    }
-    if world.connectivity == Connectivity::TwentySix {
-        return reachable_by_moves(world, from, to);
-    }
-    let occ = world.occupancy();
-    let [nx, ny, nz] = g.shape;
-    let plane = nx * ny;
-    let t = g.index(to);
-    let mut seen = vec![false; g.len()];
-    let mut stack: Vec<u32> = Vec::with_capacity(1024);
-    let s = g.index(from);
-    seen[s] = true;
-    stack.push(s as u32);
-    while let Some(i) = stack.pop() {
-        let i = i as usize;
-        let x = i % nx;
-        let y = (i / nx) % ny;
-        let z = i / plane;
-        let mut nb = [usize::MAX; 6];
-        if x > 0 {
-            nb[0] = i - 1;
-        }
-        if x + 1 < nx {
-            nb[1] = i + 1;
-        }
-        if y > 0 {
-            nb[2] = i - nx;
-        }
-        if y + 1 < ny {
-            nb[3] = i + nx;
-        }
-        if z > 0 {
-            nb[4] = i - plane;
-        }
-        if z + 1 < nz {
-            nb[5] = i + plane;
-        }
-        for n in nb {
-            if n != usize::MAX && !seen[n] && !occ[n] {
-                if n == t {
-                    return true;
-                }
-                seen[n] = true;
-                stack.push(n as u32);
-            }
-        }
-    }
-    false
-}
-
-/// Breadth-first reachability over the world's own moves.
-fn reachable_by_moves(world: &World, from: Cell, to: Cell) -> bool {
-    let g = &world.grid;
-    let mut seen = vec![false; g.len()];
-    let mut q = VecDeque::new();
-    seen[g.index(from)] = true;
-    q.push_back(from);
-    while let Some(c) = q.pop_front() {
-        for (n, _) in world.free_neighbours(c) {
-            let i = g.index(n);
-            if !seen[i] {
-                if n == to {
-                    return true;
-                }
-                seen[i] = true;
-                q.push_back(n);
-            }
-        }
-    }
-    false
-}
-
-/// Removes loops from a cell sequence (a cell seen again cuts what lies between).
-/// `pos` is a scratch array of `u32::MAX` per grid cell (grown on first use), left
-/// as it was found, so no grid-sized array is allocated per call.
-fn cut_loops(grid: &crate::world::Grid, cells: Vec<Cell>, pos: &mut Vec<u32>) -> Vec<Cell> {
-    if pos.len() != grid.len() {
-        *pos = vec![u32::MAX; grid.len()];
-    }
-    let mut out: Vec<Cell> = Vec::with_capacity(cells.len());
-    for c in cells {
-        let i = grid.index(c);
-        if pos[i] != u32::MAX {
-            let keep = pos[i] as usize + 1;
-            for r in out.drain(keep..) {
-                pos[grid.index(r)] = u32::MAX;
-            }
-        } else {
-            pos[i] = out.len() as u32;
-            out.push(c);
-        }
-    }
-    for c in &out {
-        pos[grid.index(*c)] = u32::MAX;
-    }
-    out
-}
-
 /// `n` values, on the stack when there are at most `N` (the K stored paths).
 struct Buf<T: Copy, const N: usize> {
     arr: [T; N],
@@ -1449,267 +1317,15 @@ impl<T: Copy, const N: usize> Buf<T, N> {
     }
 }
 
-/// Breadth-first search in a window of `rad` cells around a cell (the short free
-/// connection used to join a stored path).
-#[derive(Debug, Clone)]
-struct LocalBfs {
-    lo: Cell,
-    side: [i32; 3],
-    /// Moves from the centre; [`UNREACHED`] for a free cell not reached, [`BLOCKED`]
-    /// for an obstacle or a cell off the grid or outside the window.
-    dist: Vec<u32>,
-    parent: Vec<u32>,
-    /// The reached cells in the order found, `(window index, flat grid index)`:
-    /// the first `n_reached` of a vector as long as the window (so a clone keeps
-    /// its room).
-    reached: Vec<(u32, u32)>,
-    n_reached: usize,
-    /// The cell of each reached window index (empty for the reference search).
-    cell_at: Vec<Cell>,
-}
-
-impl LocalBfs {
-    /// The switch's window radius, cells: twice the block radius plus 2, at least 3.
-    fn radius(grid: &crate::world::Grid, p: &HgqParams) -> i32 {
-        ((2.0 * p.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3)
-    }
-
-    /// An empty search with its vectors sized for the switch's window on `grid`.
-    fn sized(grid: &crate::world::Grid, p: &HgqParams) -> LocalBfs {
-        let rad = LocalBfs::radius(grid, p);
-        let pz = if grid.dims == 3 { 2 * rad + 3 } else { 1 };
-        let n = ((2 * rad + 3) * (2 * rad + 3) * pz) as usize;
-        LocalBfs {
-            lo: Cell::new(0, 0, 0),
-            side: [0; 3],
-            dist: vec![BLOCKED; n],
-            parent: vec![u32::MAX; n],
-            reached: vec![(0, 0); n],
-            n_reached: 0,
-            cell_at: vec![Cell::new(0, 0, 0); n],
-        }
-    }
-}
-
-const UNREACHED: u32 = u32::MAX;
-const BLOCKED: u32 = u32::MAX - 1;
-
-/// One move of the window search: the offset, window and grid index steps, and the
-/// window steps to the axis-aligned cells a diagonal passes between.
-#[derive(Clone, Copy)]
-struct WinMove {
-    o: [i32; 3],
-    w: i32,
-    g: i64,
-    corners: [i32; 3],
-    n_corners: usize,
-}
-
-impl LocalBfs {
-    /// The search from `from` over the world's moves (each with its corner rule), in
-    /// the order of [`World::free_neighbours`]: the window's occupancy is copied
-    /// into `dist` with a border of one blocked cell (none across z in 2D), so a
-    /// move never leaves the array and needs no bounds or grid checks. Reuses the
-    /// vectors of the previous search.
-    fn search(&mut self, world: &World, from: Cell, rad: i32) {
-        let grid = &world.grid;
-        let three = grid.dims == 3;
-        let (rz, pz) = if three { (rad, 1) } else { (0, 0) };
-        let lo = Cell::new(from.x - rad - 1, from.y - rad - 1, from.z - rz - pz);
-        let side = [2 * rad + 3, 2 * rad + 3, 2 * (rz + pz) + 1];
-        let n = (side[0] * side[1] * side[2]) as usize;
-        let b = self;
-        b.lo = lo;
-        b.side = side;
-        b.dist.clear();
-        b.dist.resize(n, BLOCKED);
-        b.parent.clear();
-        b.parent.resize(n, u32::MAX);
-        b.reached.resize(n.max(b.reached.len()), (0, 0));
-        b.cell_at.resize(n.max(b.cell_at.len()), from);
-        let occ = world.occupancy();
-        let [gx, gy, gz] = grid.shape.map(|v| v as i32);
-        let (xa, xb) = ((-lo.x).max(1), (gx - lo.x).min(side[0] - 1));
-        for z in pz..side[2] - pz {
-            let cz = lo.z + z;
-            if cz < 0 || cz >= gz {
-                continue;
-            }
-            for y in 1..side[1] - 1 {
-                let cy = lo.y + y;
-                if cy < 0 || cy >= gy {
-                    continue;
-                }
-                let row = gx as i64 * (cy as i64 + gy as i64 * cz as i64) + lo.x as i64;
-                let w0 = (side[0] * (y + side[1] * z)) as usize;
-                for x in xa..xb {
-                    if !occ[(row + x as i64) as usize] {
-                        b.dist[w0 + x as usize] = UNREACHED;
-                    }
-                }
-            }
-        }
-        let (sx, sxy) = (side[0], side[0] * side[1]);
-        let (gsx, gsxy) = (gx as i64, gx as i64 * gy as i64);
-        let offsets = world.connectivity.offsets();
-        let mut moves = [WinMove {
-            o: [0; 3],
-            w: 0,
-            g: 0,
-            corners: [0; 3],
-            n_corners: 0,
-        }; 26];
-        for (m, o) in moves.iter_mut().zip(offsets) {
-            m.o = *o;
-            m.w = o[0] + sx * o[1] + sxy * o[2];
-            m.g = o[0] as i64 + gsx * o[1] as i64 + gsxy * o[2] as i64;
-            if o.iter().filter(|v| **v != 0).count() > 1 {
-                for k in 0..3 {
-                    if o[k] != 0 {
-                        m.corners[m.n_corners] = [o[k], sx * o[k], sxy * o[k]][k];
-                        m.n_corners += 1;
-                    }
-                }
-            }
-        }
-        let moves = &moves[..offsets.len()];
-        let s = b.idx(from).expect("the window's centre");
-        // The start counts as an obstacle for the corner rule when it is one.
-        let s_blocked = world.is_obstacle(from);
-        b.dist[s] = 0;
-        b.reached[0] = (s as u32, grid.index(from) as u32);
-        b.cell_at[s] = from;
-        let len = if moves.iter().all(|m| m.n_corners == 0) {
-            b.expand::<false>(moves, s, s_blocked)
-        } else {
-            b.expand::<true>(moves, s, s_blocked)
-        };
-        b.n_reached = len;
-    }
-
-    /// The breadth-first loop of [`LocalBfs::search`] from window index `s`
-    /// (`DIAGONAL`: some moves have corner cells to check); returns the number of
-    /// cells reached.
-    fn expand<const DIAGONAL: bool>(
-        &mut self,
-        moves: &[WinMove],
-        s: usize,
-        s_blocked: bool,
-    ) -> usize {
-        let mut len = 1;
-        let mut head = 0;
-        while head < len {
-            let (ci, gi) = self.reached[head];
-            head += 1;
-            let dc = self.dist[ci as usize] + 1;
-            let cc = self.cell_at[ci as usize];
-            for m in moves {
-                let ni = (ci as i32 + m.w) as usize;
-                if self.dist[ni] != UNREACHED {
-                    continue;
-                }
-                if DIAGONAL
-                    && m.corners[..m.n_corners].iter().any(|d| {
-                        let k = (ci as i32 + d) as usize;
-                        self.dist[k] == BLOCKED || (k == s && s_blocked)
-                    })
-                {
-                    continue;
-                }
-                self.dist[ni] = dc;
-                self.parent[ni] = ci;
-                self.cell_at[ni] = cc.offset(m.o);
-                self.reached[len] = (ni as u32, (gi as i64 + m.g) as u32);
-                len += 1;
-            }
-        }
-        len
-    }
-
-    /// The cell of window index `i`, reached by the search.
-    fn reached_cell(&self, i: usize) -> Cell {
-        if self.cell_at.is_empty() {
-            self.cell(i)
-        } else {
-            self.cell_at[i]
-        }
-    }
-
-    /// The search as it was written first (cells, `free_neighbours`): the
-    /// reference of [`LocalBfs::new`].
-    #[cfg(test)]
-    fn new_reference(world: &World, from: Cell, rad: i32) -> LocalBfs {
-        let rz = if world.grid.dims == 3 { rad } else { 0 };
-        let lo = Cell::new(from.x - rad, from.y - rad, from.z - rz);
-        let side = [2 * rad + 1, 2 * rad + 1, 2 * rz + 1];
-        let n = (side[0] * side[1] * side[2]) as usize;
-        let mut b = LocalBfs {
-            lo,
-            side,
-            dist: vec![u32::MAX; n],
-            parent: vec![u32::MAX; n],
-            reached: Vec::new(),
-            n_reached: 0,
-            cell_at: Vec::new(),
-        };
-        let Some(s) = b.idx(from) else { return b };
-        b.dist[s] = 0;
-        let mut q = VecDeque::new();
-        q.push_back(from);
-        while let Some(c) = q.pop_front() {
-            let dc = b.dist[b.idx(c).unwrap()];
-            for (nb, _) in world.free_neighbours(c) {
-                if let Some(i) = b.idx(nb) {
-                    if b.dist[i] == u32::MAX {
-                        b.dist[i] = dc + 1;
-                        b.parent[i] = b.idx(c).unwrap() as u32;
-                        q.push_back(nb);
-                    }
-                }
-            }
-        }
-        b
-    }
-    fn idx(&self, c: Cell) -> Option<usize> {
-        let x = c.x - self.lo.x;
-        let y = c.y - self.lo.y;
-        let z = c.z - self.lo.z;
-        if x < 0 || y < 0 || z < 0 || x >= self.side[0] || y >= self.side[1] || z >= self.side[2] {
-            return None;
-        }
-        Some((x + self.side[0] * (y + self.side[1] * z)) as usize)
-    }
-    fn cell(&self, i: usize) -> Cell {
-        let i = i as i32;
-        let x = i % self.side[0];
-        let y = (i / self.side[0]) % self.side[1];
-        let z = i / (self.side[0] * self.side[1]);
-        Cell::new(self.lo.x + x, self.lo.y + y, self.lo.z + z)
-    }
-    /// Moves from the window's centre to `c`, if reached.
-    #[cfg(test)]
-    fn dist(&self, c: Cell) -> Option<f64> {
-        let d = self.dist[self.idx(c)?];
-        (d < BLOCKED).then_some(d as f64)
-    }
-    /// Cells from the window's centre to `c` (inclusive); `c` must be reached.
-    fn path_to(&self, c: Cell) -> Vec<Cell> {
-        let mut i = self.idx(c).unwrap();
-        let mut out = Vec::with_capacity(self.dist[i].min(BLOCKED - 1) as usize + 1);
-        out.push(c);
-        while self.parent[i] != u32::MAX {
-            i = self.parent[i] as usize;
-            out.push(self.reached_cell(i));
-        }
-        out.reverse();
-        out
-    }
+/// The switch's window radius, cells: twice the block radius plus 2, at least 3.
+fn window_radius(grid: &crate::world::Grid, p: &HgqParams) -> i32 {
+    ((2.0 * p.block_radius_m / grid.resolution).ceil() as i32 + 2).max(3)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::{Grid, Shape};
+    use crate::world::{Connectivity, Grid, Shape};
     use proptest::prelude::*;
     use std::cmp::Ordering;
     use std::collections::BinaryHeap;
@@ -1754,13 +1370,6 @@ mod tests {
 
     fn p2(x: f64, y: f64) -> Point {
         Point::new(x, y, 0.0)
-    }
-
-    pub(super) fn paper_map_pub() -> World {
-        paper_map()
-    }
-    pub(super) fn walls_map_pub() -> World {
-        walls_map()
     }
 
     /// The shipped `paper_2d.yaml` (launch_scripts/scenarios), fixed obstacles.
@@ -2182,48 +1791,6 @@ mod tests {
         w
     }
 
-    /// The axis-move flood fill agrees with a search over the world's own moves
-    /// (diagonals with their corner rule), in 2D and 3D.
-    #[test]
-    fn reachable_matches_the_worlds_moves() {
-        use rand::Rng;
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        for k in 0..200 {
-            let three = k % 2 == 1;
-            let mut w = if three {
-                let mut w = World::new(
-                    Grid::cells3(7, 6, 5),
-                    Point::new(0.5, 0.5, 0.5),
-                    Point::new(6.5, 5.5, 4.5),
-                );
-                w.connectivity = if k % 4 == 1 {
-                    Connectivity::Paper10
-                } else {
-                    Connectivity::TwentySix
-                };
-                w
-            } else {
-                let mut w = World::new(Grid::cells2(9, 8), p2(0.5, 0.5), p2(8.5, 7.5));
-                w.connectivity = Connectivity::Eight;
-                w
-            };
-            let density = rng.gen_range(0.2..0.5);
-            for c in w.grid.cells().collect::<Vec<_>>() {
-                if rng.gen::<f64>() < density {
-                    w.set_obstacle(c, true);
-                }
-            }
-            let (s, g) = (w.start_cell(), w.goal_cell());
-            w.set_obstacle(s, false);
-            w.set_obstacle(g, false);
-            assert_eq!(
-                reachable(&w, s, g),
-                dijkstra(&w, s, g).is_some(),
-                "case {k}"
-            );
-        }
-    }
-
     proptest! {
         #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
         #[test]
@@ -2386,51 +1953,13 @@ mod tests {
         }
     }
 }
-#[cfg(test)]
-mod debug_print {
-    use super::*;
-    #[test]
-    #[ignore]
-    fn show_paper() {
-        let w = if std::env::var("WALLS").is_ok() {
-            super::tests::walls_map_pub()
-        } else {
-            super::tests::paper_map_pub()
-        };
-        let mut pl = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
-        let out = pl.plan(w.start, w.goal).unwrap();
-        println!(
-            "{out:?} route {:?} legs {:?}",
-            pl.route().unwrap().blocks,
-            pl.legs_route
-        );
-        for p in pl.path_set().paths() {
-            println!("path {} len {}", p.id, p.length);
-            for y in (0..20).rev() {
-                let mut s = String::new();
-                for x in 0..20 {
-                    let c = Cell::new2(x, y);
-                    s.push(if w.is_obstacle(c) {
-                        '#'
-                    } else if p.cells.contains(&c) {
-                        '*'
-                    } else {
-                        '.'
-                    });
-                }
-                println!("{s}");
-            }
-        }
-        println!("{:?}", pl.stats());
-    }
-}
 
 /// The index-based switch (steps 8-9) against the scan it replaces, on random worlds,
 /// obstacles and vehicle positions, over sequences of switches and relearns.
 #[cfg(test)]
 mod switch_equivalence {
     use super::*;
-    use crate::world::Grid;
+    use crate::world::{Connectivity, Grid};
     use proptest::prelude::*;
 
     #[derive(Debug, Clone)]

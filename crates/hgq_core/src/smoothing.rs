@@ -14,6 +14,7 @@
 //! An obstacle cell is a solid axis-aligned box of `resolution` metres (as in
 //! `hgq_sim::collision`); the map's edge is not a wall.
 
+use crate::grid_search::reachable;
 use crate::world::{Cell, Point, World};
 
 /// Distance from `p` to the box of cell `c` (0 inside), over the world's dims.
@@ -349,7 +350,7 @@ pub fn close_narrow_passages(world: &World) -> World {
     for c in &cells {
         w.set_obstacle(*c, true);
     }
-    if crate::planner::reachable(&w, s, g) {
+    if reachable(&w, s, g) {
         w
     } else {
         world.clone()

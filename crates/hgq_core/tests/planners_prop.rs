@@ -4,8 +4,9 @@
 
 use std::collections::VecDeque;
 
-use hgq_core::astar::{astar, heuristic, GridPath};
+use hgq_core::astar::{astar, GridPath};
 use hgq_core::dstar_lite::DStarLite;
+use hgq_core::grid_search::open_distance;
 use hgq_core::world::{Cell, Connectivity, Grid, Point, World};
 use proptest::prelude::*;
 
@@ -140,7 +141,7 @@ fn check_path(w: &World, p: &GridPath, s: Cell, g: Cell) -> Result<(), TestCaseE
     }
     prop_assert!((len - p.length).abs() < 1e-9, "{} vs {}", len, p.length);
     // Never shorter than the obstacle-free optimum.
-    prop_assert!(p.length + 1e-9 >= heuristic(w.connectivity, w.grid.resolution, s, g));
+    prop_assert!(p.length + 1e-9 >= open_distance(w.connectivity, w.grid.resolution, s, g));
     Ok(())
 }
 
