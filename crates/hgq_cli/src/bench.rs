@@ -41,6 +41,7 @@ use hgq_core::astar::astar;
 use hgq_core::convergence::{flat_convergence, hierarchical_convergence, ConvergenceParams};
 use hgq_core::dstar_lite::DStarLite;
 use hgq_core::grid_search::reachable;
+use hgq_core::stats::{median, median_sorted, percentile_sorted};
 use hgq_core::{
     Connectivity, Grid, HgqParams, HgqPlanner, ObstacleEstimate, PlanOutcome, Point, World,
 };
@@ -161,26 +162,15 @@ impl Summary {
         }
         s.sort_by(|a, b| a.total_cmp(b));
         let n = s.len();
-        let median = if n % 2 == 1 {
-            s[n / 2]
-        } else {
-            0.5 * (s[n / 2 - 1] + s[n / 2])
-        };
-        // Nearest-rank 95th percentile.
-        let rank = ((0.95 * n as f64).ceil() as usize).clamp(1, n);
         Summary {
             n,
-            median,
-            p95: s[rank - 1],
+            median: median_sorted(&s),
+            p95: percentile_sorted(&s, 0.95),
             mean: s.iter().sum::<f64>() / n as f64,
             min: s[0],
             max: s[n - 1],
         }
     }
-}
-
-fn median(v: &[f64]) -> f64 {
-    Summary::of(v).median
 }
 
 /// How the switching experiment's `switch_path` calls ended.

@@ -12,11 +12,12 @@
 use crate::cmd_plan::plan_scenario;
 use crate::cmd_sim::{aggregate_json, mission_config};
 use crate::common::{
-    bar, block_json, load_scenario, median, num, shipped_scenario, write_json, CliError, CliResult,
+    bar, block_json, load_scenario, num, shipped_scenario, write_json, CliError, CliResult,
 };
 use crate::plots::{fig1_convergence, fig2_paths, fig3_q_field, fig4_3d, Fig2Data, Fig4Panel};
 use clap::Args;
 use hgq_core::astar::astar_length;
+use hgq_core::stats::median;
 use hgq_core::{
     flat_convergence, hierarchical_convergence, CandidatePath, ConvergenceParams, ConvergenceRun,
     World,

@@ -11,11 +11,11 @@
 //! `"aggregate"` and the per-seed `"runs"` beside them.
 
 use crate::common::{
-    bar, load_scenario, median, num, point_json, points_json, print_stdout, write_json, CliError,
-    CliResult,
+    bar, load_scenario, num, point_json, points_json, print_stdout, write_json, CliError, CliResult,
 };
 use clap::Args;
 use hgq_core::mission::{PeerPlanner, SelectorConfig};
+use hgq_core::stats::{median, percentile};
 use hgq_core::Grid;
 use hgq_sim::mission::{run_mission, MissionConfig, MissionReport};
 use hgq_sim::Scenario;
@@ -208,17 +208,6 @@ pub fn summary_line(r: &MissionReport) -> String {
     )
 }
 
-/// The `q` quantile of `v` (nearest rank; NaN when empty).
-pub fn quantile(v: &[f64], q: f64) -> f64 {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
-    if s.is_empty() {
-        return f64::NAN;
-    }
-    s.sort_by(f64::total_cmp);
-    let k = ((q.clamp(0.0, 1.0) * s.len() as f64).ceil() as usize).clamp(1, s.len());
-    s[k - 1]
-}
-
 /// Aggregate over several missions.
 pub fn aggregate_json(runs: &[MissionReport]) -> Value {
     let n = runs.len();
@@ -252,12 +241,12 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         "tentative_taken_total": runs.iter().map(|r| r.reaction.tentative_taken).sum::<u64>(),
         "stop_ticks_total": runs.iter().map(|r| r.reaction.stop_ticks).sum::<u64>(),
         "recoveries_total": runs.iter().map(|r| r.reaction.recoveries).sum::<u64>(),
-        "reaction_s_p50": num(quantile(&reactions, 0.5)),
-        "reaction_s_p95": num(quantile(&reactions, 0.95)),
+        "reaction_s_p50": num(percentile(&reactions, 0.5)),
+        "reaction_s_p95": num(percentile(&reactions, 0.95)),
         "reaction_s_max": num(max_or_nan(&reactions)),
         "reactions": reactions.len(),
-        "plan_compute_ms_p50": num(quantile(&computes, 0.5)),
-        "plan_compute_ms_p95": num(quantile(&computes, 0.95)),
+        "plan_compute_ms_p50": num(percentile(&computes, 0.5)),
+        "plan_compute_ms_p95": num(percentile(&computes, 0.95)),
         "path_length_mean": num(f(|r| r.path_length).iter().sum::<f64>() / n.max(1) as f64),
     })
 }

@@ -10,6 +10,7 @@
 //! missing quad in a surface). Empty series draw empty axes; only inputs that leave
 //! nothing to lay out (no panels, no cells, a size that does not match) are errors.
 
+use hgq_core::stats::median_sorted;
 use hgq_core::{Block, BlockGrid, Cell, Grid, Point};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -159,12 +160,7 @@ fn median_curve(curves: &[Vec<(u64, f64)>]) -> Vec<(f64, f64)> {
                 vals.push(if v.is_finite() { v } else { f64::INFINITY });
             }
             vals.sort_by(f64::total_cmp);
-            let n = vals.len();
-            let m = if n % 2 == 1 {
-                vals[n / 2]
-            } else {
-                (vals[n / 2 - 1] + vals[n / 2]) / 2.0
-            };
+            let m = median_sorted(&vals);
             (x.max(1) as f64, if m.is_finite() { m } else { f64::NAN })
         })
         .collect()

@@ -71,6 +71,7 @@ use crate::blocks::{Block, BlockGrid};
 use crate::flat_q::RegionQ;
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
+use crate::stats::median;
 use crate::upper::{block_stats, learn_block_route, PlanError};
 use crate::world::{Cell, World};
 use rand::SeedableRng;
@@ -527,21 +528,6 @@ pub struct ConvergenceSummary {
     pub hier_steps: Vec<u64>,
 }
 
-/// The median of a list (mean of the middle two for even lengths; NaN if empty).
-pub fn median(values: &[f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = values.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        (v[m - 1] + v[m]) / 2.0
-    }
-}
-
 /// Runs [`flat_convergence`] and [`hierarchical_convergence`] for every seed of
 /// `seeds` and summarises them.
 pub fn compare(
@@ -617,8 +603,6 @@ mod tests {
         assert!(cp.epsilon(10) < cp.epsilon(1));
         assert!((cp.epsilon(100) - (0.1 + 0.9 * 0.99f64.powi(100))).abs() < 1e-12);
         assert!((cp.epsilon(100_000) - 0.1).abs() < 1e-12);
-        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
     }
 
     #[test]

@@ -21,6 +21,7 @@
 //!   for the switch (`path_index`: which path passes which cell, steps 8-9).
 //! - [`planner`]: the whole pipeline with switching (steps 3-11).
 //! - [`viz`]: plain geometry the planning nodes publish (block borders, route, Q-field slice, heading).
+//! - [`stats`]: median and percentile of measured figures, one rule for every report.
 //! - [`safety`]: the reactive safety layer: speed that fits the free distance ahead.
 //! - [`tentative`]: tentative obstacles, the lower level's reaction on first sight.
 //! - [`smoothing`]: clearance of segments on the known map, string-pulling paths for following.
@@ -45,6 +46,7 @@ pub mod pathset;
 pub mod planner;
 pub mod safety;
 pub mod smoothing;
+pub mod stats;
 pub mod tentative;
 pub mod upper;
 pub mod viz;

@@ -1853,10 +1853,6 @@ mod tests {
             .and_then(|v| v.parse().ok())
             .unwrap_or(7);
         let base = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
-        let median = |mut v: Vec<f64>| {
-            v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-            v[v.len() / 2]
-        };
         let mut plans = Vec::new();
         let mut pl = base.clone();
         for _ in 0..reps {
@@ -1891,8 +1887,8 @@ mod tests {
         }
         println!(
             "plan median {:.1} ms over {reps}; switch_path median {:.1} us; lengths {:?}",
-            median(plans),
-            median(sw),
+            crate::stats::median(&plans),
+            crate::stats::median(&sw),
             pl.path_set()
                 .paths()
                 .iter()

@@ -7,21 +7,9 @@
 //! Prints one line per seed and a summary: success rate, collisions, switches
 //! min/median/max, mission time, path length against A*, min clearance.
 
+use hgq_core::stats::median;
 use hgq_sim::mission::{run_mission, MissionConfig};
 use hgq_sim::scenario::Scenario;
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -96,9 +84,9 @@ fn main() {
         "{} seeds: reached {ok}/{seeds}, collisions {coll}, switches min/median/max {smin}/{}/{smax} (>= 3 on {at_least_3}), \
          mission_s median {:.1} max {tmax:.1}, path/A* median {:.2}, min clearance min {cmin:.2} median {:.2} m",
         seeds,
-        median(&mut sw),
-        median(&mut t),
-        median(&mut ratio),
-        median(&mut clr),
+        median(&sw),
+        median(&t),
+        median(&ratio),
+        median(&clr),
     );
 }
