@@ -2,6 +2,7 @@
 
 use crate::serde_helpers::fixed_array;
 use crate::std_msgs::Header;
+use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
 /// `geometry_msgs/Point`: a position in free space.
@@ -71,35 +72,36 @@ impl Quaternion {
 
     /// A rotation of `yaw` radians about z (counter-clockwise seen from above, REP-103).
     pub fn from_yaw(yaw: f64) -> Self {
-        let (s, c) = (yaw * 0.5).sin_cos();
-        Self {
-            x: 0.0,
-            y: 0.0,
-            z: s,
-            w: c,
-        }
+        Self::from_rpy(0.0, 0.0, yaw)
     }
 
     /// From roll (about x), pitch (about y) and yaw (about z) in radians, applied as
     /// fixed-axis x, then y, then z: `q = q_z(yaw) * q_y(pitch) * q_x(roll)`, the
-    /// convention of tf2's `Quaternion::setRPY`.
+    /// convention of tf2's `Quaternion::setRPY` and of nalgebra's
+    /// [`UnitQuaternion::from_euler_angles`].
     pub fn from_rpy(roll: f64, pitch: f64, yaw: f64) -> Self {
-        let (sr, cr) = (roll * 0.5).sin_cos();
-        let (sp, cp) = (pitch * 0.5).sin_cos();
-        let (sy, cy) = (yaw * 0.5).sin_cos();
-        Self {
-            x: sr * cp * cy - cr * sp * sy,
-            y: cr * sp * cy + sr * cp * sy,
-            z: cr * cp * sy - sr * sp * cy,
-            w: cr * cp * cy + sr * sp * sy,
-        }
+        Self::from(UnitQuaternion::from_euler_angles(roll, pitch, yaw))
     }
 
-    /// The yaw (rotation about z, radians in `[-pi, pi]`) of this orientation.
+    /// The yaw (rotation about z, radians in `[-pi, pi]`) of this orientation: the
+    /// third of nalgebra's Euler angles (roll, pitch, yaw). The quaternion is taken
+    /// as it is, not normalised (a zero quaternion gives 0); at pitch +-pi/2, where
+    /// yaw and roll are the same turn, the whole turn is reported as roll (yaw 0).
     pub fn yaw(&self) -> f64 {
-        let siny_cosp = 2.0 * (self.w * self.z + self.x * self.y);
-        let cosy_cosp = 1.0 - 2.0 * (self.y * self.y + self.z * self.z);
-        siny_cosp.atan2(cosy_cosp)
+        let q = nalgebra::Quaternion::new(self.w, self.x, self.y, self.z);
+        UnitQuaternion::new_unchecked(q).euler_angles().2
+    }
+}
+
+impl From<UnitQuaternion<f64>> for Quaternion {
+    fn from(q: UnitQuaternion<f64>) -> Self {
+        let c = &q.quaternion().coords;
+        Self {
+            x: c[0],
+            y: c[1],
+            z: c[2],
+            w: c[3],
+        }
     }
 }
 
@@ -286,5 +288,36 @@ mod tests {
         };
         assert!(close(q, expect), "{q:?}");
         assert!((q.yaw() - 0.3).abs() < 1e-12);
+    }
+
+    /// nalgebra's conversions agree with the half-angle formulas written out by hand
+    /// (`q = (0, 0, sin(yaw / 2), cos(yaw / 2))`, `yaw = atan2(2 (w z + x y),
+    /// 1 - 2 (y^2 + z^2))`) within 1e-12, over a full turn and beyond, +-pi included.
+    #[test]
+    fn yaw_conversions_match_the_half_angle_formulas() {
+        use std::f64::consts::PI;
+        let mut yaws: Vec<f64> = (-2000..=2000).map(|k| k as f64 * 0.0025 * PI).collect();
+        yaws.extend([PI, -PI, 0.0, -0.0, PI - 1e-15, -PI + 1e-15, 1e-300, 7.0, -7.0]);
+        for yaw in yaws {
+            let q = Quaternion::from_yaw(yaw);
+            let (s, c) = (yaw * 0.5).sin_cos();
+            let by_hand = Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: s,
+                w: c,
+            };
+            assert!(close(q, by_hand), "{yaw}: {q:?}");
+            let yaw_by_hand =
+                (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+            assert!((q.yaw() - yaw_by_hand).abs() < 1e-12, "{yaw}");
+        }
+        let zero = Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 0.0,
+        };
+        assert_eq!(zero.yaw(), 0.0);
     }
 }
