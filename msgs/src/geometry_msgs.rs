@@ -297,7 +297,17 @@ mod tests {
     fn yaw_conversions_match_the_half_angle_formulas() {
         use std::f64::consts::PI;
         let mut yaws: Vec<f64> = (-2000..=2000).map(|k| k as f64 * 0.0025 * PI).collect();
-        yaws.extend([PI, -PI, 0.0, -0.0, PI - 1e-15, -PI + 1e-15, 1e-300, 7.0, -7.0]);
+        yaws.extend([
+            PI,
+            -PI,
+            0.0,
+            -0.0,
+            PI - 1e-15,
+            -PI + 1e-15,
+            1e-300,
+            7.0,
+            -7.0,
+        ]);
         for yaw in yaws {
             let q = Quaternion::from_yaw(yaw);
             let (s, c) = (yaw * 0.5).sin_cos();

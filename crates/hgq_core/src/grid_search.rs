@@ -394,7 +394,7 @@ impl LocalBfs {
 /// The open-space distance: the length in metres of the shortest path from `a` to
 /// `b` under `conn` on the same grid without obstacles (with `resolution` 1, in
 /// cells). It is A*'s admissible and consistent heuristic and the sub-goal
-/// bootstrap's `h` (see [`crate::planner`]).
+/// bootstrap's `h` (the planner's sub-goal legs).
 ///
 /// - `Four`, `Six`: Manhattan distance.
 /// - `Eight`: octile distance, `max + (sqrt 2 - 1) min` of the axis differences.
