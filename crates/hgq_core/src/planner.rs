@@ -1325,43 +1325,39 @@ fn window_radius(grid: &crate::world::Grid, p: &HgqParams) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::grid_search::{OpenEntry, TotalF64};
     use crate::world::{Connectivity, Grid, Shape};
     use proptest::prelude::*;
-    use std::cmp::Ordering;
     use std::collections::BinaryHeap;
 
     /// Reference optimum: Dijkstra on the known map with the world's move costs.
     fn dijkstra(world: &World, from: Cell, to: Cell) -> Option<f64> {
-        #[derive(PartialEq)]
-        struct E(f64, Cell);
-        impl Eq for E {}
-        impl PartialOrd for E {
-            fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-                Some(self.cmp(o))
-            }
-        }
-        impl Ord for E {
-            fn cmp(&self, o: &Self) -> Ordering {
-                o.0.total_cmp(&self.0)
-            }
-        }
         let g = &world.grid;
+        let entry = |d: f64, c: Cell| OpenEntry {
+            key: TotalF64(d),
+            node: g.index(c) as u32,
+        };
         let mut d = vec![f64::INFINITY; g.len()];
         let mut h = BinaryHeap::new();
         d[g.index(from)] = 0.0;
-        h.push(E(0.0, from));
-        while let Some(E(dc, c)) = h.pop() {
+        h.push(entry(0.0, from));
+        while let Some(OpenEntry {
+            key: TotalF64(dc),
+            node,
+        }) = h.pop()
+        {
+            let c = g.cell(node as usize);
             if c == to {
                 return Some(dc);
             }
-            if dc > d[g.index(c)] {
+            if dc > d[node as usize] {
                 continue;
             }
             for (n, w) in world.free_neighbours(c) {
                 let nd = dc + w;
                 if nd < d[g.index(n)] {
                     d[g.index(n)] = nd;
-                    h.push(E(nd, n));
+                    h.push(entry(nd, n));
                 }
             }
         }
