@@ -17,10 +17,13 @@
 //! - [`mission`]: the two planning nodes' logic as pure state machines.
 //! - [`guidance`]: integral line-of-sight path following (path -> velocity command).
 //! - [`gaussian`]: the lower level's Gaussians, reward field and Gaussian Q-learning (eq. 2-9).
+//! - [`grid_search`]: search on the known grid: reachability, the switch's window
+//!   search, loop cutting, the open-space distance, the open-list entry of A* and D* Lite.
 //! - [`pathset`]: the set of K diverse stored paths (steps 6, 9), with its index
 //!   for the switch (`path_index`: which path passes which cell, steps 8-9).
 //! - [`planner`]: the whole pipeline with switching (steps 3-11).
 //! - [`viz`]: plain geometry the planning nodes publish (block borders, route, Q-field slice, heading).
+//! - [`stats`]: median and percentile of measured figures, one rule for every report.
 //! - [`safety`]: the reactive safety layer: speed that fits the free distance ahead.
 //! - [`tentative`]: tentative obstacles, the lower level's reaction on first sight.
 //! - [`smoothing`]: clearance of segments on the known map, string-pulling paths for following.
@@ -36,6 +39,7 @@ pub mod dstar_lite;
 pub mod flat_q;
 pub mod frames;
 pub mod gaussian;
+pub mod grid_search;
 pub mod guidance;
 pub mod kalman;
 pub mod mission;
@@ -46,6 +50,7 @@ pub mod pathset;
 pub mod planner;
 pub mod safety;
 pub mod smoothing;
+pub mod stats;
 pub mod tentative;
 pub mod upper;
 pub mod viz;
