@@ -54,7 +54,9 @@ use crate::grid_search::{cut_loops, open_distance, reachable, LocalBfs};
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::pathset::{draw_paths, CandidatePath, PathSet};
-use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
+use crate::upper::{
+    block_stats, check_route, learn_block_route, BlockRoute, BlockStats, PlanError,
+};
 use crate::world::{Cell, Point, World};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -138,6 +140,11 @@ pub struct PlannerStats {
     pub relearns: u64,
     /// Stored paths deleted by new obstacles.
     pub deleted: u64,
+    /// Block routes this planner learned itself (`learn_routes` without a given
+    /// route): on `plan` without the upper level's route, and on a relearn when
+    /// the vehicle stands outside the route it was given (steps 10-11). In a
+    /// mission, block_planner's route is the one followed otherwise.
+    pub own_routes: u64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -373,17 +380,7 @@ impl HgqPlanner {
         goal: Point,
         route: &[Block],
     ) -> Result<PlanOutcome, PlanError> {
-        if let Some(b) = route.iter().find(|b| !self.bg.contains(**b)) {
-            return Err(PlanError::NoSuchBlock {
-                key: "route",
-                block: *b,
-            });
-        }
-        if route.windows(2).any(|w| !w[0].is_adjacent(w[1])) {
-            return Err(PlanError::BadInput(
-                "route: consecutive blocks are not adjacent".into(),
-            ));
-        }
+        check_route(&self.bg, route).map_err(|e| PlanError::BadInput(format!("route: {e}")))?;
         self.plan_inner(start, goal, Some(route))
     }
 
@@ -580,6 +577,7 @@ impl HgqPlanner {
             },
             None => {
                 let r = learn_block_route(&self.bg, &stats, sb, gb, &self.params, &mut self.rng)?;
+                self.stats.own_routes += 1;
                 self.stats.block_episodes += r.episodes as u64;
                 self.stats.block_steps += r.steps;
                 r
@@ -1246,7 +1244,10 @@ impl HgqPlanner {
     /// level from the previous Q (warm start) from the vehicle's cell and adds the new
     /// policy's path to the set. Returns the path's id and whether it was added (it
     /// may repeat a stored path), or why the goal cannot be reached. When no path is
-    /// being followed, the relearned one becomes the current path.
+    /// being followed, the relearned one becomes the current path. When the vehicle
+    /// stands outside the block route it was given, the lower level cannot wait for
+    /// a new one: it learns its own route from the vehicle's block (counted in
+    /// [`PlannerStats::own_routes`]) and the path follows that.
     pub fn relearn(&mut self, position: &Point) -> Result<(usize, bool), String> {
         let Some((_, gc)) = self.goal else {
             return Err("no goal: plan first".into());
@@ -2211,5 +2212,27 @@ mod switch_equivalence {
         assert!(total.0 >= 40, "{total:?}");
         assert!(total.2 >= 20, "joins {total:?}");
         assert!(total.3 >= 40, "deletions {total:?}");
+    }
+
+    #[test]
+    fn the_planner_counts_the_block_routes_it_learns_itself() {
+        let w = World::new(
+            crate::world::Grid::cells2(12, 12),
+            Point::new(0.5, 0.5, 0.0),
+            Point::new(10.5, 10.5, 0.0),
+        );
+        let route = [Block::new(0, 0, 0), Block::new(0, 1, 0), Block::new(1, 1, 0)];
+        let mut given = HgqPlanner::new(w.clone(), &[2, 2], HgqParams::default()).unwrap();
+        given
+            .plan_on_route(w.start, w.goal, &route)
+            .expect("planned on the given route");
+        assert_eq!(given.stats().own_routes, 0, "the given route is followed");
+        let mut own = HgqPlanner::new(w.clone(), &[2, 2], HgqParams::default()).unwrap();
+        own.plan(w.start, w.goal).expect("planned");
+        assert_eq!(own.stats().own_routes, 1);
+        assert!(matches!(
+            given.plan_on_route(w.start, w.goal, &[]),
+            Err(PlanError::BadInput(_))
+        ));
     }
 }

@@ -441,6 +441,10 @@ impl Selector {
             ("switches", self.core.switches().to_string()),
             ("relearns", self.core.relearns().to_string()),
             (
+                "own_block_routes",
+                self.core.planner().stats().own_routes.to_string(),
+            ),
+            (
                 "distance_to_goal_m",
                 format!("{:.3}", self.distance_to_goal()),
             ),
