@@ -260,14 +260,9 @@ pub fn rotate_z(v: &Vector3<f64>, yaw: f64) -> Vector3<f64> {
     Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
 }
 
-/// Wraps an angle into (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut w = a.rem_euclid(2.0 * PI);
-    if w > PI {
-        w -= 2.0 * PI;
-    }
-    w
-}
+/// Wraps an angle into (-pi, pi] (the core's, so the simulator and the planners
+/// agree on every angle).
+pub use hgq_core::frames::wrap_angle;
 
 fn diag6(d: [f64; 6]) -> [f64; 36] {
     let mut m = [0.0; 36];
