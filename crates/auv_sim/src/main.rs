@@ -130,7 +130,7 @@ async fn run() -> Result<(), BoxError> {
     log.info(format!(
         "{}: scenario {} ({}), seed {seed}, {rate_hz} Hz x{rtf}, odometry {odom_hz} Hz, clock {}",
         node.fully_qualified_name(),
-        scenario.name,
+        scenario.site.name,
         path.display(),
         if publish_clock {
             "on /clock from 0"

@@ -33,7 +33,7 @@ use hgq_node::{
 
 /// Poses kept for placing detections at their scan's stamp: 10 s at 20 Hz.
 const POSE_HISTORY: usize = 200;
-use hgq_sim::scenario::Scenario;
+use hgq_site::Site;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 
@@ -70,7 +70,7 @@ struct Outputs {
 
 struct Planner {
     node: HgqNode,
-    scenario: Scenario,
+    scenario: Site,
     core: BlockPlannerCore,
     out: Outputs,
     latch: ErrorLatch,
@@ -90,7 +90,7 @@ impl Planner {
     }
 
     fn build_core(
-        scenario: &Scenario,
+        scenario: &Site,
         params: HgqParams,
         cfg: UpperConfig,
     ) -> Result<BlockPlannerCore, MissionError> {
@@ -419,7 +419,7 @@ async fn run() -> Result<(), String> {
 
     let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
     let scenario_path = resolve_data_path(&scenario_param);
-    let scenario = Scenario::load(&scenario_path)
+    let scenario = Site::load(&scenario_path)
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;

@@ -665,14 +665,14 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
     let sc = Scenario::from_yaml_str(PAPER_2D).expect("paper_2d.yaml parses");
     let pw = sc.world();
     let paper_runs: Vec<(SeedRun, SwitchEnd)> = (0..opts.seeds)
-        .filter_map(|_| measure_world(&pw, &sc.blocks, opts.repeats))
+        .filter_map(|_| measure_world(&pw, &sc.site.blocks, opts.repeats))
         .collect();
     let paper = summarise(
         "paper_2d".into(),
         &pw,
         20,
         pw.obstacle_count() as f64 / pw.grid.len() as f64,
-        sc.blocks.clone(),
+        sc.site.blocks.clone(),
         &paper_runs,
         0,
     );
@@ -730,7 +730,7 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
     convergence.push(conv_run(
         "paper_2d".into(),
         &pw,
-        &sc.blocks,
+        &sc.site.blocks,
         &cp,
         opts.conv_seeds,
         true,

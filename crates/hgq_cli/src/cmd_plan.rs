@@ -45,11 +45,11 @@ pub fn plan_scenario(sc: &Scenario) -> CliResult<Planned> {
     let grid = world.grid.clone();
     let dims = grid.dims;
     let astar = astar_length(&world, world.start_cell(), world.goal_cell());
-    let mut planner = HgqPlanner::new(world.clone(), &sc.blocks, sc.hgq.clone())
-        .map_err(|e| CliError::usage(format!("scenario {}: {e}", sc.name)))?;
+    let mut planner = HgqPlanner::new(world.clone(), &sc.site.blocks, sc.site.hgq.clone())
+        .map_err(|e| CliError::usage(format!("scenario {}: {e}", sc.site.name)))?;
     let outcome = planner
-        .plan(sc.start, sc.goal)
-        .map_err(|e| CliError::usage(format!("scenario {}: {e}", sc.name)))?;
+        .plan(sc.site.start, sc.site.goal)
+        .map_err(|e| CliError::usage(format!("scenario {}: {e}", sc.site.name)))?;
     let (reachable, reason, current_id) = match &outcome {
         PlanOutcome::Reachable { current_id, .. } => (true, None, Some(*current_id)),
         PlanOutcome::Unreachable { reason } => (false, Some(reason.clone()), None),
@@ -72,12 +72,12 @@ pub fn plan_scenario(sc: &Scenario) -> CliResult<Planned> {
         .collect();
     let best = set.best().map(|p| p.length);
     let mut v = json!({
-        "scenario": sc.name,
+        "scenario": sc.site.name,
         "dims": dims,
         "reachable": reachable,
-        "start": point_json(&grid, &sc.start),
-        "goal": point_json(&grid, &sc.goal),
-        "blocks": sc.blocks,
+        "start": point_json(&grid, &sc.site.start),
+        "goal": point_json(&grid, &sc.site.goal),
+        "blocks": sc.site.blocks,
         "block_route": block_route,
         "paths": paths,
         "current_id": current_id,
@@ -106,7 +106,7 @@ pub fn plan_scenario(sc: &Scenario) -> CliResult<Planned> {
 pub fn run(args: &PlanArgs) -> CliResult<()> {
     let sc = load_scenario(&args.scenario)?;
     let pb = spinner("plan");
-    pb.set_message(format!("{} ({} cells)", sc.name, sc.grid.len()));
+    pb.set_message(format!("{} ({} cells)", sc.site.name, sc.site.grid.len()));
     let planned = plan_scenario(&sc);
     pb.finish_and_clear();
     let planned = planned?;

@@ -139,10 +139,10 @@ pub fn block_side_cells(world: &World, blocks: &[usize]) -> u64 {
 fn convergence(sc: &Scenario, seeds: u64, pb: &ProgressBar, out: &Path) -> CliResult<Value> {
     let world = sc.world();
     let cp = ConvergenceParams {
-        hgq: sc.hgq.clone(),
+        hgq: sc.site.hgq.clone(),
         ..ConvergenceParams::default()
     };
-    let side = block_side_cells(&world, &sc.blocks);
+    let side = block_side_cells(&world, &sc.site.blocks);
     let cp_block = ConvergenceParams {
         upper_step_cost: side,
         ..cp.clone()
@@ -156,9 +156,9 @@ fn convergence(sc: &Scenario, seeds: u64, pb: &ProgressBar, out: &Path) -> CliRe
         flat.push(|| Ok::<_, CliError>(flat_convergence(&world, &cp, s)))?;
         pb.inc(1);
         pb.set_message(format!("convergence: hierarchical, seed {s}"));
-        hier.push(|| hierarchical_convergence(&world, &sc.blocks, &cp, s).map_err(hier_err))?;
+        hier.push(|| hierarchical_convergence(&world, &sc.site.blocks, &cp, s).map_err(hier_err))?;
         hier_block.push(|| {
-            hierarchical_convergence(&world, &sc.blocks, &cp_block, s).map_err(hier_err)
+            hierarchical_convergence(&world, &sc.site.blocks, &cp_block, s).map_err(hier_err)
         })?;
         pb.inc(1);
     }
@@ -191,7 +191,7 @@ fn convergence(sc: &Scenario, seeds: u64, pb: &ProgressBar, out: &Path) -> CliRe
         "ratio_steps": ratio(fs, hs),
         "ratio_seconds": ratio(ft, ht),
         "seeds": seeds,
-        "scenario": sc.name,
+        "scenario": sc.site.name,
         "optimum_m": num(optimum),
         "upper_step_cost": cp.upper_step_cost,
         "params": serde_json::to_value(&cp).unwrap_or(Value::Null),
@@ -249,7 +249,7 @@ fn paths_2d(sc: &Scenario, out: &Path) -> CliResult<Value> {
         ny,
         g.resolution,
         &values,
-        sc.goal,
+        sc.site.goal,
     )
     .map_err(plot_err("fig3_q_field.png"))?;
     let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
@@ -262,7 +262,7 @@ fn paths_2d(sc: &Scenario, out: &Path) -> CliResult<Value> {
         .max_by(|a, b| a.1.total_cmp(b.1))
         .map(|(i, _)| g.coords(&g.center(hgq_core::Cell::new2((i % nx) as i32, (i / nx) as i32))));
     Ok(json!({
-        "scenario": sc.name,
+        "scenario": sc.site.name,
         "reachable": planned.reachable,
         "reason": planned.reason,
         "count": set.len(),
@@ -291,7 +291,7 @@ fn mission(
     pb: &ProgressBar,
 ) -> CliResult<MissionReport> {
     let cfg = mission_config(seed, noise, max_s);
-    let msg = format!("mission {} seed {seed}", sc.name);
+    let msg = format!("mission {} seed {seed}", sc.site.name);
     run_mission(sc, &cfg, &mut |t, _| {
         pb.set_message(format!("{msg}: t {t:.0} s"))
     })
@@ -324,8 +324,8 @@ fn switching(sc: &Scenario, seeds: u64, pb: &ProgressBar, out: &Path) -> CliResu
         obstacles: world.obstacle_cells(),
         new_obstacles: r.new_obstacle_points.clone(),
         route: r.route.clone(),
-        start: sc.start,
-        goal: sc.goal,
+        start: sc.site.start,
+        goal: sc.site.goal,
         path_set: r.path_set.clone(),
         actual: r.trajectory.clone(),
         followed: r.followed.clone(),
@@ -338,7 +338,7 @@ fn switching(sc: &Scenario, seeds: u64, pb: &ProgressBar, out: &Path) -> CliResu
         pb.inc(1);
     }
     let mut v = mission_summary(&r);
-    v["scenario"] = Value::from(sc.name.clone());
+    v["scenario"] = Value::from(sc.site.name.clone());
     v["followed_paths"] = Value::from(r.followed.len());
     v["path_set"] = Value::from(r.path_set.len());
     v["route"] = r.route.iter().map(|b| block_json(sc.dims(), b)).collect();
@@ -384,11 +384,11 @@ fn three_d(
                 .map(|c| g.center(*c))
                 .collect(),
             path: path.as_ref().filter(|_| reached).map(|p| p.samples.clone()),
-            start: sc.start,
-            goal: sc.goal,
+            start: sc.site.start,
+            goal: sc.site.goal,
         });
         let mut v = json!({
-            "scenario": sc.name,
+            "scenario": sc.site.name,
             "obstacles": obstacles,
             "reachable": planned.reachable,
             "reached_goal": reached,

@@ -113,7 +113,12 @@ pub fn run_one(sc: &Scenario, cfg: &MissionConfig, label: &str) -> CliResult<Mis
         pb.set_message(format!("t {t:.0} s, {d:.1} m to goal"));
     });
     pb.finish_and_clear();
-    r.map_err(|e| CliError::failure(format!("mission on {} (seed {}): {e}", sc.name, cfg.seed)))
+    r.map_err(|e| {
+        CliError::failure(format!(
+            "mission on {} (seed {}): {e}",
+            sc.site.name, cfg.seed
+        ))
+    })
 }
 
 /// The JSON of one mission report: the summary keys, then the geometry unless
@@ -281,7 +286,7 @@ fn run_seeds(
             .map(|k| {
                 let seed = args.seed.wrapping_add(k);
                 let r = run_mission(sc, &cfg_for(seed), &mut |_, _| {}).map_err(|e| {
-                    CliError::failure(format!("mission on {} (seed {seed}): {e}", sc.name))
+                    CliError::failure(format!("mission on {} (seed {seed}): {e}", sc.site.name))
                 });
                 outer.inc(1);
                 r
@@ -303,7 +308,7 @@ fn compare_planners(
     let n = args.seeds.unwrap_or(1);
     let mut text = format!(
         "scenario {}, {} mission(s) per planner, seeds {}..{}\n\n| planner | reached | runs with a contact | median mission s | mean path m | switches median | plan compute per path change p50 / p95 ms | reaction p50 / p95 s |\n|---|---|---|---|---|---|---|---|\n",
-        sc.name,
+        sc.site.name,
         n,
         args.seed,
         args.seed + n - 1
@@ -342,7 +347,7 @@ fn compare_planners(
     }
     print_stdout(text.trim_end())?;
     if let Some(path) = &args.json {
-        write_json(path, &json!({"scenario": sc.name, "planners": all}))?;
+        write_json(path, &json!({"scenario": sc.site.name, "planners": all}))?;
     }
     Ok(())
 }
@@ -390,14 +395,14 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
         vec![run_one(
             &sc,
             &cfg_for(args.seed),
-            &format!("{} seed {}", sc.name, args.seed),
+            &format!("{} seed {}", sc.site.name, args.seed),
         )?]
     } else {
         run_seeds(args, &sc, &cfg_for)?
     };
     let mut text = format!(
         "scenario {} ({}), {} noise, {} mission(s)\n",
-        sc.name,
+        sc.site.name,
         args.scenario.display(),
         if noise { "with" } else { "without" },
         runs.len()
@@ -422,11 +427,11 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
     print_stdout(text.trim_end())?;
     if let Some(path) = &args.json {
         let v = if runs.len() == 1 {
-            report_json(&sc.grid, &runs[0], args.brief)
+            report_json(&sc.site.grid, &runs[0], args.brief)
         } else {
             let f = |get: fn(&MissionReport) -> f64| runs.iter().map(get).collect::<Vec<_>>();
             json!({
-                "scenario": sc.name,
+                "scenario": sc.site.name,
                 "noise": noise,
                 "reached_goal": runs.iter().all(|r| r.reached_goal),
                 "collisions": runs.iter().map(|r| r.collisions as u64).sum::<u64>(),
@@ -435,7 +440,7 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
                 "min_clearance": agg["min_clearance_min"].clone(),
                 "mission_s": num(median(&f(|r| r.mission_s))),
                 "aggregate": agg,
-                "runs": runs.iter().map(|r| report_json(&sc.grid, r, args.brief)).collect::<Vec<_>>(),
+                "runs": runs.iter().map(|r| report_json(&sc.site.grid, r, args.brief)).collect::<Vec<_>>(),
             })
         };
         write_json(path, &v)?;

@@ -2,14 +2,17 @@
 //!
 //! No DDS, no clocks, no I/O except [`Scenario::load`]; every random draw comes from
 //! a caller-supplied seed, so a run is reproducible.
-//!   current, gusts, drifting thrust and INS-like odometry.
-//!   false positives; detections in `base_link`.
-//!   timeout and sim-time rates, for the simulation nodes.
+//!
 //! - [`vehicle`]: the 4-DOF AUV (surge, sway, heave, yaw; paper section 5) with
+//!   current, gusts, drifting thrust and INS-like odometry.
 //! - [`sonar`]: range / field-of-view / line-of-sight sonar with noise, misses and
+//!   false positives; detections in `base_link`.
 //! - [`collision`]: collision and clearance against the true world.
 //! - [`live`]: the running mission's true world, collision counting, command
-//! - [`scenario`]: the scenario YAML format of ARCHITECTURE "Files".
+//!   timeout and sim-time rates, shared by the simulation nodes and [`mission`].
+//! - [`mission`]: a closed-loop mission in one process (`hgq sim`).
+//! - [`scenario`]: the scenario YAML format of ARCHITECTURE "Files": a
+//!   [`hgq_site::Site`] (what the planners know) plus the simulator's keys.
 
 pub mod collision;
 pub mod live;
@@ -20,6 +23,7 @@ pub mod sonar;
 pub mod vehicle;
 
 pub use collision::{clearance, clearance_within, collides};
+pub use hgq_site::Site;
 pub use live::{spawn_cells, CollisionMonitor, CommandHold, Every, Pacer, SpawnError, TrueWorld};
 pub use params::SimParamError;
 pub use scenario::{

@@ -177,17 +177,21 @@ pub fn run_mission(
     let mut sonar = Sonar::new(sc.sonar.clone(), cfg.seed.wrapping_add(1));
     let radius = sc.vehicle.radius_m;
 
-    let mut upper =
-        BlockPlannerCore::new(chart.clone(), &sc.blocks, sc.hgq.clone(), cfg.upper.clone())?;
+    let mut upper = BlockPlannerCore::new(
+        chart.clone(),
+        &sc.site.blocks,
+        sc.site.hgq.clone(),
+        cfg.upper.clone(),
+    )?;
     let mut selector = PathSelectorCore::new(
         chart.clone(),
-        &sc.blocks,
-        sc.hgq.clone(),
+        &sc.site.blocks,
+        sc.site.hgq.clone(),
         cfg.selector.clone(),
     )?;
 
     let mut report = MissionReport {
-        scenario: sc.name.clone(),
+        scenario: sc.site.name.clone(),
         seed: cfg.seed,
         reached_goal: false,
         phase: String::new(),

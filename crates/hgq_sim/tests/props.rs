@@ -152,6 +152,6 @@ proptest! {
         let w = s.world();
         prop_assert_eq!(w.obstacle_count(), count);
         prop_assert!(w.is_free(w.start_cell()) && w.is_free(w.goal_cell()));
-        prop_assert_eq!(Scenario::from_yaml_str(&text).unwrap().random_cells, s.random_cells);
+        prop_assert_eq!(Scenario::from_yaml_str(&text).unwrap().site.random_cells, s.site.random_cells);
     }
 }

@@ -80,10 +80,10 @@ hgq: {}                      # gamma 0.5, alpha 0.7, sigma2 0.1, paths 10, a, b,
 #[test]
 fn architecture_example_parses() {
     let s = Scenario::from_yaml_str(EXAMPLE).unwrap();
-    assert_eq!(s.name, "paper_2d");
+    assert_eq!(s.site.name, "paper_2d");
     assert_eq!(s.dims(), 2);
-    assert_eq!(s.grid.shape, [20, 20, 1]);
-    assert_eq!(s.connectivity, Connectivity::Four);
+    assert_eq!(s.site.grid.shape, [20, 20, 1]);
+    assert_eq!(s.site.connectivity, Connectivity::Four);
     let w = s.world();
     assert!(w.is_obstacle(Cell::new2(7, 3)));
     assert!(w.is_obstacle(Cell::new2(4, 4))); // circle
@@ -97,7 +97,7 @@ fn architecture_example_parses() {
         Shape::Cell(Cell::new2(12, 12))
     );
     assert_eq!(s.block_grid().len(), 9);
-    assert_eq!(s.hgq.gamma, 0.5);
+    assert_eq!(s.site.hgq.gamma, 0.5);
     assert_eq!(s.vehicle.max_speed, 1.0);
     assert_eq!(s.sonar.range_m, 8.0);
 }
@@ -108,8 +108,8 @@ fn minimal_file_and_defaults() {
         "name: m\ndims: 3\nsize: [6, 6, 6]\nresolution: 1\nstart: [0.5, 0.5, 0.5]\ngoal: [5.5, 5.5, 5.5]\n",
     )
     .unwrap();
-    assert_eq!(s.blocks, vec![3, 3, 3]);
-    assert_eq!(s.connectivity, Connectivity::Paper10);
+    assert_eq!(s.site.blocks, vec![3, 3, 3]);
+    assert_eq!(s.site.connectivity, Connectivity::Paper10);
     assert_eq!(s.world().obstacle_count(), 0);
     // Null sections mean defaults.
     let s = Scenario::from_yaml_str(
@@ -134,11 +134,11 @@ fn connectivity_extension() {
 #[test]
 fn shipped_paper_2d() {
     let s = Scenario::load(shipped("paper_2d.yaml")).unwrap();
-    assert_eq!(s.name, "paper_2d");
-    assert_eq!(s.grid.shape, [20, 20, 1]);
-    assert_eq!(s.blocks, vec![3, 3]);
-    assert_eq!(s.start, Point::new(1.5, 1.5, 0.0));
-    assert_eq!(s.goal, Point::new(15.5, 15.5, 0.0));
+    assert_eq!(s.site.name, "paper_2d");
+    assert_eq!(s.site.grid.shape, [20, 20, 1]);
+    assert_eq!(s.site.blocks, vec![3, 3]);
+    assert_eq!(s.site.start, Point::new(1.5, 1.5, 0.0));
+    assert_eq!(s.site.goal, Point::new(15.5, 15.5, 0.0));
     assert_eq!(s.dynamic_obstacles.len(), 3);
     // Proximity triggers far enough out to confirm and switch before the vehicle
     // (1 s lag at 1 m/s) gets there.
@@ -154,13 +154,13 @@ fn shipped_paper_2d() {
     // Every new obstacle lies on or near the straight route (within 2.5 m: the
     // second is on the corridor east of the rock), never on start/goal; that each
     // lies across the route actually taken is checked by the missions' switches.
-    let (a, b) = (s.start, s.goal);
+    let (a, b) = (s.site.start, s.site.goal);
     let mut new_cells = vec![];
     for d in &s.dynamic_obstacles {
-        let cells = d.shape.cells(&s.grid);
+        let cells = d.shape.cells(&s.site.grid);
         assert!(!cells.is_empty());
         let near = cells.iter().any(|c| {
-            let p = s.grid.center(*c);
+            let p = s.site.grid.center(*c);
             let t = ((p - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
             (p - (a + (b - a) * t)).norm() < 2.5
         });
@@ -174,7 +174,7 @@ fn shipped_paper_2d() {
                 + 3.0 * s.vehicle.gust_sigma;
             let dist = cells
                 .iter()
-                .map(|c| hgq_sim::collision::distance_to_cell(&w, *c, &s.start))
+                .map(|c| hgq_sim::collision::distance_to_cell(&w, *c, &s.site.start))
                 .fold(f64::INFINITY, f64::min);
             assert!(dist > v * t + s.vehicle.radius_m, "{dist} m at {t} s");
         }
@@ -190,15 +190,33 @@ fn shipped_paper_2d() {
 }
 
 #[test]
+fn the_planners_site_is_the_scenarios_site() {
+    // The planner nodes read only the site keys (hgq_site); the simulator reads the
+    // same file through the same parser, so both see the same chart and cells.
+    for file in ["paper_2d.yaml", "paper_3d_300.yaml", "paper_3d_800.yaml"] {
+        let sc = Scenario::load(shipped(file)).unwrap();
+        assert_eq!(
+            hgq_site::Site::load(shipped(file)).unwrap(),
+            sc.site,
+            "{file}"
+        );
+    }
+    // A bad simulator key fails the scenario only.
+    let text = format!("{BASE}vehicle: {{max_sped: 2.0}}\n");
+    assert!(Scenario::from_yaml_str(&text).is_err());
+    assert!(hgq_site::Site::from_yaml_str(&text).is_ok());
+}
+
+#[test]
 fn shipped_paper_3d() {
     for (file, count) in [("paper_3d_300.yaml", 300usize), ("paper_3d_800.yaml", 800)] {
         let s = Scenario::load(shipped(file)).unwrap();
         assert_eq!(s.dims(), 3);
-        assert_eq!(s.grid.shape, [10, 10, 10]);
-        assert_eq!(s.blocks, vec![2, 2, 2]);
-        assert_eq!(s.connectivity, Connectivity::Paper10);
-        assert_eq!(s.start, Point::new(0.5, 0.5, 0.5));
-        assert_eq!(s.goal, Point::new(9.5, 9.5, 9.5));
+        assert_eq!(s.site.grid.shape, [10, 10, 10]);
+        assert_eq!(s.site.blocks, vec![2, 2, 2]);
+        assert_eq!(s.site.connectivity, Connectivity::Paper10);
+        assert_eq!(s.site.start, Point::new(0.5, 0.5, 0.5));
+        assert_eq!(s.site.goal, Point::new(9.5, 9.5, 9.5));
         let w = s.world();
         assert_eq!(w.obstacle_count(), count);
         assert!(w.is_free(w.start_cell()) && w.is_free(w.goal_cell()));
@@ -218,21 +236,21 @@ fn random_obstacles_are_deterministic_and_avoid_start_goal() {
     let text = "name: r\ndims: 2\nsize: [5, 5]\nresolution: 1\nstart: [0.5, 0.5]\ngoal: [4.5, 4.5]\nrandom_obstacles: {count: 23, seed: 9}\n";
     let a = Scenario::from_yaml_str(text).unwrap();
     let b = Scenario::from_yaml_str(text).unwrap();
-    assert_eq!(a.random_cells, b.random_cells);
+    assert_eq!(a.site.random_cells, b.site.random_cells);
     let w = a.world();
     assert_eq!(w.obstacle_count(), 23); // every cell but start and goal
     assert!(w.is_free(w.start_cell()) && w.is_free(w.goal_cell()));
     let c =
         Scenario::from_yaml_str(&text.replace("seed: 9", "seed: 10").replace("23", "5")).unwrap();
     let d = Scenario::from_yaml_str(&text.replace("23", "5")).unwrap();
-    assert_ne!(c.random_cells, d.random_cells);
+    assert_ne!(c.site.random_cells, d.site.random_cells);
     // Random cells avoid fixed obstacles too.
     let e = Scenario::from_yaml_str(&format!(
         "{}obstacles:\n  - cell: [2, 2]\n",
         text.replace("23", "22")
     ))
     .unwrap();
-    assert!(!e.random_cells.contains(&Cell::new2(2, 2)));
+    assert!(!e.site.random_cells.contains(&Cell::new2(2, 2)));
     assert_eq!(e.world().obstacle_count(), 23);
 }
 
@@ -260,7 +278,7 @@ fn scenario_builds_a_planar_auv() {
     let s = Scenario::from_yaml_str(EXAMPLE).unwrap();
     let auv = s.auv(3);
     assert!(auv.is_planar());
-    assert_eq!(auv.truth().position, s.start);
+    assert_eq!(auv.truth().position, s.site.start);
 }
 
 // ------------------------------------------------------------------ errors
@@ -553,7 +571,7 @@ fn default_blocks_fit_small_maps() {
         "name: m\ndims: 2\nsize: [5, 12]\nresolution: 1\nstart: [0.5, 0.5]\ngoal: [4.5, 4.5]\n",
     )
     .unwrap();
-    assert_eq!(s.blocks, vec![2, 3]);
+    assert_eq!(s.site.blocks, vec![2, 3]);
 }
 
 #[test]

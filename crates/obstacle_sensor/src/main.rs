@@ -96,7 +96,7 @@ async fn run() -> Result<(), BoxError> {
     log.info(format!(
         "{}: scenario {} ({}), {} true obstacle cells, sonar {rate} Hz, range {} m, seed {seed}",
         node.fully_qualified_name(),
-        scenario.name,
+        scenario.site.name,
         path.display(),
         truth_world.world().obstacle_count(),
         scenario.sonar.range_m,

@@ -41,7 +41,7 @@ use hgq_node::{
 
 /// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
 const POSE_HISTORY: usize = 200;
-use hgq_sim::scenario::Scenario;
+use hgq_site::Site;
 use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
@@ -574,7 +574,7 @@ async fn run() -> Result<(), String> {
     let log = node.logger().clone();
     let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
     let scenario_path = resolve_data_path(&scenario_param);
-    let scenario = Scenario::load(&scenario_path)
+    let scenario = Site::load(&scenario_path)
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;

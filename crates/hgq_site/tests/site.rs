@@ -1,0 +1,113 @@
+//! The site keys of a scenario file: what the planners read, what they ignore, and
+//! the errors of a bad file or path.
+
+use hgq_core::{Cell, Connectivity};
+use hgq_site::{Site, SiteError};
+use std::path::PathBuf;
+
+fn shipped(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../launch_scripts/scenarios")
+        .join(name)
+}
+
+const BASE: &str =
+    "name: t\ndims: 2\nsize: [10.0, 10.0]\nresolution: 1.0\nstart: [0.5, 0.5]\ngoal: [9.5, 9.5]\n";
+
+/// A fresh directory under the system's temporary one.
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hgq_site_{tag}_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn shipped_files_load_as_sites() {
+    let s = Site::load(shipped("paper_2d.yaml")).unwrap();
+    assert_eq!(s.name, "paper_2d");
+    assert_eq!((s.dims(), s.blocks.clone()), (2, vec![3, 3]));
+    assert_eq!(s.connectivity, Connectivity::Four);
+    assert!(s.world().is_obstacle(Cell::new2(3, 15)));
+    assert_eq!(s.block_grid().len(), 9);
+    let s = Site::load(shipped("paper_3d_300.yaml")).unwrap();
+    assert_eq!(s.random_cells.len(), 300);
+    assert_eq!(s.world().obstacle_count(), 300);
+}
+
+#[test]
+fn the_simulator_keys_are_ignored_but_unknown_keys_are_not() {
+    // Whatever the vehicle, sonar and new obstacles hold, the site does not read them.
+    let sim = "dynamic_obstacles: [{bogus: 1}]\nvehicle: {max_sped: 2.0}\nsonar: 3\n";
+    let s = Site::from_yaml_str(&format!("{BASE}{sim}")).unwrap();
+    assert_eq!(s, Site::from_yaml_str(BASE).unwrap());
+    let e = Site::from_yaml_str(&format!("{BASE}colour: red\n")).unwrap_err();
+    assert!(e.to_string().contains("colour"), "{e}");
+    let e = Site::from_yaml_str(&format!("{BASE}hgq: {{gama: 0.5}}\n")).unwrap_err();
+    assert!(e.to_string().contains("gama"), "{e}");
+    let e = Site::from_yaml_str(&BASE.replace("dims: 2\n", "")).unwrap_err();
+    assert!(e.to_string().contains("missing field `dims`"), "{e}");
+}
+
+#[test]
+fn range_errors_name_their_key() {
+    let cases = [
+        ("start: [0.5, 0.5]", "start: [0.5, 0.5, 1.0]", "start"),
+        ("dims: 2", "dims: 4", "dims"),
+        ("name: t", "name: ' '", "name"),
+    ];
+    for (from, to, key) in cases {
+        let e = Site::from_yaml_str(&BASE.replace(from, to)).unwrap_err();
+        assert_eq!(e.key(), Some(key), "{e}");
+    }
+    let e = Site::from_yaml_str(&format!("{BASE}obstacles: [{{at_s: 1.0, cell: [3, 3]}}]\n"))
+        .unwrap_err();
+    assert_eq!(e.key(), Some("obstacles[0]"), "{e}");
+    let e = Site::from_yaml_str(&format!("{BASE}random_obstacles: {{count: 99}}\n")).unwrap_err();
+    assert_eq!(e.key(), Some("random_obstacles.count"), "{e}");
+    let e = Site::from_yaml_str(&format!("{BASE}hgq: {{gamma: 1.5}}\n")).unwrap_err();
+    assert_eq!(e.key(), Some("hgq.gamma"), "{e}");
+}
+
+#[test]
+fn the_random_draw_depends_on_the_seed_only() {
+    let text = format!("{BASE}random_obstacles: {{count: 20, seed: 9}}\n");
+    let a = Site::from_yaml_str(&text).unwrap();
+    assert_eq!(
+        a.random_cells,
+        Site::from_yaml_str(&text).unwrap().random_cells
+    );
+    let b = Site::from_yaml_str(&text.replace("seed: 9", "seed: 10")).unwrap();
+    assert_ne!(a.random_cells, b.random_cells);
+    let w = a.world();
+    assert!(w.is_free(w.start_cell()) && w.is_free(w.goal_cell()));
+}
+
+#[test]
+fn a_missing_file_or_a_directory_is_an_error_naming_the_path() {
+    let e = Site::load("/nonexistent/x.yaml").unwrap_err();
+    assert!(matches!(e, SiteError::Io { .. }));
+    assert!(e.to_string().contains("/nonexistent/x.yaml"), "{e}");
+    let d = scratch("dir");
+    let e = Site::load(&d).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+    let bad = d.join("bad.yaml");
+    std::fs::write(&bad, "name: [").unwrap();
+    let e = Site::load(&bad).unwrap_err();
+    assert!(matches!(e, SiteError::Parse(_)));
+    assert!(e.to_string().starts_with(&bad.display().to_string()), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn a_fifo_is_refused_without_blocking() {
+    let d = scratch("fifo");
+    let fifo = d.join("f.yaml");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        // Opening a FIFO for reading would wait for a writer forever.
+        let e = Site::load(&fifo).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
