@@ -15,6 +15,7 @@
 //!   [`hgq_site::Site`] (what the planners know) plus the simulator's keys.
 
 pub mod collision;
+mod harness;
 pub mod live;
 pub mod mission;
 pub mod params;

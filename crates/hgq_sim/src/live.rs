@@ -1,19 +1,22 @@
-//! The pieces a running simulation (the `auv_sim` and `obstacle_sensor` nodes) needs
-//! besides the vehicle and sonar models, kept here so they are tested without DDS:
+//! The pieces a running simulation (the `auv_sim` and `obstacle_sensor` nodes, and
+//! the one-process [`crate::mission`]) needs besides the vehicle and sonar models,
+//! kept here so they are tested without DDS:
 //!
 //! - [`TrueWorld`]: the scenario's true world as the mission goes: the world at t = 0
 //!   plus every dynamic obstacle released so far plus obstacles spawned by users.
 //!   Two nodes that poll it with the same sim times and positions hold the same
 //!   world.
 //! - [`spawn_cells`]: the cells an obstacle spawned at a point blocks.
-//! - [`CollisionMonitor`]: counts collision events and tracks the minimum clearance.
+//! - [`CollisionMonitor`]: counts collision events, tracks the minimum clearance and
+//!   names the cell a contact touched.
 //! - [`CommandHold`]: the last valid velocity command, zeroed after a timeout.
 //! - [`Every`]: a periodic event in sim time (odometry, sonar, diagnostics rates).
 
-use crate::collision::{clearance_within, collides};
+use crate::collision::{clearance_within, collides, nearest_obstacle_within};
 use crate::scenario::{DynamicSchedule, Scenario};
 use crate::vehicle::Twist;
 use hgq_core::{Cell, Grid, Point, Shape, World};
+use std::collections::HashMap;
 
 /// Why a spawn request was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -62,6 +65,8 @@ pub struct TrueWorld {
     world: World,
     schedule: DynamicSchedule,
     version: u64,
+    /// When each released dynamic obstacle's cells became obstacles (poll time).
+    appeared: HashMap<Cell, f64>,
 }
 
 impl TrueWorld {
@@ -71,6 +76,7 @@ impl TrueWorld {
             world: scenario.world(),
             schedule: scenario.schedule(),
             version: 0,
+            appeared: HashMap::new(),
         }
     }
 
@@ -92,14 +98,31 @@ impl TrueWorld {
     /// Releases the dynamic obstacles due at mission time `time` s with the vehicle
     /// at `position`; returns the cells that became obstacles.
     pub fn poll(&mut self, time: f64, position: &Point) -> Vec<Cell> {
-        let mut new = Vec::new();
-        for shape in self.schedule.poll(time, position) {
-            new.extend(self.world.add_shape(&shape));
+        self.poll_obstacles(time, position).concat()
+    }
+
+    /// As [`TrueWorld::poll`], one entry per released obstacle, in file order: the
+    /// cells it newly blocked (empty when all were blocked already).
+    pub fn poll_obstacles(&mut self, time: f64, position: &Point) -> Vec<Vec<Cell>> {
+        let released: Vec<Vec<Cell>> = self
+            .schedule
+            .poll(time, position)
+            .iter()
+            .map(|shape| self.world.add_shape(shape))
+            .collect();
+        for c in released.iter().flatten() {
+            self.appeared.entry(*c).or_insert(time);
         }
-        if !new.is_empty() {
+        if released.iter().any(|cells| !cells.is_empty()) {
             self.version += 1;
         }
-        new
+        released
+    }
+
+    /// The mission time a released dynamic obstacle's cell appeared (None: charted
+    /// from the start, spawned, or not an obstacle).
+    pub fn appeared_at(&self, cell: Cell) -> Option<f64> {
+        self.appeared.get(&cell).copied()
     }
 
     /// Adds an obstacle of `radius` m at `point` (see [`spawn_cells`]); returns the
@@ -147,12 +170,17 @@ impl CollisionMonitor {
 
     /// A monitor for a vehicle of `radius` m.
     pub fn new(radius: f64) -> CollisionMonitor {
+        CollisionMonitor::with_horizon(radius, Self::DEFAULT_HORIZON_M)
+    }
+
+    /// A monitor measuring clearances up to `horizon` m.
+    pub fn with_horizon(radius: f64, horizon: f64) -> CollisionMonitor {
         CollisionMonitor {
             radius: radius.max(0.0),
-            horizon: Self::DEFAULT_HORIZON_M,
+            horizon,
             colliding: false,
             collisions: 0,
-            min_clearance: Self::DEFAULT_HORIZON_M,
+            min_clearance: f64::INFINITY,
         }
     }
 
@@ -182,9 +210,33 @@ impl CollisionMonitor {
     }
 
     /// The smallest distance from the vehicle's centre to an obstacle cell seen
-    /// (capped at the horizon, 10 m), m.
+    /// (capped at the horizon, by default 10 m; infinite before the first
+    /// [`CollisionMonitor::update`]), m.
     pub fn min_clearance(&self) -> f64 {
         self.min_clearance
+    }
+
+    /// The cell a contact of the vehicle at `position` touches: the nearest true
+    /// obstacle cell within its radius or, when there is none (the disc across the
+    /// map's edge), the cell index just outside the map it reaches into.
+    pub fn touched_cell(&self, world: &World, position: &Point) -> Cell {
+        let radius = self.radius;
+        let edge_cell = || {
+            let g = &world.grid;
+            let mut q = *position;
+            for i in 0..g.dims {
+                if q[i] - radius < 0.0 {
+                    q[i] = -0.5 * g.resolution;
+                } else if q[i] + radius > g.size[i] {
+                    q[i] = g.size[i] + 0.5 * g.resolution;
+                }
+            }
+            let k = |i: usize| (q[i] / g.resolution).floor() as i32;
+            Cell::new(k(0), k(1), if g.dims == 3 { k(2) } else { 0 })
+        };
+        nearest_obstacle_within(world, position, radius + 1e-6)
+            .map(|(c, _)| c)
+            .unwrap_or_else(edge_cell)
     }
 }
 

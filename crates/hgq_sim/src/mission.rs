@@ -1,20 +1,14 @@
 //! A closed-loop mission in one process: the simulated AUV and sonar against the
 //! scenario's true world, and the two planning levels making exactly the library
-//! calls the nodes make ([`BlockPlannerCore`], [`PathSelectorCore`]). This is
-//! `hgq sim`, and the "actual path" of the paper's Fig. 2.c/e.
+//! calls the nodes make ([`hgq_core::mission::BlockPlannerCore`],
+//! [`hgq_core::mission::PathSelectorCore`]). This is `hgq sim`, and the "actual
+//! path" of the paper's Fig. 2.c/e. The steps of the loop are in
+//! `crate::harness`, on the same [`crate::live`] pieces as the `auv_sim` node.
 
-use crate::collision::{clearance_within, collides, nearest_obstacle_within};
+use crate::harness::Harness;
 use crate::scenario::Scenario;
-use crate::sonar::{Sonar, SonarParams};
-use crate::vehicle::{Twist, VehicleParams};
-use hgq_core::mission::{
-    body_command, position_variance, BlockPlannerCore, MissionError, PathSelectorCore, Phase,
-    ReactionStats, SelectorConfig, UpperConfig,
-};
-use hgq_core::planner::SwitchOutcome;
-use hgq_core::smoothing::segment_box_distance;
-use hgq_core::{Block, Point, World};
-use nalgebra::Matrix3;
+use hgq_core::mission::{MissionError, ReactionStats, SelectorConfig, UpperConfig};
+use hgq_core::{Block, Point};
 use serde::{Deserialize, Serialize};
 
 /// Settings of a one-process mission.
@@ -116,6 +110,43 @@ pub struct MissionReport {
     pub peer_expanded: u64,
 }
 
+impl MissionReport {
+    /// The report of a mission of scenario `scenario` with `seed` before it starts:
+    /// nothing done, no clearance measured.
+    pub fn new(scenario: &str, seed: u64) -> MissionReport {
+        MissionReport {
+            scenario: scenario.to_string(),
+            seed,
+            reached_goal: false,
+            phase: String::new(),
+            reason: None,
+            collisions: 0,
+            switches: 0,
+            relearns: 0,
+            new_obstacles: 0,
+            path_length: 0.0,
+            min_clearance: f64::INFINITY,
+            mission_s: 0.0,
+            astar_length: None,
+            routes: 0,
+            trajectory: Vec::new(),
+            followed: Vec::new(),
+            switch_points: Vec::new(),
+            new_obstacle_points: Vec::new(),
+            collision_points: Vec::new(),
+            contacts: Vec::new(),
+            max_estimate_error_m: 0.0,
+            known_obstacles: Vec::new(),
+            route: Vec::new(),
+            path_set: Vec::new(),
+            reaction: ReactionStats::default(),
+            reaction_s: Vec::new(),
+            plan_compute_ms: Vec::new(),
+            peer_expanded: 0,
+        }
+    }
+}
+
 /// The state of the mission when the vehicle's disc first touched a true obstacle
 /// cell: enough to tell a tracking error from a planning one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -159,295 +190,14 @@ pub fn run_mission(
             "dt and max_time_s must be positive".into(),
         ));
     }
-    let mut sc = scenario.clone();
-    if !cfg.noise {
-        sc.vehicle = VehicleParams::noise_free();
-        sc.sonar = SonarParams {
-            range_m: sc.sonar.range_m,
-            fov_deg: sc.sonar.fov_deg,
-            vfov_deg: sc.sonar.vfov_deg,
-            rate_hz: sc.sonar.rate_hz,
-            ..SonarParams::noise_free()
-        };
+    let mut mission = Harness::new(scenario, cfg)?;
+    while mission.in_time() {
+        if mission.sense_and_plan()? {
+            break;
+        }
+        mission.advance(progress);
     }
-    let chart: World = sc.world();
-    let mut truth_world = chart.clone();
-    let mut schedule = sc.schedule();
-    let mut auv = sc.auv(cfg.seed);
-    let mut sonar = Sonar::new(sc.sonar.clone(), cfg.seed.wrapping_add(1));
-    let radius = sc.vehicle.radius_m;
-
-    let mut upper = BlockPlannerCore::new(
-        chart.clone(),
-        &sc.site.blocks,
-        sc.site.hgq.clone(),
-        cfg.upper.clone(),
-    )?;
-    let mut selector = PathSelectorCore::new(
-        chart.clone(),
-        &sc.site.blocks,
-        sc.site.hgq.clone(),
-        cfg.selector.clone(),
-    )?;
-
-    let mut report = MissionReport {
-        scenario: sc.site.name.clone(),
-        seed: cfg.seed,
-        reached_goal: false,
-        phase: String::new(),
-        reason: None,
-        collisions: 0,
-        switches: 0,
-        relearns: 0,
-        new_obstacles: 0,
-        path_length: 0.0,
-        min_clearance: f64::INFINITY,
-        mission_s: 0.0,
-        astar_length: None,
-        routes: 0,
-        trajectory: Vec::new(),
-        followed: Vec::new(),
-        switch_points: Vec::new(),
-        new_obstacle_points: Vec::new(),
-        collision_points: Vec::new(),
-        contacts: Vec::new(),
-        max_estimate_error_m: 0.0,
-        known_obstacles: Vec::new(),
-        route: Vec::new(),
-        path_set: Vec::new(),
-        reaction: ReactionStats::default(),
-        reaction_s: Vec::new(),
-        plan_compute_ms: Vec::new(),
-        peer_expanded: 0,
-    };
-    // New obstacles' cells, with the time the sonar first saw one of them.
-    let mut watch_new: Vec<(Vec<hgq_core::Cell>, Option<f64>)> = Vec::new();
-
-    let sonar_period = sonar.period_s();
-    let mut next_sonar = 0.0;
-    let mut next_control = 0.0;
-    let mut next_progress = 0.0;
-    let mut cmd = Twist::new(0.0, 0.0, 0.0, 0.0);
-    let mut in_collision = false;
-    let mut seen_version = 0;
-    let mut t = 0.0;
-    let mut step = 0usize;
-    let mut last_pos = auv.truth().position;
-    report.trajectory.push(last_pos);
-    let mut appeared: std::collections::HashMap<hgq_core::Cell, f64> = Default::default();
-
-    while t <= cfg.max_time_s {
-        let truth = auv.truth();
-        // New obstacles of the scenario appear in the true world.
-        for shape in schedule.poll(t, &truth.position) {
-            let cells = truth_world.add_shape(&shape);
-            for c in &cells {
-                appeared.entry(*c).or_insert(t);
-            }
-            if let Some(c) = cells.first() {
-                report.new_obstacle_points.push(truth_world.grid.center(*c));
-            }
-            report.new_obstacles += 1;
-            watch_new.push((cells, None));
-        }
-        let version_before = selector.path_version();
-        let mut compute = std::time::Duration::ZERO;
-        // Odometry -> both levels (the nodes' /auv/odom).
-        let odo = auv.odometry();
-        let cov = Matrix3::from_fn(|r, c| odo.cov_pose[r * 6 + c]);
-        selector.on_odometry(t, odo.position, cov)?;
-        upper.on_position(t, odo.position)?;
-        // Sonar scans -> the belief (the nodes' /sonar/detections).
-        if t + 1e-9 >= next_sonar {
-            next_sonar += sonar_period;
-            let dets = sonar.scan(&truth_world, &truth);
-            for (cells, seen) in watch_new.iter_mut().filter(|(_, s)| s.is_none()) {
-                let hit = dets.iter().any(|d| {
-                    let p = crate::sonar::base_link_to_map(&truth.position, truth.yaw, &d.point);
-                    truth_world
-                        .grid
-                        .cell_of(&p)
-                        .is_some_and(|c| cells.contains(&c))
-                });
-                if hit {
-                    *seen = Some(t);
-                }
-            }
-            let var = position_variance(&cov, chart.grid.dims);
-            let _ = upper.on_detections(&odo.position, odo.yaw, var, &dets);
-            let t0 = std::time::Instant::now();
-            let scan = selector.on_scan(t, &odo.position, odo.yaw, var, &dets);
-            compute += t0.elapsed();
-            for o in &scan.taken {
-                if matches!(
-                    o,
-                    SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
-                ) {
-                    report.switch_points.push(truth.position);
-                }
-            }
-        }
-        // Upper level route (the nodes' /hgq/block_route).
-        if let Some(route) = upper.update(t)? {
-            let blocks = route.blocks.clone();
-            if report.route.is_empty() {
-                report.route = blocks.clone();
-            }
-            selector.on_route(blocks)?;
-        }
-        // Obstacles -> the lower level (the nodes' /hgq/obstacles).
-        let t0 = std::time::Instant::now();
-        let outcomes = selector.on_obstacles(&upper.obstacles());
-        compute += t0.elapsed();
-        for o in outcomes {
-            if matches!(
-                o,
-                SwitchOutcome::Switched { .. } | SwitchOutcome::Relearned { .. }
-            ) {
-                report.switch_points.push(truth.position);
-            }
-        }
-        if selector.path_version() != version_before {
-            if version_before > 0 {
-                report.plan_compute_ms.push(compute.as_secs_f64() * 1e3);
-            }
-            watch_new.retain(|(_, seen)| match seen {
-                Some(t0) => {
-                    report.reaction_s.push(t - t0);
-                    false
-                }
-                None => true,
-            });
-        }
-        // Control.
-        if t + 1e-9 >= next_control {
-            next_control += cfg.control_period_s;
-            let tick = selector.tick(t);
-            let bc = body_command(&tick.velocity, odo.yaw, odo.yaw_rate, &cfg.selector);
-            cmd = Twist::new(bc.linear.x, bc.linear.y, bc.linear.z, bc.yaw_rate);
-            if tick.path_version != seen_version {
-                seen_version = tick.path_version;
-                if let Some(p) = selector.current_path() {
-                    report.followed.push(p);
-                }
-                if report.path_set.is_empty() {
-                    report.path_set = selector
-                        .planner()
-                        .path_set()
-                        .paths()
-                        .iter()
-                        .map(|p| p.samples.clone())
-                        .collect();
-                }
-            }
-            match tick.phase {
-                Phase::Reached => {
-                    report.reached_goal = true;
-                    break;
-                }
-                Phase::Unreachable(reason) => {
-                    report.reason = Some(reason);
-                    break;
-                }
-                _ => {}
-            }
-        }
-        auv.step(&cmd, cfg.dt);
-        t += cfg.dt;
-        step += 1;
-        let p = auv.truth().position;
-        report.path_length += (p - last_pos).norm();
-        last_pos = p;
-        let hit = collides(&truth_world, &p, radius);
-        if hit && !in_collision {
-            report.collisions += 1;
-            report.collision_points.push(p);
-            // A contact with no cell in reach is the disc across the map's edge: the
-            // cell index just outside the map it reaches into.
-            let edge_cell = || {
-                let g = &truth_world.grid;
-                let mut q = p;
-                for i in 0..g.dims {
-                    if q[i] - radius < 0.0 {
-                        q[i] = -0.5 * g.resolution;
-                    } else if q[i] + radius > g.size[i] {
-                        q[i] = g.size[i] + 0.5 * g.resolution;
-                    }
-                }
-                let k = |i: usize| (q[i] / g.resolution).floor() as i32;
-                hgq_core::Cell::new(k(0), k(1), if g.dims == 3 { k(2) } else { 0 })
-            };
-            let touched = nearest_obstacle_within(&truth_world, &p, radius + 1e-6)
-                .map(|(c, _)| c)
-                .unwrap_or_else(edge_cell);
-            {
-                let cell = touched;
-                let line = selector.followed_line().to_vec();
-                let known = selector.planner().world();
-                let line_clearance_m = line
-                    .windows(2)
-                    .map(|w| segment_box_distance(known, cell, &w[0], &w[1]))
-                    .fold(f64::INFINITY, f64::min);
-                let estimate = selector.estimate().map(|(e, _, _)| e);
-                report.contacts.push(Contact {
-                    t,
-                    position: p,
-                    cell: [cell.x, cell.y, cell.z],
-                    known: known.grid.contains(cell) && known.is_obstacle(cell),
-                    since_appeared_s: appeared.get(&cell).map(|a| t - a),
-                    estimate_error_m: estimate.map_or(f64::NAN, |e| (e - p).norm()),
-                    cross_track_m: hgq_core::guidance::distance_to_path(&line, &p),
-                    estimate_cross_track_m: estimate.map_or(f64::NAN, |e| {
-                        hgq_core::guidance::distance_to_path(&line, &e)
-                    }),
-                    line_clearance_m,
-                    line_near: line
-                        .iter()
-                        .filter(|q| (*q - p).norm() <= 3.0)
-                        .copied()
-                        .collect(),
-                    known_near: known
-                        .obstacle_cells()
-                        .into_iter()
-                        .filter(|c| (known.grid.center(*c) - p).norm() <= 2.0)
-                        .map(|c| [c.x, c.y, c.z])
-                        .collect(),
-                });
-            }
-        }
-        in_collision = hit;
-        report.min_clearance = report
-            .min_clearance
-            .min(clearance_within(&truth_world, &p, 5.0));
-        if let Some((e, _, _)) = selector.estimate() {
-            report.max_estimate_error_m = report.max_estimate_error_m.max((e - p).norm());
-        }
-        if step.is_multiple_of(cfg.record_every.max(1)) {
-            report.trajectory.push(p);
-        }
-        if t >= next_progress {
-            next_progress += 1.0;
-            progress(t, (p - selector.goal()).norm());
-        }
-    }
-    report.trajectory.push(last_pos);
-    report.mission_s = t;
-    report.phase = selector.phase().name().to_string();
-    if report.reason.is_none() && !report.reached_goal && t > cfg.max_time_s {
-        report.reason = Some(format!("timeout after {:.0} s", cfg.max_time_s));
-    }
-    report.switches = selector.switches();
-    report.relearns = selector.relearns();
-    report.reaction = selector.reaction();
-    report.peer_expanded = selector.peer_expanded();
-    report.known_obstacles = selector.known_obstacles().iter().map(|o| o.mean).collect();
-    report.routes = upper.routes_planned();
-    report.astar_length = hgq_core::astar::astar_length(
-        &truth_world,
-        truth_world.start_cell(),
-        truth_world.goal_cell(),
-    );
-    Ok(report)
+    Ok(mission.finish())
 }
 
 #[cfg(test)]
