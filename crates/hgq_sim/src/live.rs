@@ -489,6 +489,34 @@ dynamic_obstacles:
     }
 
     #[test]
+    fn released_obstacles_are_reported_one_by_one_with_their_time() {
+        let s = scenario();
+        let mut w = TrueWorld::new(&s);
+        let near = Point::new(6.5, 7.5, 0.0);
+        assert_eq!(
+            w.poll_obstacles(2.0, &near),
+            vec![vec![Cell::new2(3, 3)], vec![Cell::new2(7, 7)]]
+        );
+        assert_eq!(w.appeared_at(Cell::new2(7, 7)), Some(2.0));
+        assert_eq!(w.appeared_at(Cell::new2(5, 0)), None, "charted");
+        assert!(w.poll_obstacles(3.0, &near).is_empty());
+    }
+
+    #[test]
+    fn the_touched_cell_is_the_nearest_or_the_one_past_the_edge() {
+        let mut w = World::new(Grid::cells2(10, 10), Point::zeros(), Point::zeros());
+        w.set_obstacle(Cell::new2(5, 5), true);
+        let mut m = CollisionMonitor::with_horizon(0.3, 5.0);
+        assert_eq!(m.min_clearance(), f64::INFINITY, "nothing measured yet");
+        assert!(!m.update(&w, &Point::new(0.5, 9.5, 0.0)));
+        assert_eq!(m.min_clearance(), 5.0, "capped at the horizon");
+        let p = Point::new(4.8, 5.5, 0.0);
+        assert_eq!(m.touched_cell(&w, &p), Cell::new2(5, 5));
+        let edge = Point::new(0.2, 2.5, 0.0);
+        assert_eq!(m.touched_cell(&w, &edge), Cell::new2(-1, 2));
+    }
+
+    #[test]
     fn command_hold_times_out_and_refuses_non_finite() {
         let mut h = CommandHold::new(0.5);
         assert_eq!(h.current(0.0), Twist::default());
