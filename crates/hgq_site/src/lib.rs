@@ -9,8 +9,8 @@
 //! one parser. The planner nodes depend on this crate, not on the simulator.
 //!
 //! - [`site`]: the validated [`Site`] and its loader.
-//! - [`file`]: the file's raw top-level keys and reading a file safely.
-//! - [`shape`]: validating an obstacle entry (`cell`, `circle`, `box`).
+//! - [`file`](mod@file): the file's raw top-level keys and reading a file safely.
+//! - [`shape`](mod@shape): validating an obstacle entry (`cell`, `circle`, `box`).
 //! - [`random`]: the seeded random obstacles of the chart.
 //! - [`error`]: [`SiteError`], naming the key at fault.
 
