@@ -34,7 +34,7 @@ use hgq_node::{
 
 /// Poses kept for placing detections at their scan's stamp: 10 s at 20 Hz.
 const POSE_HISTORY: usize = 200;
-use hgq_sim::scenario::Scenario;
+use hgq_site::Site;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 
@@ -71,7 +71,7 @@ struct Outputs {
 
 struct Planner {
     node: HgqNode,
-    scenario: Scenario,
+    site: Site,
     core: BlockPlannerCore,
     out: Outputs,
     latch: ErrorLatch,
@@ -92,7 +92,7 @@ impl Planner {
     /// has seen ([`BlockPlannerCore::with_params`]), and plans the route again.
     fn apply_params(&mut self) {
         self.params_dirty = false;
-        let next = hgq_from_node(&self.node, &self.scenario.hgq)
+        let next = hgq_from_node(&self.node, &self.site.hgq)
             .map_err(|e| e.to_string())
             .and_then(|p| {
                 let cfg = upper_from_node(&self.node).map_err(|e| e.to_string())?;
@@ -341,7 +341,7 @@ async fn run() -> Result<(), String> {
 
     let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
     let scenario_path = resolve_data_path(&scenario_param);
-    let scenario = Scenario::load(&scenario_path)
+    let scenario = Site::load(&scenario_path)
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
@@ -394,7 +394,7 @@ async fn run() -> Result<(), String> {
 
     let mut p = Planner {
         node,
-        scenario,
+        site: scenario,
         core,
         out,
         latch,

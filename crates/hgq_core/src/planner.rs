@@ -2221,7 +2221,11 @@ mod switch_equivalence {
             Point::new(0.5, 0.5, 0.0),
             Point::new(10.5, 10.5, 0.0),
         );
-        let route = [Block::new(0, 0, 0), Block::new(0, 1, 0), Block::new(1, 1, 0)];
+        let route = [
+            Block::new(0, 0, 0),
+            Block::new(0, 1, 0),
+            Block::new(1, 1, 0),
+        ];
         let mut given = HgqPlanner::new(w.clone(), &[2, 2], HgqParams::default()).unwrap();
         given
             .plan_on_route(w.start, w.goal, &route)
