@@ -5,13 +5,14 @@
 //! [`MissionReport`] is filled in as the mission goes.
 
 use crate::live::{CollisionMonitor, Every, TrueWorld};
-use crate::mission::{Contact, MissionConfig, MissionReport};
+use crate::mission::{Contact, MissionConfig, MissionReport, SelectorInput};
 use crate::scenario::Scenario;
 use crate::sonar::{base_link_to_map, Detection, Sonar, SonarParams};
 use crate::vehicle::{Auv, Odometry, Twist, VehicleParams, VehicleState};
 use hgq_core::guidance::distance_to_path;
 use hgq_core::mission::{
     body_command, position_variance, BlockPlannerCore, MissionError, PathSelectorCore, Phase,
+    RouteUse,
 };
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::smoothing::segment_box_distance;
@@ -69,6 +70,15 @@ fn simulated(scenario: &Scenario, noise: bool) -> Scenario {
         };
     }
     sc
+}
+
+/// A planning failure on a block route ends the mission with it, as before the
+/// route's use became the core's decision.
+fn planned(used: RouteUse) -> Result<(), MissionError> {
+    match used {
+        RouteUse::Failed(e) => Err(e),
+        _ => Ok(()),
+    }
 }
 
 /// Whether a lower-level outcome changed the followed path (a switch or relearn).
@@ -136,7 +146,13 @@ impl<'a> Harness<'a> {
         // Odometry -> both levels (the nodes' /auv/odom).
         let odo = self.auv.odometry();
         let cov = Matrix3::from_fn(|r, c| odo.cov_pose[r * 6 + c]);
-        self.selector.on_odometry(self.t, odo.position, cov)?;
+        self.record(|t| SelectorInput::Odometry {
+            t,
+            position: odo.position,
+            yaw: odo.yaw,
+            cov,
+        });
+        planned(self.selector.on_odometry(self.t, odo.position, cov)?)?;
         self.upper.on_position(self.t, odo.position)?;
         let mut compute = Duration::ZERO;
         if self.sonar_every.due(self.t) {
@@ -146,6 +162,14 @@ impl<'a> Harness<'a> {
         compute += self.obstacles(&truth.position);
         self.after_plan_change(version_before, compute);
         Ok(self.control_every.due(self.t) && self.control(&odo))
+    }
+
+    /// Keeps the lower level's input `make(t)` when the mission records them
+    /// ([`MissionConfig::record_inputs`]).
+    fn record(&mut self, make: impl FnOnce(f64) -> SelectorInput) {
+        if self.cfg.record_inputs {
+            self.report.inputs.push(make(self.t));
+        }
     }
 
     /// The scenario's new obstacles due now appear in the true world.
@@ -166,7 +190,17 @@ impl<'a> Harness<'a> {
         let dets = self.sonar.scan(self.truth.world(), truth);
         self.note_seen(truth, &dets);
         let var = position_variance(cov, self.dims);
-        let _ = self.upper.on_detections(&odo.position, odo.yaw, var, &dets);
+        let (_, skipped) = self.upper.on_detections(&odo.position, odo.yaw, var, &dets);
+        if skipped.is_some() {
+            self.report.detections_skipped += 1;
+        }
+        self.record(|t| SelectorInput::Scan {
+            t,
+            position: odo.position,
+            yaw: odo.yaw,
+            position_var: var,
+            detections: dets.clone(),
+        });
         let t0 = Instant::now();
         let scan = self
             .selector
@@ -205,7 +239,8 @@ impl<'a> Harness<'a> {
             if self.report.route.is_empty() {
                 self.report.route = blocks.clone();
             }
-            self.selector.on_route(blocks)?;
+            self.record(|_| SelectorInput::Route(blocks.clone()));
+            planned(self.selector.on_route(blocks)?)?;
         }
         Ok(())
     }
@@ -213,8 +248,10 @@ impl<'a> Harness<'a> {
     /// The upper level's obstacles -> the lower level (the nodes' /hgq/obstacles);
     /// returns the lower level's compute time.
     fn obstacles(&mut self, at: &Point) -> Duration {
+        let obstacles = self.upper.obstacles();
+        self.record(|_| SelectorInput::Obstacles(obstacles.clone()));
         let t0 = Instant::now();
-        let outcomes = self.selector.on_obstacles(&self.upper.obstacles());
+        let outcomes = self.selector.on_obstacles(&obstacles);
         let compute = t0.elapsed();
         self.note_switches(&outcomes, *at);
         compute
@@ -243,6 +280,7 @@ impl<'a> Harness<'a> {
     /// A control tick: the lower level's velocity as a body command (the nodes'
     /// /auv/cmd_vel), and a new followed path recorded. True when the mission ended.
     fn control(&mut self, odo: &Odometry) -> bool {
+        self.record(SelectorInput::Tick);
         let tick = self.selector.tick(self.t);
         let bc = body_command(&tick.velocity, odo.yaw, odo.yaw_rate, &self.cfg.selector);
         self.cmd = Twist::new(bc.linear.x, bc.linear.y, bc.linear.z, bc.yaw_rate);

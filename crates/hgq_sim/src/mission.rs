@@ -8,7 +8,9 @@
 use crate::harness::Harness;
 use crate::scenario::Scenario;
 use hgq_core::mission::{MissionError, ReactionStats, SelectorConfig, UpperConfig};
-use hgq_core::{Block, Point};
+use hgq_core::detection::Detection;
+use hgq_core::{Block, ObstacleEstimate, Point};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 /// Settings of a one-process mission.
@@ -29,6 +31,10 @@ pub struct MissionConfig {
     pub record_every: usize,
     pub upper: UpperConfig,
     pub selector: SelectorConfig,
+    /// Keep every input the lower level is given, in order, in
+    /// [`MissionReport::inputs`] (for replaying them through the nodes' input
+    /// path). Default false.
+    pub record_inputs: bool,
 }
 
 impl Default for MissionConfig {
@@ -42,6 +48,7 @@ impl Default for MissionConfig {
             record_every: 4,
             upper: UpperConfig::default(),
             selector: SelectorConfig::default(),
+            record_inputs: false,
         }
     }
 }
@@ -108,6 +115,39 @@ pub struct MissionReport {
     pub plan_compute_ms: Vec<f64>,
     /// Cells expanded by a peer planner's searches (A*, D* Lite), 0 for HGQ.
     pub peer_expanded: u64,
+    /// Sonar scans of which the upper level skipped a detection as unusable.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub detections_skipped: u64,
+    /// The lower level's inputs in order, when [`MissionConfig::record_inputs`].
+    #[serde(skip)]
+    pub inputs: Vec<SelectorInput>,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
+}
+
+/// One input of the lower level as `hgq sim` gives it, in the order given: what a
+/// path_selector node receives as /auv/odom, /sonar/detections, /hgq/block_route,
+/// /hgq/obstacles and its control timer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SelectorInput {
+    Odometry {
+        t: f64,
+        position: Point,
+        yaw: f64,
+        cov: Matrix3<f64>,
+    },
+    Scan {
+        t: f64,
+        position: Point,
+        yaw: f64,
+        position_var: f64,
+        detections: Vec<Detection>,
+    },
+    Route(Vec<Block>),
+    Obstacles(Vec<ObstacleEstimate>),
+    Tick(f64),
 }
 
 impl MissionReport {
@@ -143,6 +183,8 @@ impl MissionReport {
             reaction_s: Vec::new(),
             plan_compute_ms: Vec::new(),
             peer_expanded: 0,
+            detections_skipped: 0,
+            inputs: Vec::new(),
         }
     }
 }
