@@ -7,8 +7,8 @@
 
 use crate::harness::Harness;
 use crate::scenario::Scenario;
-use hgq_core::mission::{MissionError, ReactionStats, SelectorConfig, UpperConfig};
 use hgq_core::detection::Detection;
+use hgq_core::mission::{MissionError, ReactionStats, SelectorConfig, UpperConfig};
 use hgq_core::{Block, ObstacleEstimate, Point};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
