@@ -55,7 +55,8 @@ use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::pathset::{draw_paths, CandidatePath, PathSet};
 use crate::upper::{
-    block_stats, check_route, learn_block_route, BlockRoute, BlockStats, PlanError,
+    block_stats, check_route, learn_block_route, plan_block_route, BlockRoute, BlockStats,
+    PlanError,
 };
 use crate::world::{Cell, Point, World};
 use rand::SeedableRng;
@@ -565,7 +566,6 @@ impl HgqPlanner {
             return Ok(());
         };
         let obs = self.all_obstacles();
-        let stats = block_stats(&self.bg, &obs, &self.params);
         let sb = self.bg.block_of(from);
         let gb = self.bg.block_of(gc);
         let route = match given {
@@ -576,7 +576,7 @@ impl HgqPlanner {
                 q: Vec::new(),
             },
             None => {
-                let r = learn_block_route(&self.bg, &stats, sb, gb, &self.params, &mut self.rng)?;
+                let (r, _) = plan_block_route(&self.bg, &obs, sb, gb, &self.params, &mut self.rng)?;
                 self.stats.own_routes += 1;
                 self.stats.block_episodes += r.episodes as u64;
                 self.stats.block_steps += r.steps;

@@ -323,6 +323,25 @@ fn extract_route(bg: &BlockGrid, q: &[f64], start: Block, goal: Block) -> Vec<Bl
     stack
 }
 
+/// The upper level on what is known (paper step 3): the block statistics of
+/// `obstacles` and the block route from `from` to `to` learned on them
+/// ([`block_stats`], [`learn_block_route`]). The one upper-level step both the
+/// block_planner node's core and the lower level's own route (off the given
+/// route, [`crate::planner::HgqPlanner::relearn`]) take. Returns the route and the
+/// statistics it was learned on.
+pub fn plan_block_route<R: Rng>(
+    blocks: &BlockGrid,
+    obstacles: &[ObstacleEstimate],
+    from: Block,
+    to: Block,
+    params: &HgqParams,
+    rng: &mut R,
+) -> Result<(BlockRoute, Vec<BlockStats>), PlanError> {
+    let stats = block_stats(blocks, obstacles, params);
+    let route = learn_block_route(blocks, &stats, from, to, params, rng)?;
+    Ok((route, stats))
+}
+
 /// Why a list of points is not a block route.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RouteError {

@@ -11,7 +11,7 @@ use crate::drift::{charted_cell, ChartDrift, DriftParams};
 use crate::frames::body_to_map;
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
-use crate::upper::{block_stats, learn_block_route, BlockRoute, BlockStats, PlanError};
+use crate::upper::{block_stats, plan_block_route, BlockRoute, BlockStats, PlanError};
 use crate::world::{Point, World};
 use nalgebra::Matrix3;
 use rand::SeedableRng;
@@ -323,9 +323,10 @@ impl BlockPlannerCore {
             .blocks
             .block_of_point(&self.goal)
             .ok_or_else(|| MissionError::Setup("goal outside the map".into()))?;
-        let route = learn_block_route(
+        let obstacles = self.all_obstacles();
+        let (route, stats) = plan_block_route(
             &self.blocks,
-            &stats,
+            &obstacles,
             start,
             goal,
             &self.params,
