@@ -10,7 +10,7 @@
 //! | `three_d` | one plan each on paper_3d_300 / paper_3d_800, plus a short noise-free mission | `fig4_3d.png` |
 
 use crate::cmd_plan::plan_scenario;
-use crate::cmd_sim::{aggregate_json, mission_config};
+use crate::cmd_sim::{aggregate_reports, mission_config};
 use crate::common::{
     bar, block_json, load_scenario, num, shipped_scenario, write_json, CliError, CliResult,
 };
@@ -345,7 +345,7 @@ fn switching(sc: &Scenario, seeds: u64, pb: &ProgressBar, out: &Path) -> CliResu
     v["route"] = r.route.iter().map(|b| block_json(sc.dims(), b)).collect();
     v["over_seeds"] = json!({
         "seeds": format!("1..={seeds}"),
-        "aggregate": aggregate_json(&runs),
+        "aggregate": aggregate_reports(&runs),
         "runs": runs.iter().map(mission_summary).collect::<Vec<_>>(),
     });
     v["figure"] = Value::from("fig2_paths.png");

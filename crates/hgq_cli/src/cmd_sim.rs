@@ -213,11 +213,104 @@ pub fn summary_line(r: &MissionReport) -> String {
     )
 }
 
+/// What the aggregate of several missions is made of, per mission: read from a
+/// [`MissionReport`] (`hgq sim`) or from a run of an `hgq sim --json` file
+/// (`hgq merge`), so both aggregate with one rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub scenario: String,
+    pub seed: u64,
+    pub reached_goal: bool,
+    pub collisions: u64,
+    pub switches: u64,
+    pub path_length: f64,
+    pub mission_s: f64,
+    /// Infinite when nothing was measured (`null` in the JSON).
+    pub min_clearance: f64,
+    pub false_alarm_switches: u64,
+    pub tentative_taken: u64,
+    pub stop_ticks: u64,
+    pub recoveries: u64,
+    pub reaction_s: Vec<f64>,
+    pub plan_compute_ms: Vec<f64>,
+}
+
+impl From<&MissionReport> for RunSummary {
+    fn from(r: &MissionReport) -> Self {
+        RunSummary {
+            scenario: r.scenario.clone(),
+            seed: r.seed,
+            reached_goal: r.reached_goal,
+            collisions: r.collisions as u64,
+            switches: r.switches,
+            path_length: r.path_length,
+            mission_s: r.mission_s,
+            min_clearance: r.min_clearance,
+            false_alarm_switches: r.reaction.false_alarm_switches,
+            tentative_taken: r.reaction.tentative_taken,
+            stop_ticks: r.reaction.stop_ticks,
+            recoveries: r.reaction.recoveries,
+            reaction_s: r.reaction_s.clone(),
+            plan_compute_ms: r.plan_compute_ms.clone(),
+        }
+    }
+}
+
+impl RunSummary {
+    /// One run of an `hgq sim --json` file ([`report_json`]); `Err` names the
+    /// missing or mistyped key.
+    pub fn from_json(v: &Value) -> Result<RunSummary, String> {
+        let u = |k: &str| {
+            v[k].as_u64()
+                .ok_or_else(|| format!("run key {k:?} is not a count"))
+        };
+        let f = |k: &str| {
+            v[k].as_f64()
+                .ok_or_else(|| format!("run key {k:?} is not a number"))
+        };
+        let list = |k: &str| -> Result<Vec<f64>, String> {
+            v[k].as_array()
+                .ok_or_else(|| format!("run key {k:?} is not a list"))?
+                .iter()
+                .map(|x| {
+                    x.as_f64()
+                        .ok_or_else(|| format!("run key {k:?} holds a non-number"))
+                })
+                .collect()
+        };
+        Ok(RunSummary {
+            scenario: v["scenario"]
+                .as_str()
+                .ok_or("run key \"scenario\" is not a string")?
+                .to_string(),
+            seed: u("seed")?,
+            reached_goal: v["reached_goal"]
+                .as_bool()
+                .ok_or("run key \"reached_goal\" is not a bool")?,
+            collisions: u("collisions")?,
+            switches: u("switches")?,
+            path_length: f("path_length")?,
+            mission_s: f("mission_s")?,
+            min_clearance: if v["min_clearance"].is_null() {
+                f64::INFINITY
+            } else {
+                f("min_clearance")?
+            },
+            false_alarm_switches: u("false_alarm_switches")?,
+            tentative_taken: u("tentative_taken")?,
+            stop_ticks: u("stop_ticks")?,
+            recoveries: u("recoveries")?,
+            reaction_s: list("reaction_s")?,
+            plan_compute_ms: list("plan_compute_ms")?,
+        })
+    }
+}
+
 /// Aggregate over several missions.
-pub fn aggregate_json(runs: &[MissionReport]) -> Value {
+pub fn aggregate_json(runs: &[RunSummary]) -> Value {
     let n = runs.len();
     let reached = runs.iter().filter(|r| r.reached_goal).count();
-    let f = |get: fn(&MissionReport) -> f64| runs.iter().map(get).collect::<Vec<_>>();
+    let f = |get: fn(&RunSummary) -> f64| runs.iter().map(get).collect::<Vec<_>>();
     let switches = f(|r| r.switches as f64);
     let reactions: Vec<f64> = runs
         .iter()
@@ -233,7 +326,7 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         "runs": n,
         "reached": reached,
         "success_rate": if n == 0 { 0.0 } else { reached as f64 / n as f64 },
-        "collisions_total": runs.iter().map(|r| r.collisions as u64).sum::<u64>(),
+        "collisions_total": runs.iter().map(|r| r.collisions).sum::<u64>(),
         "runs_with_collisions": runs.iter().filter(|r| r.collisions > 0).count(),
         "switches_min": num(min_or_nan(&switches)),
         "switches_median": num(median(&switches)),
@@ -241,11 +334,11 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         "path_length_median": num(median(&f(|r| r.path_length))),
         "mission_s_median": num(median(&f(|r| r.mission_s))),
         "min_clearance_min": num(min_or_nan(&f(|r| r.min_clearance))),
-        "false_alarm_switches_total": runs.iter().map(|r| r.reaction.false_alarm_switches).sum::<u64>(),
-        "false_alarm_switches_median": num(median(&f(|r| r.reaction.false_alarm_switches as f64))),
-        "tentative_taken_total": runs.iter().map(|r| r.reaction.tentative_taken).sum::<u64>(),
-        "stop_ticks_total": runs.iter().map(|r| r.reaction.stop_ticks).sum::<u64>(),
-        "recoveries_total": runs.iter().map(|r| r.reaction.recoveries).sum::<u64>(),
+        "false_alarm_switches_total": runs.iter().map(|r| r.false_alarm_switches).sum::<u64>(),
+        "false_alarm_switches_median": num(median(&f(|r| r.false_alarm_switches as f64))),
+        "tentative_taken_total": runs.iter().map(|r| r.tentative_taken).sum::<u64>(),
+        "stop_ticks_total": runs.iter().map(|r| r.stop_ticks).sum::<u64>(),
+        "recoveries_total": runs.iter().map(|r| r.recoveries).sum::<u64>(),
         "reaction_s_p50": num(percentile(&reactions, 0.5)),
         "reaction_s_p95": num(percentile(&reactions, 0.95)),
         "reaction_s_max": num(max_or_nan(&reactions)),
@@ -253,6 +346,30 @@ pub fn aggregate_json(runs: &[MissionReport]) -> Value {
         "plan_compute_ms_p50": num(percentile(&computes, 0.5)),
         "plan_compute_ms_p95": num(percentile(&computes, 0.95)),
         "path_length_mean": num(f(|r| r.path_length).iter().sum::<f64>() / n.max(1) as f64),
+    })
+}
+
+/// [`aggregate_json`] of mission reports.
+pub fn aggregate_reports(runs: &[MissionReport]) -> Value {
+    aggregate_json(&runs.iter().map(RunSummary::from).collect::<Vec<_>>())
+}
+
+/// The top-level keys of a multi-run `hgq sim --json` file: every run reached the
+/// goal, total collisions, medians of switches, path length and mission time, the
+/// smallest clearance, and the aggregate.
+pub fn summary_json(scenario: &str, noise: bool, runs: &[RunSummary]) -> Value {
+    let agg = aggregate_json(runs);
+    let f = |get: fn(&RunSummary) -> f64| runs.iter().map(get).collect::<Vec<_>>();
+    json!({
+        "scenario": scenario,
+        "noise": noise,
+        "reached_goal": runs.iter().all(|r| r.reached_goal),
+        "collisions": runs.iter().map(|r| r.collisions).sum::<u64>(),
+        "switches": num(median(&f(|r| r.switches as f64))),
+        "path_length": num(median(&f(|r| r.path_length))),
+        "min_clearance": agg["min_clearance_min"].clone(),
+        "mission_s": num(median(&f(|r| r.mission_s))),
+        "aggregate": agg,
     })
 }
 
@@ -313,7 +430,7 @@ fn compare_planners(
             cfg
         };
         let runs = run_seeds(args, sc, &cfg_for)?;
-        let a = aggregate_json(&runs);
+        let a = aggregate_reports(&runs);
         let name = serde_json::to_value(p)
             .ok()
             .and_then(|v| v.as_str().map(str::to_string))
@@ -400,7 +517,8 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
         text.push_str(&summary_line(r));
         text.push('\n');
     }
-    let agg = aggregate_json(&runs);
+    let summaries: Vec<RunSummary> = runs.iter().map(RunSummary::from).collect();
+    let agg = aggregate_json(&summaries);
     if runs.len() > 1 {
         text.push_str(&format!(
             "reached goal {}/{} ({:.0} %), collisions {} in total, switches min/median/max {}/{}/{}",
@@ -418,19 +536,12 @@ pub fn run(args: &SimArgs) -> CliResult<()> {
         let v = if runs.len() == 1 {
             report_json(&sc.site.grid, &runs[0], args.brief)
         } else {
-            let f = |get: fn(&MissionReport) -> f64| runs.iter().map(get).collect::<Vec<_>>();
-            json!({
-                "scenario": sc.site.name,
-                "noise": noise,
-                "reached_goal": runs.iter().all(|r| r.reached_goal),
-                "collisions": runs.iter().map(|r| r.collisions as u64).sum::<u64>(),
-                "switches": num(median(&f(|r| r.switches as f64))),
-                "path_length": num(median(&f(|r| r.path_length))),
-                "min_clearance": agg["min_clearance_min"].clone(),
-                "mission_s": num(median(&f(|r| r.mission_s))),
-                "aggregate": agg,
-                "runs": runs.iter().map(|r| report_json(&sc.site.grid, r, args.brief)).collect::<Vec<_>>(),
-            })
+            let mut v = summary_json(&sc.site.name, noise, &summaries);
+            v["runs"] = runs
+                .iter()
+                .map(|r| report_json(&sc.site.grid, r, args.brief))
+                .collect();
+            v
         };
         write_json(path, &v)?;
     }

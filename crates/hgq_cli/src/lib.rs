@@ -5,6 +5,7 @@
 //!
 //! - [`cmd_plan`]: `hgq plan`, one plan on a scenario's chart, as JSON.
 //! - [`cmd_sim`]: `hgq sim`, closed-loop missions with `hgq_sim::mission`.
+//! - [`cmd_merge`]: `hgq merge`, `hgq sim` JSON files of several seed ranges in one.
 //! - [`cmd_reproduce`]: `hgq reproduce`, the paper's experiments, `results.json`
 //!   and the four figures.
 //! - [`cmd_bench`]: `hgq bench`, the arguments and entry point of [`bench`]: HGQ
@@ -15,6 +16,7 @@
 
 pub mod bench;
 pub mod cmd_bench;
+pub mod cmd_merge;
 pub mod cmd_plan;
 pub mod cmd_reproduce;
 pub mod cmd_sim;

@@ -4,7 +4,7 @@
 //! a bad scenario file, 1 for other failures.
 
 use clap::{Parser, Subcommand};
-use hgq_cli::{cmd_bench, cmd_plan, cmd_reproduce, cmd_sim, common::CliResult};
+use hgq_cli::{cmd_bench, cmd_merge, cmd_plan, cmd_reproduce, cmd_sim, common::CliResult};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -28,6 +28,8 @@ enum Command {
     Reproduce(cmd_reproduce::ReproduceArgs),
     /// Benchmark HGQ against A*, D* Lite and flat Q-learning as maps grow.
     Bench(cmd_bench::BenchArgs),
+    /// Merge `hgq sim --seeds N --json` files of several seed ranges into one.
+    Merge(cmd_merge::MergeArgs),
 }
 
 fn dispatch(cli: &Cli) -> CliResult<()> {
@@ -36,6 +38,7 @@ fn dispatch(cli: &Cli) -> CliResult<()> {
         Command::Sim(a) => cmd_sim::run(a),
         Command::Reproduce(a) => cmd_reproduce::run(a),
         Command::Bench(a) => cmd_bench::run(a),
+        Command::Merge(a) => cmd_merge::run(a),
     }
 }
 

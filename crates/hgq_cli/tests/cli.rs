@@ -446,3 +446,83 @@ fn sim_compares_the_planners_side_by_side_and_names_a_bad_one() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--near-m"), "{}", stderr(&o));
 }
+
+/// Runs `hgq sim` on paper_2d for seeds `seed .. seed + n` into `file`.
+fn sim_seeds(seed: u64, n: u64, file: &Path) {
+    let o = hgq(&[
+        "sim",
+        "--scenario",
+        &scenario("paper_2d"),
+        "--seed",
+        &seed.to_string(),
+        "--seeds",
+        &n.to_string(),
+        "--brief",
+        "--json",
+        file.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+}
+
+/// The aggregate without its wall-clock keys (planning compute times).
+fn aggregate_without_timing(v: &Value) -> Value {
+    let mut a = v["aggregate"].clone();
+    let m = a.as_object_mut().unwrap();
+    m.retain(|k, _| !k.starts_with("plan_compute_ms"));
+    a
+}
+
+#[test]
+fn merge_of_seed_ranges_equals_one_run_of_all_seeds() {
+    let d = tmpdir("merge");
+    let (all, a, b) = (d.join("all.json"), d.join("a.json"), d.join("b.json"));
+    sim_seeds(1, 4, &all);
+    sim_seeds(3, 2, &b);
+    sim_seeds(1, 2, &a);
+    let out = d.join("merged.json");
+    // Given out of seed order: the merge sorts by seed.
+    let o = hgq(&[
+        "merge",
+        b.to_str().unwrap(),
+        a.to_str().unwrap(),
+        "--json",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let merged: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let whole: Value = serde_json::from_str(&std::fs::read_to_string(&all).unwrap()).unwrap();
+    assert_eq!(merged["aggregate"]["runs"], 4);
+    assert_eq!(
+        aggregate_without_timing(&merged),
+        aggregate_without_timing(&whole)
+    );
+    for k in [
+        "reached_goal",
+        "collisions",
+        "switches",
+        "path_length",
+        "min_clearance",
+        "mission_s",
+    ] {
+        assert_eq!(merged[k], whole[k], "{k}");
+    }
+    let seeds: Vec<u64> = merged["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seeds, [1, 2, 3, 4]);
+    // Overlapping ranges, a missing file and a file without runs are refused.
+    let o = hgq(&["merge", all.to_str().unwrap(), a.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("seed 1 is in"), "{}", stderr(&o));
+    let o = hgq(&["merge", d.join("nope.json").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nope.json"), "{}", stderr(&o));
+    let one = d.join("one.json");
+    std::fs::write(&one, "{\"reached_goal\": true}").unwrap();
+    let o = hgq(&["merge", one.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no \"runs\""), "{}", stderr(&o));
+}
