@@ -647,6 +647,26 @@ impl HgqNode {
             .map_err(dds)
     }
 
+    /// The DDS topic `topic` (remapped) carrying `type_name`, for readers and
+    /// writers made on [`HgqNode::domain_participant`] directly (e.g. a reader
+    /// with its own `DeserializerAdapter` that keeps the serialized bytes).
+    pub fn dds_topic(
+        &self,
+        topic: &str,
+        type_name: &str,
+        qos: &QosProfile,
+    ) -> Result<rustdds::Topic, NodeError> {
+        self.topic(topic, type_name, qos)
+    }
+
+    /// The node's DDS participant.
+    pub fn domain_participant(&self) -> Result<rustdds::DomainParticipant, NodeError> {
+        self.context
+            .as_ref()
+            .map(|c| c.domain_participant())
+            .ok_or_else(|| NodeError::Dds("node closed".into()))
+    }
+
     /// Run `f` with the underlying ros2-client node (services, actions...).
     /// Names passed to ros2-client directly are NOT remapped.
     pub fn with_ros2_node<R>(&self, f: impl FnOnce(&mut Node) -> R) -> Result<R, NodeError> {
