@@ -2,7 +2,7 @@
 # Run the hgq suite on a scenario and report how the mission ended.
 #
 #   launch_scripts/sim.sh [--scenario FILE] [--rtf X] [--isolated] [--no-sim]
-#                         [--forever] [--timeout S]
+#                         [--forever] [--timeout S] [--record DIR]
 #
 #   --scenario FILE  scenario YAML (default launch_scripts/scenarios/paper_2d.yaml;
 #                    relative to the working directory, else to the repository)
@@ -12,6 +12,8 @@
 #                    real driver publishing /auv/odom and /sonar/detections; wall time
 #   --forever        keep running after the verdict until Ctrl-C
 #   --timeout S      mission time limit in (sim) seconds (default 600; 0 = none)
+#   --record DIR     also run hgq_record: every topic into DIR/hgq-<date>.mcap
+#                    (MCAP, ROS 2 profile; `hgq replay FILE --check` replays it)
 #
 # Builds the release binaries first (`cargo build --release --bins`) unless
 # HGQ_PREBUILT=1; binaries come from $HGQ_TARGET_DIR, $CARGO_TARGET_DIR or ./target.
@@ -31,7 +33,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/.." && pwd)"
 ORIG_ARGS=("$@")
 
-usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "sim.sh: $*" >&2; exit 1; }
 
 scenario="launch_scripts/scenarios/paper_2d.yaml"
@@ -40,11 +42,13 @@ isolated=0
 no_sim=0
 forever=0
 timeout_s="600"
+record_dir=""
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --scenario) [[ $# -ge 2 ]] || die "--scenario needs a file"; scenario="$2"; shift 2 ;;
         --rtf) [[ $# -ge 2 ]] || die "--rtf needs a number"; rtf="$2"; shift 2 ;;
         --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; timeout_s="$2"; shift 2 ;;
+        --record) [[ $# -ge 2 ]] || die "--record needs a directory"; record_dir="$2"; shift 2 ;;
         --isolated) isolated=1; shift ;;
         --no-sim) no_sim=1; shift ;;
         --forever) forever=1; shift ;;
@@ -114,6 +118,15 @@ start() {  # start NAME CMD...: background, output to $logdir/NAME.log
     echo "sim.sh: started $name (pid $!, log $logdir/$name.log)"
 }
 
+if [[ -n "$record_dir" ]]; then
+    [[ -x "$bin/hgq_record" ]] || die "hgq_record not built in $bin"
+    mkdir -p "$record_dir" || die "cannot create $record_dir"
+    recording="$(cd "$record_dir" && pwd)/hgq-$(date +%Y%m%d-%H%M%S).mcap"
+    start hgq_record "$bin/hgq_record" -o "$recording" --ros-args -p "use_sim_time:=$sim_time"
+    echo "sim.sh: recording to $recording"
+    # Let its readers be discovered before the first message goes out.
+    sleep 1
+fi
 if [[ "$no_sim" == 0 ]]; then
     for n in auv_sim obstacle_sensor; do
         [[ -x "$bin/$n" ]] || die "$n not built in $bin"

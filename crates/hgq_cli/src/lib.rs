@@ -16,6 +16,7 @@
 pub mod bench;
 pub mod cmd_bench;
 pub mod cmd_plan;
+pub mod cmd_replay;
 pub mod cmd_reproduce;
 pub mod cmd_sim;
 pub mod common;

@@ -4,7 +4,7 @@
 //! a bad scenario file, 1 for other failures.
 
 use clap::{Parser, Subcommand};
-use hgq_cli::{cmd_bench, cmd_plan, cmd_reproduce, cmd_sim, common::CliResult};
+use hgq_cli::{cmd_bench, cmd_plan, cmd_replay, cmd_reproduce, cmd_sim, common::CliResult};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -26,6 +26,9 @@ enum Command {
     Sim(cmd_sim::SimArgs),
     /// Reproduce the paper's experiments: DIR/results.json and the four figures.
     Reproduce(cmd_reproduce::ReproduceArgs),
+    /// Replay a recording's inputs through the planner cores (no DDS) and compare
+    /// the block routes, paths and switches with the recorded ones.
+    Replay(cmd_replay::ReplayArgs),
     /// Benchmark HGQ against A*, D* Lite and flat Q-learning as maps grow.
     Bench(cmd_bench::BenchArgs),
 }
@@ -36,6 +39,7 @@ fn dispatch(cli: &Cli) -> CliResult<()> {
         Command::Sim(a) => cmd_sim::run(a),
         Command::Reproduce(a) => cmd_reproduce::run(a),
         Command::Bench(a) => cmd_bench::run(a),
+        Command::Replay(a) => cmd_replay::run(a),
     }
 }
 

@@ -1,0 +1,582 @@
+//! `hgq replay FILE.mcap [--check] [--params FILE] [--scenario FILE]`: feeds a
+//! recording's planner inputs through `BlockPlannerCore` and `PathSelectorCore`
+//! offline, in recorded order, through the nodes' own input path
+//! (`hgq_node::inputs`), and compares what they compute with what was recorded.
+//! No DDS participant is opened.
+//!
+//! What it models (the nodes' loops, `crates/block_planner`, `crates/path_selector`):
+//! the node clock is the last `/clock` (use_sim_time); block_planner updates on its
+//! first odometry, on an accepted goal and on its `publish_rate_hz` timer;
+//! path_selector takes `/auv/odom`, `/sonar/detections`, `/goal_pose` and the
+//! *recorded* `/hgq/block_route` and `/hgq/obstacles` (its inputs), and ticks at
+//! `control_rate_hz`; both timers follow `hgq_node::Rate` on sim time (fire when
+//! `/clock` has advanced by a period, re-phase when late).
+//!
+//! Checked (`--check` fails on the first difference): the sequence of block routes
+//! (`/hgq/block_route`, the block centres), the sequence of followed paths
+//! (`/hgq/path`, every pose), and the switch count against path_selector's last
+//! `/diagnostics`. Reported, not checked: `/auv/cmd_vel`. A live node's callbacks
+//! interleave with its timer and with the `/clock` task in an order nothing records
+//! (tokio's `select!` picks among ready branches at random, and each DDS reader gets
+//! samples on its own schedule), so the odometry a tick saw, and the time stamped on
+//! a Kalman update, are known only to about one `/clock` step; every command depends
+//! on them. The decisions (which route, which stored path, when to switch) are
+//! discrete and do not move with that jitter; see the README, "Recording and replay".
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use byteorder::LittleEndian;
+use clap::Args;
+use hgq_core::drift::DriftParams;
+use hgq_core::mission::{body_command, BlockPlannerCore, PathSelectorCore, Phase, SelectorConfig, UpperConfig};
+use hgq_core::params::HgqParams;
+use hgq_core::viz;
+use hgq_core::world::Point;
+use hgq_msgs::diagnostic_msgs::DiagnosticArray;
+use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
+use hgq_msgs::nav_msgs::{Odometry, Path as PathMsg};
+use hgq_msgs::rosgraph_msgs::Clock;
+use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_node::convert::{self, OdomState};
+use hgq_node::inputs;
+use hgq_node::paths::resolve_data_path;
+use hgq_node::PoseBuffer;
+use hgq_record::RecordedMessage;
+use nalgebra::Vector3;
+use serde::de::DeserializeOwned;
+use serde_yaml::Value;
+
+use crate::common::{load_scenario, CliError, CliResult};
+
+#[derive(Args, Debug, Clone)]
+pub struct ReplayArgs {
+    /// The recording (hgq_record / `sim.sh --record`).
+    pub file: PathBuf,
+    /// Exit 1 on the first difference, naming the message.
+    #[arg(long)]
+    pub check: bool,
+    /// ROS params file the planners ran with (default launch_scripts/params/default.yaml);
+    /// other values re-plan the mission with them.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Scenario (default: the params file's `scenario`, else paper_2d).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+}
+
+const POSE_HISTORY: usize = 200;
+
+fn decode<T: DeserializeOwned>(m: &RecordedMessage) -> CliResult<T> {
+    let bad = |why: String| {
+        CliError::failure(format!(
+            "{} message {} (log time {}): {why}",
+            m.topic,
+            m.index,
+            fmt_time(m.log_time)
+        ))
+    };
+    if m.data.len() < 4 || m.data[0] != 0 || m.data[1] != 1 {
+        return Err(bad("not little-endian CDR".into()));
+    }
+    cdr_encoding::from_bytes::<T, LittleEndian>(&m.data[4..])
+        .map(|(v, _)| v)
+        .map_err(|e| bad(format!("cannot decode as {}: {e}", m.schema)))
+}
+
+fn fmt_time(ns: u64) -> String {
+    format!("{}.{:09} s", ns / 1_000_000_000, ns % 1_000_000_000)
+}
+
+/// The planners' parameters, as the nodes read them from a params file.
+#[derive(Debug, Clone)]
+struct Config {
+    scenario: Option<String>,
+    upper: BTreeMap<String, Value>,
+    selector: BTreeMap<String, Value>,
+}
+
+fn read_params(path: &Path) -> CliResult<Config> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::usage(format!("{}: {e}", path.display())))?;
+    let doc: Value = serde_yaml::from_str(&text)
+        .map_err(|e| CliError::usage(format!("{}: {e}", path.display())))?;
+    let mut cfg = Config {
+        scenario: None,
+        upper: BTreeMap::new(),
+        selector: BTreeMap::new(),
+    };
+    let Some(map) = doc.as_mapping() else {
+        return Err(CliError::usage(format!(
+            "{}: not a ROS params file",
+            path.display()
+        )));
+    };
+    for (node, body) in map {
+        let node = node.as_str().unwrap_or_default().trim_start_matches('/');
+        let Some(params) = body.get("ros__parameters").and_then(|p| p.as_mapping()) else {
+            continue;
+        };
+        for (k, v) in params {
+            let k = k.as_str().unwrap_or_default().to_string();
+            match node {
+                "**" => {
+                    if k == "scenario" {
+                        cfg.scenario = v.as_str().map(str::to_string);
+                    } else if k != "use_sim_time" {
+                        cfg.upper.insert(k.clone(), v.clone());
+                        cfg.selector.insert(k, v.clone());
+                    }
+                }
+                "block_planner" => {
+                    cfg.upper.insert(k, v.clone());
+                }
+                "path_selector" => {
+                    cfg.selector.insert(k, v.clone());
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(cfg)
+}
+
+fn f(map: &BTreeMap<String, Value>, k: &str, default: f64) -> CliResult<f64> {
+    match map.get(k) {
+        None => Ok(default),
+        Some(v) => v
+            .as_f64()
+            .ok_or_else(|| CliError::usage(format!("parameter {k}: not a number: {v:?}"))),
+    }
+}
+
+fn b(map: &BTreeMap<String, Value>, k: &str, default: bool) -> CliResult<bool> {
+    match map.get(k) {
+        None => Ok(default),
+        Some(v) => v
+            .as_bool()
+            .ok_or_else(|| CliError::usage(format!("parameter {k}: not a bool: {v:?}"))),
+    }
+}
+
+fn hgq(map: &BTreeMap<String, Value>, base: &HgqParams) -> CliResult<HgqParams> {
+    let mut p = base.clone();
+    p.a = f(map, "a", p.a)?;
+    p.b = f(map, "b", p.b)?;
+    p.gamma = f(map, "gamma", p.gamma)?;
+    p.alpha = f(map, "alpha", p.alpha)?;
+    p.sigma2 = f(map, "sigma2", p.sigma2)?;
+    p.paths = f(map, "paths", p.paths as f64)?.max(0.0) as usize;
+    Ok(p)
+}
+
+const UPPER_KEYS: &[&str] = &[
+    "a", "b", "gamma", "alpha", "sigma2", "paths", "exploration_s", "replan_threshold",
+    "publish_rate_hz", "chart_drift", "seed",
+];
+const SELECTOR_KEYS: &[&str] = &[
+    "a", "b", "gamma", "alpha", "sigma2", "paths", "control_rate_hz", "max_speed",
+    "lookahead_m", "goal_tolerance_m", "heading_gain", "max_yaw_rate", "vehicle_radius_m",
+    "clearance_margin_m", "desired_clearance_m", "chart_drift", "safety", "safety_reaction_s",
+    "safety_deceleration_mps2", "safety_stop_margin_m", "safety_return_radius_m",
+    "tentative_obstacles", "tentative_range_m", "seed",
+];
+
+fn check_keys(map: &BTreeMap<String, Value>, known: &[&str], node: &str) -> CliResult<()> {
+    for k in map.keys() {
+        if !known.contains(&k.as_str()) {
+            return Err(CliError::usage(format!(
+                "parameter {k} of {node}: unknown to hgq replay"
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn selector_config(map: &BTreeMap<String, Value>) -> CliResult<SelectorConfig> {
+    let mut c = SelectorConfig::default();
+    c.guidance.max_speed = f(map, "max_speed", c.guidance.max_speed)?;
+    c.guidance.lookahead_m = f(map, "lookahead_m", c.guidance.lookahead_m)?;
+    c.guidance.goal_tolerance_m = f(map, "goal_tolerance_m", c.guidance.goal_tolerance_m)?;
+    c.heading_gain = f(map, "heading_gain", c.heading_gain)?;
+    c.max_yaw_rate = f(map, "max_yaw_rate", c.max_yaw_rate)?;
+    c.vehicle_radius_m = f(map, "vehicle_radius_m", c.vehicle_radius_m)?;
+    c.clearance_margin_m = f(map, "clearance_margin_m", c.clearance_margin_m)?;
+    c.desired_clearance_m = f(map, "desired_clearance_m", c.desired_clearance_m)?;
+    c.drift = DriftParams {
+        enabled: b(map, "chart_drift", true)?,
+        ..DriftParams::default()
+    };
+    c.safety.enabled = b(map, "safety", c.safety.enabled)?;
+    c.safety.reaction_s = f(map, "safety_reaction_s", c.safety.reaction_s)?;
+    c.safety.deceleration_mps2 = f(map, "safety_deceleration_mps2", c.safety.deceleration_mps2)?;
+    c.safety.stop_margin_m = f(map, "safety_stop_margin_m", c.safety.stop_margin_m)?;
+    c.safety.return_radius_m = f(map, "safety_return_radius_m", c.safety.return_radius_m)?;
+    c.tentative.enabled = b(map, "tentative_obstacles", c.tentative.enabled)?;
+    c.tentative.range_m = f(map, "tentative_range_m", c.tentative.range_m)?;
+    c.validate()
+        .map_err(|e| CliError::usage(format!("parameter {e}")))?;
+    Ok(c)
+}
+
+/// `hgq_node::Rate` on sim time, polled at each `/clock`.
+struct SimRate {
+    period: i64,
+    next: Option<i64>,
+}
+
+impl SimRate {
+    fn new(hz: f64, lo: f64, hi: f64) -> SimRate {
+        let period = std::time::Duration::from_secs_f64(1.0 / hz.clamp(lo, hi))
+            .max(std::time::Duration::from_micros(100));
+        SimRate {
+            period: period.as_nanos() as i64,
+            next: None,
+        }
+    }
+    fn due(&mut self, now: i64) -> bool {
+        match self.next {
+            None => {
+                self.next = Some(now + self.period);
+                true
+            }
+            Some(next) if now >= next => {
+                let after = next + self.period;
+                self.next = Some(if after > now { after } else { now + self.period });
+                true
+            }
+            Some(next) if next - now > 2 * self.period => {
+                self.next = Some(now + self.period);
+                true
+            }
+            Some(_) => false,
+        }
+    }
+}
+
+/// A computed output message, for the comparison.
+#[derive(Debug, Clone)]
+struct Output {
+    /// Log time of the input after which it was computed.
+    after: u64,
+    points: Vec<Point>,
+}
+
+/// What the replay computed and what the recording holds.
+#[derive(Debug, Default)]
+pub struct ReplayReport {
+    pub inputs: BTreeMap<String, usize>,
+    pub routes: (usize, usize),
+    pub paths: (usize, usize),
+    pub switches: (Option<u64>, u64),
+    pub cmd_vel: (usize, usize),
+    pub cmd_max_diff: f64,
+    pub differences: Vec<String>,
+    pub truncated: bool,
+}
+
+fn compare_points(
+    what: &str,
+    recorded: &[(&RecordedMessage, Vec<Point>)],
+    computed: &[Output],
+    diffs: &mut Vec<String>,
+) {
+    for (i, c) in computed.iter().enumerate() {
+        let Some((m, r)) = recorded.get(i) else {
+            diffs.push(format!(
+                "{what} message {i}: replay computed one more (after input at log time {}), the recording has {}",
+                fmt_time(c.after),
+                recorded.len()
+            ));
+            return;
+        };
+        let at = format!("{what} message {i} (index {}, log time {})", m.index, fmt_time(m.log_time));
+        if r.len() != c.points.len() {
+            diffs.push(format!(
+                "{at}: field poses: recorded {} poses, replayed {}",
+                r.len(),
+                c.points.len()
+            ));
+            return;
+        }
+        for (k, (a, bb)) in r.iter().zip(&c.points).enumerate() {
+            for (axis, x, y) in [("x", a.x, bb.x), ("y", a.y, bb.y), ("z", a.z, bb.z)] {
+                if x.to_bits() != y.to_bits() {
+                    diffs.push(format!(
+                        "{at}: field poses[{k}].pose.position.{axis}: recorded {x}, replayed {y}"
+                    ));
+                    return;
+                }
+            }
+        }
+    }
+    if recorded.len() > computed.len() {
+        let (m, _) = &recorded[computed.len()];
+        diffs.push(format!(
+            "{what} message {} (index {}, log time {}): recorded, but the replay computed only {}",
+            computed.len(),
+            m.index,
+            fmt_time(m.log_time),
+            computed.len()
+        ));
+    }
+}
+
+/// Replays `file`; the report lists every difference found (one per compared stream).
+pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
+    let params_path = args
+        .params
+        .clone()
+        .unwrap_or_else(|| resolve_data_path("launch_scripts/params/default.yaml"));
+    let cfg = read_params(&params_path)?;
+    check_keys(&cfg.upper, UPPER_KEYS, "block_planner")?;
+    check_keys(&cfg.selector, SELECTOR_KEYS, "path_selector")?;
+    let scenario_path = match (&args.scenario, &cfg.scenario) {
+        (Some(p), _) => p.clone(),
+        (None, Some(s)) => resolve_data_path(s),
+        (None, None) => resolve_data_path("launch_scripts/scenarios/paper_2d.yaml"),
+    };
+    let scenario = load_scenario(&scenario_path)?;
+    let (msgs, truncated) = hgq_record::read_messages(&args.file)
+        .map_err(|e| CliError::usage(format!("{}: {e}", args.file.display())))?;
+    if msgs.is_empty() {
+        return Err(CliError::usage(format!(
+            "{}: no messages",
+            args.file.display()
+        )));
+    }
+
+    let upper_cfg = UpperConfig {
+        exploration_s: f(&cfg.upper, "exploration_s", UpperConfig::default().exploration_s)?,
+        replan_threshold: f(&cfg.upper, "replan_threshold", UpperConfig::default().replan_threshold)?,
+        drift: DriftParams {
+            enabled: b(&cfg.upper, "chart_drift", true)?,
+            ..DriftParams::default()
+        },
+    };
+    let mut upper = BlockPlannerCore::new(
+        scenario.world(),
+        &scenario.blocks,
+        hgq(&cfg.upper, &scenario.hgq)?,
+        upper_cfg,
+    )
+    .map_err(|e| CliError::usage(format!("block_planner: {e}")))?;
+    let sel_cfg = selector_config(&cfg.selector)?;
+    let mut sel = PathSelectorCore::new(
+        scenario.world(),
+        &scenario.blocks,
+        hgq(&cfg.selector, &scenario.hgq)?,
+        sel_cfg.clone(),
+    )
+    .map_err(|e| CliError::usage(format!("path_selector: {e}")))?;
+    let mut upper_rate = SimRate::new(f(&cfg.upper, "publish_rate_hz", 2.0)?, 0.1, 100.0);
+    let mut control_rate = SimRate::new(f(&cfg.selector, "control_rate_hz", 10.0)?, 0.5, 200.0);
+
+    let mut report = ReplayReport {
+        truncated,
+        ..Default::default()
+    };
+    let mut now_ns: i64 = 0;
+    let mut upper_poses = PoseBuffer::new(POSE_HISTORY);
+    let mut upper_odom = false;
+    let mut sel_poses = PoseBuffer::new(POSE_HISTORY);
+    let mut sel_odom: Option<OdomState> = None;
+    let mut published_version = Some(0u64);
+    let mut routes: Vec<Output> = Vec::new();
+    let mut paths: Vec<Output> = Vec::new();
+    let mut cmds: Vec<Twist> = Vec::new();
+    let mut rec_routes = Vec::new();
+    let mut rec_paths = Vec::new();
+    let mut rec_cmds: Vec<Twist> = Vec::new();
+    let mut rec_switches = None;
+
+    let t = |ns: i64| ns as f64 * 1e-9;
+    let mut upper_update = |upper: &mut BlockPlannerCore, now: i64, after: u64, routes: &mut Vec<Output>| {
+        if let Ok(Some(route)) = upper.update(t(now)) {
+            let pts = viz::route_centres(upper.blocks(), &route.blocks.clone());
+            routes.push(Output { after, points: pts });
+        }
+    };
+    let mut control = |sel: &mut PathSelectorCore,
+                       now: i64,
+                       after: u64,
+                       odom: &Option<OdomState>,
+                       published: &mut Option<u64>,
+                       paths: &mut Vec<Output>,
+                       cmds: &mut Vec<Twist>| {
+        let tick = sel.tick(t(now));
+        let (yaw, yaw_rate) = odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
+        let moving = matches!(tick.phase, Phase::Following | Phase::Reached);
+        let (linear, rate) = if moving {
+            let c = body_command(&tick.velocity, yaw, yaw_rate, &sel_cfg);
+            (c.linear, c.yaw_rate)
+        } else {
+            (Vector3::zeros(), 0.0)
+        };
+        cmds.push(convert::twist(&linear, rate));
+        if *published != Some(tick.path_version) {
+            *published = Some(tick.path_version);
+            paths.push(Output {
+                after,
+                points: sel.current_path().unwrap_or_default(),
+            });
+        }
+    };
+    // Both loops tick once as they start, before any /clock.
+    let first = msgs[0].log_time;
+    if upper_rate.due(now_ns) {
+        upper_update(&mut upper, now_ns, first, &mut routes);
+    }
+    if control_rate.due(now_ns) {
+        control(&mut sel, now_ns, first, &sel_odom, &mut published_version, &mut paths, &mut cmds);
+    }
+
+    for m in &msgs {
+        let lt = m.log_time;
+        let counted = match m.topic.as_str() {
+            "/clock" => {
+                let c: Clock = decode(m)?;
+                now_ns = c.clock.sec as i64 * 1_000_000_000 + c.clock.nanosec as i64;
+                if upper_rate.due(now_ns) {
+                    upper_update(&mut upper, now_ns, lt, &mut routes);
+                }
+                if control_rate.due(now_ns) {
+                    control(&mut sel, now_ns, lt, &sel_odom, &mut published_version, &mut paths, &mut cmds);
+                }
+                true
+            }
+            "/auv/odom" => {
+                let o: Odometry = decode(m)?;
+                if let Ok(s) = inputs::block_planner::odometry(&mut upper, t(now_ns), &o) {
+                    upper_poses.push(o.header.stamp.as_secs_f64(), s);
+                    if !upper_odom {
+                        upper_odom = true;
+                        upper_update(&mut upper, now_ns, lt, &mut routes);
+                    }
+                }
+                if let Ok((s, _)) = inputs::selector::odometry(&mut sel, t(now_ns), &o) {
+                    sel_odom = Some(s);
+                    sel_poses.push(o.header.stamp.as_secs_f64(), s);
+                }
+                true
+            }
+            "/sonar/detections" => {
+                let c: PointCloud2 = decode(m)?;
+                let _ = inputs::block_planner::scan(&mut upper, &c, &upper_poses);
+                let _ = inputs::selector::scan(&mut sel, t(now_ns), &c, &sel_poses);
+                true
+            }
+            "/goal_pose" => {
+                let g: PoseStamped = decode(m)?;
+                if inputs::block_planner::goal(&mut upper, &g).is_ok() {
+                    upper_update(&mut upper, now_ns, lt, &mut routes);
+                }
+                let _ = inputs::selector::goal(&mut sel, &g);
+                true
+            }
+            "/hgq/block_route" => {
+                let p: PathMsg = decode(m)?;
+                let pts = convert::path_points(&p).unwrap_or_default();
+                rec_routes.push((m, pts));
+                let _ = inputs::selector::route(&mut sel, &p);
+                true
+            }
+            "/hgq/obstacles" => {
+                let c: PointCloud2 = decode(m)?;
+                let _ = inputs::selector::obstacles(&mut sel, &c);
+                true
+            }
+            "/hgq/path" => {
+                let p: PathMsg = decode(m)?;
+                rec_paths.push((m, convert::path_points(&p).unwrap_or_default()));
+                false
+            }
+            "/auv/cmd_vel" => {
+                rec_cmds.push(decode(m)?);
+                false
+            }
+            "/diagnostics" => {
+                let d: DiagnosticArray = decode(m)?;
+                for s in &d.status {
+                    if s.name.ends_with("path_selector") {
+                        if let Some(kv) = s.values.iter().find(|kv| kv.key == "switches") {
+                            rec_switches = kv.value.parse::<u64>().ok();
+                        }
+                    }
+                }
+                false
+            }
+            _ => false,
+        };
+        if counted {
+            *report.inputs.entry(m.topic.clone()).or_insert(0) += 1;
+        }
+    }
+
+    report.routes = (rec_routes.len(), routes.len());
+    report.paths = (rec_paths.len(), paths.len());
+    report.switches = (rec_switches, sel.switches());
+    report.cmd_vel = (rec_cmds.len(), cmds.len());
+    // Commands, by their order from the end (the recorder may miss the first ones
+    // before discovery): the largest difference, reported only.
+    report.cmd_max_diff = rec_cmds
+        .iter()
+        .rev()
+        .zip(cmds.iter().rev())
+        .map(|(a, c)| {
+            (a.linear.x - c.linear.x)
+                .abs()
+                .max((a.linear.y - c.linear.y).abs())
+                .max((a.angular.z - c.angular.z).abs())
+        })
+        .fold(0.0, f64::max);
+    compare_points("/hgq/block_route", &rec_routes, &routes, &mut report.differences);
+    compare_points("/hgq/path", &rec_paths, &paths, &mut report.differences);
+    if let Some(r) = rec_switches {
+        if r != sel.switches() {
+            report.differences.push(format!(
+                "switches: path_selector's last /diagnostics says {r}, the replay made {}",
+                sel.switches()
+            ));
+        }
+    }
+    // Sort the differences by the log time they name is not needed: each stream
+    // reports its first one; the first listed is the earliest stream's.
+    Ok(report)
+}
+
+pub fn run(args: &ReplayArgs) -> CliResult<()> {
+    let r = replay(args)?;
+    let inputs: Vec<String> = r.inputs.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    println!(
+        "replay {}: inputs {}{}",
+        args.file.display(),
+        inputs.join(", "),
+        if r.truncated { " (file truncated: read up to its last complete chunk)" } else { "" }
+    );
+    println!("/hgq/block_route: recorded {}, replayed {}", r.routes.0, r.routes.1);
+    println!("/hgq/path: recorded {}, replayed {}", r.paths.0, r.paths.1);
+    println!(
+        "switches: recorded {}, replayed {}",
+        r.switches.0.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+        r.switches.1
+    );
+    println!(
+        "/auv/cmd_vel: recorded {}, replayed {}, largest difference {:.3} (not checked: see hgq replay --help)",
+        r.cmd_vel.0, r.cmd_vel.1, r.cmd_max_diff
+    );
+    if r.differences.is_empty() {
+        println!("replay: identical (block routes, paths, switches)");
+        return Ok(());
+    }
+    for d in &r.differences {
+        println!("difference: {d}");
+    }
+    if args.check {
+        return Err(CliError::failure(format!(
+            "replay differs from the recording: {}",
+            r.differences[0]
+        )));
+    }
+    Ok(())
+}
