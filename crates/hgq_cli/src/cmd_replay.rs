@@ -391,13 +391,14 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let mut rec_switches = None;
 
     let t = |ns: i64| ns as f64 * 1e-9;
-    let mut upper_update = |upper: &mut BlockPlannerCore, now: i64, after: u64, routes: &mut Vec<Output>| {
+    let upper_update = |upper: &mut BlockPlannerCore, now: i64, after: u64, routes: &mut Vec<Output>| {
         if let Ok(Some(route)) = upper.update(t(now)) {
-            let pts = viz::route_centres(upper.blocks(), &route.blocks.clone());
+            let blocks = route.blocks.clone();
+            let pts = viz::route_centres(upper.blocks(), &blocks);
             routes.push(Output { after, points: pts });
         }
     };
-    let mut control = |sel: &mut PathSelectorCore,
+    let control = |sel: &mut PathSelectorCore,
                        now: i64,
                        after: u64,
                        odom: &Option<OdomState>,

@@ -1,0 +1,244 @@
+"""Recording (hgq_record, `sim.sh --record`) and replay (`hgq replay --check`).
+
+The recording is read back with the `mcap` and `mcap-ros2-support` PyPI packages and
+every message decoded with `rclpy.serialization.deserialize_message` (tf2_msgs has no
+PyPI wheel: /tf and /tf_static are decoded from the recorded schema text by
+mcap_ros2 only).
+"""
+
+import importlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import suite_lib as sl  # noqa: E402
+from conftest import find_binary  # noqa: E402
+
+ROOT = sl.ROOT
+SIM_SH = ROOT / "launch_scripts" / "sim.sh"
+SMALL_2D = Path(__file__).resolve().parent / "scenarios" / "small_2d.yaml"
+MAIN_TOPICS = ["/auv/odom", "/auv/cmd_vel", "/clock", "/tf", "/sonar/detections",
+               "/hgq/block_route", "/hgq/path", "/hgq/obstacles", "/diagnostics", "/rosout"]
+
+
+def _env(tmp, name):
+    if os.environ.get("HGQ_ISOLATED") != "1":
+        pytest.fail("run inside launch_scripts/isolated.sh", pytrace=False)
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(150 + os.getpid() % 50)
+    env["HGQ_PREBUILT"] = "1"
+    env["HGQ_TARGET_DIR"] = str(sl.target_dir())
+    env["HGQ_LOG_DIR"] = str(tmp / f"log-{name}")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+def _need(name):
+    p = find_binary(name)
+    if p is None:
+        pytest.fail(f"{name} not built", pytrace=False)
+    return p
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """A small_2d mission run by sim.sh --record, under use_sim_time: the file."""
+    for n in (*sl.NODES, "hgq_monitor", "hgq_record"):
+        _need(n)
+    tmp = tmp_path_factory.mktemp("rec")
+    out = tmp / "sim.log"
+    with open(out, "wb") as log:
+        p = subprocess.run([str(SIM_SH), "--scenario", str(SMALL_2D), "--rtf", "5", "--timeout", "300",
+                            "--record", str(tmp / "bags")], env=_env(tmp, "sim"), stdout=log,
+                           stderr=subprocess.STDOUT, timeout=400)
+    text = out.read_text(errors="replace")
+    assert p.returncode == 0, text[-3000:]
+    files = sorted((tmp / "bags").glob("*.mcap"))
+    assert len(files) == 1, (files, text[-2000:])
+    rec_log = (tmp / "log-sim" / "hgq_record.log").read_text(errors="replace")
+    assert "wrote" in rec_log, rec_log  # finished on SIGTERM: summary written
+    return files[0]
+
+
+def _msg_class(schema_name):
+    pkg, _, name = schema_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except ImportError:
+        return None
+
+
+def test_recording_is_a_ros2_mcap(recording):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rclpy.serialization import deserialize_message
+
+    with open(recording, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        assert header.profile == "ros2"
+        summary = reader.get_summary()
+        assert summary is not None, "no summary: the recorder did not finish the file"
+        channels = {c.topic: c for c in summary.channels.values()}
+        for t in MAIN_TOPICS + ["/tf_static", "/auv/ground_truth", "/hgq/estimate", "/goal_pose"]:
+            assert t in channels, (t, sorted(channels))
+        for c in channels.values():
+            assert c.message_encoding == "cdr"
+            s = summary.schemas[c.schema_id]
+            assert s.encoding == "ros2msg"
+            assert "/msg/" in s.name
+            qos = yaml.safe_load(c.metadata["offered_qos_profiles"])
+            assert isinstance(qos, list) and qos[0]["history"] == "keep_last", c.metadata
+            assert qos[0]["reliability"] in ("reliable", "best_effort")
+        assert summary.schemas[channels["/auv/odom"].schema_id].name == "nav_msgs/msg/Odometry"
+        assert yaml.safe_load(channels["/hgq/path"].metadata["offered_qos_profiles"])[0]["durability"] \
+            == "transient_local"
+        assert yaml.safe_load(channels["/auv/odom"].metadata["offered_qos_profiles"])[0]["reliability"] \
+            == "best_effort"
+
+        counts = {}
+        last = 0
+        decoded = 0
+        for schema, channel, message, ros_msg in reader.iter_decoded_messages(log_time_order=False):
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            assert message.log_time >= last, (channel.topic, message.log_time, last)
+            last = message.log_time
+            assert message.publish_time > 0
+            cls = _msg_class(schema.name)
+            if cls is not None:
+                m = deserialize_message(message.data, cls)
+                decoded += 1
+                if channel.topic == "/auv/odom":
+                    assert m.header.frame_id in ("odom", "map"), m.header.frame_id
+                    # mcap_ros2's decoding from the schema text agrees with rclpy's
+                    assert ros_msg.pose.pose.position.x == m.pose.pose.position.x
+                if channel.topic == "/hgq/path":
+                    assert len(m.poses) > 0
+            else:
+                assert schema.name == "tf2_msgs/msg/TFMessage", schema.name
+                assert ros_msg.transforms is not None
+    print(counts)
+    for t in MAIN_TOPICS:
+        assert counts.get(t, 0) > 0, (t, counts)
+    assert counts["/auv/odom"] > 50 and counts["/clock"] > 50, counts
+    assert decoded > 100
+
+
+def test_definitions_match_jazzy():
+    """The definition constants equal what gen_defs.py makes from the Jazzy wheels' .msg files."""
+    share = Path(sys.prefix) / "share"
+    if not (share / "nav_msgs" / "msg" / "Odometry.msg").exists():
+        pytest.fail(f"no .msg files under {share}", pytrace=False)
+    gen = ROOT / "crates" / "hgq_record" / "tools" / "gen_defs.py"
+    out = subprocess.run([sys.executable, str(gen), str(share)], capture_output=True, text=True, check=True)
+    committed = (ROOT / "crates" / "hgq_record" / "src" / "defs.rs").read_text()
+    assert out.stdout == committed, "crates/hgq_record/src/defs.rs is stale: regenerate it"
+
+
+def test_sigkill_leaves_a_readable_file(tmp_path, launch, ros_env):
+    from mcap.exceptions import McapError
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Message
+
+    rec = _need("hgq_record")
+    out = tmp_path / "killed.mcap"
+    r = launch([rec, "-o", out, "--flush-s", "0.5"], name="rec")
+    time.sleep(1.0)
+    sim = launch([sl.bin_dir() / "auv_sim", "--ros-args", "--params-file", sl.PARAMS,
+                  "-p", f"scenario:={SMALL_2D}", "-p", "use_sim_time:=true"], name="sim")
+    time.sleep(4.0)
+    assert sim.popen.poll() is None, sim.output()[-2000:]
+    os.kill(r.pid, signal.SIGKILL)
+    r.wait(timeout=5)
+    n = 0
+    topics = set()
+    try:
+        with open(out, "rb") as f:
+            for rec_ in StreamReader(f).records:
+                if isinstance(rec_, Message):
+                    n += 1
+    except (McapError, EOFError, ValueError) as e:  # the unfinished end
+        print("stopped at", type(e).__name__, e)
+    assert n > 20, n
+    # Our reader reads it too: hgq replay reports the truncation instead of failing.
+    hgq = _need("hgq")
+    p = subprocess.run([str(hgq), "replay", str(out)], capture_output=True, text=True, timeout=60)
+    assert "truncated" in p.stdout or p.returncode == 0, p.stdout + p.stderr
+    del topics
+
+
+def _replay(file, *extra):
+    hgq = _need("hgq")
+    return subprocess.run([str(hgq), "replay", str(file), "--check", *extra], capture_output=True,
+                          text=True, timeout=300, cwd=ROOT)
+
+
+def test_replay_check_passes_on_the_recording(recording):
+    p = _replay(recording, "--scenario", str(SMALL_2D))
+    print(p.stdout, p.stderr)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "identical" in p.stdout
+    assert "/hgq/path: recorded" in p.stdout
+
+
+def test_replay_check_names_a_tampered_message(recording, tmp_path):
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+    from rclpy.serialization import deserialize_message, serialize_message
+    from nav_msgs.msg import Path as PathMsg
+
+    out = tmp_path / "tampered.mcap"
+    with open(recording, "rb") as f, open(out, "wb") as g:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        w = Writer(g)
+        w.start(profile="ros2", library="test")
+        ids = {}
+        for sid, s in summary.schemas.items():
+            ids[sid] = w.register_schema(s.name, s.encoding, s.data)
+        chans = {}
+        for cid, c in summary.channels.items():
+            chans[cid] = w.register_channel(c.topic, c.message_encoding, ids[c.schema_id], c.metadata)
+        tampered = False
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            data = message.data
+            if channel.topic == "/hgq/path" and not tampered:
+                m = deserialize_message(data, PathMsg)
+                m.poses[len(m.poses) // 2].pose.position.x += 0.5
+                data = serialize_message(m)
+                tampered = True
+            w.add_message(chans[channel.id], message.log_time, data, message.publish_time, message.sequence)
+        w.finish()
+    assert tampered
+    p = _replay(out, "--scenario", str(SMALL_2D))
+    print(p.stdout, p.stderr)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "/hgq/path message 0" in p.stderr and "position.x" in p.stderr, p.stderr
+
+
+def test_replay_check_fails_with_other_params(recording, tmp_path):
+    params = yaml.safe_load(sl.PARAMS.read_text())
+    params["path_selector"]["ros__parameters"]["desired_clearance_m"] = 0.0
+    params["/**"]["ros__parameters"]["paths"] = 3
+    f = tmp_path / "other.yaml"
+    f.write_text(yaml.safe_dump(params))
+    p = _replay(recording, "--scenario", str(SMALL_2D), "--params", str(f))
+    print(p.stdout, p.stderr)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "differs" in p.stderr and "message" in p.stderr
+
+
+def test_replay_bad_input_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"\x89MCAP0\r\n garbage")
+    for f in (bad, tmp_path / "missing.mcap"):
+        p = _replay(f)
+        assert p.returncode == 2, p.stdout + p.stderr
+        assert "hgq: error:" in p.stderr and "internal error" not in p.stderr, p.stderr
