@@ -225,14 +225,14 @@ def test_replay_check_names_a_tampered_message(recording, tmp_path):
 
 def test_replay_check_fails_with_other_params(recording, tmp_path):
     params = yaml.safe_load(sl.PARAMS.read_text())
-    params["path_selector"]["ros__parameters"]["desired_clearance_m"] = 0.0
-    params["/**"]["ros__parameters"]["paths"] = 3
+    # Another discount: another value field, another followed path.
+    params["/**"]["ros__parameters"]["gamma"] = 0.95
     f = tmp_path / "other.yaml"
     f.write_text(yaml.safe_dump(params))
     p = _replay(recording, "--scenario", str(SMALL_2D), "--params", str(f))
     print(p.stdout, p.stderr)
     assert p.returncode == 1, p.stdout + p.stderr
-    assert "differs" in p.stderr and "message" in p.stderr
+    assert "differs" in p.stderr and "/hgq/path message 0" in p.stderr, p.stderr
 
 
 def test_replay_bad_input_is_a_clear_error(tmp_path):

@@ -29,7 +29,9 @@ use std::path::{Path, PathBuf};
 use byteorder::LittleEndian;
 use clap::Args;
 use hgq_core::drift::DriftParams;
-use hgq_core::mission::{body_command, BlockPlannerCore, PathSelectorCore, Phase, SelectorConfig, UpperConfig};
+use hgq_core::mission::{
+    body_command, BlockPlannerCore, PathSelectorCore, Phase, SelectorConfig, UpperConfig,
+};
 use hgq_core::params::HgqParams;
 use hgq_core::viz;
 use hgq_core::world::Point;
@@ -124,8 +126,23 @@ fn read_params(path: &Path) -> CliResult<Config> {
                     if k == "scenario" {
                         cfg.scenario = v.as_str().map(str::to_string);
                     } else if k != "use_sim_time" {
-                        cfg.upper.insert(k.clone(), v.clone());
-                        cfg.selector.insert(k, v.clone());
+                        // For every node: each planner takes what it declares.
+                        let (u, s) = (
+                            UPPER_KEYS.contains(&k.as_str()),
+                            SELECTOR_KEYS.contains(&k.as_str()),
+                        );
+                        if !u && !s {
+                            return Err(CliError::usage(format!(
+                                "{}: parameter {k}: unknown to both planners",
+                                path.display()
+                            )));
+                        }
+                        if u {
+                            cfg.upper.insert(k.clone(), v.clone());
+                        }
+                        if s {
+                            cfg.selector.insert(k, v.clone());
+                        }
                     }
                 }
                 "block_planner" => {
@@ -171,15 +188,43 @@ fn hgq(map: &BTreeMap<String, Value>, base: &HgqParams) -> CliResult<HgqParams> 
 }
 
 const UPPER_KEYS: &[&str] = &[
-    "a", "b", "gamma", "alpha", "sigma2", "paths", "exploration_s", "replan_threshold",
-    "publish_rate_hz", "chart_drift", "seed",
+    "a",
+    "b",
+    "gamma",
+    "alpha",
+    "sigma2",
+    "paths",
+    "exploration_s",
+    "replan_threshold",
+    "publish_rate_hz",
+    "chart_drift",
+    "seed",
 ];
 const SELECTOR_KEYS: &[&str] = &[
-    "a", "b", "gamma", "alpha", "sigma2", "paths", "control_rate_hz", "max_speed",
-    "lookahead_m", "goal_tolerance_m", "heading_gain", "max_yaw_rate", "vehicle_radius_m",
-    "clearance_margin_m", "desired_clearance_m", "chart_drift", "safety", "safety_reaction_s",
-    "safety_deceleration_mps2", "safety_stop_margin_m", "safety_return_radius_m",
-    "tentative_obstacles", "tentative_range_m", "seed",
+    "a",
+    "b",
+    "gamma",
+    "alpha",
+    "sigma2",
+    "paths",
+    "control_rate_hz",
+    "max_speed",
+    "lookahead_m",
+    "goal_tolerance_m",
+    "heading_gain",
+    "max_yaw_rate",
+    "vehicle_radius_m",
+    "clearance_margin_m",
+    "desired_clearance_m",
+    "chart_drift",
+    "safety",
+    "safety_reaction_s",
+    "safety_deceleration_mps2",
+    "safety_stop_margin_m",
+    "safety_return_radius_m",
+    "tentative_obstacles",
+    "tentative_range_m",
+    "seed",
 ];
 
 fn check_keys(map: &BTreeMap<String, Value>, known: &[&str], node: &str) -> CliResult<()> {
@@ -242,7 +287,11 @@ impl SimRate {
             }
             Some(next) if now >= next => {
                 let after = next + self.period;
-                self.next = Some(if after > now { after } else { now + self.period });
+                self.next = Some(if after > now {
+                    after
+                } else {
+                    now + self.period
+                });
                 true
             }
             Some(next) if next - now > 2 * self.period => {
@@ -290,7 +339,11 @@ fn compare_points(
             ));
             return;
         };
-        let at = format!("{what} message {i} (index {}, log time {})", m.index, fmt_time(m.log_time));
+        let at = format!(
+            "{what} message {i} (index {}, log time {})",
+            m.index,
+            fmt_time(m.log_time)
+        );
         if r.len() != c.points.len() {
             diffs.push(format!(
                 "{at}: field poses: recorded {} poses, replayed {}",
@@ -347,8 +400,16 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     }
 
     let upper_cfg = UpperConfig {
-        exploration_s: f(&cfg.upper, "exploration_s", UpperConfig::default().exploration_s)?,
-        replan_threshold: f(&cfg.upper, "replan_threshold", UpperConfig::default().replan_threshold)?,
+        exploration_s: f(
+            &cfg.upper,
+            "exploration_s",
+            UpperConfig::default().exploration_s,
+        )?,
+        replan_threshold: f(
+            &cfg.upper,
+            "replan_threshold",
+            UpperConfig::default().replan_threshold,
+        )?,
         drift: DriftParams {
             enabled: b(&cfg.upper, "chart_drift", true)?,
             ..DriftParams::default()
@@ -391,20 +452,21 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let mut rec_switches = None;
 
     let t = |ns: i64| ns as f64 * 1e-9;
-    let upper_update = |upper: &mut BlockPlannerCore, now: i64, after: u64, routes: &mut Vec<Output>| {
-        if let Ok(Some(route)) = upper.update(t(now)) {
-            let blocks = route.blocks.clone();
-            let pts = viz::route_centres(upper.blocks(), &blocks);
-            routes.push(Output { after, points: pts });
-        }
-    };
+    let upper_update =
+        |upper: &mut BlockPlannerCore, now: i64, after: u64, routes: &mut Vec<Output>| {
+            if let Ok(Some(route)) = upper.update(t(now)) {
+                let blocks = route.blocks.clone();
+                let pts = viz::route_centres(upper.blocks(), &blocks);
+                routes.push(Output { after, points: pts });
+            }
+        };
     let control = |sel: &mut PathSelectorCore,
-                       now: i64,
-                       after: u64,
-                       odom: &Option<OdomState>,
-                       published: &mut Option<u64>,
-                       paths: &mut Vec<Output>,
-                       cmds: &mut Vec<Twist>| {
+                   now: i64,
+                   after: u64,
+                   odom: &Option<OdomState>,
+                   published: &mut Option<u64>,
+                   paths: &mut Vec<Output>,
+                   cmds: &mut Vec<Twist>| {
         let tick = sel.tick(t(now));
         let (yaw, yaw_rate) = odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
         let moving = matches!(tick.phase, Phase::Following | Phase::Reached);
@@ -429,7 +491,15 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         upper_update(&mut upper, now_ns, first, &mut routes);
     }
     if control_rate.due(now_ns) {
-        control(&mut sel, now_ns, first, &sel_odom, &mut published_version, &mut paths, &mut cmds);
+        control(
+            &mut sel,
+            now_ns,
+            first,
+            &sel_odom,
+            &mut published_version,
+            &mut paths,
+            &mut cmds,
+        );
     }
 
     for m in &msgs {
@@ -442,7 +512,15 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                     upper_update(&mut upper, now_ns, lt, &mut routes);
                 }
                 if control_rate.due(now_ns) {
-                    control(&mut sel, now_ns, lt, &sel_odom, &mut published_version, &mut paths, &mut cmds);
+                    control(
+                        &mut sel,
+                        now_ns,
+                        lt,
+                        &sel_odom,
+                        &mut published_version,
+                        &mut paths,
+                        &mut cmds,
+                    );
                 }
                 true
             }
@@ -531,7 +609,12 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 .max((a.angular.z - c.angular.z).abs())
         })
         .fold(0.0, f64::max);
-    compare_points("/hgq/block_route", &rec_routes, &routes, &mut report.differences);
+    compare_points(
+        "/hgq/block_route",
+        &rec_routes,
+        &routes,
+        &mut report.differences,
+    );
     compare_points("/hgq/path", &rec_paths, &paths, &mut report.differences);
     if let Some(r) = rec_switches {
         if r != sel.switches() {
@@ -553,13 +636,23 @@ pub fn run(args: &ReplayArgs) -> CliResult<()> {
         "replay {}: inputs {}{}",
         args.file.display(),
         inputs.join(", "),
-        if r.truncated { " (file truncated: read up to its last complete chunk)" } else { "" }
+        if r.truncated {
+            " (file truncated: read up to its last complete chunk)"
+        } else {
+            ""
+        }
     );
-    println!("/hgq/block_route: recorded {}, replayed {}", r.routes.0, r.routes.1);
+    println!(
+        "/hgq/block_route: recorded {}, replayed {}",
+        r.routes.0, r.routes.1
+    );
     println!("/hgq/path: recorded {}, replayed {}", r.paths.0, r.paths.1);
     println!(
         "switches: recorded {}, replayed {}",
-        r.switches.0.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+        r.switches
+            .0
+            .map(|s| s.to_string())
+            .unwrap_or_else(|| "-".into()),
         r.switches.1
     );
     println!(

@@ -68,18 +68,42 @@ pub const TOPICS: &[TopicSpec] = &[
     t("/tf", "tf2_msgs/msg/TFMessage", q(true, false, 100)),
     t("/tf_static", "tf2_msgs/msg/TFMessage", LATCHED),
     t("/clock", "rosgraph_msgs/msg/Clock", q(false, false, 1)),
-    t("/sonar/detections", "sensor_msgs/msg/PointCloud2", BEST_EFFORT_5),
-    t("/sim/spawn_obstacle", "geometry_msgs/msg/PointStamped", q(true, false, 10)),
-    t("/sim/obstacles", "visualization_msgs/msg/MarkerArray", LATCHED),
-    t("/goal_pose", "geometry_msgs/msg/PoseStamped", q(true, false, 10)),
+    t(
+        "/sonar/detections",
+        "sensor_msgs/msg/PointCloud2",
+        BEST_EFFORT_5,
+    ),
+    t(
+        "/sim/spawn_obstacle",
+        "geometry_msgs/msg/PointStamped",
+        q(true, false, 10),
+    ),
+    t(
+        "/sim/obstacles",
+        "visualization_msgs/msg/MarkerArray",
+        LATCHED,
+    ),
+    t(
+        "/goal_pose",
+        "geometry_msgs/msg/PoseStamped",
+        q(true, false, 10),
+    ),
     t("/hgq/obstacles", "sensor_msgs/msg/PointCloud2", LATCHED),
     t("/hgq/block_route", "nav_msgs/msg/Path", LATCHED),
     t("/hgq/blocks", "visualization_msgs/msg/MarkerArray", LATCHED),
     t("/hgq/path", "nav_msgs/msg/Path", LATCHED),
-    t("/hgq/candidates", "visualization_msgs/msg/MarkerArray", LATCHED),
+    t(
+        "/hgq/candidates",
+        "visualization_msgs/msg/MarkerArray",
+        LATCHED,
+    ),
     t("/hgq/q_field", "nav_msgs/msg/OccupancyGrid", LATCHED),
     t("/hgq/estimate", "nav_msgs/msg/Odometry", BEST_EFFORT_5),
-    t("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", q(true, false, 10)),
+    t(
+        "/diagnostics",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        q(true, false, 10),
+    ),
     t(
         "/rosout",
         "rcl_interfaces/msg/Log",
@@ -309,8 +333,10 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("a.mcap");
         let mut r = McapRecorder::create(&p, TOPICS).unwrap();
-        r.write("/clock", 20, 10, &[0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0]).unwrap();
-        r.write("/clock", 10, 5, &[0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0]).unwrap();
+        r.write("/clock", 20, 10, &[0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0])
+            .unwrap();
+        r.write("/clock", 10, 5, &[0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0])
+            .unwrap();
         assert!(matches!(
             r.write("/nope", 1, 1, &[]),
             Err(RecordError::UnknownTopic(_))
