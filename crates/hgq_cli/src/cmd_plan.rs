@@ -89,6 +89,13 @@ pub fn plan_scenario(sc: &Scenario) -> CliResult<Planned> {
         },
         "diversity_m": num(set.diversity()),
         "known_obstacle_cells": world.obstacle_count(),
+        // `random_obstacles` as drawn: `draw: positions` repeats cells, so the
+        // distinct cells it blocked may be fewer than `drawn`.
+        "random_obstacles": {
+            "draw": sc.site.random_obstacles.draw,
+            "drawn": sc.site.random_obstacles.count,
+            "distinct_cells": sc.site.random_cells.len(),
+        },
         "stats": serde_json::to_value(planner.stats()).unwrap_or(Value::Null),
     });
     if let Some(r) = &reason {

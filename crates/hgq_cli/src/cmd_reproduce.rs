@@ -370,13 +370,19 @@ fn three_d(
         let astar = astar_length(&world, world.start_cell(), world.goal_cell());
         let m = mission(&sc, SWITCHING_SEED, false, MISSION_3D_MAX_S, pb)?;
         pb.inc(1);
-        let obstacles = world.obstacle_count();
+        // The paper's count (random obstacles as drawn, plus charted cells) and
+        // the distinct cells blocked: fewer with `draw: positions` (MATLAB randi).
+        let distinct = world.obstacle_count();
+        let ro = sc.site.random_obstacles;
+        let obstacles = distinct - sc.site.random_cells.len() + ro.count;
         let g = &world.grid;
         panels.push(Fig4Panel {
             // fig4 appends the path's length, or "goal unreachable".
             title: match astar {
-                Some(a) if reached => format!("{obstacles} obstacles (A* {a:.1} m)"),
-                _ => format!("{obstacles} obstacles"),
+                Some(a) if reached => {
+                    format!("{obstacles} obstacles, {distinct} cells (A* {a:.1} m)")
+                }
+                _ => format!("{obstacles} obstacles, {distinct} cells"),
             },
             size: g.size,
             obstacles: world
@@ -391,6 +397,8 @@ fn three_d(
         let mut v = json!({
             "scenario": sc.site.name,
             "obstacles": obstacles,
+            "draw": ro.draw,
+            "distinct_cells": distinct,
             "reachable": planned.reachable,
             "reached_goal": reached,
             // 0.0 (not null) when unreachable, so the keys keep their types; see "reachable".
@@ -502,8 +510,10 @@ fn summary(r: &Value, out: &Path) -> String {
     if let Some(items) = r["three_d"].as_array() {
         for i in items {
             t += &format!(
-                "three_d {} obstacles: reachable {}, path {:.2} m, A* {:.2} m\n",
+                "three_d {} obstacles ({} draw, {} distinct cells): reachable {}, path {:.2} m, A* {:.2} m\n",
                 i["obstacles"],
+                i["draw"].as_str().unwrap_or("?"),
+                i["distinct_cells"],
                 i["reachable"],
                 i["path_length"].as_f64().unwrap_or(f64::NAN),
                 i["astar_length"].as_f64().unwrap_or(f64::NAN),

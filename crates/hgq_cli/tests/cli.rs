@@ -98,13 +98,33 @@ fn plan_json_out_writes_the_same_json() {
 }
 
 #[test]
-fn plan_paper_3d_800_is_unreachable_with_a_reason_and_exit_0() {
-    let v = stdout_json(&hgq(&["plan", "--scenario", &scenario("paper_3d_800")]));
+fn plan_paper_3d_800_as_distinct_cells_is_unreachable_with_a_reason_and_exit_0() {
+    // The distinct-cell reading of "800 obstacles" (80 % of the world).
+    let d = tmpdir("cells_800");
+    let text = std::fs::read_to_string(scenario("paper_3d_800"))
+        .unwrap()
+        .replace("draw: positions", "draw: cells");
+    let f = d.join("cells_800.yaml");
+    std::fs::write(&f, text).unwrap();
+    let v = stdout_json(&hgq(&["plan", "--scenario", f.to_str().unwrap()]));
+    assert_eq!(v["random_obstacles"]["distinct_cells"], 800);
     assert_eq!(v["reachable"], false);
     assert!(!v["reason"].as_str().unwrap().is_empty());
     assert!(v["paths"].as_array().unwrap().is_empty());
     assert!(v["block_route"].is_array());
     assert!(v.get("astar_length").is_some());
+}
+
+#[test]
+fn plan_paper_3d_800_as_positions_reaches_the_goal() {
+    // Fig. 4.b: 800 positions drawn with repetition block 543 distinct cells.
+    let v = stdout_json(&hgq(&["plan", "--scenario", &scenario("paper_3d_800")]));
+    assert_eq!(v["random_obstacles"]["draw"], "positions");
+    assert_eq!(v["random_obstacles"]["drawn"], 800);
+    assert_eq!(v["random_obstacles"]["distinct_cells"], 543);
+    assert_eq!(v["known_obstacle_cells"], 543);
+    assert_eq!(v["reachable"], true);
+    assert!(!v["paths"].as_array().unwrap().is_empty());
 }
 
 #[test]
@@ -310,6 +330,12 @@ fn reproduce_quick_writes_every_key_and_the_four_figures() {
     assert_eq!(t.len(), 2);
     let counts: Vec<u64> = t.iter().map(|i| i["obstacles"].as_u64().unwrap()).collect();
     assert_eq!(counts, vec![300, 800]);
+    let cells: Vec<u64> = t
+        .iter()
+        .map(|i| i["distinct_cells"].as_u64().unwrap())
+        .collect();
+    assert_eq!(cells, vec![267, 543]);
+    assert!(t.iter().all(|i| i["draw"] == "positions"));
     for i in t {
         assert!(i["reached_goal"].is_boolean());
         assert!(is_float(&i["path_length"]));
@@ -317,9 +343,11 @@ fn reproduce_quick_writes_every_key_and_the_four_figures() {
     }
     assert_eq!(t[0]["reached_goal"], true);
     assert!(t[0]["path_length"].as_f64().unwrap() >= t[0]["astar_length"].as_f64().unwrap());
-    assert_eq!(t[1]["reached_goal"], false);
-    assert_eq!(t[1]["reachable"], false);
-    assert!(t[1]["reason"].is_string());
+    // Fig. 4.b with a path (draw: positions).
+    assert_eq!(t[1]["reached_goal"], true);
+    assert!(t[1]["path_length"].as_f64().unwrap() >= t[1]["astar_length"].as_f64().unwrap());
+    assert_eq!(t[1]["reachable"], true);
+    assert!(t[1]["reason"].is_null());
 
     for f in [
         "fig1_convergence.png",

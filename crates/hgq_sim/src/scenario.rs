@@ -16,7 +16,7 @@
 //!   - cell: [7, 3]             # cell indices
 //!   - circle: {center: [5.0, 5.0], radius: 1.0}   # a sphere when dims is 3
 //!   - box: {min: [10.0, 2.0], max: [11.0, 8.0]}   # m
-//! random_obstacles: {count: 0, seed: 1}           # random free cells, never on start or goal
+//! random_obstacles: {count: 0, seed: 1, draw: cells}  # random free cells (cells: distinct; positions: with repetition, as MATLAB randi), never on start or goal
 //! dynamic_obstacles:           # "new obstacles": appear during the mission
 //!   - {at_s: 30.0, circle: {center: [9.5, 9.5], radius: 0.8}}
 //!   - {near_m: 3.0, cell: [12, 12]}               # appears when the vehicle comes this close

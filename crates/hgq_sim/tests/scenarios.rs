@@ -209,7 +209,12 @@ fn the_planners_site_is_the_scenarios_site() {
 
 #[test]
 fn shipped_paper_3d() {
-    for (file, count) in [("paper_3d_300.yaml", 300usize), ("paper_3d_800.yaml", 800)] {
+    // (file, drawn, distinct cells the draw blocks): `draw: positions`, MATLAB randi's
+    // reading, so fewer distinct cells than draws (paper section 5, Fig. 4).
+    for (file, count, distinct) in [
+        ("paper_3d_300.yaml", 300usize, DISTINCT_300),
+        ("paper_3d_800.yaml", 800, DISTINCT_800),
+    ] {
         let s = Scenario::load(shipped(file)).unwrap();
         assert_eq!(s.dims(), 3);
         assert_eq!(s.site.grid.shape, [10, 10, 10]);
@@ -217,18 +222,65 @@ fn shipped_paper_3d() {
         assert_eq!(s.site.connectivity, Connectivity::Paper10);
         assert_eq!(s.site.start, Point::new(0.5, 0.5, 0.5));
         assert_eq!(s.site.goal, Point::new(9.5, 9.5, 9.5));
+        assert_eq!(s.site.random_obstacles.count, count);
+        assert_eq!(s.site.random_obstacles.draw, hgq_site::Draw::Positions);
         let w = s.world();
-        assert_eq!(w.obstacle_count(), count);
+        assert_eq!(w.obstacle_count(), distinct);
         assert!(w.is_free(w.start_cell()) && w.is_free(w.goal_cell()));
         let r = reachable(&w);
-        println!("{file}: {count} obstacles, goal reachable under paper10: {r}");
-        if count == 300 {
-            assert!(r, "{file}: the 300-obstacle goal should be reachable");
-        } else {
-            // 800 of 1000 cells: unreachable, and tools must report it so.
-            assert!(!r, "{file}: expected unreachable with this seed");
-        }
+        println!("{file}: {count} drawn, {distinct} cells, goal reachable under paper10: {r}");
+        // Both reachable: Fig. 4.a and 4.b show a path.
+        assert!(r, "{file}: the goal should be reachable");
     }
+}
+
+const DISTINCT_300: usize = 267;
+const DISTINCT_800: usize = 543;
+
+#[test]
+fn paper_3d_800_as_distinct_cells_is_unreachable() {
+    // The other reading of "800 obstacles": 800 distinct cells of 1000.
+    let text = std::fs::read_to_string(shipped("paper_3d_800.yaml"))
+        .unwrap()
+        .replace("draw: positions", "draw: cells");
+    let s = Scenario::from_yaml_str(&text).unwrap();
+    let w = s.world();
+    assert_eq!(w.obstacle_count(), 800);
+    assert!(!reachable(&w));
+}
+
+#[test]
+fn positions_draw_repeats_and_avoids_start_goal() {
+    let base = "name: r\ndims: 3\nsize: [10, 10, 10]\nresolution: 1\nblocks: [2, 2, 2]\nstart: [0.5, 0.5, 0.5]\ngoal: [9.5, 9.5, 9.5]\n";
+    let with = |draw: &str| {
+        let t = format!("{base}random_obstacles: {{count: 800, seed: 800{draw}}}\n");
+        Scenario::from_yaml_str(&t).unwrap()
+    };
+    let cells = with("");
+    let cells2 = with(", draw: cells");
+    assert_eq!(cells.site.random_cells, cells2.site.random_cells);
+    assert_eq!(cells.site.random_cells.len(), 800);
+    let pos = with(", draw: positions");
+    let n = pos.site.random_cells.len();
+    // Expected distinct cells: 998 (1 - (1 - 1/998)^800) = 550.
+    assert!((500..600).contains(&n), "{n} distinct cells");
+    let mut sorted = pos.site.random_cells.clone();
+    sorted.sort_by_key(|c| (c.x, c.y, c.z));
+    sorted.dedup();
+    assert_eq!(sorted.len(), n, "each cell listed once");
+    let w = pos.world();
+    assert!(w.is_free(w.start_cell()) && w.is_free(w.goal_cell()));
+    assert_eq!(w.obstacle_count(), n);
+    assert_eq!(
+        with(", draw: positions").site.random_cells,
+        pos.site.random_cells
+    );
+    // More draws than cells is fine with repetition.
+    let t = "name: r\ndims: 2\nsize: [3, 3]\nresolution: 1\nstart: [0.5, 0.5]\ngoal: [2.5, 2.5]\nrandom_obstacles: {count: 500, seed: 2, draw: positions}\n";
+    assert_eq!(
+        Scenario::from_yaml_str(t).unwrap().site.random_cells.len(),
+        7
+    );
 }
 
 #[test]

@@ -22,6 +22,6 @@ pub mod site;
 
 pub use error::SiteError;
 pub use file::{load_with, RawBox, RawCircle, RawShape, SiteFile};
-pub use random::RandomObstacles;
+pub use random::{Draw, RandomObstacles};
 pub use shape::shape;
 pub use site::Site;
