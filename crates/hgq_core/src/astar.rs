@@ -136,6 +136,54 @@ mod tests {
     use super::*;
     use crate::world::{Connectivity, Grid};
 
+    #[test]
+    fn astar_never_cuts_a_corner() {
+        // Every step of every A* path passes beside free cells only, on dense maps
+        // of each diagonal action set (a deterministic scatter, ~30 % blocked).
+        for (conn, shape) in [
+            (Connectivity::Eight, [12, 12, 1]),
+            (Connectivity::Paper10, [8, 8, 8]),
+            (Connectivity::TwentySix, [8, 8, 8]),
+        ] {
+            let g = if shape[2] == 1 {
+                Grid::cells2(shape[0], shape[1])
+            } else {
+                Grid::cells3(shape[0], shape[1], shape[2])
+            };
+            let z = if shape[2] == 1 { 0.0 } else { 0.5 };
+            let top = shape[0] as f64 - 0.5;
+            let zt = if shape[2] == 1 { 0.0 } else { top };
+            let mut w = World::new(g, Point::new(0.5, 0.5, z), Point::new(top, top, zt));
+            w.connectivity = conn;
+            let (s, t) = (w.start_cell(), w.goal_cell());
+            let cells: Vec<Cell> = w.grid.cells().collect();
+            let mut diagonal_steps = 0;
+            let mut paths = 0;
+            for seed in 0u64..20 {
+                let mut w = w.clone();
+                for (k, c) in cells.iter().enumerate() {
+                    let h = (k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                        ^ seed.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                    let h = h ^ (h >> 29);
+                    if *c != s && *c != t && h % 100 < 30 {
+                        w.set_obstacle(*c, true);
+                    }
+                }
+                let Some(p) = astar(&w, s, t) else { continue };
+                paths += 1;
+                for st in p.cells.windows(2) {
+                    let o = [st[1].x - st[0].x, st[1].y - st[0].y, st[1].z - st[0].z];
+                    for a in crate::world::corner_offsets(o) {
+                        assert!(w.is_free(st[0].offset(a)), "{conn:?}: {st:?} cuts {a:?}");
+                        diagonal_steps += 1;
+                    }
+                }
+            }
+            assert!(paths >= 5, "{conn:?}: {paths} maps with a path");
+            assert!(diagonal_steps > 0, "{conn:?}: no diagonal step tested");
+        }
+    }
+
     const SQRT2: f64 = std::f64::consts::SQRT_2;
 
     fn world2(nx: usize, ny: usize, conn: Connectivity) -> World {

@@ -7,18 +7,18 @@
 //!
 //! Nothing here knows about Gaussians, blocks or stored paths.
 
-use crate::world::{Cell, Connectivity, Grid, World};
+use crate::world::{corner_offsets, Cell, Connectivity, Grid, World};
 use std::cmp::Ordering;
 use std::collections::VecDeque;
 
 /// Reachability on the known map (a flood fill on the occupancy array).
 ///
-/// Every action set contains all axis moves, and a diagonal move over two axes is
-/// allowed only when both axis-aligned cells it passes between are free
-/// ([`World::corner_free`]), so it can be replaced by two axis moves: with those
-/// action sets (all but `TwentySix`, whose three-axis diagonals do not check the
-/// two-axis cells) the reachable set is that of the axis moves, which is what this
-/// fills (flat indices, no per-move corner checks).
+/// Every action set contains all axis moves, and a diagonal move is allowed only
+/// when every cell it passes beside is free ([`World::corner_free`]), so it can be
+/// replaced by axis moves through free cells: the reachable set is that of the axis
+/// moves, which is what this fills (flat indices, no per-move corner checks).
+/// `TwentySix` keeps its move-by-move search (it is the same set; cross-checked in
+/// the tests).
 pub fn reachable(world: &World, from: Cell, to: Cell) -> bool {
     let g = &world.grid;
     if !g.contains(to) || world.is_obstacle(to) || !g.contains(from) {
@@ -170,7 +170,7 @@ struct WinMove {
     o: [i32; 3],
     w: i32,
     g: i64,
-    corners: [i32; 3],
+    corners: [i32; 6],
     n_corners: usize,
 }
 
@@ -225,20 +225,17 @@ impl LocalBfs {
             o: [0; 3],
             w: 0,
             g: 0,
-            corners: [0; 3],
+            corners: [0; 6],
             n_corners: 0,
         }; 26];
         for (m, o) in moves.iter_mut().zip(offsets) {
             m.o = *o;
             m.w = o[0] + sx * o[1] + sxy * o[2];
             m.g = o[0] as i64 + gsx * o[1] as i64 + gsxy * o[2] as i64;
-            if o.iter().filter(|v| **v != 0).count() > 1 {
-                for k in 0..3 {
-                    if o[k] != 0 {
-                        m.corners[m.n_corners] = [o[k], sx * o[k], sxy * o[k]][k];
-                        m.n_corners += 1;
-                    }
-                }
+            // The cells the move passes beside (World::corner_free).
+            for a in corner_offsets(*o) {
+                m.corners[m.n_corners] = a[0] + sx * a[1] + sxy * a[2];
+                m.n_corners += 1;
             }
         }
         let moves = &moves[..offsets.len()];

@@ -576,24 +576,37 @@ impl World {
         })
     }
 
-    /// For a diagonal move, whether the axis-aligned cells it passes between are free
-    /// (no cutting of obstacle corners). Always true for axis moves.
+    /// For a diagonal move, whether every cell it passes beside is free: the cells of
+    /// the move's bounding box other than `c` and `c + o` (the usual no-corner-cutting
+    /// rule of grid planners). For a diagonal over two axes these are the two
+    /// axis-aligned cells it passes between (2D `eight`, the paper's four horizontal
+    /// diagonals of section 5); for one over three axes (`twenty_six`) also the three
+    /// two-axis cells whose edges it passes. A move's line then keeps half a cell from
+    /// every blocked cell, as an axis move does, and the move can be replaced by axis
+    /// moves through free cells. Always true for axis moves. Every planner here
+    /// ([`World::free_neighbours`], A*, D* Lite, the Q-learners) uses this rule.
     pub fn corner_free(&self, c: Cell, o: [i32; 3]) -> bool {
-        let nz = o.iter().filter(|v| **v != 0).count();
-        if nz <= 1 {
-            return true;
-        }
-        for (i, v) in o.iter().enumerate() {
-            if *v != 0 {
-                let mut a = [0; 3];
-                a[i] = *v;
-                if self.is_obstacle(c.offset(a)) {
-                    return false;
+        corner_offsets(o).all(|a| !self.is_obstacle(c.offset(a)))
+    }
+}
+
+/// The offsets (from the move's start) of the cells a move `o` passes beside: the
+/// cells of its bounding box other than the start and the end. None for an axis move,
+/// 2 for a diagonal over two axes, 6 over three. See [`World::corner_free`].
+pub fn corner_offsets(o: [i32; 3]) -> impl Iterator<Item = [i32; 3]> {
+    let axes: u8 = (0..3).filter(|i| o[*i] != 0).map(|i| 1u8 << i).sum();
+    // Every non-empty proper subset of the move's axes.
+    (1u8..7)
+        .filter(move |m| m & axes == *m && *m != axes)
+        .map(move |m| {
+            let mut a = [0; 3];
+            for (i, v) in a.iter_mut().enumerate() {
+                if m & (1 << i) != 0 {
+                    *v = o[i];
                 }
             }
-        }
-        true
-    }
+            a
+        })
 }
 
 /// Length in metres of a polyline.
@@ -727,6 +740,80 @@ mod tests {
         assert_eq!(n, vec![Cell::new2(0, 1)]);
         assert_eq!(w.obstacle_count(), 1);
         assert!(w.is_obstacle(Cell::new2(-1, 0)));
+    }
+
+    #[test]
+    fn corner_offsets_are_the_bounding_box_cells() {
+        assert_eq!(corner_offsets([1, 0, 0]).count(), 0);
+        let two: Vec<[i32; 3]> = corner_offsets([1, -1, 0]).collect();
+        assert_eq!(two, vec![[1, 0, 0], [0, -1, 0]]);
+        let mut three: Vec<[i32; 3]> = corner_offsets([-1, 1, 1]).collect();
+        three.sort();
+        assert_eq!(
+            three,
+            vec![
+                [-1, 0, 0],
+                [-1, 0, 1],
+                [-1, 1, 0],
+                [0, 0, 1],
+                [0, 1, 0],
+                [0, 1, 1]
+            ]
+        );
+    }
+
+    #[test]
+    fn eight_drops_a_diagonal_past_a_blocked_side_cell() {
+        let g = Grid::cells2(3, 3);
+        let mut w = World::new(g, Point::new(0.5, 0.5, 0.0), Point::new(2.5, 2.5, 0.0));
+        w.connectivity = Connectivity::Eight;
+        let c = Cell::new2(1, 1);
+        assert_eq!(w.free_neighbours(c).count(), 8);
+        // (2, 1) blocked: the diagonals (2, 2) and (2, 0) pass beside it.
+        w.set_obstacle(Cell::new2(2, 1), true);
+        let n: Vec<Cell> = w.free_neighbours(c).map(|(c, _)| c).collect();
+        assert_eq!(n.len(), 5);
+        assert!(!n.contains(&Cell::new2(2, 2)) && !n.contains(&Cell::new2(2, 0)));
+        assert!(n.contains(&Cell::new2(0, 2)) && n.contains(&Cell::new2(0, 0)));
+        assert!(!w.corner_free(c, [1, 1, 0]) && w.corner_free(c, [-1, 1, 0]));
+    }
+
+    #[test]
+    fn paper10_drops_a_diagonal_past_a_blocked_side_cell() {
+        let g = Grid::cells3(3, 3, 3);
+        let mut w = World::new(g, Point::new(0.5, 0.5, 0.5), Point::new(2.5, 2.5, 2.5));
+        assert_eq!(w.connectivity, Connectivity::Paper10);
+        let c = Cell::new(1, 1, 1);
+        assert_eq!(w.free_neighbours(c).count(), 10);
+        // Block the left cell (y + 1): left-forward and left-backward pass beside it,
+        // and left itself is gone: 7 moves remain.
+        w.set_obstacle(Cell::new(1, 2, 1), true);
+        let n: Vec<Cell> = w.free_neighbours(c).map(|(c, _)| c).collect();
+        assert_eq!(n.len(), 7);
+        assert!(!n.contains(&Cell::new(2, 2, 1)) && !n.contains(&Cell::new(0, 2, 1)));
+        // A cell above or below the plane does not bar a horizontal diagonal.
+        let mut w2 = World::new(
+            Grid::cells3(3, 3, 3),
+            Point::new(0.5, 0.5, 0.5),
+            Point::new(2.5, 2.5, 2.5),
+        );
+        w2.set_obstacle(Cell::new(2, 1, 2), true);
+        assert!(w2.free_neighbours(c).any(|(n, _)| n == Cell::new(2, 2, 1)));
+    }
+
+    #[test]
+    fn twenty_six_checks_the_edge_cells_too() {
+        let g = Grid::cells3(3, 3, 3);
+        let mut w = World::new(g, Point::new(0.5, 0.5, 0.5), Point::new(2.5, 2.5, 2.5));
+        w.connectivity = Connectivity::TwentySix;
+        let c = Cell::new(1, 1, 1);
+        assert_eq!(w.free_neighbours(c).count(), 26);
+        // (2, 2, 1) is beside (passes its edge) only the (1, 1, +-1) and (1, 1, 0) moves.
+        w.set_obstacle(Cell::new(2, 2, 1), true);
+        let n: Vec<Cell> = w.free_neighbours(c).map(|(c, _)| c).collect();
+        assert_eq!(n.len(), 23);
+        assert!(!n.contains(&Cell::new(2, 2, 2)) && !n.contains(&Cell::new(2, 2, 0)));
+        assert!(n.contains(&Cell::new(2, 1, 2)));
     }
 
     #[test]
