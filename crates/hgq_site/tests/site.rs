@@ -29,9 +29,10 @@ fn shipped_files_load_as_sites() {
     assert_eq!(s.connectivity, Connectivity::Four);
     assert!(s.world().is_obstacle(Cell::new2(3, 15)));
     assert_eq!(s.block_grid().len(), 9);
+    // 300 positions drawn with repetition, as the paper drew them: 267 cells.
     let s = Site::load(shipped("paper_3d_300.yaml")).unwrap();
-    assert_eq!(s.random_cells.len(), 300);
-    assert_eq!(s.world().obstacle_count(), 300);
+    assert_eq!(s.random_cells.len(), 267);
+    assert_eq!(s.world().obstacle_count(), 267);
 }
 
 #[test]
