@@ -405,6 +405,18 @@ def test_bad_input_logged_once_nodes_keep_going(launch, binary, rclpy_node):
 # (e) closed loop: rclpy plays the AUV
 
 
+def test_vehicle_params_plan_on_wall_time_without_a_clock(launch, binary, rclpy_node):
+    """The README's real-vehicle command: params/vehicle.yaml, no /clock anywhere."""
+    vehicle = ROOT / "launch_scripts" / "params" / "vehicle.yaml"
+    args = ("--params-file", str(vehicle))
+    procs = start_planners(launch, binary, scenario=SMALL_2D, bp_args=args, ps_args=args)
+    io = Planners(rclpy_node)
+    got = io.spin_until(lambda: io.paths and len(io.paths[-1].poses) >= 2 and io.cmds, 30.0)
+    assert got, f"no /hgq/path or /auv/cmd_vel on wall time\n{outputs(*procs)}"
+    d = io.spin_until(lambda: io.diag("path_selector"), 10.0)
+    assert d and d.get("phase") == "following", d
+
+
 def test_driver_swap_reaches_goal(launch, binary, rclpy_node):
     goal = (8.5, 8.5)
     procs = start_planners(launch, binary, scenario=SMALL_2D)

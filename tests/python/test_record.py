@@ -101,7 +101,7 @@ def test_recording_is_a_ros2_mcap(recording):
         assert yaml.safe_load(channels["/hgq/path"].metadata["offered_qos_profiles"])[0]["durability"] \
             == "transient_local"
         assert yaml.safe_load(channels["/auv/odom"].metadata["offered_qos_profiles"])[0]["reliability"] \
-            == "best_effort"
+            == "reliable"
 
         counts = {}
         last = 0

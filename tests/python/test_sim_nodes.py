@@ -118,6 +118,17 @@ def diag_values(msgs, name):
     return None
 
 
+def test_odometry_reaches_a_reliable_reader(sim, rclpy_node):
+    """rclpy's and RViz's default reader is reliable: a best-effort publisher would
+    give it nothing."""
+    from nav_msgs.msg import Odometry
+
+    auv, obs = sim()
+    odom = collect(rclpy_node, Odometry, "/auv/odom", qos_reliable(5))
+    wait_msgs(rclpy_node, odom, 3, procs=[auv])
+    assert odom[-1].child_frame_id == "base_link"
+
+
 def test_odometry_frames_covariance_ground_truth_and_tf(sim, rclpy_node):
     from nav_msgs.msg import Odometry
 

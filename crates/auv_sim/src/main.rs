@@ -8,7 +8,7 @@
 //! |---|---|---|---|
 //! | `/auv/cmd_vel` (in) | geometry_msgs/Twist | reliable, depth 1 | zeroed after `cmd_timeout_s` |
 //! | `/sim/spawn_obstacle` (in) | geometry_msgs/PointStamped | reliable | added to the true world |
-//! | `/auv/odom` | nav_msgs/Odometry | best effort, 5 | noisy, odom -> base_link |
+//! | `/auv/odom` | nav_msgs/Odometry | reliable, 5 | noisy, odom -> base_link |
 //! | `/auv/ground_truth` | nav_msgs/Odometry | best effort, 5 | truth, map -> base_link |
 //! | `/tf` | tf2_msgs/TFMessage | reliable | map -> odom (identity), odom -> base_link |
 //! | `/clock` | rosgraph_msgs/Clock | best effort, 1 | when `publish_clock` |
@@ -113,7 +113,9 @@ async fn run() -> Result<(), BoxError> {
     };
     let stamp = |t: f64| Time::from_nanos(origin_ns + (t * 1e9).round() as i64);
 
-    let odom_pub = node.publisher::<OdometryMsg>("/auv/odom", qos::sensor_data())?;
+    // Reliable, as ROS drivers publish odometry: it serves reliable readers (rclpy's
+    // and RViz's default) and best-effort ones alike.
+    let odom_pub = node.publisher::<OdometryMsg>("/auv/odom", qos::reliable(5))?;
     let truth_pub = node.publisher::<OdometryMsg>("/auv/ground_truth", qos::sensor_data())?;
     let tf_pub = node.publisher::<TFMessage>("/tf", qos::reliable(100))?;
     let clock_pub = if publish_clock {

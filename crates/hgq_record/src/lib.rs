@@ -63,7 +63,7 @@ const fn t(name: &'static str, type_name: &'static str, qos: TopicQos) -> TopicS
 /// Every topic of the suite (README, "Topics"), plus `/tf_static`.
 pub const TOPICS: &[TopicSpec] = &[
     t("/auv/cmd_vel", "geometry_msgs/msg/Twist", q(true, false, 1)),
-    t("/auv/odom", "nav_msgs/msg/Odometry", BEST_EFFORT_5),
+    t("/auv/odom", "nav_msgs/msg/Odometry", q(true, false, 5)),
     t("/auv/ground_truth", "nav_msgs/msg/Odometry", BEST_EFFORT_5),
     t("/tf", "tf2_msgs/msg/TFMessage", q(true, false, 100)),
     t("/tf_static", "tf2_msgs/msg/TFMessage", LATCHED),
