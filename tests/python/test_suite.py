@@ -314,6 +314,28 @@ def test_two_obstacles_spawned_2_to_3_m_ahead_are_avoided_without_contact(suite,
         assert not [x for x in watch.inside if x[2] == cell], f"entered the spawned cell {cell}"
 
 
+def test_namespace_moves_every_suite_topic(launch, binary, rclpy_node):
+    """`-r __ns:=/auv1` on every node: the suite's topics live under /auv1 (the
+    planners plan there), none is left at the root; /clock, /tf, /rosout and
+    /diagnostics stay global as in ROS."""
+    from nav_msgs.msg import Path as PathMsg
+
+    extra = {n: ["-r", "__ns:=/auv1"] for n in sl.NODES}
+    procs = {}
+    for name, argv in sl.suite_commands(SMALL_2D, rtf=RTF, bins=binary("auv_sim").parent, extra=extra):
+        procs[name] = launch(argv, name=name)
+    got = []
+    rclpy_node.node.create_subscription(PathMsg, "/auv1/hgq/path", got.append, sl.qos_latched())
+    ok = rclpy_node.spin_until(lambda: got and len(got[-1].poses) >= 2, timeout=FIRST_PATH_S)
+    assert ok, f"no /auv1/hgq/path\n{outputs(procs)}"
+    alive(procs)
+    topics = dict(rclpy_node.node.get_topic_names_and_types())
+    for t in ["auv/odom", "auv/cmd_vel", "sonar/detections", "hgq/path", "hgq/block_route", "hgq/obstacles"]:
+        assert "/auv1/" + t in topics, (t, sorted(topics))
+        assert "/" + t not in topics, (t, sorted(topics))
+    assert "/clock" in topics
+
+
 def test_3d_paper_3d_300_reaches_goal_with_varying_z(suite, io_factory):
     scn = sl.Scenario(PAPER_3D)
     assert scn.dims == 3

@@ -115,8 +115,8 @@ async fn run() -> Result<(), BoxError> {
 
     // Reliable, as ROS drivers publish odometry: it serves reliable readers (rclpy's
     // and RViz's default) and best-effort ones alike.
-    let odom_pub = node.publisher::<OdometryMsg>("/auv/odom", qos::reliable(5))?;
-    let truth_pub = node.publisher::<OdometryMsg>("/auv/ground_truth", qos::sensor_data())?;
+    let odom_pub = node.publisher::<OdometryMsg>("auv/odom", qos::reliable(5))?;
+    let truth_pub = node.publisher::<OdometryMsg>("auv/ground_truth", qos::sensor_data())?;
     let tf_pub = node.publisher::<TFMessage>("/tf", qos::reliable(100))?;
     let clock_pub = if publish_clock {
         Some(node.publisher::<Clock>("/clock", qos::clock())?)
@@ -124,8 +124,8 @@ async fn run() -> Result<(), BoxError> {
         None
     };
     let diag_pub = node.publisher::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
-    let cmd_sub = node.subscription::<TwistMsg>("/auv/cmd_vel", qos::reliable(1))?;
-    let spawn_sub = node.subscription::<PointStamped>("/sim/spawn_obstacle", qos::reliable(10))?;
+    let cmd_sub = node.subscription::<TwistMsg>("auv/cmd_vel", qos::reliable(1))?;
+    let spawn_sub = node.subscription::<PointStamped>("sim/spawn_obstacle", qos::reliable(10))?;
     let mut cmds = Box::pin(cmd_sub.async_stream());
     let mut spawns = Box::pin(spawn_sub.async_stream());
 

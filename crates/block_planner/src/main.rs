@@ -355,24 +355,24 @@ async fn run() -> Result<(), String> {
 
     let out = Outputs {
         obstacles: node
-            .publisher("/hgq/obstacles", qos::latched())
+            .publisher("hgq/obstacles", qos::latched())
             .map_err(|e| e.to_string())?,
         route: node
-            .publisher("/hgq/block_route", qos::latched())
+            .publisher("hgq/block_route", qos::latched())
             .map_err(|e| e.to_string())?,
         blocks: node
-            .publisher("/hgq/blocks", qos::latched())
+            .publisher("hgq/blocks", qos::latched())
             .map_err(|e| e.to_string())?,
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };
     let odom_sub = node
-        .subscription::<Odometry>("/auv/odom", qos::best_effort(5))
+        .subscription::<Odometry>("auv/odom", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     let det_sub = node
-        .subscription::<PointCloud2>("/sonar/detections", qos::best_effort(5))
+        .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     let goal_sub = node
-        .subscription::<PoseStamped>("/goal_pose", qos::reliable(10))
+        .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
         .map_err(|e| e.to_string())?;
 
     log.info(format!(

@@ -76,10 +76,10 @@ async fn run() -> Result<(), BoxError> {
     let mut truth_world = TrueWorld::new(&scenario);
     let mut scan_every = Every::hz(rate);
 
-    let cloud_pub = node.publisher::<PointCloud2>("/sonar/detections", qos::sensor_data())?;
-    let marker_pub = node.publisher::<MarkerArray>("/sim/obstacles", qos::latched())?;
-    let truth_sub = node.subscription::<OdometryMsg>("/auv/ground_truth", qos::sensor_data())?;
-    let spawn_sub = node.subscription::<PointStamped>("/sim/spawn_obstacle", qos::reliable(10))?;
+    let cloud_pub = node.publisher::<PointCloud2>("sonar/detections", qos::sensor_data())?;
+    let marker_pub = node.publisher::<MarkerArray>("sim/obstacles", qos::latched())?;
+    let truth_sub = node.subscription::<OdometryMsg>("auv/ground_truth", qos::sensor_data())?;
+    let spawn_sub = node.subscription::<PointStamped>("sim/spawn_obstacle", qos::reliable(10))?;
     let mut truths = Box::pin(truth_sub.async_stream());
     let mut spawns = Box::pin(spawn_sub.async_stream());
 

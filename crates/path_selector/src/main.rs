@@ -535,36 +535,36 @@ async fn run() -> Result<(), String> {
 
     let out = Outputs {
         cmd: node
-            .publisher("/auv/cmd_vel", qos::reliable(1))
+            .publisher("auv/cmd_vel", qos::reliable(1))
             .map_err(|e| e.to_string())?,
         path: node
-            .publisher("/hgq/path", qos::latched())
+            .publisher("hgq/path", qos::latched())
             .map_err(|e| e.to_string())?,
         candidates: node
-            .publisher("/hgq/candidates", qos::latched())
+            .publisher("hgq/candidates", qos::latched())
             .map_err(|e| e.to_string())?,
         q_field: node
-            .publisher("/hgq/q_field", qos::latched())
+            .publisher("hgq/q_field", qos::latched())
             .map_err(|e| e.to_string())?,
         estimate: node
-            .publisher("/hgq/estimate", qos::best_effort(5))
+            .publisher("hgq/estimate", qos::best_effort(5))
             .map_err(|e| e.to_string())?,
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };
     let odom_sub = node
-        .subscription::<Odometry>("/auv/odom", qos::best_effort(5))
+        .subscription::<Odometry>("auv/odom", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     let obstacles_sub = node
-        .subscription::<PointCloud2>("/hgq/obstacles", qos::latched())
+        .subscription::<PointCloud2>("hgq/obstacles", qos::latched())
         .map_err(|e| e.to_string())?;
     let route_sub = node
-        .subscription::<Path>("/hgq/block_route", qos::latched())
+        .subscription::<Path>("hgq/block_route", qos::latched())
         .map_err(|e| e.to_string())?;
     let goal_sub = node
-        .subscription::<PoseStamped>("/goal_pose", qos::reliable(10))
+        .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
         .map_err(|e| e.to_string())?;
     let det_sub = node
-        .subscription::<PointCloud2>("/sonar/detections", qos::best_effort(5))
+        .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     log.info(format!(
         "{} on scenario {} ({}D, goal [{:.2}, {:.2}, {:.2}])",

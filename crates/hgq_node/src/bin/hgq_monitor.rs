@@ -102,8 +102,8 @@ async fn run() -> Result<i32, Box<dyn std::error::Error>> {
 
     let node = HgqNode::builder("hgq_monitor").args(argv).build()?;
     let diag_sub = node.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
-    let truth_sub = node.subscription::<Odometry>("/auv/ground_truth", qos::sensor_data())?;
-    let path_sub = node.subscription::<Path>("/hgq/path", qos::latched())?;
+    let truth_sub = node.subscription::<Odometry>("auv/ground_truth", qos::sensor_data())?;
+    let path_sub = node.subscription::<Path>("hgq/path", qos::latched())?;
     let mut diags = Box::pin(diag_sub.async_stream());
     let mut truths = Box::pin(truth_sub.async_stream());
     let mut paths = Box::pin(path_sub.async_stream());
