@@ -10,6 +10,8 @@
 //!   and the four figures.
 //! - [`cmd_bench`]: `hgq bench`, the arguments and entry point of [`bench`]: HGQ
 //!   against A*, D* Lite and flat Q-learning as maps grow.
+//! - [`cmd_report`]: `hgq report`, a recording drawn (mission map, time series) and
+//!   summarised as JSON.
 //! - [`plots`]: the paper's four figures (convergence, 2D paths, Q field, 3D paths) as
 //!   pure functions of plain data, each writing one PNG.
 //! - [`common`]: errors and exit codes, scenario loading, progress bars, JSON helpers.
@@ -19,6 +21,7 @@ pub mod cmd_bench;
 pub mod cmd_merge;
 pub mod cmd_plan;
 pub mod cmd_replay;
+pub mod cmd_report;
 pub mod cmd_reproduce;
 pub mod cmd_sim;
 pub mod common;

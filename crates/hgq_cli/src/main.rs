@@ -5,7 +5,8 @@
 
 use clap::{Parser, Subcommand};
 use hgq_cli::{
-    cmd_bench, cmd_merge, cmd_plan, cmd_replay, cmd_reproduce, cmd_sim, common::CliResult,
+    cmd_bench, cmd_merge, cmd_plan, cmd_replay, cmd_report, cmd_reproduce, cmd_sim,
+    common::CliResult,
 };
 
 #[derive(Debug, Parser)]
@@ -31,6 +32,9 @@ enum Command {
     /// Replay a recording's inputs through the planner cores (no DDS) and compare
     /// the block routes, paths and switches with the recorded ones.
     Replay(cmd_replay::ReplayArgs),
+    /// Draw a recorded run (mission map like Fig. 2 (c), speed, cross-track error,
+    /// clearance, estimate error) and write a summary JSON.
+    Report(cmd_report::ReportArgs),
     /// Benchmark HGQ against A*, D* Lite and flat Q-learning as maps grow.
     Bench(cmd_bench::BenchArgs),
     /// Merge `hgq sim --seeds N --json` files of several seed ranges into one.
@@ -45,6 +49,7 @@ fn dispatch(cli: &Cli) -> CliResult<()> {
         Command::Bench(a) => cmd_bench::run(a),
         Command::Merge(a) => cmd_merge::run(a),
         Command::Replay(a) => cmd_replay::run(a),
+        Command::Report(a) => cmd_report::run(a),
     }
 }
 

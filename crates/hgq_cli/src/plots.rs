@@ -1391,3 +1391,181 @@ mod tests {
         ));
     }
 }
+
+// ---------------------------------------------------------------- hgq report
+
+/// What `hgq report` draws on the map, like Fig. 2 (c) of a recorded run.
+#[derive(Debug, Clone)]
+pub struct ReportMap {
+    /// The chart, start and goal; `d.followed`, `d.switches` and `d.new_obstacles`
+    /// as recorded, `d.actual` the estimated track (`/hgq/estimate`).
+    pub d: Fig2Data,
+    /// Mission time (s) each new obstacle was first confirmed, as `d.new_obstacles`.
+    pub confirmed_s: Vec<f64>,
+    /// The true track (`/auv/ground_truth`), empty when not recorded.
+    pub truth: Vec<Point>,
+    pub title: String,
+}
+
+const TRUTH_COLOR: RGBColor = RGBColor(0, 90, 200);
+const SWITCH_COLOR: RGBColor = RGBColor(120, 0, 200);
+
+/// The recorded mission on its chart (1000 x 1000): charted obstacles, new ones
+/// with the time they were confirmed, the followed paths in order (the last red),
+/// switch points numbered, the estimated and the true track.
+pub fn report_mission(out: &Path, m: &ReportMap) -> Result<(), PlotError> {
+    let d = &m.d;
+    let (sx, sy) = (d.grid.size[0], d.grid.size[1]);
+    if !(sx.is_finite() && sx > 0.0 && sy.is_finite() && sy > 0.0) {
+        return Err(input(
+            "report",
+            format!("map size must be positive, got {sx} x {sy}"),
+        ));
+    }
+    let root = BitMapBackend::new(out, (1000, 1000)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let area = root.titled(&m.title, (FONT, 20))?;
+    let mut chart = map_chart(&area, sx, sy)?;
+    draw_cells(&mut chart, &d.grid, d.obstacles.iter().copied(), OBSTACLE)?;
+    draw_new_obstacles(&mut chart, d)?;
+    chart.draw_series(
+        d.new_obstacles
+            .iter()
+            .zip(&m.confirmed_s)
+            .filter(|(p, _)| finite_point(p))
+            .map(|(p, t)| {
+                Text::new(
+                    format!("{t:.0} s"),
+                    (p.x + 0.6 * d.grid.resolution, p.y - 0.2 * d.grid.resolution),
+                    (FONT, 13).into_font().color(&RGBColor(200, 80, 0)),
+                )
+            }),
+    )?;
+    let n = d.followed.len();
+    for (i, p) in d.followed.iter().enumerate() {
+        let (c, name) = if i + 1 == n {
+            (FINAL_COLOR, format!("followed path {} (last)", i + 1))
+        } else {
+            (
+                FOLLOWED[i % FOLLOWED.len()],
+                format!("followed path {}", i + 1),
+            )
+        };
+        chart
+            .draw_series(LineSeries::new(xy(p), c.stroke_width(4)))?
+            .label(name)
+            .legend(line_legend(c, 4));
+    }
+    if !m.truth.is_empty() {
+        chart
+            .draw_series(LineSeries::new(xy(&m.truth), TRUTH_COLOR.stroke_width(2)))?
+            .label("true track")
+            .legend(line_legend(TRUTH_COLOR, 2));
+    }
+    chart
+        .draw_series(LineSeries::new(xy(&d.actual), BLACK.stroke_width(1)))?
+        .label("estimated track")
+        .legend(line_legend(BLACK, 1));
+    let sw: Vec<(f64, f64)> = xy(&d.switches);
+    chart
+        .draw_series(
+            sw.iter()
+                .map(|p| TriangleMarker::new(*p, 9, SWITCH_COLOR.filled())),
+        )?
+        .label("path change")
+        .legend(|(x, y)| TriangleMarker::new((x + 9, y), 6, SWITCH_COLOR.filled()));
+    chart.draw_series(sw.iter().enumerate().map(|(i, p)| {
+        Text::new(
+            format!("{}", i + 1),
+            (p.0 - 0.9, p.1 + 0.9),
+            TextStyle::from((FONT, 17).into_font().style(FontStyle::Bold)).color(&SWITCH_COLOR),
+        )
+    }))?;
+    if !d.new_obstacles.is_empty() {
+        chart
+            .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())?
+            .label("new obstacle (confirmed at)")
+            .legend(|(x, y)| {
+                Rectangle::new([(x + 4, y - 5), (x + 14, y + 5)], NEW_OBSTACLE.filled())
+            });
+    }
+    draw_start_goal(&mut chart, &d.start, &d.goal)?;
+    let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
+    paths.push(&d.actual);
+    paths.push(&m.truth);
+    legend(&mut chart, emptiest_corner(d, &paths))?;
+    root.present()?;
+    Ok(())
+}
+
+/// One panel of [`report_series`]: named curves of (time s, value).
+#[derive(Debug, Clone)]
+pub struct SeriesPanel {
+    pub title: String,
+    pub y_desc: String,
+    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Panels stacked vertically (1000 x 300 each), a shared time axis range.
+pub fn report_series(out: &Path, panels: &[SeriesPanel]) -> Result<(), PlotError> {
+    if panels.is_empty() {
+        return Err(input("report", "no panels"));
+    }
+    let all = || panels.iter().flat_map(|p| &p.curves).flat_map(|c| &c.1);
+    let (t0, t1) = match finite_minmax(all().map(|p| p.0)) {
+        Some((a, b)) if b > a => (a, b),
+        Some((a, _)) => (a, a + 1.0),
+        None => (0.0, 1.0),
+    };
+    let root = BitMapBackend::new(out, (1000, 300 * panels.len() as u32)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, p) in areas.iter().zip(panels) {
+        let (y0, y1) = match finite_minmax(p.curves.iter().flat_map(|c| &c.1).map(|v| v.1)) {
+            Some((a, b)) if b > a => (a.min(0.0), b + 0.08 * (b - a.min(0.0))),
+            Some((a, _)) => (a.min(0.0), a.max(0.0) + 1.0),
+            None => (0.0, 1.0),
+        };
+        let mut chart = ChartBuilder::on(area)
+            .caption(&p.title, (FONT, 17))
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d(t0..t1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("mission time (s)")
+            .y_desc(p.y_desc.as_str())
+            .label_style((FONT, 13))
+            .axis_desc_style((FONT, 14))
+            .bold_line_style(RGBColor(225, 225, 225))
+            .light_line_style(TRANSPARENT)
+            .draw()?;
+        for (i, (name, pts)) in p.curves.iter().enumerate() {
+            let c = TAB10[i % TAB10.len()];
+            let mut cur: Vec<(f64, f64)> = Vec::new();
+            let mut first = true;
+            // A gap at every non-finite value.
+            for seg in pts.split(|q| !(q.0.is_finite() && q.1.is_finite())) {
+                cur.clear();
+                cur.extend_from_slice(seg);
+                let s = chart.draw_series(LineSeries::new(cur.clone(), c.stroke_width(2)))?;
+                if first {
+                    s.label(name.as_str()).legend(line_legend(c, 2));
+                    first = false;
+                }
+            }
+        }
+        if p.curves.len() > 1 {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(120, 120, 120))
+                .label_font((FONT, 13))
+                .draw()?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}
