@@ -7,6 +7,7 @@ mcap_ros2 only).
 """
 
 import importlib
+import json
 import os
 import signal
 import subprocess
@@ -233,6 +234,43 @@ def test_replay_check_fails_with_other_params(recording, tmp_path):
     print(p.stdout, p.stderr)
     assert p.returncode == 1, p.stdout + p.stderr
     assert "differs" in p.stderr and "/hgq/path message 0" in p.stderr, p.stderr
+
+
+def test_report_on_the_recording(recording, tmp_path):
+    """hgq report: two figures and a summary that agree with the recording."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    hgq = _need("hgq")
+    out = tmp_path / "report"
+    p = subprocess.run([str(hgq), "report", str(recording), "--out", str(out), "--scenario", str(SMALL_2D)],
+                       capture_output=True, text=True, timeout=120, cwd=ROOT)
+    print(p.stdout, p.stderr)
+    assert p.returncode == 0, p.stdout + p.stderr
+    for f in ("mission.png", "timeseries.png"):
+        data = (out / f).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and 10_000 < len(data) < 2_000_000, (f, len(data))
+    s = json.loads((out / "summary.json").read_text())
+    counts, paths, switches = {}, [], None
+    for m in read_ros2_messages(str(recording), topics=["/hgq/path", "/diagnostics", "/hgq/estimate"]):
+        counts[m.channel.topic] = counts.get(m.channel.topic, 0) + 1
+        if m.channel.topic == "/hgq/path":
+            pts = [(q.pose.position.x, q.pose.position.y, q.pose.position.z) for q in m.ros_msg.poses]
+            if pts and (not paths or paths[-1] != pts):
+                paths.append(pts)
+        elif m.channel.topic == "/diagnostics":
+            for st in m.ros_msg.status:
+                if st.name.endswith("path_selector"):
+                    for kv in st.values:
+                        if kv.key == "switches":
+                            switches = int(kv.value)
+    assert s["message_counts"]["/hgq/path"] == counts["/hgq/path"]
+    assert s["message_counts"]["/hgq/estimate"] == counts["/hgq/estimate"]
+    assert s["path_changes"] == len(paths) - 1, (s, len(paths))
+    assert s["switches"] == switches
+    assert s["ground_truth"] is True and s["time_base"] == "/clock"
+    # small_2d: start (1.5, 1.5) to goal (8.5, 8.5) around a wall, no collision.
+    assert s["distance_m"] > 9.8 and 0 < s["duration_s"] < 300, s
+    assert 0 < s["min_clearance_m"] < 3 and 0 <= s["max_estimate_error_m"] < 2, s
 
 
 def test_replay_bad_input_is_a_clear_error(tmp_path):
