@@ -238,7 +238,10 @@ def test_replay_check_fails_with_other_params(recording, tmp_path):
 
 def test_report_on_the_recording(recording, tmp_path):
     """hgq report: two figures and a summary that agree with the recording."""
-    from mcap_ros2.reader import read_ros2_messages
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Path as PathMsg
 
     hgq = _need("hgq")
     out = tmp_path / "report"
@@ -251,14 +254,18 @@ def test_report_on_the_recording(recording, tmp_path):
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and 10_000 < len(data) < 2_000_000, (f, len(data))
     s = json.loads((out / "summary.json").read_text())
     counts, paths, switches = {}, [], None
-    for m in read_ros2_messages(str(recording), topics=["/hgq/path", "/diagnostics", "/hgq/estimate"]):
-        counts[m.channel.topic] = counts.get(m.channel.topic, 0) + 1
-        if m.channel.topic == "/hgq/path":
-            pts = [(q.pose.position.x, q.pose.position.y, q.pose.position.z) for q in m.ros_msg.poses]
+    with open(recording, "rb") as f:
+        msgs = list(make_reader(f).iter_messages(topics=["/hgq/path", "/diagnostics", "/hgq/estimate"],
+                                                 log_time_order=True))
+    for _, channel, message in msgs:
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        if channel.topic == "/hgq/path":
+            m = deserialize_message(message.data, PathMsg)
+            pts = [(q.pose.position.x, q.pose.position.y, q.pose.position.z) for q in m.poses]
             if pts and (not paths or paths[-1] != pts):
                 paths.append(pts)
-        elif m.channel.topic == "/diagnostics":
-            for st in m.ros_msg.status:
+        elif channel.topic == "/diagnostics":
+            for st in deserialize_message(message.data, DiagnosticArray).status:
                 if st.name.endswith("path_selector"):
                     for kv in st.values:
                         if kv.key == "switches":
