@@ -69,7 +69,9 @@ pub struct ReplayArgs {
 
 const POSE_HISTORY: usize = 200;
 
-fn decode<T: DeserializeOwned>(m: &RecordedMessage) -> CliResult<T> {
+/// One recorded message decoded as `T` (little-endian CDR after the 4-byte header);
+/// a failure names the topic, index and log time (exit status 1).
+pub(crate) fn decode<T: DeserializeOwned>(m: &RecordedMessage) -> CliResult<T> {
     let bad = |why: String| {
         CliError::failure(format!(
             "{} message {} (log time {}): {why}",

@@ -22,10 +22,11 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 
-use byteorder::LittleEndian;
 use clap::Args;
+use hgq_core::guidance::distance_to_path;
+use hgq_core::smoothing::point_box_distance;
 use hgq_core::world::{polyline_length, Point};
-use hgq_core::{Cell, Grid};
+use hgq_core::Cell;
 use hgq_msgs::diagnostic_msgs::DiagnosticArray;
 use hgq_msgs::nav_msgs::{Odometry, Path as PathMsg};
 use hgq_msgs::rosgraph_msgs::Clock;
@@ -51,60 +52,16 @@ pub struct ReportArgs {
     pub scenario: Option<PathBuf>,
 }
 
+/// [`cmd_replay::decode`](crate::cmd_replay::decode), a bad message being bad input
+/// (exit status 2).
 fn decode<T: DeserializeOwned>(m: &RecordedMessage) -> CliResult<T> {
-    let bad = |why: String| {
-        CliError::usage(format!(
-            "{} message {} (log time {} ns): {why}",
-            m.topic, m.index, m.log_time
-        ))
-    };
-    if m.data.len() < 4 || m.data[0] != 0 || m.data[1] != 1 {
-        return Err(bad("not little-endian CDR".into()));
-    }
-    cdr_encoding::from_bytes::<T, LittleEndian>(&m.data[4..])
-        .map(|(v, _)| v)
-        .map_err(|e| bad(format!("cannot decode as {}: {e}", m.schema)))
+    crate::cmd_replay::decode(m).map_err(|e| CliError::usage(e.message))
 }
 
 fn odom(m: &RecordedMessage) -> CliResult<convert::OdomState> {
     let o: Odometry = decode(m)?;
     convert::odometry_from_msg(&o)
         .map_err(|e| CliError::usage(format!("{} message {}: {e}", m.topic, m.index)))
-}
-
-/// Distance from `p` to the box of cell `c` (0 inside); only the grid's dims count.
-fn cell_distance(g: &Grid, c: Cell, p: &Point) -> f64 {
-    let r = g.resolution;
-    let lo = [c.x as f64 * r, c.y as f64 * r, c.z as f64 * r];
-    let dims = g.coords(p).len();
-    let mut s = 0.0;
-    for (i, lo_i) in lo.iter().enumerate().take(dims) {
-        let d = (lo_i - p[i]).max(p[i] - (lo_i + r)).max(0.0);
-        s += d * d;
-    }
-    s.sqrt()
-}
-
-/// Distance from `p` to the polyline `path` (a single point: to it).
-fn polyline_distance(path: &[Point], p: &Point) -> f64 {
-    match path {
-        [] => f64::NAN,
-        [a] => (p - a).norm(),
-        _ => path
-            .windows(2)
-            .map(|w| {
-                let (a, b) = (w[0], w[1]);
-                let ab = b - a;
-                let l2 = ab.norm_squared();
-                let t = if l2 > 0.0 {
-                    ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                (p - (a + ab * t)).norm()
-            })
-            .fold(f64::INFINITY, f64::min),
-    }
 }
 
 /// Last value of `series` (time-sorted) at or before `t`.
@@ -262,14 +219,14 @@ pub fn report(args: &ReportArgs) -> CliResult<Report> {
         .collect();
     let cross_track: Vec<(f64, f64)> = est_pos
         .iter()
-        .filter_map(|(t, p)| at(&followed, *t).map(|path| (*t, polyline_distance(&path, p))))
+        .filter_map(|(t, p)| at(&followed, *t).map(|path| (*t, distance_to_path(&path, p))))
         .collect();
     let clearance_of = |t: f64, p: &Point| -> f64 {
         let confirmed = at(&obstacle_times, t).unwrap_or_default();
         charted
             .iter()
             .chain(confirmed.iter())
-            .map(|c| cell_distance(&grid, *c, p))
+            .map(|c| point_box_distance(&world, *c, p))
             .fold(f64::INFINITY, f64::min)
     };
     let track: &[(f64, Point)] = if true_pos.is_empty() {
@@ -391,20 +348,4 @@ pub fn report(args: &ReportArgs) -> CliResult<Report> {
     });
     write_json(&args.out.join("summary.json"), &summary)?;
     Ok(Report { summary })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn distances() {
-        let g = Grid::new(2, &[10.0, 10.0], 1.0).unwrap();
-        let c = Cell::new(2, 3, 0);
-        assert_eq!(cell_distance(&g, c, &Point::new(2.5, 3.5, 0.0)), 0.0);
-        assert!((cell_distance(&g, c, &Point::new(5.0, 3.5, 0.0)) - 2.0).abs() < 1e-12);
-        let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
-        assert!((polyline_distance(&path, &Point::new(5.0, 2.0, 0.0)) - 2.0).abs() < 1e-12);
-        assert!(polyline_distance(&[], &Point::zeros()).is_nan());
-    }
 }

@@ -609,6 +609,28 @@ fn fig2_actual(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
     let mut chart = map_chart(&area, sx, sy)?;
     draw_cells(&mut chart, &d.grid, d.obstacles.iter().copied(), OBSTACLE)?;
     draw_new_obstacles(&mut chart, d)?;
+    draw_run(
+        &mut chart,
+        d,
+        &[],
+        ["actual (noisy)", "switch", "new obstacle"],
+    )?;
+    draw_start_goal(&mut chart, &d.start, &d.goal)?;
+    let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
+    paths.push(&d.actual);
+    legend(&mut chart, emptiest_corner(d, &paths))?;
+    Ok(())
+}
+
+/// What (c) draws of a run on `chart`: the followed paths in order (the last red),
+/// `truth` when given, `d.actual`, the numbered switch points and the new
+/// obstacles' legend entry; `labels`: the track, the switch and the new obstacles.
+fn draw_run(
+    chart: &mut Chart2,
+    d: &Fig2Data,
+    truth: &[Point],
+    labels: [&'static str; 3],
+) -> Result<(), PlotError> {
     let n = d.followed.len();
     for (i, p) in d.followed.iter().enumerate() {
         let (c, name) = if i + 1 == n {
@@ -624,9 +646,15 @@ fn fig2_actual(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
             .label(name)
             .legend(line_legend(c, 4));
     }
+    if !truth.is_empty() {
+        chart
+            .draw_series(LineSeries::new(xy(truth), TRUTH_COLOR.stroke_width(2)))?
+            .label("true track")
+            .legend(line_legend(TRUTH_COLOR, 2));
+    }
     chart
         .draw_series(LineSeries::new(xy(&d.actual), BLACK.stroke_width(1)))?
-        .label("actual (noisy)")
+        .label(labels[0])
         .legend(line_legend(BLACK, 1));
     let sw: Vec<(f64, f64)> = xy(&d.switches);
     chart
@@ -634,7 +662,7 @@ fn fig2_actual(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
             sw.iter()
                 .map(|p| TriangleMarker::new(*p, 9, RGBColor(120, 0, 200).filled())),
         )?
-        .label("switch")
+        .label(labels[1])
         .legend(|(x, y)| TriangleMarker::new((x + 9, y), 6, RGBColor(120, 0, 200).filled()));
     chart.draw_series(sw.iter().enumerate().map(|(i, p)| {
         Text::new(
@@ -647,15 +675,11 @@ fn fig2_actual(area: &Area, d: &Fig2Data) -> Result<(), PlotError> {
     if !d.new_obstacles.is_empty() {
         chart
             .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())?
-            .label("new obstacle")
+            .label(labels[2])
             .legend(|(x, y)| {
                 Rectangle::new([(x + 4, y - 5), (x + 14, y + 5)], NEW_OBSTACLE.filled())
             });
     }
-    draw_start_goal(&mut chart, &d.start, &d.goal)?;
-    let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
-    paths.push(&d.actual);
-    legend(&mut chart, emptiest_corner(d, &paths))?;
     Ok(())
 }
 
@@ -1408,7 +1432,6 @@ pub struct ReportMap {
 }
 
 const TRUTH_COLOR: RGBColor = RGBColor(0, 90, 200);
-const SWITCH_COLOR: RGBColor = RGBColor(120, 0, 200);
 
 /// The recorded mission on its chart (1000 x 1000): charted obstacles, new ones
 /// with the time they were confirmed, the followed paths in order (the last red),
@@ -1441,54 +1464,16 @@ pub fn report_mission(out: &Path, m: &ReportMap) -> Result<(), PlotError> {
                 )
             }),
     )?;
-    let n = d.followed.len();
-    for (i, p) in d.followed.iter().enumerate() {
-        let (c, name) = if i + 1 == n {
-            (FINAL_COLOR, format!("followed path {} (last)", i + 1))
-        } else {
-            (
-                FOLLOWED[i % FOLLOWED.len()],
-                format!("followed path {}", i + 1),
-            )
-        };
-        chart
-            .draw_series(LineSeries::new(xy(p), c.stroke_width(4)))?
-            .label(name)
-            .legend(line_legend(c, 4));
-    }
-    if !m.truth.is_empty() {
-        chart
-            .draw_series(LineSeries::new(xy(&m.truth), TRUTH_COLOR.stroke_width(2)))?
-            .label("true track")
-            .legend(line_legend(TRUTH_COLOR, 2));
-    }
-    chart
-        .draw_series(LineSeries::new(xy(&d.actual), BLACK.stroke_width(1)))?
-        .label("estimated track")
-        .legend(line_legend(BLACK, 1));
-    let sw: Vec<(f64, f64)> = xy(&d.switches);
-    chart
-        .draw_series(
-            sw.iter()
-                .map(|p| TriangleMarker::new(*p, 9, SWITCH_COLOR.filled())),
-        )?
-        .label("path change")
-        .legend(|(x, y)| TriangleMarker::new((x + 9, y), 6, SWITCH_COLOR.filled()));
-    chart.draw_series(sw.iter().enumerate().map(|(i, p)| {
-        Text::new(
-            format!("{}", i + 1),
-            (p.0 - 0.9, p.1 + 0.9),
-            TextStyle::from((FONT, 17).into_font().style(FontStyle::Bold)).color(&SWITCH_COLOR),
-        )
-    }))?;
-    if !d.new_obstacles.is_empty() {
-        chart
-            .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())?
-            .label("new obstacle (confirmed at)")
-            .legend(|(x, y)| {
-                Rectangle::new([(x + 4, y - 5), (x + 14, y + 5)], NEW_OBSTACLE.filled())
-            });
-    }
+    draw_run(
+        &mut chart,
+        d,
+        &m.truth,
+        [
+            "estimated track",
+            "path change",
+            "new obstacle (confirmed at)",
+        ],
+    )?;
     draw_start_goal(&mut chart, &d.start, &d.goal)?;
     let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
     paths.push(&d.actual);
