@@ -40,6 +40,7 @@ use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
 use hgq_msgs::nav_msgs::{Odometry, Path as PathMsg};
 use hgq_msgs::rosgraph_msgs::Clock;
 use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_node::clock::SimSchedule;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::inputs;
 use hgq_node::paths::resolve_data_path;
@@ -266,43 +267,10 @@ fn selector_config(map: &BTreeMap<String, Value>) -> CliResult<SelectorConfig> {
     Ok(c)
 }
 
-/// `hgq_node::Rate` on sim time, polled at each `/clock`.
-struct SimRate {
-    period: i64,
-    next: Option<i64>,
-}
-
-impl SimRate {
-    fn new(hz: f64, lo: f64, hi: f64) -> SimRate {
-        let period = std::time::Duration::from_secs_f64(1.0 / hz.clamp(lo, hi))
-            .max(std::time::Duration::from_micros(100));
-        SimRate {
-            period: period.as_nanos() as i64,
-            next: None,
-        }
-    }
-    fn due(&mut self, now: i64) -> bool {
-        match self.next {
-            None => {
-                self.next = Some(now + self.period);
-                true
-            }
-            Some(next) if now >= next => {
-                let after = next + self.period;
-                self.next = Some(if after > now {
-                    after
-                } else {
-                    now + self.period
-                });
-                true
-            }
-            Some(next) if next - now > 2 * self.period => {
-                self.next = Some(now + self.period);
-                true
-            }
-            Some(_) => false,
-        }
-    }
+/// `hgq_node::Rate` on sim time, polled at each `/clock`: the node's schedule at
+/// its rate parameter (clamped as the node clamps it).
+fn sim_rate(hz: f64, lo: f64, hi: f64) -> SimSchedule {
+    SimSchedule::new(std::time::Duration::from_secs_f64(1.0 / hz.clamp(lo, hi)))
 }
 
 /// A computed output message, for the comparison.
@@ -432,8 +400,8 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         sel_cfg.clone(),
     )
     .map_err(|e| CliError::usage(format!("path_selector: {e}")))?;
-    let mut upper_rate = SimRate::new(f(&cfg.upper, "publish_rate_hz", 2.0)?, 0.1, 100.0);
-    let mut control_rate = SimRate::new(f(&cfg.selector, "control_rate_hz", 10.0)?, 0.5, 200.0);
+    let mut upper_rate = sim_rate(f(&cfg.upper, "publish_rate_hz", 2.0)?, 0.1, 100.0);
+    let mut control_rate = sim_rate(f(&cfg.selector, "control_rate_hz", 10.0)?, 0.5, 200.0);
 
     let mut report = ReplayReport {
         truncated,

@@ -81,6 +81,53 @@ impl Clock {
     }
 }
 
+/// When a [`Rate`] on sim time ticks, as a pure schedule of sim-time nanoseconds
+/// (so `hgq replay` ticks exactly as the nodes do): the first call ticks; then a
+/// tick is due once `now` reaches the next one, keeping the phase when on time and
+/// re-phasing when late by a period or more; a clock that went back by more than two
+/// periods (a restarted simulator) starts again from it.
+#[derive(Debug, Clone)]
+pub struct SimSchedule {
+    period: i64,
+    next: Option<i64>,
+}
+
+impl SimSchedule {
+    /// A schedule of `period` (at least 100 µs).
+    pub fn new(period: Duration) -> SimSchedule {
+        SimSchedule {
+            period: period.max(Duration::from_micros(100)).as_nanos() as i64,
+            next: None,
+        }
+    }
+
+    /// Forget the phase: the next call ticks.
+    pub fn reset(&mut self) {
+        self.next = None;
+    }
+
+    /// Whether a tick is due at sim time `now` (ns); a due tick is taken.
+    pub fn due(&mut self, now: i64) -> bool {
+        let period = self.period;
+        match self.next {
+            None => {
+                self.next = Some(now + period);
+                true
+            }
+            Some(next) if now >= next => {
+                let after = next + period;
+                self.next = Some(if after > now { after } else { now + period });
+                true
+            }
+            Some(next) if next - now > 2 * period => {
+                self.next = Some(now + period);
+                true
+            }
+            Some(_) => false,
+        }
+    }
+}
+
 /// A periodic timer on a node's [`Clock`].
 ///
 /// On system time it is a tokio interval (missed ticks skipped). On sim time it
@@ -95,8 +142,8 @@ pub struct Rate {
     clock: Clock,
     period: Duration,
     wall: Interval,
-    /// Sim time of the next tick; `None` until the first tick on sim time.
-    next_sim: Option<i64>,
+    /// The ticks on sim time.
+    next_sim: SimSchedule,
     changed: watch::Receiver<i64>,
 }
 
@@ -110,7 +157,7 @@ impl Rate {
             clock,
             period,
             wall,
-            next_sim: None,
+            next_sim: SimSchedule::new(period),
             changed,
         }
     }
@@ -122,10 +169,9 @@ impl Rate {
 
     /// Wait for the next tick.
     pub async fn tick(&mut self) {
-        let period = self.period.as_nanos() as i64;
         loop {
             if !self.clock.is_sim() {
-                self.next_sim = None;
+                self.next_sim.reset();
                 self.wall.tick().await;
                 return;
             }
@@ -133,23 +179,8 @@ impl Rate {
             // message that lands in between wakes the wait below.
             self.changed.borrow_and_update();
             let now = self.clock.now().to_nanos();
-            match self.next_sim {
-                None => {
-                    self.next_sim = Some(now + period);
-                    return;
-                }
-                Some(next) if now >= next => {
-                    // On time: keep the phase; late by a period or more: re-phase.
-                    let after = next + period;
-                    self.next_sim = Some(if after > now { after } else { now + period });
-                    return;
-                }
-                Some(next) if next - now > 2 * period => {
-                    // The clock went back (a simulator restart): start again from it.
-                    self.next_sim = Some(now + period);
-                    return;
-                }
-                Some(_) => {}
+            if self.next_sim.due(now) {
+                return;
             }
             tokio::select! {
                 r = self.changed.changed() => {
@@ -167,6 +198,23 @@ impl Rate {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sim_schedule_keeps_phase_rephases_when_late_and_restarts_on_a_jump_back() {
+        let ms = 1_000_000;
+        let mut s = SimSchedule::new(Duration::from_millis(100));
+        assert!(s.due(0), "the first call ticks");
+        assert!(!s.due(50 * ms));
+        assert!(s.due(100 * ms));
+        assert!(s.due(205 * ms), "on time within a period: phase kept");
+        assert!(!s.due(250 * ms));
+        assert!(s.due(300 * ms));
+        assert!(s.due(900 * ms), "late: re-phased from now");
+        assert!(!s.due(950 * ms));
+        assert!(s.due(1000 * ms));
+        assert!(s.due(10 * ms), "the clock went back: start again");
+        assert!(!s.due(20 * ms));
+    }
 
     fn sim_clock(t: f64) -> Clock {
         let c = Clock::system();
