@@ -242,29 +242,15 @@ fn check_keys(map: &BTreeMap<String, Value>, known: &[&str], node: &str) -> CliR
 }
 
 fn selector_config(map: &BTreeMap<String, Value>) -> CliResult<SelectorConfig> {
-    let mut c = SelectorConfig::default();
-    c.guidance.max_speed = f(map, "max_speed", c.guidance.max_speed)?;
-    c.guidance.lookahead_m = f(map, "lookahead_m", c.guidance.lookahead_m)?;
-    c.guidance.goal_tolerance_m = f(map, "goal_tolerance_m", c.guidance.goal_tolerance_m)?;
-    c.heading_gain = f(map, "heading_gain", c.heading_gain)?;
-    c.max_yaw_rate = f(map, "max_yaw_rate", c.max_yaw_rate)?;
-    c.vehicle_radius_m = f(map, "vehicle_radius_m", c.vehicle_radius_m)?;
-    c.clearance_margin_m = f(map, "clearance_margin_m", c.clearance_margin_m)?;
-    c.desired_clearance_m = f(map, "desired_clearance_m", c.desired_clearance_m)?;
-    c.drift = DriftParams {
-        enabled: b(map, "chart_drift", true)?,
-        ..DriftParams::default()
+    let read = |k: &str, want: &str, get: fn(&Value) -> bool| match map.get(k) {
+        Some(v) if !get(v) => Err(format!("parameter {k}: not a {want}: {v:?}")),
+        v => Ok(v.cloned()),
     };
-    c.safety.enabled = b(map, "safety", c.safety.enabled)?;
-    c.safety.reaction_s = f(map, "safety_reaction_s", c.safety.reaction_s)?;
-    c.safety.deceleration_mps2 = f(map, "safety_deceleration_mps2", c.safety.deceleration_mps2)?;
-    c.safety.stop_margin_m = f(map, "safety_stop_margin_m", c.safety.stop_margin_m)?;
-    c.safety.return_radius_m = f(map, "safety_return_radius_m", c.safety.return_radius_m)?;
-    c.tentative.enabled = b(map, "tentative_obstacles", c.tentative.enabled)?;
-    c.tentative.range_m = f(map, "tentative_range_m", c.tentative.range_m)?;
-    c.validate()
-        .map_err(|e| CliError::usage(format!("parameter {e}")))?;
-    Ok(c)
+    inputs::selector::config(
+        |k| Ok(read(k, "number", Value::is_number)?.and_then(|v| v.as_f64())),
+        |k| Ok(read(k, "bool", Value::is_bool)?.and_then(|v| v.as_bool())),
+    )
+    .map_err(CliError::usage)
 }
 
 /// `hgq_node::Rate` on sim time, polled at each `/clock`: the node's schedule at

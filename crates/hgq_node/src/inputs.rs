@@ -3,7 +3,10 @@
 //! binaries call these and only log and publish what they return, so the tests
 //! that drive a core through them run exactly the node's input path.
 
-use hgq_core::mission::{BlockPlannerCore, MissionError, PathSelectorCore, RouteUse, ScanOutcome};
+use hgq_core::drift::DriftParams;
+use hgq_core::mission::{
+    BlockPlannerCore, MissionError, PathSelectorCore, RouteUse, ScanOutcome, SelectorConfig,
+};
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::upper::{route_from_points, RouteError};
 use hgq_core::world::Point;
@@ -46,6 +49,48 @@ impl InputError {
 /// path_selector's inputs ([`PathSelectorCore`]).
 pub mod selector {
     use super::*;
+
+    /// path_selector's follower parameters, by node parameter name, as the core's
+    /// [`SelectorConfig`], range-checked ([`SelectorConfig::validate`]). `f` and `b`
+    /// read a number and a switch; `Ok(None)` keeps the core's default. One mapping
+    /// for the node and for `hgq replay`.
+    pub fn config(
+        f: impl Fn(&str) -> Result<Option<f64>, String>,
+        b: impl Fn(&str) -> Result<Option<bool>, String>,
+    ) -> Result<SelectorConfig, String> {
+        let mut c = SelectorConfig::default();
+        let num = |v: &mut f64, name: &str| -> Result<(), String> {
+            if let Some(x) = f(name)? {
+                *v = x;
+            }
+            Ok(())
+        };
+        num(&mut c.guidance.max_speed, "max_speed")?;
+        num(&mut c.guidance.lookahead_m, "lookahead_m")?;
+        num(&mut c.guidance.goal_tolerance_m, "goal_tolerance_m")?;
+        num(&mut c.heading_gain, "heading_gain")?;
+        num(&mut c.max_yaw_rate, "max_yaw_rate")?;
+        num(&mut c.vehicle_radius_m, "vehicle_radius_m")?;
+        num(&mut c.clearance_margin_m, "clearance_margin_m")?;
+        num(&mut c.desired_clearance_m, "desired_clearance_m")?;
+        num(&mut c.safety.reaction_s, "safety_reaction_s")?;
+        num(&mut c.safety.deceleration_mps2, "safety_deceleration_mps2")?;
+        num(&mut c.safety.stop_margin_m, "safety_stop_margin_m")?;
+        num(&mut c.safety.return_radius_m, "safety_return_radius_m")?;
+        num(&mut c.tentative.range_m, "tentative_range_m")?;
+        let switch = |v: &mut bool, name: &str| -> Result<(), String> {
+            if let Some(x) = b(name)? {
+                *v = x;
+            }
+            Ok(())
+        };
+        c.drift = DriftParams::default();
+        switch(&mut c.drift.enabled, "chart_drift")?;
+        switch(&mut c.safety.enabled, "safety")?;
+        switch(&mut c.tentative.enabled, "tentative_obstacles")?;
+        c.validate().map_err(|e| format!("parameter {e}"))?;
+        Ok(c)
+    }
 
     /// `/auv/odom` at node time `t`: the pose to keep (for placing scans) and what
     /// became of a block route waiting for a position.

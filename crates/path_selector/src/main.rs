@@ -18,7 +18,6 @@ use std::pin::pin;
 use std::time::Duration;
 
 use futures::StreamExt;
-use hgq_core::drift::DriftParams;
 use hgq_core::mission::{
     body_command, map_vector_to_body, PathSelectorCore, Phase, RouteUse, SelectorConfig,
 };
@@ -81,30 +80,10 @@ fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeErro
 }
 
 fn selector_from_node(node: &HgqNode) -> Result<SelectorConfig, String> {
-    let p = |name: &str| node.param_f64(name).map_err(|e| e.to_string());
-    let mut c = SelectorConfig::default();
-    c.guidance.max_speed = p("max_speed")?;
-    c.guidance.lookahead_m = p("lookahead_m")?;
-    c.guidance.goal_tolerance_m = p("goal_tolerance_m")?;
-    c.heading_gain = p("heading_gain")?;
-    c.max_yaw_rate = p("max_yaw_rate")?;
-    c.vehicle_radius_m = p("vehicle_radius_m")?;
-    c.clearance_margin_m = p("clearance_margin_m")?;
-    c.desired_clearance_m = p("desired_clearance_m")?;
-    let b = |name: &str| node.param_bool(name).map_err(|e| e.to_string());
-    c.drift = DriftParams {
-        enabled: b("chart_drift")?,
-        ..DriftParams::default()
-    };
-    c.safety.enabled = b("safety")?;
-    c.safety.reaction_s = p("safety_reaction_s")?;
-    c.safety.deceleration_mps2 = p("safety_deceleration_mps2")?;
-    c.safety.stop_margin_m = p("safety_stop_margin_m")?;
-    c.safety.return_radius_m = p("safety_return_radius_m")?;
-    c.tentative.enabled = b("tentative_obstacles")?;
-    c.tentative.range_m = p("tentative_range_m")?;
-    c.validate().map_err(|e| format!("parameter {e}"))?;
-    Ok(c)
+    inputs::selector::config(
+        |name| node.param_f64(name).map(Some).map_err(|e| e.to_string()),
+        |name| node.param_bool(name).map(Some).map_err(|e| e.to_string()),
+    )
 }
 
 struct Outputs {
