@@ -12,10 +12,12 @@
 //!   (steps 8-11).
 //! - [`messages`]: what an input means (goal, pose variance), one rule for both.
 //! - [`command`]: the body-frame command from a tick's velocity.
+//! - [`navigate`]: a `navigate_to_pose` goal: taken or refused, feedback, result.
 
 pub mod block_planner;
 pub mod command;
 pub mod messages;
+pub mod navigate;
 pub mod selector;
 #[cfg(test)]
 mod tests;
@@ -23,6 +25,7 @@ mod tests;
 pub use block_planner::{BlockPlannerCore, UpperConfig, UpperPhase};
 pub use command::{body_command, heading_rate, BodyCommand};
 pub use messages::{check_goal, goal_in_map, position_variance};
+pub use navigate::{NavFailure, NavFeedback, NavStatus, Navigation};
 pub use selector::{
     PathSelectorCore, PeerPlanner, Phase, ReactionStats, RouteUse, ScanOutcome, SelectorConfig,
     Tick,
@@ -57,4 +60,10 @@ pub enum MissionError {
     Plan(#[from] PlanError),
     #[error("{0}")]
     Setup(String),
+    #[error("no position estimate yet (no odometry)")]
+    NoEstimate,
+    #[error("start refused: {0}")]
+    StartRefused(String),
+    #[error("no way to the goal: {0}")]
+    Unreachable(String),
 }

@@ -674,3 +674,164 @@ fn new_parameters_keep_what_the_upper_level_has_seen() {
     };
     assert!(u.with_params(bad, UpperConfig::default()).is_err());
 }
+
+#[test]
+fn a_navigation_goal_runs_to_success_with_feedback_and_its_switch_count() {
+    let mut s = raw_selector(SelectorConfig::default());
+    let mut p = Point::new(0.5, 0.5, 0.0);
+    s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+    let nav = Navigation::start(&mut s, "map", Point::new(10.5, 10.5, 0.0), 3.0).unwrap();
+    assert_eq!(s.goal(), Point::new(10.5, 10.5, 0.0));
+    assert_eq!(nav.status(&s), NavStatus::Active);
+    // Before a route: straight to the goal, at the cruise speed.
+    let f = nav.feedback(&mut s, 5.0);
+    assert!((f.distance_remaining_m - (10.0f64 * 2.0f64.sqrt())).abs() < 1e-9);
+    assert_eq!(f.navigation_time_s, 2.0);
+    assert!((f.estimated_time_remaining_s - f.distance_remaining_m / 1.0).abs() < 1e-9);
+    assert_eq!(f.recoveries, 0);
+    s.on_route(route()).unwrap();
+    assert_eq!(s.phase(), &Phase::Following);
+    // Following: the rest of the followed line, which goes round the wall, so it
+    // is longer than the straight line and shrinks as the vehicle goes.
+    let along = nav.feedback(&mut s, 5.0).distance_remaining_m;
+    assert!(along > 10.0 * 2.0f64.sqrt(), "{along}");
+    // A new obstacle on the way switches the path: one recovery.
+    let ahead = ahead_on(&mut s, &p, 2.0);
+    let out = s.on_obstacles(&[ObstacleEstimate::exact(ahead)]);
+    assert_eq!(out.len(), 1);
+    assert_eq!(nav.feedback(&mut s, 6.0).recoveries, s.switches());
+    let mut t = 6.0;
+    let last = drive(&mut s, &mut p, &mut t, 800);
+    assert_eq!(last.phase, Phase::Reached, "at {p:?}");
+    assert_eq!(nav.status(&s), NavStatus::Succeeded);
+    assert_eq!(nav.feedback(&mut s, t).distance_remaining_m, 0.0);
+}
+
+#[test]
+fn navigation_goals_outside_the_map_in_an_obstacle_or_cut_off_fail_with_nav2_codes() {
+    use crate::mission::navigate::code;
+    let mut s = selector();
+    s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+        .unwrap();
+    let goal_before = s.goal();
+    let fail = |s: &mut PathSelectorCore, frame: &str, g: Point| {
+        Navigation::start(s, frame, g, 0.0).unwrap_err()
+    };
+    let e = fail(&mut s, "map", Point::new(30.0, 1.0, 0.0));
+    assert_eq!(e.code, code::GOAL_OUTSIDE_MAP);
+    assert!(e.message.contains("outside the map"), "{}", e.message);
+    let e = fail(&mut s, "map", Point::new(6.5, 3.5, 0.0));
+    assert_eq!(e.code, code::GOAL_OCCUPIED);
+    let e = fail(&mut s, "map", Point::new(f64::NAN, 3.5, 0.0));
+    assert_eq!(e.code, code::GOAL_OUTSIDE_MAP);
+    let e = fail(&mut s, "odom", Point::new(1.5, 3.5, 0.0));
+    assert_eq!(e.code, code::TF_ERROR);
+    // A free cell walled in on the chart: (0.5, 11.5) with (0, 10) and (1, 11)
+    // and (1, 10) blocked.
+    let mut w = map();
+    for c in [
+        Cell::new(0, 10, 0),
+        Cell::new(1, 10, 0),
+        Cell::new(1, 11, 0),
+    ] {
+        w.set_obstacle(c, true);
+    }
+    let mut walled =
+        PathSelectorCore::new(w, &[2, 2], HgqParams::default(), SelectorConfig::default()).unwrap();
+    walled
+        .on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+        .unwrap();
+    let e = fail(&mut walled, "map", Point::new(0.5, 11.5, 0.0));
+    assert_eq!(e.code, code::NO_VALID_PATH);
+    assert!(e.message.contains("cannot be reached"), "{}", e.message);
+    // None of them became the goal.
+    assert_eq!(s.goal(), goal_before);
+}
+
+#[test]
+fn a_cancel_holds_station_where_the_vehicle_is_and_a_new_goal_preempts() {
+    let mut s = selector();
+    let mut p = Point::new(0.5, 0.5, 0.0);
+    s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+    let nav = Navigation::start(&mut s, "map", Point::new(10.5, 10.5, 0.0), 0.0).unwrap();
+    s.on_route(route()).unwrap();
+    let mut t = 0.0;
+    for _ in 0..40 {
+        let v = s.tick(t).velocity;
+        p += v * 0.1;
+        t += 0.1;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+    }
+    let stopped_at = p;
+    assert!((stopped_at - Point::new(0.5, 0.5, 0.0)).norm() > 1.0);
+    s.stop();
+    assert_eq!(s.phase(), &Phase::Stopped);
+    assert!(matches!(nav.status(&s), NavStatus::Failed(_)));
+    // The same route again does not start it moving.
+    assert!(matches!(s.on_route(route()).unwrap(), RouteUse::Waiting(_)));
+    for _ in 0..100 {
+        let v = s.tick(t).velocity;
+        p += v * 0.1;
+        t += 0.1;
+        s.on_odometry(t, p, Matrix3::identity() * COV).unwrap();
+    }
+    assert_eq!(s.phase(), &Phase::Stopped);
+    assert!(
+        (p - stopped_at).norm() < 0.6,
+        "drifted from {stopped_at:?} to {p:?}"
+    );
+    // A new goal takes over (preemption of the old navigation).
+    let next = Navigation::start(&mut s, "map", Point::new(10.5, 0.5, 0.0), t).unwrap();
+    assert!(matches!(nav.status(&s), NavStatus::Failed(f) if f.message.contains("preempted")));
+    assert_eq!(next.status(&s), NavStatus::Active);
+    assert_eq!(s.phase(), &Phase::WaitingForRoute);
+}
+
+#[test]
+fn a_plan_preview_leaves_the_vehicle_plan_alone() {
+    let mut s = selector();
+    // Before odometry, an empty start has nothing to start from.
+    assert_eq!(
+        s.preview_plan("map", None, Point::new(10.5, 10.5, 0.0)),
+        Err(MissionError::NoEstimate)
+    );
+    s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+        .unwrap();
+    s.on_route(route()).unwrap();
+    let version = s.path_version();
+    let followed = s.current_path().unwrap();
+    let plan = s
+        .preview_plan(
+            "map",
+            Some(Point::new(11.5, 0.5, 0.0)),
+            Point::new(0.5, 11.5, 0.0),
+        )
+        .unwrap();
+    assert_eq!(plan.first(), Some(&Point::new(11.5, 0.5, 0.0)));
+    assert_eq!(plan.last(), Some(&Point::new(0.5, 11.5, 0.0)));
+    for w in plan.windows(2) {
+        let c = s.map().grid.cell_of(&w[1]).unwrap();
+        assert!(!s.map().is_obstacle(c), "{:?} in an obstacle", w[1]);
+    }
+    assert_eq!(s.path_version(), version);
+    assert_eq!(s.current_path().unwrap(), followed);
+    assert_eq!(s.goal(), Point::new(10.5, 10.5, 0.0));
+    // Bad requests name what was wrong.
+    assert!(matches!(
+        s.preview_plan(
+            "map",
+            Some(Point::new(-3.0, 0.5, 0.0)),
+            Point::new(1.5, 1.5, 0.0)
+        ),
+        Err(MissionError::StartRefused(_))
+    ));
+    assert!(matches!(
+        s.preview_plan("map", None, Point::new(6.5, 3.5, 0.0)),
+        Err(MissionError::GoalInObstacle(_))
+    ));
+    // An empty start is the vehicle's estimate.
+    let from_here = s
+        .preview_plan("map", None, Point::new(10.5, 0.5, 0.0))
+        .unwrap();
+    assert_eq!(from_here.first(), Some(&Point::new(0.5, 0.5, 0.0)));
+}

@@ -82,12 +82,13 @@ impl PathSelectorCore {
         }
     }
 
-    /// At the goal the vehicle holds station instead of drifting off with the
-    /// current: a proportional pull toward the goal (`station_gain`, at most
-    /// `station_max_speed`) with the current estimate fed forward; zero inside
-    /// `station_deadband_m` when there is no current to hold against.
-    fn station_keeping(&self, pos: &Point) -> Vector3<f64> {
-        let mut e = self.goal - pos;
+    /// At the goal (or where it stopped, [`Phase::Stopped`]) the vehicle holds
+    /// station instead of drifting off with the current: a proportional pull
+    /// toward `at` (`station_gain`, at most `station_max_speed`) with the current
+    /// estimate fed forward; zero inside `station_deadband_m` when there is no
+    /// current to hold against.
+    fn station_keeping(&self, pos: &Point, at: &Point) -> Vector3<f64> {
+        let mut e = at - pos;
         if self.map.grid.dims == 2 {
             e.z = 0.0;
         }
@@ -258,10 +259,15 @@ impl PathSelectorCore {
                 }
             }
         }
-        if let (Phase::Reached, Some(pos)) =
-            (&self.phase, self.kalman.as_ref().map(|k| k.position()))
-        {
-            velocity = self.station_keeping(&pos);
+        if let Some(pos) = self.kalman.as_ref().map(|k| k.position()) {
+            match self.phase {
+                Phase::Reached => velocity = self.station_keeping(&pos, &self.goal.clone()),
+                Phase::Stopped => {
+                    let at = *self.hold.get_or_insert(pos);
+                    velocity = self.station_keeping(&pos, &at);
+                }
+                _ => {}
+            }
         }
         self.last_cmd = velocity;
         if self.map.grid.dims == 2 {

@@ -5,10 +5,13 @@
 //! - this file: the state, its inputs (odometry, route, goal) and what it reports;
 //! - [`config`]: its settings;
 //! - `react`: a new obstacle or a sonar scan, the switch (steps 8-11);
-//! - `follow`: the control tick, the followed line, the safety layer's speed.
+//! - `follow`: the control tick, the followed line, the safety layer's speed;
+//! - `query`: what it answers without moving (distance left, reachability, a
+//!   plan preview).
 
 mod config;
 mod follow;
+mod query;
 mod react;
 
 pub use config::{PeerPlanner, SelectorConfig};
@@ -38,6 +41,9 @@ pub enum Phase {
     Following,
     Reached,
     Unreachable(String),
+    /// The goal was withdrawn (an action's cancel): the vehicle holds station
+    /// where it was when it stopped, until a new goal comes.
+    Stopped,
 }
 
 impl Phase {
@@ -49,6 +55,7 @@ impl Phase {
             Phase::Following => "following",
             Phase::Reached => "reached",
             Phase::Unreachable(_) => "unreachable",
+            Phase::Stopped => "stopped",
         }
     }
 }
@@ -157,6 +164,8 @@ pub struct PathSelectorCore {
     /// `stall_since` (path version, s).
     stall_best: f64,
     stall_since: Option<(u64, f64)>,
+    /// Where the vehicle holds station in [`Phase::Stopped`].
+    hold: Option<Point>,
 }
 
 impl PathSelectorCore {
@@ -213,6 +222,7 @@ impl PathSelectorCore {
             stall_since: None,
             dstar: None,
             peer_expanded: 0,
+            hold: None,
             cfg,
         })
     }
@@ -220,6 +230,14 @@ impl PathSelectorCore {
     /// The planner (path set, route, Q field).
     pub fn planner(&self) -> &HgqPlanner {
         &self.planner
+    }
+    /// The prior chart (with the goal and start it was made with).
+    pub fn map(&self) -> &World {
+        &self.map
+    }
+    /// The settings it was built with.
+    pub fn config(&self) -> &SelectorConfig {
+        &self.cfg
     }
     pub fn phase(&self) -> &Phase {
         &self.phase
@@ -346,6 +364,9 @@ impl PathSelectorCore {
         if self.kalman.is_none() {
             return RouteUse::Waiting("no odometry yet");
         }
+        if self.phase == Phase::Stopped {
+            return RouteUse::Waiting("stopped: no goal");
+        }
         if !route_ends_at(self.planner.blocks(), &route, &self.goal) {
             return RouteUse::Waiting("the route leads to another goal");
         }
@@ -374,6 +395,7 @@ impl PathSelectorCore {
         self.goal = goal;
         self.route = None;
         self.tried_route = None;
+        self.hold = None;
         self.guidance.reset();
         self.phase = if self.kalman.is_some() {
             Phase::WaitingForRoute
@@ -381,6 +403,14 @@ impl PathSelectorCore {
             Phase::WaitingForOdometry
         };
         Ok(self.try_route())
+    }
+
+    /// The goal is withdrawn (a `navigate_to_pose` cancel): the vehicle holds
+    /// station where it is ([`Phase::Stopped`]) and plans nothing until a new goal.
+    pub fn stop(&mut self) {
+        self.phase = Phase::Stopped;
+        self.hold = self.kalman.as_ref().map(|k| k.position());
+        self.guidance.reset();
     }
 
     /// A goal as a message gives it (`/goal_pose`, RViz's "2D Goal Pose"), in
