@@ -23,6 +23,7 @@
 pub mod builtin_interfaces;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
+pub mod nav2_msgs;
 pub mod nav_msgs;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;
@@ -57,10 +58,24 @@ macro_rules! ros_type {
                 const PACKAGE: &'static str = $pkg;
                 const NAME: &'static str = $name;
             }
+            #[cfg(feature = "ros2")]
+            impl ros2_client::Message for $ty {}
         )+
     };
 }
 pub(crate) use ros_type;
+
+/// Marks service and action parts (which have no `.msg` of their own) as
+/// `ros2_client::Message`s with feature `ros2`.
+macro_rules! wire_part {
+    ($($ty:ident),+ $(,)?) => {
+        $(
+            #[cfg(feature = "ros2")]
+            impl ros2_client::Message for $ty {}
+        )+
+    };
+}
+pub(crate) use wire_part;
 
 #[cfg(test)]
 mod tests {

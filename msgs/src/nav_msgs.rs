@@ -55,6 +55,27 @@ pub struct OccupancyGrid {
     pub data: Vec<i8>,
 }
 
+/// `nav_msgs/srv/GetPlan` request: a plan from `start` to `goal`; an empty
+/// `start` frame means "from where the robot is".
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
+pub struct GetPlanRequest {
+    /// `geometry_msgs/PoseStamped start`.
+    pub start: PoseStamped,
+    /// `geometry_msgs/PoseStamped goal`.
+    pub goal: PoseStamped,
+    /// `float32 tolerance` (m): how far from the goal the plan may end.
+    pub tolerance: f32,
+}
+
+/// `nav_msgs/srv/GetPlan` response.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
+pub struct GetPlanResponse {
+    /// `nav_msgs/Path plan`; empty when there is none.
+    pub plan: Path,
+}
+
+crate::wire_part!(GetPlanRequest, GetPlanResponse);
+
 crate::ros_type!("nav_msgs":
     Path => "Path",
     Odometry => "Odometry",

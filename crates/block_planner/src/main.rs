@@ -6,7 +6,8 @@
 //! (set from the scenario unless given on the command line; a `ros2 param set`
 //! takes effect at once by replanning), `publish_rate_hz`.
 //!
-//! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map).
+//! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map) and
+//! hgq/goal (the goals path_selector took, latched).
 //! Publishes /hgq/obstacles, /hgq/block_route, /hgq/blocks (all latched) and
 //! /diagnostics (status `block_planner`: phase, known_obstacles, routes, reason).
 
@@ -164,6 +165,28 @@ impl Planner {
             Err(e) => {
                 self.node.logger().error(format!(
                     "goal refused: {e}; keeping goal {:?}",
+                    coords(&self.core.goal())
+                ));
+                false
+            }
+        }
+    }
+
+    /// A goal path_selector took (`hgq/goal`): the same as one on `goal_pose`,
+    /// except that the goal already held is no news (it is usually both).
+    fn on_taken_goal(&mut self, m: &PoseStamped) -> bool {
+        match inputs::block_planner::taken_goal(&mut self.core, m) {
+            Ok(None) => false,
+            Ok(Some(g)) => {
+                self.node.logger().info(format!(
+                    "new goal {:?} (taken by path_selector)",
+                    coords(&g)
+                ));
+                true
+            }
+            Err(e) => {
+                self.node.logger().error(format!(
+                    "hgq/goal refused: {e}; keeping goal {:?}",
                     coords(&self.core.goal())
                 ));
                 false
@@ -371,6 +394,12 @@ async fn run() -> Result<(), String> {
     let det_sub = node
         .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
+    // path_selector republishes every goal it takes (from goal_pose or its
+    // navigate_to_pose action) here, latched: a goal sent on the action, or
+    // before this node started, reaches the upper level too.
+    let taken_goal_sub = node
+        .subscription::<PoseStamped>("hgq/goal", qos::latched())
+        .map_err(|e| e.to_string())?;
     let goal_sub = node
         .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
         .map_err(|e| e.to_string())?;
@@ -410,6 +439,7 @@ async fn run() -> Result<(), String> {
     let mut odom = pin!(odom_sub.async_stream());
     let mut dets = pin!(det_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
+    let mut taken_goals = pin!(taken_goal_sub.async_stream());
     let why = loop {
         tokio::select! {
             why = p.node.shutdown().wait() => break why,
@@ -437,6 +467,10 @@ async fn run() -> Result<(), String> {
             Some(m) = goals.next() => match m {
                 Ok((m, _)) => { if p.on_goal(&m) { p.update(); } }
                 Err(e) => { p.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+            },
+            Some(m) = taken_goals.next() => match m {
+                Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
+                Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
             },
             _ = tick.tick() => {
                 p.update();

@@ -30,7 +30,7 @@ use byteorder::LittleEndian;
 use clap::Args;
 use hgq_core::drift::DriftParams;
 use hgq_core::mission::{
-    body_command, BlockPlannerCore, PathSelectorCore, Phase, SelectorConfig, UpperConfig,
+    body_command, BlockPlannerCore, PathSelectorCore, SelectorConfig, UpperConfig,
 };
 use hgq_core::params::HgqParams;
 use hgq_core::viz;
@@ -425,7 +425,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                    cmds: &mut Vec<Twist>| {
         let tick = sel.tick(t(now));
         let (yaw, yaw_rate) = odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
-        let moving = matches!(tick.phase, Phase::Following | Phase::Reached);
+        let moving = tick.phase.commands_motion();
         let (linear, rate) = if moving {
             let c = body_command(&tick.velocity, yaw, yaw_rate, &sel_cfg);
             (c.linear, c.yaw_rate)

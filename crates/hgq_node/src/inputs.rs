@@ -4,14 +4,18 @@
 //! that drive a core through them run exactly the node's input path.
 
 use hgq_core::drift::DriftParams;
+use hgq_core::mission::navigate;
 use hgq_core::mission::{
-    BlockPlannerCore, MissionError, PathSelectorCore, RouteUse, ScanOutcome, SelectorConfig,
+    BlockPlannerCore, MissionError, NavFailure, Navigation, PathSelectorCore, RouteUse,
+    ScanOutcome, SelectorConfig,
 };
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::upper::{route_from_points, RouteError};
 use hgq_core::world::Point;
+use hgq_msgs::builtin_interfaces::Duration;
 use hgq_msgs::geometry_msgs::PoseStamped;
-use hgq_msgs::nav_msgs::{Odometry, Path};
+use hgq_msgs::nav2_msgs::{NavigateToPoseFeedback, NavigateToPoseGoal, NavigateToPoseResult};
+use hgq_msgs::nav_msgs::{GetPlanRequest, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 
 use crate::convert::{self, ConvertError, OdomState};
@@ -142,6 +146,72 @@ pub mod selector {
         let g = convert::pose_position(m)?;
         Ok(core.set_goal_pose(&m.header.frame_id, g)?)
     }
+
+    /// A `navigate_to_pose` goal at node time `t` ([`Navigation::start`]); a pose
+    /// that is not a number is refused like a goal outside the map.
+    pub fn navigate(
+        core: &mut PathSelectorCore,
+        t: f64,
+        m: &NavigateToPoseGoal,
+    ) -> Result<Navigation, NavFailure> {
+        let g = convert::pose_position(&m.pose).map_err(|e| NavFailure {
+            code: navigate::code::GOAL_OUTSIDE_MAP,
+            message: format!("goal pose: {e}"),
+        })?;
+        Navigation::start(core, &m.pose.header.frame_id, g, t)
+    }
+
+    /// The feedback message of `nav` at node time `t`, with the vehicle's pose
+    /// (`pose`, stamped with `header`).
+    pub fn feedback(
+        nav: &Navigation,
+        core: &mut PathSelectorCore,
+        t: f64,
+        pose: PoseStamped,
+    ) -> NavigateToPoseFeedback {
+        let f = nav.feedback(core, t);
+        NavigateToPoseFeedback {
+            current_pose: pose,
+            navigation_time: Duration::from_secs_f64(f.navigation_time_s),
+            estimated_time_remaining: Duration::from_secs_f64(f.estimated_time_remaining_s),
+            number_of_recoveries: f.recoveries.min(i16::MAX as u64) as i16,
+            distance_remaining: f.distance_remaining_m as f32,
+        }
+    }
+
+    /// The result message of a navigation that ended (`None` = succeeded).
+    pub fn result(failure: Option<&NavFailure>) -> NavigateToPoseResult {
+        match failure {
+            None => NavigateToPoseResult {
+                error_code: navigate::code::NONE,
+                error_msg: String::new(),
+            },
+            Some(f) => NavigateToPoseResult {
+                error_code: f.code,
+                error_msg: f.message.clone(),
+            },
+        }
+    }
+
+    /// `hgq/get_plan`: the best HGQ path from the request's start (the vehicle's
+    /// estimate when the start's frame is empty) to its goal, on the current chart
+    /// and belief ([`PathSelectorCore::preview_plan`]). `Err` names why there is no
+    /// plan; the service then answers an empty one.
+    pub fn get_plan(core: &PathSelectorCore, m: &GetPlanRequest) -> Result<Vec<Point>, InputError> {
+        let goal = convert::pose_position(&m.goal)?;
+        let start = if m.start.header.frame_id.is_empty() {
+            None
+        } else {
+            if m.start.header.frame_id != m.goal.header.frame_id {
+                return Err(InputError::Core(MissionError::StartRefused(format!(
+                    "start frame {:?} is not the goal's frame {:?}",
+                    m.start.header.frame_id, m.goal.header.frame_id
+                ))));
+            }
+            Some(convert::pose_position(&m.start)?)
+        };
+        Ok(core.preview_plan(&m.goal.header.frame_id, start, goal)?)
+    }
 }
 
 /// block_planner's inputs ([`BlockPlannerCore`]).
@@ -172,6 +242,21 @@ pub mod block_planner {
             .ok_or(InputError::NoPose)?;
         let var = pose.position_var(core.blocks().grid.dims);
         Ok(core.on_detections(&pose.position, pose.yaw, var, &dets))
+    }
+
+    /// `hgq/goal` (a goal path_selector took): like [`goal`], but `Ok(None)` when
+    /// it is the goal held already (it usually came on `/goal_pose` too).
+    pub fn taken_goal(
+        core: &mut BlockPlannerCore,
+        m: &PoseStamped,
+    ) -> Result<Option<Point>, InputError> {
+        let g = convert::pose_position(m)?;
+        let g = hgq_core::mission::goal_in_map(core.map(), &m.header.frame_id, g)?;
+        if g == core.goal() {
+            return Ok(None);
+        }
+        core.set_goal(g)?;
+        Ok(Some(g))
     }
 
     /// `/goal_pose`: the goal taken, or `Err` when it is refused.

@@ -44,6 +44,7 @@ pub mod params;
 pub mod paths;
 pub mod pose_buffer;
 pub mod qos;
+pub mod services;
 pub mod shutdown;
 
 pub use args::{parse_args, RosArgs};

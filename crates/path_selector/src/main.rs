@@ -19,20 +19,25 @@ use std::time::Duration;
 
 use futures::StreamExt;
 use hgq_core::mission::{
-    body_command, map_vector_to_body, PathSelectorCore, Phase, RouteUse, SelectorConfig,
+    body_command, map_vector_to_body, NavFailure, NavStatus, Navigation, PathSelectorCore, Phase,
+    RouteUse, SelectorConfig,
 };
 use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::safety::Zone;
 use hgq_core::viz;
-use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
-use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
+use hgq_msgs::geometry_msgs::{Pose, PoseStamped, Quaternion, Twist};
+use hgq_msgs::nav2_msgs::NavigateToPoseGoal;
+use hgq_msgs::nav_msgs::{GetPlanRequest, GetPlanResponse, OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
+use hgq_node::services::{
+    self, CancelHandle, GoalEndStatus, NavEvent, NavHandle, NavigateServer, NewGoalHandle,
+};
 use hgq_node::{
     qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
 };
@@ -92,6 +97,9 @@ struct Outputs {
     candidates: Publisher<MarkerArray>,
     q_field: Publisher<OccupancyGrid>,
     estimate: Publisher<Odometry>,
+    /// Every goal taken (from `goal_pose` or the action), latched, for
+    /// block_planner and for late joiners.
+    goal: Publisher<PoseStamped>,
     diagnostics: Diagnostics,
 }
 
@@ -109,6 +117,9 @@ struct Selector {
     last_error: Option<String>,
     /// The command settings (heading loop), updated when its parameters change.
     cmd_cfg: SelectorConfig,
+    navigate: NavigateServer,
+    /// The `navigate_to_pose` goal being run.
+    nav: Option<(NavHandle, Navigation)>,
 }
 
 impl Selector {
@@ -242,6 +253,7 @@ impl Selector {
                     "new goal [{:.2}, {:.2}, {:.2}]: waiting for its block route",
                     g.x, g.y, g.z
                 ));
+                self.publish_goal();
                 self.log_route(used);
             }
             Err(why) => self.node.logger().error(format!(
@@ -251,13 +263,170 @@ impl Selector {
         }
     }
 
+    /// The goal taken, on `hgq/goal` (latched) for block_planner.
+    fn publish_goal(&self) {
+        let g = self.core.goal();
+        let msg = PoseStamped {
+            header: self.header(),
+            pose: Pose {
+                position: convert::to_msg_point(&g),
+                orientation: Quaternion::IDENTITY,
+            },
+        };
+        if let Err(e) = self.out.goal.publish(msg) {
+            self.latch
+                .report("publish_goal", format!("publish hgq/goal: {e:?}"));
+        }
+    }
+
+    /// A `navigate_to_pose` goal: taken (it preempts the one running) or ended at
+    /// once with the core's error code and message.
+    async fn on_navigate_goal(
+        &mut self,
+        h: NewGoalHandle<NavigateToPoseGoal>,
+        g: NavigateToPoseGoal,
+    ) {
+        let t = self.node.clock().now_secs();
+        let taken = inputs::selector::navigate(&mut self.core, t, &g);
+        let exec = match self.navigate.start(h).await {
+            Ok(x) => x,
+            Err(e) => {
+                self.latch
+                    .report("navigate", format!("navigate_to_pose: {e}"));
+                return;
+            }
+        };
+        match taken {
+            Ok(nav) => {
+                if let Some((old, _)) = self.nav.take() {
+                    let why = NavFailure {
+                        code: hgq_core::mission::navigate::code::UNKNOWN,
+                        message: "preempted by a new navigate_to_pose goal".into(),
+                    };
+                    self.navigate.finish(
+                        old,
+                        GoalEndStatus::Aborted,
+                        inputs::selector::result(Some(&why)),
+                    );
+                }
+                let p = nav.goal();
+                self.node.logger().info(format!(
+                    "navigate_to_pose: goal [{:.2}, {:.2}, {:.2}] taken",
+                    p.x, p.y, p.z
+                ));
+                self.publish_goal();
+                self.nav = Some((exec, nav));
+            }
+            Err(f) => {
+                self.node.logger().error(format!(
+                    "navigate_to_pose: goal refused (error {}): {}",
+                    f.code, f.message
+                ));
+                self.navigate.finish(
+                    exec,
+                    GoalEndStatus::Aborted,
+                    inputs::selector::result(Some(&f)),
+                );
+            }
+        }
+    }
+
+    /// A cancel of the running goal stops the vehicle where it is (station
+    /// keeping) and ends the goal as canceled.
+    async fn on_navigate_cancel(&mut self, c: CancelHandle) {
+        let running = self.nav.as_ref().map(|(h, _)| h);
+        match self.navigate.cancel(&c, running).await {
+            Ok(true) => {
+                self.core.stop();
+                self.node
+                    .logger()
+                    .info("navigate_to_pose: goal canceled; holding station");
+                if let Some((h, _)) = self.nav.take() {
+                    self.navigate.finish(
+                        h,
+                        GoalEndStatus::Canceled,
+                        inputs::selector::result(None),
+                    );
+                }
+            }
+            Ok(false) => {}
+            Err(e) => {
+                self.latch
+                    .report("navigate", format!("navigate_to_pose cancel: {e}"));
+            }
+        }
+    }
+
+    /// Feedback for the running goal, or its end when the core says it ended.
+    async fn navigate_progress(&mut self) {
+        let Some((h, nav)) = self.nav.take() else {
+            return;
+        };
+        match nav.status(&self.core) {
+            NavStatus::Active => {
+                let t = self.node.clock().now_secs();
+                let pose = self.vehicle_pose();
+                let f = inputs::selector::feedback(&nav, &mut self.core, t, pose);
+                if let Err(e) = self.navigate.feedback(h.clone(), f).await {
+                    self.latch
+                        .report("navigate", format!("navigate_to_pose feedback: {e}"));
+                }
+                self.nav = Some((h, nav));
+            }
+            NavStatus::Succeeded => {
+                self.node.logger().info("navigate_to_pose: goal succeeded");
+                self.navigate
+                    .finish(h, GoalEndStatus::Succeeded, inputs::selector::result(None));
+            }
+            NavStatus::Failed(f) => {
+                self.node
+                    .logger()
+                    .warn(format!("navigate_to_pose: goal aborted: {}", f.message));
+                self.navigate.finish(
+                    h,
+                    GoalEndStatus::Aborted,
+                    inputs::selector::result(Some(&f)),
+                );
+            }
+        }
+    }
+
+    /// The vehicle's estimated pose, in `map`.
+    fn vehicle_pose(&self) -> PoseStamped {
+        let p = self.core.estimate().map(|(p, _, _)| p).unwrap_or_default();
+        let yaw = self.odom.map(|o| o.yaw).unwrap_or(0.0);
+        PoseStamped {
+            header: self.header(),
+            pose: Pose {
+                position: convert::to_msg_point(&p),
+                orientation: Quaternion::from_yaw(yaw),
+            },
+        }
+    }
+
+    /// `hgq/get_plan`: the best path from start to goal, or an empty plan and a
+    /// logged reason.
+    fn get_plan(&self, req: &GetPlanRequest) -> GetPlanResponse {
+        let points = match inputs::selector::get_plan(&self.core, req) {
+            Ok(p) => p,
+            Err(e) => {
+                self.node
+                    .logger()
+                    .warn(format!("hgq/get_plan: no plan: {e}"));
+                Vec::new()
+            }
+        };
+        GetPlanResponse {
+            plan: convert::path_to_msg(self.header(), &points),
+        }
+    }
+
     fn control(&mut self) {
         let t = self.node.clock().now_secs();
         let tick = self.core.tick(t);
         let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
         // Following: along the path; reached: station keeping at the goal.
-        let moving = matches!(tick.phase, Phase::Following | Phase::Reached);
-        let (linear, rate) = if moving {
+        let (linear, rate) = if tick.phase.commands_motion() {
             let c = body_command(&tick.velocity, yaw, yaw_rate, &self.cmd_cfg);
             (c.linear, c.yaw_rate)
         } else {
@@ -528,6 +697,9 @@ async fn run() -> Result<(), String> {
         estimate: node
             .publisher("hgq/estimate", qos::best_effort(5))
             .map_err(|e| e.to_string())?,
+        goal: node
+            .publisher("hgq/goal", qos::latched())
+            .map_err(|e| e.to_string())?,
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };
     let odom_sub = node
@@ -545,6 +717,14 @@ async fn run() -> Result<(), String> {
     let det_sub = node
         .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
+    let navigate = NavigateServer::new(&node, "navigate_to_pose").map_err(|e| e.to_string())?;
+    let plan_server = services::service_server::<GetPlanRequest, GetPlanResponse>(
+        &node,
+        "hgq/get_plan",
+        "nav_msgs",
+        "GetPlan",
+    )
+    .map_err(|e| e.to_string())?;
     log.info(format!(
         "{} on scenario {} ({}D, goal [{:.2}, {:.2}, {:.2}])",
         node.fully_qualified_name(),
@@ -587,6 +767,8 @@ async fn run() -> Result<(), String> {
         published_version: Some(0),
         last_phase: "waiting_for_odometry",
         last_error: None,
+        navigate,
+        nav: None,
     };
     let mut odom = pin!(odom_sub.async_stream());
     let mut obstacles = pin!(obstacles_sub.async_stream());
@@ -635,8 +817,25 @@ async fn run() -> Result<(), String> {
                 Ok((m, _)) => s.on_detections(&m),
                 Err(e) => { s.latch.report("detections_read", format!("/sonar/detections: {e:?}")); }
             },
+            ev = s.navigate.next() => match ev {
+                Ok(NavEvent::Goal(h, g)) => s.on_navigate_goal(h, g).await,
+                Ok(NavEvent::Cancel(c)) => s.on_navigate_cancel(c).await,
+                Err(e) => { s.latch.report("navigate", format!("navigate_to_pose: {e}")); }
+            },
+            r = plan_server.async_receive_request() => match r {
+                Ok((id, req)) => {
+                    let resp = s.get_plan(&req);
+                    if let Err(e) = plan_server.async_send_response(id, resp).await {
+                        s.latch.report("get_plan", format!("hgq/get_plan reply: {e:?}"));
+                    }
+                }
+                Err(e) => { s.latch.report("get_plan", format!("hgq/get_plan: {e:?}")); }
+            },
             _ = control.tick() => s.control(),
-            _ = diag_tick.tick() => s.publish_diagnostics(),
+            _ = diag_tick.tick() => {
+                s.navigate_progress().await;
+                s.publish_diagnostics();
+            }
         }
     };
     log.info(format!("{why}: shutting down"));

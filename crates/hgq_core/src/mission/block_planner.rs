@@ -112,6 +112,10 @@ impl BlockPlannerCore {
         &self.blocks
     }
     /// The current goal.
+    /// The prior chart.
+    pub fn map(&self) -> &World {
+        &self.map
+    }
     pub fn goal(&self) -> Point {
         self.goal
     }

@@ -47,6 +47,13 @@ pub enum Phase {
 }
 
 impl Phase {
+    /// Whether the tick's velocity is sent to the vehicle: while following, and
+    /// while holding station (at the goal, or stopped); otherwise the command is
+    /// zero.
+    pub fn commands_motion(&self) -> bool {
+        matches!(self, Phase::Following | Phase::Reached | Phase::Stopped)
+    }
+
     /// A short name for logs and diagnostics.
     pub fn name(&self) -> &'static str {
         match self {
