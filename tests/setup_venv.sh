@@ -46,6 +46,43 @@ else
     echo "$want" >"$stamp"
 fi
 
+# Type support for the interfaces vendored in tests/interfaces (nav2_msgs/NavigateToPose):
+# no wheel on PyPI has them, so tests/interfaces/build.py runs the rosidl generators of the
+# venv and compiles their output with the system gcc/g++ into the venv (site-packages, lib/,
+# include/, share/ and the ament index, the layout of the ros-* wheels). Cached on the
+# requirements hash plus every file under tests/interfaces; a new venv has no stamp.
+ifaces="$here/interfaces"
+istamp="$venv/.hgq-interfaces.sha256"
+iwant="$({ echo "$want"; cd "$ifaces" &&
+    find . -type f ! -name '*.pyc' -print0 | LC_ALL=C sort -z | xargs -0 sha256sum; } |
+    sha256sum | cut -d' ' -f1)"
+if [[ -f "$istamp" && "$(cat "$istamp")" == "$iwant" ]]; then
+    echo "tests/.venv: generated interfaces are up to date"
+else
+    echo "generating interface type support into tests/.venv (tests/interfaces/build.py)"
+    rm -f "$istamp"
+    t0=$EPOCHREALTIME
+    if ! "$venv/bin/python" "$ifaces/build.py"; then
+        echo "setup_venv.sh: FAILED to generate the interfaces in tests/interfaces" \
+            "(tests/interfaces/build.py, output above); tests needing nav2_msgs cannot run" >&2
+        exit 1
+    fi
+    if ! "$venv/bin/python" -c '
+from nav2_msgs.action import NavigateToPose
+from rclpy.serialization import serialize_message
+from rclpy.type_support import check_for_type_support
+check_for_type_support(NavigateToPose)
+for t in (NavigateToPose.Goal, NavigateToPose.Result, NavigateToPose.Feedback):
+    serialize_message(t())
+'; then
+        echo "setup_venv.sh: FAILED: the generated nav2_msgs does not load in rclpy" \
+            "(tests/interfaces/build.py, error above)" >&2
+        exit 1
+    fi
+    echo "$iwant" >"$istamp"
+    echo "generated interfaces in $(awk "BEGIN { printf \"%.1f\", $EPOCHREALTIME - $t0 }")s"
+fi
+
 site="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
 ld="$venv/lib"
 for d in "$site"/ros_*.libs; do [[ -d "$d" ]] && ld="$ld:$d"; done

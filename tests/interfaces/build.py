@@ -187,6 +187,10 @@ def compile_all(pkg, deps, work):
 
     cc = os.environ.get('CC', 'gcc')
     cxx = os.environ.get('CXX', 'g++')
+    for compiler in (cc, cxx):
+        if not shutil.which(compiler):
+            raise SystemExit(f'build.py: no {compiler} on PATH: the generated type support is '
+                             'C and C++ (install gcc and g++, or set CC / CXX)')
     # every runtime package of the wheels installs its headers in include/<package>/, except
     # the vendored libraries (fastcdr, fastrtps), whose headers sit in include/ itself
     includes = [f'-I{d}' for d in sorted(INCLUDE.iterdir()) if d.is_dir()] + [f'-I{INCLUDE}']
