@@ -509,6 +509,16 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 let _ = inputs::selector::goal(&mut sel, &g);
                 true
             }
+            "/hgq/goal" => {
+                // The goals path_selector took, also those of navigate_to_pose
+                // (one from /goal_pose comes on both; the second is no news).
+                let g: PoseStamped = decode(m)?;
+                if let Ok(Some(_)) = inputs::block_planner::taken_goal(&mut upper, &g) {
+                    upper_update(&mut upper, now_ns, lt, &mut routes);
+                }
+                let _ = inputs::selector::taken_goal(&mut sel, &g);
+                true
+            }
             "/hgq/block_route" => {
                 let p: PathMsg = decode(m)?;
                 let pts = convert::path_points(&p).unwrap_or_default();

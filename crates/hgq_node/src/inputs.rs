@@ -147,6 +147,20 @@ pub mod selector {
         Ok(core.set_goal_pose(&m.header.frame_id, g)?)
     }
 
+    /// `hgq/goal` as recorded (the goals this node took, from `/goal_pose` or the
+    /// action), for a replay: `Ok(None)` when it is the goal held already.
+    pub fn taken_goal(
+        core: &mut PathSelectorCore,
+        m: &PoseStamped,
+    ) -> Result<Option<RouteUse>, InputError> {
+        let g = convert::pose_position(m)?;
+        let g = hgq_core::mission::goal_in_map(core.map(), &m.header.frame_id, g)?;
+        if g == core.goal() {
+            return Ok(None);
+        }
+        Ok(Some(core.set_goal(g)?))
+    }
+
     /// A `navigate_to_pose` goal at node time `t` ([`Navigation::start`]); a pose
     /// that is not a number is refused like a goal outside the map.
     pub fn navigate(

@@ -88,6 +88,7 @@ pub const TOPICS: &[TopicSpec] = &[
         "geometry_msgs/msg/PoseStamped",
         q(true, false, 10),
     ),
+    t("/hgq/goal", "geometry_msgs/msg/PoseStamped", LATCHED),
     t("/hgq/obstacles", "sensor_msgs/msg/PointCloud2", LATCHED),
     t("/hgq/block_route", "nav_msgs/msg/Path", LATCHED),
     t("/hgq/blocks", "visualization_msgs/msg/MarkerArray", LATCHED),
