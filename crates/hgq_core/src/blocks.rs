@@ -9,6 +9,47 @@ use crate::world::{Cell, Grid, Point};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// Largest block side, in cells, that [`default_counts`] aims for on a 2D map:
+/// a block of at most 16 x 16 = 256 cells.
+pub const DEFAULT_MAX_SIDE_2D: usize = 16;
+/// Largest block side, in cells, that [`default_counts`] aims for on a 3D map:
+/// a block of at most 8 x 8 x 8 = 512 cells (twice the 2D block's cells, with the
+/// paper's 10 actions per cell instead of 4).
+pub const DEFAULT_MAX_SIDE_3D: usize = 8;
+
+/// The default number of upper-level blocks per axis for a map of
+/// `cells_per_axis` cells (one entry per axis, 2 or 3 entries), used wherever a
+/// map does not fix its blocks.
+///
+/// Paper 3.1: "the time convergence ... depends on number of blocks in upper
+/// level. Increasing the number of blocks in upper level results in decreasing
+/// the time convergence"; section 4 splits its 20 x 20 world into 3 x 3 blocks.
+/// The rule keeps that split on small maps and adds blocks as the map grows, so
+/// each block holds a bounded number of cells:
+///
+/// `k = max(clamp(n / 2, 1, 3), ceil(n / max_side))` on an axis of `n` cells, with
+/// `max_side` = [`DEFAULT_MAX_SIDE_2D`] (16) in 2D and [`DEFAULT_MAX_SIDE_3D`] (8)
+/// in 3D (and for any other number of axes).
+///
+/// The first term is the earlier default (the paper's 3 per axis, fewer on an
+/// axis of under 6 cells so each block keeps at least 2 cells); it alone decides
+/// up to 48 cells per axis in 2D and 24 in 3D, so the paper's maps keep their
+/// blocks. Beyond, a block has at most `max_side` cells per axis (e.g. 50 -> 4,
+/// 100 -> 7, 200 -> 13, 500 -> 32 blocks in 2D). Every count fits
+/// [`BlockGrid::new`]: at least 1, and at least 2 cells per block when above 1.
+/// An axis of 0 cells gets 1 block (the grid itself rejects it).
+pub fn default_counts(cells_per_axis: &[usize]) -> Vec<usize> {
+    let max_side = if cells_per_axis.len() == 2 {
+        DEFAULT_MAX_SIDE_2D
+    } else {
+        DEFAULT_MAX_SIDE_3D
+    };
+    cells_per_axis
+        .iter()
+        .map(|&n| (n / 2).clamp(1, 3).max(n.div_ceil(max_side)))
+        .collect()
+}
+
 /// A block index triple; `z == 0` in 2D.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Block {
@@ -229,6 +270,53 @@ mod tests {
         }
         assert_eq!(bg.block_of(Cell::new2(15, 15)), Block::new(2, 2, 0));
         assert_eq!(bg.cells_of(Block::new(1, 1, 0)).count(), 49);
+    }
+
+    #[test]
+    fn default_counts_keep_small_maps_and_bound_big_blocks() {
+        // The earlier rule on small maps: the paper's 20 x 20 -> 3 x 3, fewer on
+        // axes of under 6 cells.
+        assert_eq!(default_counts(&[20, 20]), vec![3, 3]);
+        assert_eq!(default_counts(&[10, 10, 10]), vec![3, 3, 3]);
+        assert_eq!(default_counts(&[1, 3, 5]), vec![1, 1, 2]);
+        assert_eq!(default_counts(&[0, 2]), vec![1, 1]);
+        assert_eq!(default_counts(&[48, 48]), vec![3, 3]);
+        assert_eq!(default_counts(&[24, 24, 24]), vec![3, 3, 3]);
+        // Bigger maps: at most 16 (2D) / 8 (3D) cells per block side.
+        assert_eq!(default_counts(&[49, 49]), vec![4, 4]);
+        assert_eq!(default_counts(&[50, 100]), vec![4, 7]);
+        assert_eq!(default_counts(&[200, 200]), vec![13, 13]);
+        assert_eq!(default_counts(&[500, 500]), vec![32, 32]);
+        assert_eq!(default_counts(&[25, 25, 25]), vec![4, 4, 4]);
+        assert_eq!(default_counts(&[50, 50, 50]), vec![7, 7, 7]);
+        assert_eq!(default_counts(&[200, 200, 10]), vec![25, 25, 3]);
+        for dims in [2usize, 3] {
+            let max_side = if dims == 2 { 16 } else { 8 };
+            for n in 1..300usize {
+                let k = default_counts(&vec![n; dims]);
+                assert_eq!(k.len(), dims);
+                let old = (n / 2).clamp(1, 3);
+                assert!(k[0] >= old, "{dims}D {n}: {k:?} below the earlier rule");
+                assert!(k.iter().all(|c| *c == k[0]));
+                let g = if dims == 2 {
+                    Grid::cells2(n, n)
+                } else {
+                    Grid::cells3(n, n, n)
+                };
+                let bg = BlockGrid::new(&g, &k).expect("default counts fit the grid");
+                let (lo, hi) = bg.cell_range(Block::new(0, 0, 0));
+                let side = (hi.x - lo.x + 1) as usize;
+                // Where the earlier rule's blocks already fit, nothing changes;
+                // elsewhere the block side stays within the bound.
+                if n.div_ceil(old) <= max_side {
+                    assert_eq!(k[0], old, "{dims}D {n}");
+                } else {
+                    assert!(side <= max_side, "{dims}D {n}: side {side}");
+                    // ... and no more blocks than the bound needs.
+                    assert!(n.div_ceil(k[0] - 1) > max_side, "{dims}D {n}: {k:?}");
+                }
+            }
+        }
     }
 
     #[test]

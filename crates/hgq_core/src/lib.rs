@@ -57,7 +57,7 @@ pub mod viz;
 pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
-pub use blocks::{Block, BlockError, BlockGrid};
+pub use blocks::{default_counts, Block, BlockError, BlockGrid};
 pub use convergence::{
     compare, flat_convergence, hierarchical_convergence, ConvergenceParams, ConvergenceRun,
     ConvergenceSummary,
