@@ -9,7 +9,8 @@
 //! size: [20.0, 20.0]           # m; the map is [0, size] on each axis
 //! resolution: 1.0              # m per cell
 //! blocks: [3, 3]               # upper-level blocks per axis (default 3 per axis,
-//!                              # fewer where an axis has under 6 cells)
+//!                              # fewer where an axis has under 6 cells, more where
+//!                              # a block would exceed 16 cells (2D) / 8 (3D) per axis)
 //! start: [1.5, 1.5]            # m
 //! goal: [15.5, 15.5]           # m
 //! obstacles:                   # the true world at t = 0

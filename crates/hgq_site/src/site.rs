@@ -2,7 +2,9 @@
 //! a scenario file.
 //!
 //! Required keys: `name`, `dims`, `size`, `resolution`, `start`, `goal`. Optional:
-//! `blocks` (default 3 per axis, fewer where an axis has under 6 cells),
+//! `blocks` (default [`hgq_core::blocks::default_counts`]: 3 per axis, fewer where
+//! an axis has under 6 cells, more where a block would exceed 16 cells per axis in
+//! 2D or 8 in 3D),
 //! `obstacles`, `random_obstacles` (`{count: 0, seed: 1}`), `connectivity`
 //! (four in 2D, paper10 in 3D), `hgq` ([`HgqParams`]). The simulator's keys are
 //! accepted and not looked at. Every error names the key (`start: expected 2
@@ -12,7 +14,9 @@ use crate::error::SiteError;
 use crate::file::{load_with, SiteFile};
 use crate::random::{draw_random, RandomObstacles};
 use crate::shape::{shape, vector};
-use hgq_core::{BlockGrid, Cell, Connectivity, Grid, HgqParams, Point, Shape, World};
+use hgq_core::{
+    default_counts, BlockGrid, Cell, Connectivity, Grid, HgqParams, Point, Shape, World,
+};
 use std::path::Path;
 
 /// A parsed, validated site.
@@ -21,8 +25,8 @@ pub struct Site {
     pub name: String,
     /// The grid (`dims`, `size`, `resolution`).
     pub grid: Grid,
-    /// Upper-level blocks per axis (`dims` entries; default 3 per axis, fewer on an
-    /// axis of under 6 cells so each block keeps at least 2 cells).
+    /// Upper-level blocks per axis (`dims` entries; default
+    /// [`hgq_core::blocks::default_counts`] of the grid's cells per axis).
     pub blocks: Vec<usize>,
     /// The action set (top-level `connectivity`, an extension; default four in 2D,
     /// paper10 in 3D).
@@ -69,12 +73,10 @@ impl Site {
             ));
         }
         let grid = Grid::new(dims, &raw.size, raw.resolution)?;
-        // Default: 3 per axis (the paper's 3 x 3), fewer on axes too short for 3
-        // blocks of at least 2 cells.
         let blocks = raw
             .blocks
             .clone()
-            .unwrap_or_else(|| (0..dims).map(|i| (grid.shape[i] / 2).clamp(1, 3)).collect());
+            .unwrap_or_else(|| default_counts(&grid.shape[..dims]));
         BlockGrid::new(&grid, &blocks)?;
         let start = vector("start", &raw.start, dims)?;
         let goal = vector("goal", &raw.goal, dims)?;

@@ -112,3 +112,30 @@ fn a_fifo_is_refused_without_blocking() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn blocks_default_to_bounded_blocks_and_a_given_split_wins() {
+    // Small maps keep the paper's 3 per axis (fewer on short axes) ...
+    let s = Site::from_yaml_str(BASE).unwrap();
+    assert_eq!(s.blocks, vec![3, 3]);
+    let thin = BASE.replace("size: [10.0, 10.0]", "size: [10.0, 5.0]");
+    let thin = thin.replace("goal: [9.5, 9.5]", "goal: [9.5, 4.5]");
+    assert_eq!(Site::from_yaml_str(&thin).unwrap().blocks, vec![3, 2]);
+    // ... a big map gets blocks of at most 16 cells per axis (200 / 13 = 15.4) ...
+    let big = BASE
+        .replace("size: [10.0, 10.0]", "size: [200.0, 100.0]")
+        .replace("goal: [9.5, 9.5]", "goal: [199.5, 99.5]");
+    let s = Site::from_yaml_str(&big).unwrap();
+    assert_eq!(s.blocks, vec![13, 7]);
+    assert_eq!(s.block_grid().len(), 91);
+    // ... at 0.5 m resolution the same 100 m is 200 cells ...
+    let fine = big.replace("resolution: 1.0", "resolution: 0.5");
+    assert_eq!(Site::from_yaml_str(&fine).unwrap().blocks, vec![25, 13]);
+    // ... 3D blocks of at most 8 cells per axis ...
+    let cube = "name: c\ndims: 3\nsize: [50.0, 50.0, 10.0]\nresolution: 1.0\n\
+                start: [0.5, 0.5, 0.5]\ngoal: [49.5, 49.5, 9.5]\n";
+    assert_eq!(Site::from_yaml_str(cube).unwrap().blocks, vec![7, 7, 3]);
+    // ... and `blocks` in the file is taken as written.
+    let given = format!("{big}blocks: [3, 3]\n");
+    assert_eq!(Site::from_yaml_str(&given).unwrap().blocks, vec![3, 3]);
+}
