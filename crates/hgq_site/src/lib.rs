@@ -12,16 +12,19 @@
 //! - [`file`](mod@file): the file's raw top-level keys and reading a file safely.
 //! - [`shape`](mod@shape): validating an obstacle entry (`cell`, `circle`, `box`).
 //! - [`random`]: the seeded random obstacles of the chart.
+//! - [`occupancy`]: a site from an occupancy grid (`/map`).
 //! - [`error`]: [`SiteError`], naming the key at fault.
 
 pub mod error;
 pub mod file;
+pub mod occupancy;
 pub mod random;
 pub mod shape;
 pub mod site;
 
 pub use error::SiteError;
 pub use file::{load_with, RawBox, RawCircle, RawShape, SiteFile};
+pub use occupancy::{ChartRules, OccupancyGrid};
 pub use random::{Draw, RandomObstacles};
 pub use shape::shape;
 pub use site::Site;

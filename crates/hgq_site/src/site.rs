@@ -38,6 +38,9 @@ pub struct Site {
     pub random_obstacles: RandomObstacles,
     /// The cells the random draw made obstacles, in draw order.
     pub random_cells: Vec<Cell>,
+    /// Charted obstacle cells given cell by cell (a chart from an occupancy
+    /// grid, [`Site::from_occupancy`]); empty for a scenario file.
+    pub chart_cells: Vec<Cell>,
     /// The method's parameters (`hgq`), the planners' defaults.
     pub hgq: HgqParams,
 }
@@ -100,6 +103,7 @@ impl Site {
             obstacles,
             random_obstacles: raw.random_obstacles.unwrap_or_default(),
             random_cells: Vec::new(),
+            chart_cells: Vec::new(),
             hgq: raw.hgq.clone().unwrap_or_default(),
         };
         let fixed = site.world();
@@ -122,7 +126,7 @@ impl Site {
         for s in &self.obstacles {
             w.add_shape(s);
         }
-        for c in &self.random_cells {
+        for c in self.random_cells.iter().chain(&self.chart_cells) {
             w.set_obstacle(*c, true);
         }
         w

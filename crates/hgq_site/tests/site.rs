@@ -139,3 +139,84 @@ fn blocks_default_to_bounded_blocks_and_a_given_split_wins() {
     let given = format!("{big}blocks: [3, 3]\n");
     assert_eq!(Site::from_yaml_str(&given).unwrap().blocks, vec![3, 3]);
 }
+
+mod occupancy {
+    use hgq_core::{Cell, HgqParams};
+    use hgq_site::{ChartRules, OccupancyGrid, Site};
+
+    fn grid(data: &[i8], w: u32, h: u32) -> OccupancyGrid<'_> {
+        OccupancyGrid {
+            width: w,
+            height: h,
+            resolution: 0.5,
+            origin: [0.0; 3],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            data,
+        }
+    }
+
+    #[test]
+    fn occupied_and_unknown_cells_follow_the_rules() {
+        // 4 x 3, row-major from (0, 0): 100 at (1, 0), 65 at (2, 1), 64 at (3, 1),
+        // unknown at (0, 2).
+        let mut d = vec![0i8; 12];
+        d[1] = 100;
+        d[4 + 2] = 65;
+        d[4 + 3] = 64;
+        d[8] = -1;
+        let s = Site::from_occupancy(
+            "m",
+            &grid(&d, 4, 3),
+            &ChartRules::default(),
+            HgqParams::default(),
+        )
+        .unwrap();
+        assert_eq!(s.grid.shape[..2], [4, 3]);
+        assert_eq!(s.grid.size[..2], [2.0, 1.5]);
+        assert_eq!(s.chart_cells, vec![Cell::new(1, 0, 0), Cell::new(2, 1, 0)]);
+        let w = s.world();
+        assert!(w.is_obstacle(Cell::new(1, 0, 0)) && !w.is_obstacle(Cell::new(3, 1, 0)));
+        assert!(!w.is_obstacle(Cell::new(0, 2, 0)));
+        let rules = ChartRules {
+            unknown_is_obstacle: true,
+            occupied_threshold: 50,
+            blocks: Some(vec![2, 1]),
+        };
+        let s = Site::from_occupancy("m", &grid(&d, 4, 3), &rules, HgqParams::default()).unwrap();
+        assert_eq!(s.chart_cells.len(), 4);
+        assert_eq!(s.blocks, vec![2, 1]);
+    }
+
+    #[test]
+    fn malformed_grids_are_refused_by_name() {
+        let d = vec![0i8; 12];
+        let bad = |g: OccupancyGrid| {
+            Site::from_occupancy("m", &g, &ChartRules::default(), HgqParams::default())
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(bad(grid(&d, 4, 4)).contains("map.data: 12 values for 4 x 4"));
+        assert!(bad(OccupancyGrid {
+            resolution: 0.0,
+            ..grid(&d, 4, 3)
+        })
+        .contains("resolution"));
+        assert!(bad(OccupancyGrid {
+            resolution: f64::NAN,
+            ..grid(&d, 4, 3)
+        })
+        .contains("resolution"));
+        assert!(bad(grid(&[], 0, 0)).contains("map.info"));
+        assert!(bad(OccupancyGrid {
+            origin: [-10.0, -5.0, 0.0],
+            ..grid(&d, 4, 3)
+        })
+        .contains("origin"));
+        assert!(bad(grid(&[100; 12], 4, 3)).contains("every cell is an obstacle"));
+        let rules = ChartRules {
+            blocks: Some(vec![9, 9]),
+            ..ChartRules::default()
+        };
+        assert!(Site::from_occupancy("m", &grid(&d, 4, 3), &rules, HgqParams::default()).is_err());
+    }
+}

@@ -73,6 +73,8 @@ pub struct BlockPlannerCore {
     rng: ChaCha8Rng,
     routes_planned: u64,
     drift: ChartDrift,
+    /// False until a goal is given to a core made without one.
+    has_goal: bool,
 }
 
 impl BlockPlannerCore {
@@ -104,6 +106,7 @@ impl BlockPlannerCore {
             route_goal: None,
             routes_planned: 0,
             drift,
+            has_goal: true,
         })
     }
 
@@ -137,7 +140,20 @@ impl BlockPlannerCore {
     pub fn set_goal(&mut self, goal: Point) -> Result<(), MissionError> {
         check_goal(&self.map, &goal)?;
         self.goal = goal;
+        self.has_goal = true;
         Ok(())
+    }
+
+    /// The same core with no goal yet: it keeps its belief but plans no route
+    /// until a goal comes. For a chart that carries no goal (`/map`).
+    pub fn without_goal(mut self) -> Self {
+        self.has_goal = false;
+        self
+    }
+
+    /// Whether a goal was given.
+    pub fn has_goal(&self) -> bool {
+        self.has_goal
     }
 
     /// A goal as a message gives it (`/goal_pose`), in frame `frame_id`: see
@@ -166,6 +182,7 @@ impl BlockPlannerCore {
             next.drift = self.drift.clone();
         }
         next.set_goal(self.goal)?;
+        next.has_goal = self.has_goal;
         next.position = self.position;
         next.t_first = self.t_first;
         next.routes_planned = self.routes_planned;
@@ -304,6 +321,9 @@ impl BlockPlannerCore {
         let Some(position) = self.position else {
             return Ok(None);
         };
+        if !self.has_goal {
+            return Ok(None);
+        }
         if matches!(self.phase(t), UpperPhase::Exploring { remaining_s } if remaining_s > 0.0) {
             return Ok(None);
         }

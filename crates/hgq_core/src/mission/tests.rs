@@ -835,3 +835,29 @@ fn a_plan_preview_leaves_the_vehicle_plan_alone() {
         .unwrap();
     assert_eq!(from_here.first(), Some(&Point::new(0.5, 0.5, 0.0)));
 }
+
+#[test]
+fn cores_without_a_goal_track_the_vehicle_and_plan_nothing_until_one_comes() {
+    let mut s = selector().without_goal();
+    let p = Point::new(0.5, 0.5, 0.0);
+    s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+    assert_eq!(
+        s.on_route(route()).unwrap(),
+        RouteUse::Waiting("no goal yet")
+    );
+    let tick = s.tick(0.1);
+    assert_eq!(tick.phase, Phase::WaitingForGoal);
+    assert!(!tick.phase.commands_motion());
+    assert_eq!(s.path_version(), 0);
+    assert!(s.estimate().is_some());
+    let used = s.set_goal(Point::new(10.5, 10.5, 0.0)).unwrap();
+    assert!(matches!(used, RouteUse::Planned { .. }), "{used:?}");
+    assert_eq!(s.phase(), &Phase::Following);
+
+    let mut u = upper(UpperConfig::default()).without_goal();
+    u.on_position(0.0, p).unwrap();
+    assert_eq!(u.update(0.0).unwrap(), None);
+    assert!(!u.has_goal());
+    u.set_goal(Point::new(10.5, 10.5, 0.0)).unwrap();
+    assert!(u.update(0.1).unwrap().is_some());
+}

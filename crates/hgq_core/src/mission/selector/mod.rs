@@ -36,6 +36,8 @@ use serde::{Deserialize, Serialize};
 /// The lower level's phase, as /diagnostics reports it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Phase {
+    /// No goal given yet (a chart from `/map` comes without one): no command.
+    WaitingForGoal,
     WaitingForOdometry,
     WaitingForRoute,
     Following,
@@ -57,6 +59,7 @@ impl Phase {
     /// A short name for logs and diagnostics.
     pub fn name(&self) -> &'static str {
         match self {
+            Phase::WaitingForGoal => "waiting_for_goal",
             Phase::WaitingForOdometry => "waiting_for_odometry",
             Phase::WaitingForRoute => "waiting_for_route",
             Phase::Following => "following",
@@ -374,6 +377,9 @@ impl PathSelectorCore {
         if self.phase == Phase::Stopped {
             return RouteUse::Waiting("stopped: no goal");
         }
+        if self.phase == Phase::WaitingForGoal {
+            return RouteUse::Waiting("no goal yet");
+        }
         if !route_ends_at(self.planner.blocks(), &route, &self.goal) {
             return RouteUse::Waiting("the route leads to another goal");
         }
@@ -410,6 +416,14 @@ impl PathSelectorCore {
             Phase::WaitingForOdometry
         };
         Ok(self.try_route())
+    }
+
+    /// The same core with no goal yet ([`Phase::WaitingForGoal`]): it tracks the
+    /// vehicle but plans and commands nothing until a goal comes. For a chart
+    /// that carries no goal (`/map`).
+    pub fn without_goal(mut self) -> Self {
+        self.phase = Phase::WaitingForGoal;
+        self
     }
 
     /// The goal is withdrawn (a `navigate_to_pose` cancel): the vehicle holds
