@@ -408,7 +408,8 @@ def test_bad_input_logged_once_nodes_keep_going(launch, binary, rclpy_node):
 def test_vehicle_params_plan_on_wall_time_without_a_clock(launch, binary, rclpy_node):
     """The README's real-vehicle command: params/vehicle.yaml, no /clock anywhere."""
     vehicle = ROOT / "launch_scripts" / "params" / "vehicle.yaml"
-    args = ("--params-file", str(vehicle))
+    # vehicle.yaml has no scenario (the chart from /map): the site file after it.
+    args = ("--params-file", str(vehicle), "-p", f"scenario:={SMALL_2D}")
     procs = start_planners(launch, binary, scenario=SMALL_2D, bp_args=args, ps_args=args)
     io = Planners(rclpy_node)
     got = io.spin_until(lambda: io.paths and len(io.paths[-1].poses) >= 2 and io.cmds, 30.0)

@@ -22,7 +22,7 @@ use hgq_core::params::HgqParams;
 use hgq_core::viz;
 use hgq_core::world::Point;
 use hgq_msgs::geometry_msgs::PoseStamped;
-use hgq_msgs::nav_msgs::{Odometry, Path};
+use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
@@ -194,6 +194,40 @@ impl Planner {
         }
     }
 
+    /// A new chart on `map_topic` replaces the old one
+    /// ([`BlockPlannerCore::on_new_chart`]); a malformed one is refused and the
+    /// last good chart kept. Returns whether it was taken.
+    fn on_map(&mut self, m: &OccupancyGrid, rules: &hgq_site::ChartRules) -> bool {
+        let next = hgq_node::chart::site(m, rules, &self.site.hgq)
+            .map_err(|e| e.to_string())
+            .and_then(|site| {
+                let core = self
+                    .core
+                    .on_new_chart(site.world(), &site.blocks)
+                    .map_err(|e| e.to_string())?;
+                Ok((site, core))
+            });
+        match next {
+            Ok((site, core)) => {
+                self.node.logger().info(format!(
+                    "new chart: {} x {} cells of {} m, blocks {:?}; replanning",
+                    m.info.width, m.info.height, m.info.resolution, site.blocks
+                ));
+                self.site = site;
+                self.core = core;
+                self.published_obstacles = None;
+                self.latch.clear("map");
+                self.publish_obstacles();
+                true
+            }
+            Err(e) => {
+                self.latch
+                    .report("map", format!("map refused, keeping the last chart: {e}"));
+                false
+            }
+        }
+    }
+
     /// Plans when due and publishes a new route.
     fn update(&mut self) {
         if self.params_dirty {
@@ -335,12 +369,12 @@ fn fmt_route(route: &[Block]) -> String {
 async fn run() -> Result<(), String> {
     let d = HgqParams::default();
     let cfg = UpperConfig::default();
-    let node = HgqNode::builder("block_planner")
+    let node = hgq_node::chart::declare(HgqNode::builder("block_planner"))
         .args(std::env::args())
         .declare(
             "scenario",
             DEFAULT_SCENARIO,
-            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd)",
+            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd); empty = the chart from map_topic",
         )
         .declare(
             "exploration_s",
@@ -364,8 +398,20 @@ async fn run() -> Result<(), String> {
 
     let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
     let scenario_path = resolve_data_path(&scenario_param);
-    let scenario = Site::load(&scenario_path)
-        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
+    let chart_rules = hgq_node::chart::rules(&node)?;
+    let map_sub = if scenario_param.is_empty() {
+        Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let scenario = match &map_sub {
+        Some(sub) => {
+            hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?
+        }
+        None => Site::load(&scenario_path)
+            .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
+    };
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
     for (name, v) in HGQ_PARAMS.iter().zip([h.a, h.b, h.gamma, h.alpha]) {
@@ -375,6 +421,12 @@ async fn run() -> Result<(), String> {
     let cfg = upper_from_node(&node).map_err(|e| e.to_string())?;
     let core = BlockPlannerCore::new(scenario.world(), &scenario.blocks, params, cfg)
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // A chart from /map carries no goal: wait for one.
+    let core = if map_sub.is_some() {
+        core.without_goal()
+    } else {
+        core
+    };
 
     let out = Outputs {
         obstacles: node
@@ -440,6 +492,10 @@ async fn run() -> Result<(), String> {
     let mut dets = pin!(det_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
+    let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
+        Some(sub) => Box::pin(sub.async_stream()),
+        None => Box::pin(futures::stream::pending()),
+    };
     let why = loop {
         tokio::select! {
             why = p.node.shutdown().wait() => break why,
@@ -471,6 +527,10 @@ async fn run() -> Result<(), String> {
             Some(m) = taken_goals.next() => match m {
                 Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
                 Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
+            },
+            Some(m) = maps.next() => match m {
+                Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }
+                Err(e) => { p.latch.report("map_read", format!("map: {e:?}")); }
             },
             _ = tick.tick() => {
                 p.update();

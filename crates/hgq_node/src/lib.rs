@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod chart;
 pub mod clock;
 pub mod convert;
 pub mod diagnostics;

@@ -263,6 +263,32 @@ impl Selector {
         }
     }
 
+    /// A new chart on `map_topic` replaces the old one ([`PathSelectorCore::on_new_chart`]);
+    /// a malformed one is refused and the last good chart kept.
+    fn on_map(&mut self, m: &OccupancyGrid, rules: &hgq_site::ChartRules) {
+        let site = hgq_node::chart::site(m, rules, self.core.planner().params());
+        match site.map_err(|e| e.to_string()).and_then(|site| {
+            self.core
+                .on_new_chart(site.world(), &site.blocks)
+                .map_err(|e| e.to_string())
+        }) {
+            Ok(next) => {
+                self.core = next;
+                self.odom = None;
+                self.published_version = None;
+                self.latch.clear("map");
+                self.node.logger().info(format!(
+                    "new chart: {} x {} cells of {} m; replanning",
+                    m.info.width, m.info.height, m.info.resolution
+                ));
+            }
+            Err(e) => {
+                self.latch
+                    .report("map", format!("map refused, keeping the last chart: {e}"));
+            }
+        }
+    }
+
     /// The goal taken, on `hgq/goal` (latched) for block_planner.
     fn publish_goal(&self) {
         let g = self.core.goal();
@@ -630,12 +656,12 @@ async fn run() -> Result<(), String> {
     let d = HgqParams::default();
     let sd = SelectorConfig::default();
     let gd = sd.guidance;
-    let node = HgqNode::builder("path_selector")
+    let node = hgq_node::chart::declare(HgqNode::builder("path_selector"))
         .args(std::env::args())
         .declare(
             "scenario",
             DEFAULT_SCENARIO,
-            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd)",
+            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd); empty = the chart from map_topic",
         )
         .declare("control_rate_hz", 10.0, "Control (cmd_vel) rate [Hz]")
         .declare("a", d.a, "Upper-level weight a (read at start); default: the scenario's")
@@ -665,8 +691,20 @@ async fn run() -> Result<(), String> {
     let log = node.logger().clone();
     let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
     let scenario_path = resolve_data_path(&scenario_param);
-    let scenario = Site::load(&scenario_path)
-        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
+    let chart_rules = hgq_node::chart::rules(&node)?;
+    let map_sub = if scenario_param.is_empty() {
+        Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let scenario = match &map_sub {
+        Some(sub) => {
+            hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?
+        }
+        None => Site::load(&scenario_path)
+            .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
+    };
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
     for (name, v) in ["a", "b", "gamma", "alpha", "sigma2"]
@@ -680,6 +718,12 @@ async fn run() -> Result<(), String> {
     let cfg = selector_from_node(&node)?;
     let core = PathSelectorCore::new(scenario.world(), &scenario.blocks, params, cfg.clone())
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // A chart from /map carries no goal: wait for one.
+    let core = if map_sub.is_some() {
+        core.without_goal()
+    } else {
+        core
+    };
 
     let out = Outputs {
         cmd: node
@@ -775,6 +819,10 @@ async fn run() -> Result<(), String> {
     let mut routes = pin!(route_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
     let mut dets = pin!(det_sub.async_stream());
+    let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
+        Some(sub) => Box::pin(sub.async_stream()),
+        None => Box::pin(futures::stream::pending()),
+    };
     let why = loop {
         tokio::select! {
             why = s.node.shutdown().wait() => break why,
@@ -830,6 +878,10 @@ async fn run() -> Result<(), String> {
                     }
                 }
                 Err(e) => { s.latch.report("get_plan", format!("hgq/get_plan: {e:?}")); }
+            },
+            Some(m) = maps.next() => match m {
+                Ok((m, _)) => s.on_map(&m, &chart_rules),
+                Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
             },
             _ = control.tick() => s.control(),
             _ = diag_tick.tick() => {

@@ -156,6 +156,21 @@ impl BlockPlannerCore {
         self.has_goal
     }
 
+    /// The same upper level on a new chart `map` split into `block_counts` (a new
+    /// `/map`): the method's parameters and settings are kept, and the goal when
+    /// one was given and the new chart allows it; the belief starts again (its
+    /// obstacles were placed against the old chart). The route is planned anew.
+    pub fn on_new_chart(&self, map: World, block_counts: &[usize]) -> Result<Self, MissionError> {
+        let next = BlockPlannerCore::new(map, block_counts, self.params.clone(), self.cfg.clone())?;
+        let mut next = next.without_goal();
+        if self.has_goal {
+            let _ = next.set_goal(self.goal);
+        }
+        next.position = self.position;
+        next.t_first = self.t_first;
+        Ok(next)
+    }
+
     /// A goal as a message gives it (`/goal_pose`), in frame `frame_id`: see
     /// [`goal_in_map`].
     pub fn set_goal_pose(&mut self, frame_id: &str, goal: Point) -> Result<Point, MissionError> {

@@ -426,6 +426,25 @@ impl PathSelectorCore {
         self
     }
 
+    /// The same lower level on a new chart `map` split into `block_counts` (a new
+    /// `/map`): parameters and settings kept, and the goal when one was given and
+    /// the new chart allows it; the filter starts again at the next odometry and
+    /// the path set is planned anew when the new route comes.
+    pub fn on_new_chart(&self, map: World, block_counts: &[usize]) -> Result<Self, MissionError> {
+        let next = PathSelectorCore::new(
+            map,
+            block_counts,
+            self.planner.params().clone(),
+            self.cfg.clone(),
+        )?
+        .without_goal();
+        let mut next = next;
+        if self.phase != Phase::WaitingForGoal && self.phase != Phase::Stopped {
+            let _ = next.set_goal(self.goal);
+        }
+        Ok(next)
+    }
+
     /// The goal is withdrawn (a `navigate_to_pose` cancel): the vehicle holds
     /// station where it is ([`Phase::Stopped`]) and plans nothing until a new goal.
     pub fn stop(&mut self) {

@@ -1,0 +1,125 @@
+//! Where the planners' chart comes from: the `scenario` file, or, with an empty
+//! `scenario`, the occupancy grid on `/map` (parameter `map_topic`; transient
+//! local, as Nav2's map_server publishes it). The parameters, the message's
+//! conversion ([`hgq_site::Site::from_occupancy`] decides what it means) and the
+//! wait for the first good grid.
+
+use std::pin::pin;
+
+use futures::StreamExt;
+use hgq_core::params::HgqParams;
+use hgq_msgs::nav_msgs::OccupancyGrid;
+use hgq_site::{ChartRules, Site, SiteError};
+
+use crate::node::{HgqNode, HgqNodeBuilder, NodeError};
+use crate::{qos, Subscription};
+
+/// The chart parameters every planner declares.
+pub fn declare(b: HgqNodeBuilder) -> HgqNodeBuilder {
+    b.declare(
+        "map_topic",
+        "/map",
+        "With an empty scenario: the nav_msgs/OccupancyGrid topic the chart comes from (transient local)",
+    )
+    .declare(
+        "occupied_threshold",
+        65i64,
+        "With a chart from map_topic: a cell at or above this (0..100) is an obstacle",
+    )
+    .declare(
+        "unknown_is_obstacle",
+        false,
+        "With a chart from map_topic: unknown cells (-1) are obstacles",
+    )
+    .declare(
+        "blocks",
+        Vec::<i64>::new(),
+        "With a chart from map_topic: upper-level blocks per axis; empty = chosen from the map's size",
+    )
+}
+
+/// The rules the node's parameters give.
+pub fn rules(node: &HgqNode) -> Result<ChartRules, String> {
+    let t = node
+        .param_i64("occupied_threshold")
+        .map_err(|e| e.to_string())?;
+    if !(0..=100).contains(&t) {
+        return Err(format!(
+            "parameter occupied_threshold must be 0..=100, got {t}"
+        ));
+    }
+    let blocks = match node.param("blocks").map_err(|e| e.to_string())? {
+        ros2_client::ParameterValue::IntegerArray(v) if v.is_empty() => None,
+        ros2_client::ParameterValue::IntegerArray(v) => {
+            if v.iter().any(|b| *b < 1) {
+                return Err(format!("parameter blocks must be positive, got {v:?}"));
+            }
+            Some(v.iter().map(|b| *b as usize).collect())
+        }
+        other => {
+            return Err(format!(
+                "parameter blocks must be an integer array, got {other:?}"
+            ))
+        }
+    };
+    Ok(ChartRules {
+        occupied_threshold: t as i8,
+        unknown_is_obstacle: node
+            .param_bool("unknown_is_obstacle")
+            .map_err(|e| e.to_string())?,
+        blocks,
+    })
+}
+
+/// The site of a `/map` message.
+pub fn site(m: &OccupancyGrid, rules: &ChartRules, hgq: &HgqParams) -> Result<Site, SiteError> {
+    let o = &m.info.origin;
+    let g = hgq_site::OccupancyGrid {
+        width: m.info.width,
+        height: m.info.height,
+        resolution: m.info.resolution as f64,
+        origin: [o.position.x, o.position.y, o.position.z],
+        orientation: [
+            o.orientation.x,
+            o.orientation.y,
+            o.orientation.z,
+            o.orientation.w,
+        ],
+        data: &m.data,
+    };
+    Site::from_occupancy("map", &g, rules, hgq.clone())
+}
+
+/// The subscription to the node's `map_topic`.
+pub fn subscribe(node: &HgqNode) -> Result<Subscription<OccupancyGrid>, NodeError> {
+    let topic = node.param_str("map_topic")?;
+    node.subscription::<OccupancyGrid>(&topic, qos::latched())
+}
+
+/// Waits for the first usable grid on `sub` (one clear error per refused grid),
+/// or `Err` when the node is shut down first.
+pub async fn first(
+    node: &HgqNode,
+    sub: &Subscription<OccupancyGrid>,
+    rules: &ChartRules,
+    hgq: &HgqParams,
+) -> Result<Site, String> {
+    let log = node.logger();
+    log.info(format!(
+        "no scenario: waiting for the chart on {}",
+        node.param_str("map_topic").unwrap_or_default()
+    ));
+    let mut maps = pin!(sub.async_stream());
+    loop {
+        tokio::select! {
+            why = node.shutdown().wait() => return Err(format!("{why} before a chart arrived")),
+            Some(m) = maps.next() => match m {
+                Ok((m, _)) => match site(&m, rules, hgq) {
+                    Ok(s) => return Ok(s),
+                    Err(e) => log.error(format!("map refused: {e}")),
+                },
+                Err(e) => log.error(format!("map unreadable: {e:?}")),
+            },
+        }
+    }
+}
