@@ -3,6 +3,7 @@
 #
 #   launch_scripts/sim.sh [--scenario FILE] [--rtf X] [--isolated] [--no-sim]
 #                         [--forever] [--timeout S] [--record DIR]
+#                         [--namespace NS] [--no-clock]
 #
 #   --scenario FILE  scenario YAML (default launch_scripts/scenarios/paper_2d.yaml;
 #                    relative to the working directory, else to the repository)
@@ -14,6 +15,10 @@
 #   --timeout S      mission time limit in (sim) seconds (default 600; 0 = none)
 #   --record DIR     also run hgq_record: every topic into DIR/hgq-<date>.mcap
 #                    (MCAP, ROS 2 profile; `hgq replay FILE --check` replays it)
+#   --namespace NS   every node under NS (`-r __ns:=NS`): one vehicle's topics,
+#                    action and service; /clock, /tf, /diagnostics stay global
+#   --no-clock       auv_sim publishes no /clock and follows the one already
+#                    published (a second vehicle: `--namespace /auv2 --no-clock`)
 #
 # Builds the release binaries first (`cargo build --release --bins`) unless
 # HGQ_PREBUILT=1; binaries come from $HGQ_TARGET_DIR, $CARGO_TARGET_DIR or ./target.
@@ -33,7 +38,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/.." && pwd)"
 ORIG_ARGS=("$@")
 
-usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "sim.sh: $*" >&2; exit 1; }
 
 scenario="launch_scripts/scenarios/paper_2d.yaml"
@@ -43,12 +48,16 @@ no_sim=0
 forever=0
 timeout_s="600"
 record_dir=""
+namespace=""
+no_clock=0
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --scenario) [[ $# -ge 2 ]] || die "--scenario needs a file"; scenario="$2"; shift 2 ;;
         --rtf) [[ $# -ge 2 ]] || die "--rtf needs a number"; rtf="$2"; shift 2 ;;
         --timeout) [[ $# -ge 2 ]] || die "--timeout needs seconds"; timeout_s="$2"; shift 2 ;;
         --record) [[ $# -ge 2 ]] || die "--record needs a directory"; record_dir="$2"; shift 2 ;;
+        --namespace) [[ $# -ge 2 ]] || die "--namespace needs a name"; namespace="$2"; shift 2 ;;
+        --no-clock) no_clock=1; shift ;;
         --isolated) isolated=1; shift ;;
         --no-sim) no_sim=1; shift ;;
         --forever) forever=1; shift ;;
@@ -60,6 +69,12 @@ is_number() { [[ "$1" =~ ^[0-9]+([.][0-9]*)?$|^[.][0-9]+$ ]]; }
 is_number "$rtf" || die "--rtf wants a positive number, got '$rtf'"
 [[ "$rtf" =~ [1-9] ]] || die "--rtf must be > 0"
 is_number "$timeout_s" || die "--timeout wants seconds, got '$timeout_s'"
+if [[ -n "$namespace" ]]; then
+    [[ "$namespace" =~ ^/?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$ ]] ||
+        die "--namespace wants a ROS namespace like /auv1, got '$namespace'"
+    [[ "$namespace" == /* ]] || namespace="/$namespace"
+    [[ -z "$record_dir" ]] || die "--record records the root names; it does not combine with --namespace"
+fi
 
 if [[ "$isolated" == 1 && "${HGQ_ISOLATED:-}" != "1" ]]; then
     exec "$ROOT/launch_scripts/isolated.sh" "$(readlink -f "$0")" "${ORIG_ARGS[@]}"
@@ -87,6 +102,11 @@ params="$ROOT/launch_scripts/params/default.yaml"
 sim_time=true
 [[ "$no_sim" == 1 ]] && sim_time=false
 common=(--ros-args --params-file "$params" -p "scenario:=$scenario" -p "use_sim_time:=$sim_time")
+ns_args=()
+[[ -n "$namespace" ]] && ns_args=(-r "__ns:=$namespace")
+common+=("${ns_args[@]}")
+clock_args=()
+[[ "$no_clock" == 1 ]] && clock_args=(-p "publish_clock:=false")
 
 pids=()
 names=()
@@ -131,7 +151,7 @@ if [[ "$no_sim" == 0 ]]; then
     for n in auv_sim obstacle_sensor; do
         [[ -x "$bin/$n" ]] || die "$n not built in $bin"
     done
-    start auv_sim "$bin/auv_sim" "${common[@]}" -p "real_time_factor:=$rtf"
+    start auv_sim "$bin/auv_sim" "${common[@]}" -p "real_time_factor:=$rtf" "${clock_args[@]}"
     start obstacle_sensor "$bin/obstacle_sensor" "${common[@]}"
 fi
 planners=0
@@ -151,7 +171,7 @@ monitor_args=(--timeout-s "$timeout_s")
 goal="$(sed -n 's/^goal:[[:space:]]*\[\([^]]*\)\].*/\1/p' "$scenario" | tr -d ' ' | head -n 1)"
 [[ -n "$goal" ]] && monitor_args+=(--goal "$goal")
 [[ "$forever" == 1 ]] && monitor_args+=(--forever)
-"$bin/hgq_monitor" "${monitor_args[@]}" --ros-args -p "use_sim_time:=$sim_time" &
+"$bin/hgq_monitor" "${monitor_args[@]}" --ros-args -p "use_sim_time:=$sim_time" "${ns_args[@]}" &
 monitor=$!
 pids+=("$monitor")
 names+=("hgq_monitor")

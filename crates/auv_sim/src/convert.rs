@@ -100,8 +100,10 @@ pub fn command(m: &TwistMsg) -> Twist {
 
 /// The auv_sim status: level ERROR once a collision happened, key-values
 /// `collisions`, `min_clearance_m`, `colliding`, `sim_time_s`, `pending_obstacles`,
-/// `spawned_obstacles`, `bad_commands`.
+/// `spawned_obstacles`, `bad_commands`; the hardware id is the node's fully
+/// qualified name (`node`), which tells vehicles in one domain apart.
 pub fn diagnostics(
+    node: &str,
     monitor: &CollisionMonitor,
     sim_time: f64,
     pending: usize,
@@ -126,7 +128,7 @@ pub fn diagnostics(
             level,
             name: DIAG_NAME.into(),
             message,
-            hardware_id: "hgq_sim".into(),
+            hardware_id: node.into(),
             values: vec![
                 KeyValue::new("collisions", n.to_string()),
                 KeyValue::new("min_clearance_m", format!("{:.3}", monitor.min_clearance())),
@@ -216,7 +218,7 @@ mod tests {
         w.set_obstacle(Cell::new2(5, 5), true);
         let mut mon = CollisionMonitor::new(0.3);
         mon.update(&w, &Point::new(2.0, 5.5, 0.0));
-        let d = diagnostics(&mon, 3.0, 2, 0, 0, Time::default());
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 0, Time::default());
         let s = &d.status[0];
         assert_eq!(s.name, "auv_sim");
         assert_eq!(s.level, DiagnosticStatus::OK);
@@ -229,7 +231,7 @@ mod tests {
         assert_eq!(get("collisions").as_deref(), Some("0"));
         assert_eq!(get("min_clearance_m").as_deref(), Some("3.000"));
         mon.update(&w, &Point::new(5.5, 5.5, 0.0));
-        let d = diagnostics(&mon, 3.0, 2, 0, 1, Time::default());
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 1, Time::default());
         assert_eq!(d.status[0].level, DiagnosticStatus::ERROR);
         assert_eq!(d.status[0].values[0].value, "1");
     }

@@ -33,7 +33,7 @@ use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::rosgraph_msgs::Clock;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_node::{qos, ErrorLatch, HgqNode};
-use hgq_sim::{CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld};
+use hgq_sim::{ClockFollower, CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld};
 use tokio::time::{interval, Interval, MissedTickBehavior};
 
 type BoxError = Box<dyn std::error::Error>;
@@ -78,7 +78,7 @@ async fn run() -> Result<(), BoxError> {
             0.5,
             "The command is zeroed when /auv/cmd_vel is silent this long, sim time [s]; <= 0: never",
         )
-        .declare("publish_clock", true, "Publish sim time on /clock (stamps are sim time from 0)")
+        .declare("publish_clock", true, "Publish sim time on /clock (stamps are sim time from 0); false under use_sim_time: follow the /clock another auv_sim publishes (several vehicles, one clock)")
         .declare("odom_rate_hz", 20.0, "Rate of /auv/odom, /auv/ground_truth and /tf, sim time [Hz] (read at start)")
         .declare(
             "spawn_radius_m",
@@ -106,12 +106,16 @@ async fn run() -> Result<(), BoxError> {
     monitor.update(truth_world.world(), &auv.truth().position);
     let mut hold = CommandHold::new(node.param_f64("cmd_timeout_s")?);
     let mut odom_every = Every::hz(odom_hz);
-    let origin_ns = if publish_clock {
+    // No clock of its own under use_sim_time: follow the one on /clock.
+    let follow_clock = !publish_clock && node.clock().is_sim();
+    let origin_ns = if publish_clock || follow_clock {
         0
     } else {
         node.clock().now().to_nanos()
     };
-    let stamp = |t: f64| Time::from_nanos(origin_ns + (t * 1e9).round() as i64);
+    let mut follower = ClockFollower::new(MAX_CATCH_UP_STEPS);
+    let offset_ns = std::cell::Cell::new(0i64);
+    let stamp = |t: f64| Time::from_nanos(origin_ns + offset_ns.get() + (t * 1e9).round() as i64);
 
     // Reliable, as ROS drivers publish odometry: it serves reliable readers (rclpy's
     // and RViz's default) and best-effort ones alike.
@@ -136,6 +140,8 @@ async fn run() -> Result<(), BoxError> {
         path.display(),
         if publish_clock {
             "on /clock from 0"
+        } else if follow_clock {
+            "following /clock"
         } else {
             "not published"
         },
@@ -150,7 +156,15 @@ async fn run() -> Result<(), BoxError> {
     let mut diag_tick = interval(Duration::from_secs(1));
     let (mut spawned, mut bad_commands) = (0u64, 0u64);
     let publish_diag = |monitor: &CollisionMonitor, t: f64, pending, spawned, bad| {
-        let msg = convert::diagnostics(monitor, t, pending, spawned, bad, stamp(t));
+        let msg = convert::diagnostics(
+            node.fully_qualified_name(),
+            monitor,
+            t,
+            pending,
+            spawned,
+            bad,
+            stamp(t),
+        );
         if let Err(e) = diag_pub.publish(msg) {
             latch.report(
                 "publish_diagnostics",
@@ -210,7 +224,13 @@ async fn run() -> Result<(), BoxError> {
                 publish_diag(&monitor, auv.time(), truth_world.pending(), spawned, bad_commands);
             }
             _ = step.tick() => {
-              let n = pacer.steps(wall(), auv.time(), dt);
+              let n = if follow_clock {
+                  let n = follower.steps(node.clock().now_secs(), auv.time(), dt);
+                  offset_ns.set((follower.offset_s() * 1e9).round() as i64);
+                  n
+              } else {
+                  pacer.steps(wall(), auv.time(), dt)
+              };
               for _ in 0..n {
                 let cmd = hold.current(auv.time());
                 auv.step(&cmd, dt);

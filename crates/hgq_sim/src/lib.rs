@@ -25,7 +25,9 @@ pub mod vehicle;
 
 pub use collision::{clearance, clearance_within, collides};
 pub use hgq_site::Site;
-pub use live::{spawn_cells, CollisionMonitor, CommandHold, Every, Pacer, SpawnError, TrueWorld};
+pub use live::{
+    spawn_cells, ClockFollower, CollisionMonitor, CommandHold, Every, Pacer, SpawnError, TrueWorld,
+};
 pub use params::SimParamError;
 pub use scenario::{
     DynamicObstacle, DynamicSchedule, RandomObstacles, Scenario, ScenarioError, Trigger,

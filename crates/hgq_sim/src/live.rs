@@ -379,9 +379,70 @@ impl Pacer {
     }
 }
 
+/// The pace of an auv_sim that publishes no `/clock` of its own but runs under
+/// `use_sim_time` (`sim.sh --no-clock`, a second vehicle on a shared clock): its
+/// simulation follows the `/clock` another auv_sim publishes. Its sim time 0 is
+/// the clock's time when the first clock arrived (`offset_s`); the stamps it
+/// sends are clock time (`offset_s + t`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClockFollower {
+    start: Option<f64>,
+    max_steps: usize,
+}
+
+impl ClockFollower {
+    pub fn new(max_steps: usize) -> Self {
+        ClockFollower {
+            start: None,
+            max_steps: max_steps.max(1),
+        }
+    }
+
+    /// Steps of `dt` to take so that sim time `sim_now` catches up with the clock
+    /// at `clock_now` (s); 0 before any clock (`clock_now` <= 0). More than
+    /// `max_steps` behind (a clock that jumped ahead), it takes `max_steps` and
+    /// lets the rest go, as [`Pacer::steps`] does.
+    pub fn steps(&mut self, clock_now: f64, sim_now: f64, dt: f64) -> usize {
+        if !(clock_now.is_finite() && clock_now > 0.0 && dt > 0.0) {
+            return 0;
+        }
+        let start = *self.start.get_or_insert(clock_now);
+        let behind = clock_now - start - sim_now;
+        if behind < dt - 1e-9 {
+            return 0;
+        }
+        let n = ((behind + 1e-9) / dt).floor() as usize;
+        if n > self.max_steps {
+            let m = self.max_steps;
+            self.start = Some(clock_now - sim_now - m as f64 * dt);
+            return m;
+        }
+        n
+    }
+
+    /// The clock's time at this simulation's sim time 0, s (0 before any clock).
+    pub fn offset_s(&self) -> f64 {
+        self.start.unwrap_or(0.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_clock_follower_starts_at_the_first_clock_and_keeps_pace_with_it() {
+        let mut f = ClockFollower::new(10);
+        assert_eq!(f.steps(0.0, 0.0, 0.02), 0, "no clock yet");
+        assert_eq!(f.steps(30.0, 0.0, 0.02), 0, "the first clock is sim time 0");
+        assert_eq!(f.offset_s(), 30.0);
+        assert_eq!(f.steps(30.1, 0.0, 0.02), 5);
+        assert_eq!(f.steps(30.1, 0.1, 0.02), 0);
+        // A jump far ahead: at most max_steps, and the rest is let go.
+        assert_eq!(f.steps(40.0, 0.1, 0.02), 10);
+        assert_eq!(f.steps(40.0, 0.3, 0.02), 0);
+        assert_eq!(f.steps(40.04, 0.3, 0.02), 2);
+    }
 
     fn scenario() -> Scenario {
         Scenario::from_yaml_str(

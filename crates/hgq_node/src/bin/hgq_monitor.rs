@@ -110,7 +110,7 @@ async fn run() -> Result<i32, Box<dyn std::error::Error>> {
 
     let started = Instant::now();
     let mut last_heard = Instant::now();
-    let mut mission = Mission::new(cli.goal);
+    let mut mission = Mission::new(cli.goal).in_namespace(node.namespace());
     let mut verdict: Option<Verdict> = None;
     let mut tick = tokio::time::interval(Duration::from_secs_f64(cli.period_s));
     let clock = node.clock().clone();

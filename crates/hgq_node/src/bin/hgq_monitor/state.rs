@@ -21,6 +21,20 @@ pub fn status_is(name: &str, wanted: &str) -> bool {
         })
 }
 
+/// Whether a status comes from a node in namespace `ns`: its hardware id, when it
+/// is a fully qualified node name (`/auv1/path_selector`, as hgq's nodes send),
+/// must lie in `ns`. Other hardware ids (foreign tools) are taken as they are.
+pub fn same_vehicle(hardware_id: &str, ns: &str) -> bool {
+    let Some(rest) = hardware_id.strip_prefix('/') else {
+        return true;
+    };
+    let node_ns = match rest.rfind('/') {
+        Some(i) => &hardware_id[..i + 1],
+        None => "/",
+    };
+    node_ns == ns || node_ns.trim_end_matches('/') == ns.trim_end_matches('/')
+}
+
 fn value<'a>(s: &'a DiagnosticStatus, key: &str) -> Option<&'a str> {
     s.values
         .iter()
@@ -74,6 +88,8 @@ impl Verdict {
 /// The monitor's picture of the mission.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Mission {
+    /// The vehicle's namespace ([`Mission::in_namespace`]).
+    pub namespace: String,
     pub phase: Option<String>,
     pub reason: Option<String>,
     pub switches: Option<u64>,
@@ -97,13 +113,23 @@ impl Mission {
         Mission {
             goal,
             goal_fixed: goal.is_some(),
+            namespace: "/".into(),
             ..Mission::default()
         }
+    }
+
+    /// Only statuses from nodes in namespace `ns` count ([`same_vehicle`]).
+    pub fn in_namespace(mut self, ns: &str) -> Mission {
+        self.namespace = ns.to_string();
+        self
     }
 
     /// Reads the path_selector and auv_sim statuses of a /diagnostics message.
     pub fn on_diagnostics(&mut self, a: &DiagnosticArray) {
         for s in &a.status {
+            if !same_vehicle(&s.hardware_id, &self.namespace) {
+                continue;
+            }
             if status_is(&s.name, PATH_SELECTOR) {
                 if let Some(p) = value(s, "phase") {
                     self.phase = Some(p.to_string());
@@ -229,6 +255,16 @@ mod tests {
             }],
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn statuses_of_another_vehicle_are_not_read() {
+        assert!(same_vehicle("/path_selector", "/"));
+        assert!(same_vehicle("/auv1/path_selector", "/auv1"));
+        assert!(!same_vehicle("/auv2/path_selector", "/auv1"));
+        assert!(!same_vehicle("/auv1/path_selector", "/"));
+        assert!(same_vehicle("hgq_sim", "/auv1"));
+        assert!(same_vehicle("", "/auv1"));
     }
 
     #[test]
