@@ -1,6 +1,10 @@
 """ros2 launch file for the hgq suite: the same binaries and params file as sim.sh.
 
     ros2 launch launch_scripts/hgq.launch.py [scenario:=FILE] [rtf:=5.0] [sim:=false]
+                                             [namespace:=/auv1] [clock:=false]
+
+namespace puts every node under it (`-r __ns:=`), as sim.sh --namespace does;
+clock:=false makes auv_sim follow the /clock already published (sim.sh --no-clock).
 
 Starts auv_sim and obstacle_sensor (unless sim:=false, for a real driver) and
 block_planner and path_selector, each as an ExecuteProcess of the release binary in
@@ -28,6 +32,7 @@ def node(name, extra=(), condition=None):
         os.path.join(BIN, name), "--ros-args", "--params-file", PARAMS,
         "-p", ["scenario:=", LaunchConfiguration("scenario")],
         "-p", ["use_sim_time:=", LaunchConfiguration("sim")],
+        "-r", ["__ns:=", LaunchConfiguration("namespace")],
         *extra,
     ]
     return ExecuteProcess(cmd=cmd, name=name, output="screen", condition=condition)
@@ -41,7 +46,11 @@ def generate_launch_description():
         DeclareLaunchArgument("rtf", default_value="1.0", description="auv_sim real-time factor"),
         DeclareLaunchArgument("sim", default_value="true",
                               description="start auv_sim + obstacle_sensor and use sim time"),
-        node("auv_sim", ["-p", ["real_time_factor:=", LaunchConfiguration("rtf")]], condition=sim),
+        DeclareLaunchArgument("namespace", default_value="/", description="the vehicle's namespace"),
+        DeclareLaunchArgument("clock", default_value="true",
+                              description="auv_sim publishes /clock (false: follow the one published)"),
+        node("auv_sim", ["-p", ["real_time_factor:=", LaunchConfiguration("rtf")],
+                         "-p", ["publish_clock:=", LaunchConfiguration("clock")]], condition=sim),
         node("obstacle_sensor", condition=sim),
         node("block_planner"),
         node("path_selector"),
