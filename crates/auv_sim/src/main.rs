@@ -120,7 +120,8 @@ async fn run() -> Result<(), BoxError> {
     // Reliable, as ROS drivers publish odometry: it serves reliable readers (rclpy's
     // and RViz's default) and best-effort ones alike.
     let odom_pub = node.publisher::<OdometryMsg>("auv/odom", qos::reliable(5))?;
-    let truth_pub = node.publisher::<OdometryMsg>("auv/ground_truth", qos::sensor_data())?;
+    // Reliable like /auv/odom: serves reliable (rclpy default) and best-effort readers.
+    let truth_pub = node.publisher::<OdometryMsg>("auv/ground_truth", qos::reliable(5))?;
     let tf_pub = node.publisher::<TFMessage>("/tf", qos::reliable(100))?;
     let clock_pub = if publish_clock {
         Some(node.publisher::<Clock>("/clock", qos::clock())?)

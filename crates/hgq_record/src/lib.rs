@@ -64,7 +64,11 @@ const fn t(name: &'static str, type_name: &'static str, qos: TopicQos) -> TopicS
 pub const TOPICS: &[TopicSpec] = &[
     t("/auv/cmd_vel", "geometry_msgs/msg/Twist", q(true, false, 1)),
     t("/auv/odom", "nav_msgs/msg/Odometry", q(true, false, 5)),
-    t("/auv/ground_truth", "nav_msgs/msg/Odometry", BEST_EFFORT_5),
+    t(
+        "/auv/ground_truth",
+        "nav_msgs/msg/Odometry",
+        q(true, false, 5),
+    ),
     t("/tf", "tf2_msgs/msg/TFMessage", q(true, false, 100)),
     t("/tf_static", "tf2_msgs/msg/TFMessage", LATCHED),
     t("/clock", "rosgraph_msgs/msg/Clock", q(false, false, 1)),
@@ -99,7 +103,7 @@ pub const TOPICS: &[TopicSpec] = &[
         LATCHED,
     ),
     t("/hgq/q_field", "nav_msgs/msg/OccupancyGrid", LATCHED),
-    t("/hgq/estimate", "nav_msgs/msg/Odometry", BEST_EFFORT_5),
+    t("/hgq/estimate", "nav_msgs/msg/Odometry", q(true, false, 5)),
     t(
         "/diagnostics",
         "diagnostic_msgs/msg/DiagnosticArray",

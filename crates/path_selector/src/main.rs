@@ -739,7 +739,7 @@ async fn run() -> Result<(), String> {
             .publisher("hgq/q_field", qos::latched())
             .map_err(|e| e.to_string())?,
         estimate: node
-            .publisher("hgq/estimate", qos::best_effort(5))
+            .publisher("hgq/estimate", qos::reliable(5))
             .map_err(|e| e.to_string())?,
         goal: node
             .publisher("hgq/goal", qos::latched())
