@@ -71,24 +71,18 @@ pub fn ground_truth(s: &VehicleState, stamp: Time) -> OdometryMsg {
     }
 }
 
-/// `/tf`: map -> odom (identity) and odom -> base_link (the odometry pose).
+/// `/tf`: odom -> base_link (the odometry pose). map -> odom is path_selector's
+/// (REP-105: the localization publishes it).
 pub fn tf(o: &Odometry, stamp: Time) -> TFMessage {
     TFMessage {
-        transforms: vec![
-            TransformStamped {
-                header: Header::new(MAP, stamp),
-                child_frame_id: ODOM.into(),
-                transform: Transform::default(),
+        transforms: vec![TransformStamped {
+            header: Header::new(ODOM, stamp),
+            child_frame_id: BASE_LINK.into(),
+            transform: Transform {
+                translation: Vector3Msg::new(o.position.x, o.position.y, o.position.z),
+                rotation: Quaternion::from_yaw(o.yaw),
             },
-            TransformStamped {
-                header: Header::new(ODOM, stamp),
-                child_frame_id: BASE_LINK.into(),
-                transform: Transform {
-                    translation: Vector3Msg::new(o.position.x, o.position.y, o.position.z),
-                    rotation: Quaternion::from_yaw(o.yaw),
-                },
-            },
-        ],
+        }],
     }
 }
 
@@ -198,18 +192,13 @@ mod tests {
 
     #[test]
     fn tf_chain() {
+        // REP-105: the odometry source publishes odom -> base_link; map -> odom
+        // is the localization's (path_selector's drift estimate).
         let t = tf(&odo(), Time::new(2, 0));
-        assert_eq!(t.transforms.len(), 2);
-        assert_eq!(
-            (
-                t.transforms[0].header.frame_id.as_str(),
-                t.transforms[0].child_frame_id.as_str()
-            ),
-            ("map", "odom")
-        );
-        assert_eq!(t.transforms[0].transform.rotation, Quaternion::IDENTITY);
-        assert_eq!(t.transforms[1].child_frame_id, "base_link");
-        assert_eq!(t.transforms[1].transform.translation.y, 2.0);
+        assert_eq!(t.transforms.len(), 1);
+        assert_eq!(t.transforms[0].header.frame_id, "odom");
+        assert_eq!(t.transforms[0].child_frame_id, "base_link");
+        assert_eq!(t.transforms[0].transform.translation.y, 2.0);
     }
 
     #[test]

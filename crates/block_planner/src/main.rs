@@ -25,8 +25,10 @@ use hgq_msgs::geometry_msgs::PoseStamped;
 use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
+use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::{
@@ -82,11 +84,13 @@ struct Planner {
     published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
     params_dirty: bool,
     last_error: Option<String>,
+    /// The frame names and the static transforms.
+    frames: Frames,
 }
 
 impl Planner {
     fn header(&self) -> Header {
-        Header::new("map", self.node.clock().stamp())
+        Header::new(&self.frames.global, self.node.clock().stamp())
     }
 
     /// Applies changed parameters: the core goes on with them, keeping what it
@@ -129,17 +133,17 @@ impl Planner {
     }
 
     fn on_detections(&mut self, m: &PointCloud2) {
-        let (confirmed, skipped) = match inputs::block_planner::scan(&mut self.core, m, &self.poses)
-        {
-            Ok(v) => v,
-            Err(e) => {
-                self.latch.report(
-                    &format!("detections_{}", e.key()),
-                    format!("sonar detections ignored: {e}"),
-                );
-                return;
-            }
-        };
+        let (confirmed, skipped) =
+            match inputs::block_planner::scan(&mut self.core, m, &self.poses, &self.frames) {
+                Ok(v) => v,
+                Err(e) => {
+                    self.latch.report(
+                        &format!("detections_{}", e.key()),
+                        format!("sonar detections ignored: {e}"),
+                    );
+                    return;
+                }
+            };
         if let Some(e) = skipped {
             self.latch
                 .report("detections_values", format!("some detections skipped: {e}"));
@@ -155,7 +159,7 @@ impl Planner {
     }
 
     fn on_goal(&mut self, m: &PoseStamped) -> bool {
-        match inputs::block_planner::goal(&mut self.core, m) {
+        match inputs::block_planner::goal(&mut self.core, m, &self.frames) {
             Ok(g) => {
                 self.node
                     .logger()
@@ -175,7 +179,7 @@ impl Planner {
     /// A goal path_selector took (`hgq/goal`): the same as one on `goal_pose`,
     /// except that the goal already held is no news (it is usually both).
     fn on_taken_goal(&mut self, m: &PoseStamped) -> bool {
-        match inputs::block_planner::taken_goal(&mut self.core, m) {
+        match inputs::block_planner::taken_goal(&mut self.core, m, &self.frames) {
             Ok(None) => false,
             Ok(Some(g)) => {
                 self.node.logger().info(format!(
@@ -369,7 +373,7 @@ fn fmt_route(route: &[Block]) -> String {
 async fn run() -> Result<(), String> {
     let d = HgqParams::default();
     let cfg = UpperConfig::default();
-    let node = hgq_node::chart::declare(HgqNode::builder("block_planner"))
+    let node = hgq_node::frames::declare(hgq_node::chart::declare(HgqNode::builder("block_planner")))
         .args(std::env::args())
         .declare(
             "scenario",
@@ -400,6 +404,7 @@ async fn run() -> Result<(), String> {
     let scenario_path = resolve_data_path(&scenario_param);
     // An empty scenario: the chart comes from map_topic (a real vehicle's site).
     let chart_rules = hgq_node::chart::rules(&node)?;
+    let frames = Frames::from_node(&node)?;
     let map_sub = if scenario_param.is_empty() {
         Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
     } else {
@@ -455,6 +460,9 @@ async fn run() -> Result<(), String> {
     let goal_sub = node
         .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
         .map_err(|e| e.to_string())?;
+    let tf_static_sub = node
+        .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
+        .map_err(|e| e.to_string())?;
 
     log.info(format!(
         "{} on scenario {} ({}D, blocks {:?}, goal {:?})",
@@ -484,6 +492,7 @@ async fn run() -> Result<(), String> {
         published_obstacles: None,
         params_dirty: false,
         last_error: None,
+        frames,
     };
     p.publish_obstacles();
     p.publish_blocks(&[]);
@@ -492,6 +501,7 @@ async fn run() -> Result<(), String> {
     let mut dets = pin!(det_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
+    let mut tf_static = pin!(tf_static_sub.async_stream());
     let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
         Some(sub) => Box::pin(sub.async_stream()),
         None => Box::pin(futures::stream::pending()),
@@ -527,6 +537,15 @@ async fn run() -> Result<(), String> {
             Some(m) = taken_goals.next() => match m {
                 Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
                 Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
+            },
+            Some(m) = tf_static.next() => match m {
+                Ok((m, _)) => {
+                    let refused = p.frames.on_tf_static(&m);
+                    if refused > 0 {
+                        p.latch.report("tf_static", format!("/tf_static: {refused} transform(s) refused (not finite, a loop or a zero rotation)"));
+                    }
+                }
+                Err(e) => { p.latch.report("tf_static_read", format!("/tf_static: {e:?}")); }
             },
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }

@@ -395,6 +395,8 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     };
     let mut now_ns: i64 = 0;
     let mut upper_poses = PoseBuffer::new(POSE_HISTORY);
+    // The planners' default frames; /tf_static in the recording fills the tree.
+    let mut frames = hgq_node::frames::Frames::default();
     let mut upper_odom = false;
     let mut sel_poses = PoseBuffer::new(POSE_HISTORY);
     let mut sel_odom: Option<OdomState> = None;
@@ -497,26 +499,31 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             }
             "/sonar/detections" => {
                 let c: PointCloud2 = decode(m)?;
-                let _ = inputs::block_planner::scan(&mut upper, &c, &upper_poses);
-                let _ = inputs::selector::scan(&mut sel, t(now_ns), &c, &sel_poses);
+                let _ = inputs::block_planner::scan(&mut upper, &c, &upper_poses, &frames);
+                let _ = inputs::selector::scan(&mut sel, t(now_ns), &c, &sel_poses, &frames);
                 true
             }
             "/goal_pose" => {
                 let g: PoseStamped = decode(m)?;
-                if inputs::block_planner::goal(&mut upper, &g).is_ok() {
+                if inputs::block_planner::goal(&mut upper, &g, &frames).is_ok() {
                     upper_update(&mut upper, now_ns, lt, &mut routes);
                 }
-                let _ = inputs::selector::goal(&mut sel, &g);
+                let _ = inputs::selector::goal(&mut sel, &g, &frames);
+                true
+            }
+            "/tf_static" => {
+                let m: hgq_msgs::tf2_msgs::TFMessage = decode(m)?;
+                frames.on_tf_static(&m);
                 true
             }
             "/hgq/goal" => {
                 // The goals path_selector took, also those of navigate_to_pose
                 // (one from /goal_pose comes on both; the second is no news).
                 let g: PoseStamped = decode(m)?;
-                if let Ok(Some(_)) = inputs::block_planner::taken_goal(&mut upper, &g) {
+                if let Ok(Some(_)) = inputs::block_planner::taken_goal(&mut upper, &g, &frames) {
                     upper_update(&mut upper, now_ns, lt, &mut routes);
                 }
-                let _ = inputs::selector::taken_goal(&mut sel, &g);
+                let _ = inputs::selector::taken_goal(&mut sel, &g, &frames);
                 true
             }
             "/hgq/block_route" => {

@@ -37,6 +37,7 @@ pub mod detection;
 pub mod drift;
 pub mod dstar_lite;
 pub mod flat_q;
+pub mod frame_tree;
 pub mod frames;
 pub mod gaussian;
 pub mod grid_search;

@@ -43,6 +43,14 @@ pub enum ConvertError {
     /// A value is out of its range (e.g. a negative variance).
     #[error("{0}")]
     Range(String),
+    /// No static transform from the message's frame to the one hgq needs.
+    #[error("no /tf_static transform from frame {from:?} to {to:?}")]
+    NoTransform {
+        /// The message's `header.frame_id`.
+        from: String,
+        /// The frame it is needed in.
+        to: String,
+    },
     /// The message is in a frame hgq does not take it in.
     #[error("frame {got:?} is not {expected}")]
     Frame {
@@ -61,6 +69,7 @@ impl ConvertError {
             ConvertError::NotFinite { what, .. } => what,
             ConvertError::Range(_) => "range",
             ConvertError::Frame { .. } => "frame",
+            ConvertError::NoTransform { .. } => "no_transform",
             ConvertError::NoFields(_) => "cloud_no_fields",
             ConvertError::Cloud(c) => match c {
                 CloudError::MissingField(_) => "cloud_missing_field",
@@ -281,18 +290,28 @@ pub fn detections_to_cloud(header: Header, detections: &[Detection]) -> PointClo
         .expect("rows have one value per field")
 }
 
-/// A sonar scan as both planners take it (`/sonar/detections`): frame
-/// `base_link` (or a namespaced `.../base_link`, or empty), then
+/// A sonar scan as both planners take it (`/sonar/detections`): in the base frame
+/// (or empty), or in a frame `/tf_static` connects to it (an off-centre
+/// `sonar_link`), whose points are carried into the base frame; then
 /// [`cloud_to_detections`].
-pub fn sonar_scan(cloud: &PointCloud2) -> Result<Vec<Detection>, ConvertError> {
+pub fn sonar_scan(
+    cloud: &PointCloud2,
+    frames: &crate::frames::Frames,
+) -> Result<Vec<Detection>, ConvertError> {
     let frame = cloud.header.frame_id.as_str();
-    if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
-        return Err(ConvertError::Frame {
-            expected: "base_link",
-            got: frame.to_string(),
+    let Some(to_base) = frames.to_base(frame) else {
+        return Err(ConvertError::NoTransform {
+            from: frame.to_string(),
+            to: frames.base.clone(),
         });
+    };
+    let mut d = cloud_to_detections(cloud)?;
+    if to_base != nalgebra::Isometry3::identity() {
+        for x in &mut d {
+            x.point = (to_base * nalgebra::Point3::from(x.point)).coords;
+        }
     }
-    cloud_to_detections(cloud)
+    Ok(d)
 }
 
 /// `sensor_msgs/PointCloud2` with fields x y z sigma (any order, FLOAT32 or

@@ -19,6 +19,7 @@ use hgq_msgs::nav_msgs::{GetPlanRequest, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 
 use crate::convert::{self, ConvertError, OdomState};
+use crate::frames::Frames;
 use crate::pose_buffer::PoseBuffer;
 
 /// Why an input message was not used.
@@ -108,15 +109,16 @@ pub mod selector {
         Ok((s, used))
     }
 
-    /// `/sonar/detections` at node time `t`, placed with the pose at the scan's
-    /// stamp from `poses`.
+    /// `/sonar/detections` at node time `t`, carried into the base frame
+    /// (`frames`) and placed with the pose at the scan's stamp from `poses`.
     pub fn scan(
         core: &mut PathSelectorCore,
         t: f64,
         m: &PointCloud2,
         poses: &PoseBuffer,
+        frames: &Frames,
     ) -> Result<ScanOutcome, InputError> {
-        let dets = convert::sonar_scan(m)?;
+        let dets = convert::sonar_scan(m, frames)?;
         let pose = poses
             .at_stamp(m.header.stamp.as_secs_f64())
             .ok_or(InputError::NoPose)?;
@@ -142,9 +144,13 @@ pub mod selector {
     }
 
     /// `/goal_pose`: `Err` when the goal is refused (the old one is kept).
-    pub fn goal(core: &mut PathSelectorCore, m: &PoseStamped) -> Result<RouteUse, InputError> {
+    pub fn goal(
+        core: &mut PathSelectorCore,
+        m: &PoseStamped,
+        frames: &Frames,
+    ) -> Result<RouteUse, InputError> {
         let g = convert::pose_position(m)?;
-        Ok(core.set_goal_pose(&m.header.frame_id, g)?)
+        Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
     }
 
     /// `hgq/goal` as recorded (the goals this node took, from `/goal_pose` or the
@@ -152,9 +158,11 @@ pub mod selector {
     pub fn taken_goal(
         core: &mut PathSelectorCore,
         m: &PoseStamped,
+        frames: &Frames,
     ) -> Result<Option<RouteUse>, InputError> {
         let g = convert::pose_position(m)?;
-        let g = hgq_core::mission::goal_in_map(core.map(), &m.header.frame_id, g)?;
+        let g =
+            hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
         if g == core.goal() {
             return Ok(None);
         }
@@ -167,12 +175,13 @@ pub mod selector {
         core: &mut PathSelectorCore,
         t: f64,
         m: &NavigateToPoseGoal,
+        frames: &Frames,
     ) -> Result<Navigation, NavFailure> {
         let g = convert::pose_position(&m.pose).map_err(|e| NavFailure {
             code: navigate::code::GOAL_OUTSIDE_MAP,
             message: format!("goal pose: {e}"),
         })?;
-        Navigation::start(core, &m.pose.header.frame_id, g, t)
+        Navigation::start(core, frames.core_frame(&m.pose.header.frame_id), g, t)
     }
 
     /// The feedback message of `nav` at node time `t`, with the vehicle's pose
@@ -211,7 +220,11 @@ pub mod selector {
     /// estimate when the start's frame is empty) to its goal, on the current chart
     /// and belief ([`PathSelectorCore::preview_plan`]). `Err` names why there is no
     /// plan; the service then answers an empty one.
-    pub fn get_plan(core: &PathSelectorCore, m: &GetPlanRequest) -> Result<Vec<Point>, InputError> {
+    pub fn get_plan(
+        core: &PathSelectorCore,
+        m: &GetPlanRequest,
+        frames: &Frames,
+    ) -> Result<Vec<Point>, InputError> {
         let goal = convert::pose_position(&m.goal)?;
         let start = if m.start.header.frame_id.is_empty() {
             None
@@ -224,7 +237,7 @@ pub mod selector {
             }
             Some(convert::pose_position(&m.start)?)
         };
-        Ok(core.preview_plan(&m.goal.header.frame_id, start, goal)?)
+        Ok(core.preview_plan(frames.core_frame(&m.goal.header.frame_id), start, goal)?)
     }
 }
 
@@ -243,14 +256,16 @@ pub mod block_planner {
         Ok(s)
     }
 
-    /// `/sonar/detections`, placed with the pose at the scan's stamp: the ids of
-    /// the new obstacles it confirmed, and the first detection skipped as unusable.
+    /// `/sonar/detections`, carried into the base frame (`frames`) and placed with
+    /// the pose at the scan's stamp: the ids of the new obstacles it confirmed,
+    /// and the first detection skipped as unusable.
     pub fn scan(
         core: &mut BlockPlannerCore,
         m: &PointCloud2,
         poses: &PoseBuffer,
+        frames: &Frames,
     ) -> Result<(Vec<u64>, Option<MissionError>), InputError> {
-        let dets = convert::sonar_scan(m)?;
+        let dets = convert::sonar_scan(m, frames)?;
         let pose = poses
             .at_stamp(m.header.stamp.as_secs_f64())
             .ok_or(InputError::NoPose)?;
@@ -263,9 +278,11 @@ pub mod block_planner {
     pub fn taken_goal(
         core: &mut BlockPlannerCore,
         m: &PoseStamped,
+        frames: &Frames,
     ) -> Result<Option<Point>, InputError> {
         let g = convert::pose_position(m)?;
-        let g = hgq_core::mission::goal_in_map(core.map(), &m.header.frame_id, g)?;
+        let g =
+            hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
         if g == core.goal() {
             return Ok(None);
         }
@@ -274,8 +291,12 @@ pub mod block_planner {
     }
 
     /// `/goal_pose`: the goal taken, or `Err` when it is refused.
-    pub fn goal(core: &mut BlockPlannerCore, m: &PoseStamped) -> Result<Point, InputError> {
+    pub fn goal(
+        core: &mut BlockPlannerCore,
+        m: &PoseStamped,
+        frames: &Frames,
+    ) -> Result<Point, InputError> {
         let g = convert::pose_position(m)?;
-        Ok(core.set_goal_pose(&m.header.frame_id, g)?)
+        Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
     }
 }

@@ -37,6 +37,7 @@ pub mod clock;
 pub mod convert;
 pub mod diagnostics;
 pub mod env;
+pub mod frames;
 pub mod inputs;
 pub mod logging;
 pub mod names;

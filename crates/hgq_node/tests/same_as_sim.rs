@@ -58,7 +58,14 @@ fn through_the_node(
             }
             SelectorInput::Scan { t, detections, .. } => {
                 let m = convert::detections_to_cloud(header("base_link", *t), detections);
-                inputs::selector::scan(&mut core, *t, &m, &poses).expect("scan");
+                inputs::selector::scan(
+                    &mut core,
+                    *t,
+                    &m,
+                    &poses,
+                    &hgq_node::frames::Frames::default(),
+                )
+                .expect("scan");
             }
             SelectorInput::Route(blocks) => {
                 let pts = route_centres(core.planner().blocks(), blocks);

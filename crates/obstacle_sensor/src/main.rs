@@ -25,6 +25,7 @@ use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::geometry_msgs::PointStamped;
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::{qos, ErrorLatch, HgqNode};
 use hgq_sim::{Every, Scenario, Sonar, TrueWorld};
@@ -51,6 +52,8 @@ async fn run() -> Result<(), BoxError> {
             0.0,
             "Scan rate in mission time [Hz]; 0 = the scenario's sonar.rate_hz (read at start)",
         )
+        .declare("sonar_frame", "sonar_link", "The sonar's frame: detections are published in it, and base_link -> it on /tf_static")
+        .declare("sonar_mount_m", vec![0.4, 0.0, 0.0], "The sonar's position in base_link, x y z [m] (no rotation)")
         .build()?;
     let log = node.logger().clone();
 
@@ -76,7 +79,39 @@ async fn run() -> Result<(), BoxError> {
     let mut truth_world = TrueWorld::new(&scenario);
     let mut scan_every = Every::hz(rate);
 
+    let mount = convert::Mount {
+        frame: node
+            .param_str("sonar_frame")?
+            .trim_start_matches('/')
+            .to_string(),
+        offset: match node.param("sonar_mount_m")? {
+            hgq_node::ParameterValue::DoubleArray(v)
+                if v.len() == 3 && v.iter().all(|x| x.is_finite()) =>
+            {
+                [v[0], v[1], v[2]]
+            }
+            other => {
+                return Err(format!(
+                    "parameter sonar_mount_m must be three finite numbers x y z, got {other:?}"
+                )
+                .into())
+            }
+        },
+    };
+    if mount.frame.is_empty() || mount.frame == "base_link" && mount.offset != [0.0; 3] {
+        return Err(
+            "parameter sonar_frame must name a frame of its own when sonar_mount_m is not 0 0 0"
+                .into(),
+        );
+    }
     let cloud_pub = node.publisher::<PointCloud2>("sonar/detections", qos::sensor_data())?;
+    // The mount, latched, for the planners (and RViz).
+    let tf_static_pub = node.publisher::<TFMessage>("/tf_static", qos::latched())?;
+    if mount.frame != "base_link" {
+        if let Err(e) = tf_static_pub.publish(mount.tf_static(node.clock().stamp())) {
+            return Err(format!("publishing /tf_static failed: {e:?}").into());
+        }
+    }
     let marker_pub = node.publisher::<MarkerArray>("sim/obstacles", qos::latched())?;
     let truth_sub = node.subscription::<OdometryMsg>("auv/ground_truth", qos::sensor_data())?;
     let spawn_sub = node.subscription::<PointStamped>("sim/spawn_obstacle", qos::reliable(10))?;
@@ -127,7 +162,7 @@ async fn run() -> Result<(), BoxError> {
                 }
                 if scan_every.due(t) {
                     let d = sonar.scan(truth_world.world(), &state);
-                    if let Err(e) = cloud_pub.publish(convert::detections(&d, m.header.stamp)) {
+                    if let Err(e) = cloud_pub.publish(convert::detections(&d, m.header.stamp, &mount)) {
                         latch.report("publish_cloud", format!("publishing /sonar/detections failed: {e:?}"));
                     }
                 }
@@ -157,7 +192,7 @@ async fn run() -> Result<(), BoxError> {
         truth_world.world().obstacle_count(),
         truth_world.pending()
     ));
-    drop((cloud_pub, marker_pub));
+    drop((cloud_pub, marker_pub, tf_static_pub));
     drop(truths);
     drop(spawns);
     drop((truth_sub, spawn_sub));

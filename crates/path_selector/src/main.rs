@@ -26,13 +26,15 @@ use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::safety::Zone;
 use hgq_core::viz;
-use hgq_msgs::geometry_msgs::{Pose, PoseStamped, Quaternion, Twist};
+use hgq_msgs::geometry_msgs::{Pose, PoseStamped, Quaternion, Transform, TransformStamped, Twist};
 use hgq_msgs::nav2_msgs::NavigateToPoseGoal;
 use hgq_msgs::nav_msgs::{GetPlanRequest, GetPlanResponse, OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
+use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::services::{
@@ -100,6 +102,8 @@ struct Outputs {
     /// Every goal taken (from `goal_pose` or the action), latched, for
     /// block_planner and for late joiners.
     goal: Publisher<PoseStamped>,
+    /// `global_frame -> odom_frame`.
+    tf: Publisher<TFMessage>,
     diagnostics: Diagnostics,
 }
 
@@ -120,11 +124,45 @@ struct Selector {
     navigate: NavigateServer,
     /// The `navigate_to_pose` goal being run.
     nav: Option<(NavHandle, Navigation)>,
+    /// The frame names and the static transforms.
+    frames: Frames,
 }
 
 impl Selector {
     fn header(&self) -> Header {
-        Header::new("map", self.node.clock().stamp())
+        Header::new(&self.frames.global, self.node.clock().stamp())
+    }
+
+    /// `/tf_static`: the sensors' mounts, for the sonar's frame.
+    fn on_tf_static(&mut self, m: &TFMessage) {
+        let refused = self.frames.on_tf_static(m);
+        if refused > 0 {
+            self.latch.report(
+                "tf_static",
+                format!("/tf_static: {refused} transform(s) refused (not finite, a loop or a zero rotation)"),
+            );
+        }
+    }
+
+    /// REP-105: `global_frame -> odom_frame` on /tf carries the odometry drift the
+    /// lower level estimates from the chart (map = odom - drift), as a
+    /// localization node would publish it.
+    fn publish_map_to_odom(&self) {
+        let bias = self.core.drift().bias();
+        let msg = TFMessage {
+            transforms: vec![TransformStamped {
+                header: self.header(),
+                child_frame_id: self.frames.odom.clone(),
+                transform: Transform {
+                    translation: hgq_msgs::geometry_msgs::Vector3::new(-bias.x, -bias.y, -bias.z),
+                    rotation: Quaternion::IDENTITY,
+                },
+            }],
+        };
+        if let Err(e) = self.out.tf.publish(msg) {
+            self.latch
+                .report("publish_tf", format!("publish /tf: {e:?}"));
+        }
     }
 
     fn on_odometry(&mut self, m: &Odometry) {
@@ -148,7 +186,7 @@ impl Selector {
     /// tentative obstacles.
     fn on_detections(&mut self, m: &PointCloud2) {
         let t = self.node.clock().now_secs();
-        let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses) {
+        let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses, &self.frames) {
             Ok(scan) => scan,
             Err(e) => {
                 self.latch.report(
@@ -246,7 +284,7 @@ impl Selector {
 
     fn on_goal(&mut self, m: &PoseStamped) {
         let old = self.core.goal();
-        match inputs::selector::goal(&mut self.core, m) {
+        match inputs::selector::goal(&mut self.core, m, &self.frames) {
             Ok(used) => {
                 let g = self.core.goal();
                 self.node.logger().info(format!(
@@ -313,7 +351,7 @@ impl Selector {
         g: NavigateToPoseGoal,
     ) {
         let t = self.node.clock().now_secs();
-        let taken = inputs::selector::navigate(&mut self.core, t, &g);
+        let taken = inputs::selector::navigate(&mut self.core, t, &g, &self.frames);
         let exec = match self.navigate.start(h).await {
             Ok(x) => x,
             Err(e) => {
@@ -433,7 +471,7 @@ impl Selector {
     /// `hgq/get_plan`: the best path from start to goal, or an empty plan and a
     /// logged reason.
     fn get_plan(&self, req: &GetPlanRequest) -> GetPlanResponse {
-        let points = match inputs::selector::get_plan(&self.core, req) {
+        let points = match inputs::selector::get_plan(&self.core, req, &self.frames) {
             Ok(p) => p,
             Err(e) => {
                 self.node
@@ -555,7 +593,7 @@ impl Selector {
             velocity_body: map_vector_to_body(yaw, &v),
             yaw_rate: self.odom.map(|o| o.yaw_rate).unwrap_or(0.0),
         };
-        let msg = convert::odometry_to_msg(self.header(), "base_link", &s);
+        let msg = convert::odometry_to_msg(self.header(), &self.frames.base, &s);
         if let Err(e) = self.out.estimate.publish(msg) {
             self.latch
                 .report("publish_estimate", format!("publish /hgq/estimate: {e:?}"));
@@ -656,7 +694,7 @@ async fn run() -> Result<(), String> {
     let d = HgqParams::default();
     let sd = SelectorConfig::default();
     let gd = sd.guidance;
-    let node = hgq_node::chart::declare(HgqNode::builder("path_selector"))
+    let node = hgq_node::frames::declare(hgq_node::chart::declare(HgqNode::builder("path_selector")))
         .args(std::env::args())
         .declare(
             "scenario",
@@ -693,6 +731,7 @@ async fn run() -> Result<(), String> {
     let scenario_path = resolve_data_path(&scenario_param);
     // An empty scenario: the chart comes from map_topic (a real vehicle's site).
     let chart_rules = hgq_node::chart::rules(&node)?;
+    let frames = Frames::from_node(&node)?;
     let map_sub = if scenario_param.is_empty() {
         Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
     } else {
@@ -744,6 +783,9 @@ async fn run() -> Result<(), String> {
         goal: node
             .publisher("hgq/goal", qos::latched())
             .map_err(|e| e.to_string())?,
+        tf: node
+            .publisher("/tf", qos::reliable(100))
+            .map_err(|e| e.to_string())?,
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };
     let odom_sub = node
@@ -760,6 +802,9 @@ async fn run() -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let det_sub = node
         .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
+        .map_err(|e| e.to_string())?;
+    let tf_static_sub = node
+        .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
         .map_err(|e| e.to_string())?;
     let navigate = NavigateServer::new(&node, "navigate_to_pose").map_err(|e| e.to_string())?;
     let plan_server = services::service_server::<GetPlanRequest, GetPlanResponse>(
@@ -813,12 +858,14 @@ async fn run() -> Result<(), String> {
         last_error: None,
         navigate,
         nav: None,
+        frames,
     };
     let mut odom = pin!(odom_sub.async_stream());
     let mut obstacles = pin!(obstacles_sub.async_stream());
     let mut routes = pin!(route_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
     let mut dets = pin!(det_sub.async_stream());
+    let mut tf_static = pin!(tf_static_sub.async_stream());
     let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
         Some(sub) => Box::pin(sub.async_stream()),
         None => Box::pin(futures::stream::pending()),
@@ -879,6 +926,10 @@ async fn run() -> Result<(), String> {
                 }
                 Err(e) => { s.latch.report("get_plan", format!("hgq/get_plan: {e:?}")); }
             },
+            Some(m) = tf_static.next() => match m {
+                Ok((m, _)) => s.on_tf_static(&m),
+                Err(e) => { s.latch.report("tf_static_read", format!("/tf_static: {e:?}")); }
+            },
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => s.on_map(&m, &chart_rules),
                 Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
@@ -886,6 +937,7 @@ async fn run() -> Result<(), String> {
             _ = control.tick() => s.control(),
             _ = diag_tick.tick() => {
                 s.navigate_progress().await;
+                s.publish_map_to_odom();
                 s.publish_diagnostics();
             }
         }
