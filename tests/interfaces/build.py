@@ -50,6 +50,11 @@ PACKAGES = {
         ['builtin_interfaces', 'std_msgs', 'geometry_msgs', 'unique_identifier_msgs',
          'service_msgs', 'action_msgs'],
     ),
+    # /tf_static from rclpy (tests/python/test_chart.py's off-centre sonar).
+    'tf2_msgs': (
+        ['msg/TFMessage.msg'],
+        ['builtin_interfaces', 'std_msgs', 'geometry_msgs'],
+    ),
 }
 
 # As rosidl_generator_py_get_typesupports orders them (ament index, then the dispatcher).

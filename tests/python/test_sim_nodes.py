@@ -198,7 +198,7 @@ def test_clock_runs_faster_than_wall_time_with_rtf_5(sim, rclpy_node):
     alive(auv, obs)
 
 
-def test_sonar_sees_the_wall_ahead_in_base_link(sim, rclpy_node):
+def test_sonar_sees_the_wall_ahead_in_its_off_centre_frame(sim, rclpy_node):
     import struct
 
     from sensor_msgs.msg import PointCloud2
@@ -207,7 +207,10 @@ def test_sonar_sees_the_wall_ahead_in_base_link(sim, rclpy_node):
     clouds = collect(rclpy_node, PointCloud2, "/sonar/detections", qos_best_effort())
     wait_msgs(rclpy_node, clouds, 3, procs=[auv, obs])
     c = clouds[-1]
-    assert c.header.frame_id == "base_link"
+    # In the sonar's own frame, mounted 0.4 m forward; its transform is on /tf_static.
+    assert c.header.frame_id == "sonar_link"
+    topics = dict(rclpy_node.node.get_topic_names_and_types())
+    assert topics.get("/tf_static") == ["tf2_msgs/msg/TFMessage"], topics
     assert [f.name for f in c.fields] == ["x", "y", "z", "sigma"]
     assert all(f.datatype == 7 for f in c.fields), "FLOAT32"
     assert [f.offset for f in c.fields] == [0, 4, 8, 12] and c.point_step == 16 and not c.is_bigendian
@@ -217,8 +220,9 @@ def test_sonar_sees_the_wall_ahead_in_base_link(sim, rclpy_node):
         return [struct.unpack_from("<4f", data, i * m.point_step) for i in range(m.width * m.height)]
 
     pts = [p for m in clouds[-3:] for p in rows(m)]
-    # The wall's near face is 6.5 m ahead (x = 9 - 2.5) across y = -2.5..2.5 in base_link.
-    near = [p for p in pts if 5.5 < p[0] < 8.0 and abs(p[1]) < 3.0 and p[3] > 0]
+    # The wall's near face is 6.5 m ahead of base_link (x = 9 - 2.5), 6.1 m of the
+    # sonar, across y = -2.5..2.5.
+    near = [p for p in pts if 5.2 < p[0] < 7.6 and abs(p[1]) < 3.0 and p[3] > 0]
     assert near, pts
     alive(auv, obs)
 

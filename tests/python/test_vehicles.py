@@ -30,7 +30,7 @@ def test_two_vehicles_share_a_domain_and_a_clock(launch, ros_env, tmp_path, bina
     assert one.wait_for_output("phase=", timeout=90), one.output()[-3000:]
     two = launch(
         [SIM_SH, "--scenario", SMALL_2D_EAST, "--namespace", "auv2", "--no-clock",
-         "--timeout", "200"],
+         "--timeout", "0", "--forever"],
         env=sim_sh_env(ros_env, tmp_path, "auv2"), name="auv2",
     )
     paths = {"/auv1": [], "/auv2": []}
@@ -44,23 +44,31 @@ def test_two_vehicles_share_a_domain_and_a_clock(launch, ros_env, tmp_path, bina
         # vehicle's topic is a node of that vehicle (or this test).
         both = rclpy_node.spin_until(lambda: paths["/auv1"] and paths["/auv2"], timeout=90)
         assert both, (one.output()[-2000:], two.output()[-2000:])
-        rclpy_node.spin_for(1.0)
-        for ns in ("/auv1", "/auv2"):
-            for topic in ("auv/odom", "auv/cmd_vel", "sonar/detections", "hgq/block_route", "hgq/path"):
-                eps = node.get_publishers_info_by_topic(f"{ns}/{topic}")
-                eps += node.get_subscriptions_info_by_topic(f"{ns}/{topic}")
-                assert eps, f"{ns}/{topic} has no endpoints"
-                foreign = [(e.node_namespace, e.node_name) for e in eps
-                           if e.node_namespace != ns and e.node_name != node.get_name()]
-                assert not foreign, (ns, topic, foreign)
-        rc2 = None
-        deadline = 240.0
-        while rc2 is None and deadline > 0:
-            rclpy_node.spin_for(0.5)
-            deadline -= 0.5
-            rc2 = two.popen.poll()
-        assert rc2 == 0, f"auv2 did not reach its goal (rc {rc2})\n{two.output()[-3000:]}"
-        assert "goal reached" in two.output()
+        # The graph's node names come with discovery; until a participant's
+        # node info has arrived its endpoints show as a bare DDS app. Wait that out
+        # (bounded), then every endpoint must be known and the vehicle's own.
+        unknown = ("_CREATED_BY_BARE_DDS_APP_", "_NODE_NAME_UNKNOWN_")
+
+        def endpoints():
+            out = {}
+            for ns in ("/auv1", "/auv2"):
+                for topic in ("auv/odom", "auv/cmd_vel", "sonar/detections", "hgq/block_route", "hgq/path"):
+                    eps = node.get_publishers_info_by_topic(f"{ns}/{topic}")
+                    eps += node.get_subscriptions_info_by_topic(f"{ns}/{topic}")
+                    out[(ns, topic)] = [(e.node_namespace, e.node_name) for e in eps]
+            return out
+
+        eps = rclpy_node.spin_until(
+            lambda: (lambda e: e if not any(n in unknown for v in e.values() for _, n in v) else None)(
+                endpoints()),
+            timeout=20.0,
+        ) or endpoints()
+        for (ns, topic), names in eps.items():
+            assert names, f"{ns}/{topic} has no endpoints"
+            foreign = [(n_ns, n) for n_ns, n in names if n_ns != ns and n != node.get_name()]
+            assert not foreign, (ns, topic, foreign)
+        assert two.wait_for_output("SUCCESS", timeout=240), two.output()[-3000:]
+        assert two.popen.poll() is None, "auv2's sim.sh ended early"
         assert one.wait_for_output("SUCCESS", timeout=200), one.output()[-3000:]
         assert one.popen.poll() is None, "auv1's sim.sh ended early"
         # Each vehicle's path ends at its own goal.
@@ -74,6 +82,7 @@ def test_two_vehicles_share_a_domain_and_a_clock(launch, ros_env, tmp_path, bina
         assert [(p.node_namespace, p.node_name) for p in pubs] == [("/auv1", "auv_sim")], pubs
         assert "following /clock" in (tmp_path / "log-auv2" / "auv_sim.log").read_text()
     finally:
-        if one.popen.poll() is None:
-            one.signal(signal.SIGTERM)
-            one.wait(timeout=30)
+        for p in (two, one):
+            if p.popen.poll() is None:
+                p.signal(signal.SIGTERM)
+                p.wait(timeout=30)

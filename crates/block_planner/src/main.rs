@@ -69,6 +69,10 @@ struct Outputs {
     obstacles: Publisher<PointCloud2>,
     route: Publisher<Path>,
     blocks: Publisher<MarkerArray>,
+    /// The goal taken, latched on `hgq/goal` beside path_selector's: a restarted
+    /// path_selector gets the mission's goal back from here (and this node from
+    /// path_selector's).
+    goal: Publisher<PoseStamped>,
     diagnostics: Diagnostics,
 }
 
@@ -164,6 +168,7 @@ impl Planner {
                 self.node
                     .logger()
                     .info(format!("new goal {:?}", coords(&g)));
+                self.publish_goal();
                 true
             }
             Err(e) => {
@@ -173,6 +178,22 @@ impl Planner {
                 ));
                 false
             }
+        }
+    }
+
+    /// The goal held, on `hgq/goal` (latched).
+    fn publish_goal(&self) {
+        let g = self.core.goal();
+        let msg = PoseStamped {
+            header: self.header(),
+            pose: hgq_msgs::geometry_msgs::Pose {
+                position: convert::to_msg_point(&g),
+                orientation: hgq_msgs::geometry_msgs::Quaternion::IDENTITY,
+            },
+        };
+        if let Err(e) = self.out.goal.publish(msg) {
+            self.latch
+                .report("publish_goal", format!("publish hgq/goal: {e:?}"));
         }
     }
 
@@ -186,6 +207,7 @@ impl Planner {
                     "new goal {:?} (taken by path_selector)",
                     coords(&g)
                 ));
+                self.publish_goal();
                 true
             }
             Err(e) => {
@@ -442,6 +464,9 @@ async fn run() -> Result<(), String> {
             .map_err(|e| e.to_string())?,
         blocks: node
             .publisher("hgq/blocks", qos::latched())
+            .map_err(|e| e.to_string())?,
+        goal: node
+            .publisher("hgq/goal", qos::latched())
             .map_err(|e| e.to_string())?,
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };

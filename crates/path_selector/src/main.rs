@@ -327,6 +327,26 @@ impl Selector {
         }
     }
 
+    /// `hgq/goal` from block_planner: the mission's goal after a restart of this
+    /// node (the goal held already is no news).
+    fn on_taken_goal(&mut self, m: &PoseStamped) {
+        match inputs::selector::taken_goal(&mut self.core, m, &self.frames) {
+            Ok(None) => {}
+            Ok(Some(used)) => {
+                let g = self.core.goal();
+                self.node.logger().info(format!(
+                    "goal [{:.2}, {:.2}, {:.2}] from hgq/goal (the mission's, kept by block_planner)",
+                    g.x, g.y, g.z
+                ));
+                self.log_route(used);
+            }
+            Err(e) => {
+                self.latch
+                    .report("taken_goal", format!("hgq/goal refused: {e}"));
+            }
+        }
+    }
+
     /// The goal taken, on `hgq/goal` (latched) for block_planner.
     fn publish_goal(&self) {
         let g = self.core.goal();
@@ -806,6 +826,11 @@ async fn run() -> Result<(), String> {
     let tf_static_sub = node
         .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
         .map_err(|e| e.to_string())?;
+    // block_planner's latched goal: after a restart, the mission's goal comes
+    // back from there (this node's own samples are the goal it holds: no news).
+    let taken_goal_sub = node
+        .subscription::<PoseStamped>("hgq/goal", qos::latched_depth(4))
+        .map_err(|e| e.to_string())?;
     let navigate = NavigateServer::new(&node, "navigate_to_pose").map_err(|e| e.to_string())?;
     let plan_server = services::service_server::<GetPlanRequest, GetPlanResponse>(
         &node,
@@ -866,6 +891,7 @@ async fn run() -> Result<(), String> {
     let mut goals = pin!(goal_sub.async_stream());
     let mut dets = pin!(det_sub.async_stream());
     let mut tf_static = pin!(tf_static_sub.async_stream());
+    let mut taken_goals = pin!(taken_goal_sub.async_stream());
     let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
         Some(sub) => Box::pin(sub.async_stream()),
         None => Box::pin(futures::stream::pending()),
@@ -925,6 +951,10 @@ async fn run() -> Result<(), String> {
                     }
                 }
                 Err(e) => { s.latch.report("get_plan", format!("hgq/get_plan: {e:?}")); }
+            },
+            Some(m) = taken_goals.next() => match m {
+                Ok((m, _)) => s.on_taken_goal(&m),
+                Err(e) => { s.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
             },
             Some(m) = tf_static.next() => match m {
                 Ok((m, _)) => s.on_tf_static(&m),
