@@ -1,11 +1,13 @@
-"""The real-vehicle start (issue 10, parts 3 and 6): the planners with
-launch_scripts/params/vehicle.yaml (wall time, no scenario) take their chart from
-/map (nav_msgs/OccupancyGrid, transient local as map_server publishes it), wait
-for a goal, and drive an rclpy-played vehicle to a goal sent on the
-navigate_to_pose action. Run inside launch_scripts/isolated.sh.
+"""The real-vehicle start and the driver swap (issue 10, parts 3, 5 and 6): the
+planners with launch_scripts/params/vehicle.yaml (wall time, no scenario) take their
+chart from /map (nav_msgs/OccupancyGrid, transient local as map_server publishes
+it), wait for a goal, and drive an rclpy-played vehicle to a goal sent on the
+navigate_to_pose action, with its sonar mounted 0.4 m forward in its own frame
+(`sonar_link`, on /tf_static). Run inside launch_scripts/isolated.sh.
 """
 
 import math
+import struct
 import sys
 import time
 from pathlib import Path
@@ -63,9 +65,23 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     from nav_msgs.msg import OccupancyGrid
     from rclpy.action import ActionClient
 
+    from geometry_msgs.msg import TransformStamped
+    from sensor_msgs.msg import PointCloud2
+    from tf2_msgs.msg import TFMessage
+
     procs = start(launch, binary)
     io = Planners(rclpy_node)
     map_pub = rclpy_node.node.create_publisher(OccupancyGrid, "/map", qos_latched())
+    # The driver's sonar: 0.4 m forward of base_link, its mount on /tf_static.
+    tf_pub = rclpy_node.node.create_publisher(TFMessage, "/tf_static", qos_latched())
+    mount = TransformStamped()
+    mount.header.frame_id, mount.child_frame_id = "base_link", "sonar_link"
+    mount.transform.translation.x = 0.4
+    mount.transform.rotation.w = 1.0
+    tf_pub.publish(TFMessage(transforms=[mount]))
+    sonar_pub = rclpy_node.node.create_publisher(PointCloud2, "/sonar/detections", 5)
+    obstacles = []
+    rclpy_node.node.create_subscription(PointCloud2, "/hgq/obstacles", obstacles.append, qos_latched())
     # Before any chart: the planners wait, and say so.
     io.spin(3.0)
     assert all(p.popen.poll() is None for p in procs), outputs(*procs)
@@ -84,6 +100,23 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     io.spin(2.0)
     assert not any(len(p.poses) for p in io.paths), "planned without a goal"
     assert all(c.linear.x == 0.0 and c.linear.y == 0.0 for c in io.cmds), io.cmds[-1:]
+    # A new rock the sonar sees 2.8 m ahead of itself, from the start (1.5, 1.5),
+    # heading east: 3.2 m ahead of base_link, at (4.7, 1.5) on the chart (a
+    # planner that took the scan in base_link would put it at (4.3, 1.5)).
+    rock = cloud(["x", "y", "z", "sigma"], [(2.8, 0.0, 0.0, 0.05)], frame="sonar_link")
+    for _ in range(6):
+        sonar_pub.publish(rock)
+        io.spin(0.25)
+
+    def rock_seen():
+        for m in obstacles[::-1]:
+            for x, y, _z, _s, _h in struct.iter_unpack("<5f", bytes(m.data)):
+                if abs(y - 1.5) < 0.3 and 4.0 <= x <= 5.0:
+                    return x
+        return None
+
+    assert io.spin_until(lambda: rock_seen() is not None, 10.0), (obstacles[-1:], outputs(*procs))
+    assert abs(rock_seen() - 4.7) <= 0.15, rock_seen()
     # The goal on the action, behind the wall.
     client = ActionClient(rclpy_node.node, NavigateToPose, "/navigate_to_pose")
     assert client.wait_for_server(timeout_sec=20.0)
@@ -96,7 +129,7 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     handle = fut.result()
     assert handle is not None and handle.accepted
     result = handle.get_result_async()
-    empty_scan = cloud(["x", "y", "z", "sigma"], [])
+    empty_scan = cloud(["x", "y", "z", "sigma"], [], frame="sonar_link")
     dt, next_t, last_scan = 0.05, time.monotonic(), 0.0
     deadline = time.monotonic() + 90.0
     cells = set()
@@ -113,15 +146,18 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
                 cells.add((math.floor(io.pose[0]), math.floor(io.pose[1])))
             io.odom_pub.publish(odometry(*io.pose, yaw=io.yaw))
             if now - last_scan >= 0.2:
-                io.sonar_pub.publish(empty_scan)
+                sonar_pub.publish(empty_scan)
                 last_scan = now
         rclpy_node.executor.spin_once(timeout_sec=0.005)
     assert result.done(), f"no result; pose {io.pose}\n{outputs(*procs)}"
     r = result.result()
     assert r.status == GoalStatus.STATUS_SUCCEEDED, (r.status, r.result.error_msg, outputs(*procs))
     assert math.dist(io.pose, (8.5, 4.5)) <= GOAL_TOLERANCE + 0.1, io.pose
-    # The chart's wall (cells x = 4, y = 2..6) was never entered.
-    assert not [c for c in cells if c[0] == 4 and 2 <= c[1] <= 6], sorted(cells)
+    # The chart's wall (cells x = 4, y = 2..6) and the new rock (4, 1) were never
+    # entered, and no scan was refused for its frame.
+    assert not [c for c in cells if c[0] == 4 and 1 <= c[1] <= 6], sorted(cells)
+    for p in procs:
+        assert "no /tf_static transform" not in p.output(), p.output()[-2000:]
     # The route came from block_planner on that chart (its blocks chosen from
     # the 10 x 10 size) and ends in the goal's block.
     assert io.routes and len(io.routes[-1].poses) >= 1
