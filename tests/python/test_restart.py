@@ -1,0 +1,58 @@
+"""Restarts keep the mission (issue 12, part 3): a planner killed with SIGKILL
+mid-mission and started again 2 s later gets the mission's goal back from the
+other planner's latched `hgq/goal` and the vehicle still reaches it. The goal is
+not the scenario's: it came on the navigate_to_pose action, so a restarted node
+that fell back to its scenario would drive elsewhere. Run inside
+launch_scripts/isolated.sh.
+"""
+
+import math
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import suite_lib as sl  # noqa: E402
+from test_navigate import Nav, wait_ready  # noqa: E402
+from test_suite import alive, outputs  # noqa: E402
+
+SMALL_2D = sl.TEST_SCENARIOS / "small_2d.yaml"  # the scenario's goal: (8.5, 8.5)
+GOAL = (8.5, 4.5)  # behind the wall x = 4..5, y = 2..7
+
+
+@pytest.mark.parametrize("victim", ["path_selector", "block_planner"])
+def test_a_planner_killed_mid_mission_comes_back_to_the_same_goal(victim, launch, binary, rclpy_node):
+    argv = dict(sl.suite_commands(SMALL_2D, rtf=1.0, bins=binary("auv_sim").parent))
+    procs = {name: launch(a, name=name) for name, a in argv.items()}
+    io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
+    nav = Nav(rclpy_node)
+    wait_ready(rclpy_node, io, procs, nav)
+    nav.send(*GOAL)
+    t0 = time.monotonic()
+    assert io.spin_until(lambda: io.latest_points() and math.dist(io.latest_points()[-1], GOAL) < 0.5, 20.0), (
+        io.latest_points(), outputs(procs))
+    rclpy_node.spin_for(4.0)
+    start = io.position()
+    os.kill(procs[victim].pid, signal.SIGKILL)
+    procs[victim].wait(timeout=10)
+    rclpy_node.spin_for(2.0)
+    procs[victim] = launch(argv[victim], name=f"{victim}-restarted")
+    # The restarted node takes the mission's goal from hgq/goal, and the vehicle
+    # gets there.
+    ok = io.spin_until(
+        lambda: io.phase() == "reached" and math.dist(io.position(), GOAL) <= sl.GOAL_TOLERANCE + 0.2, 120.0
+    )
+    alive(procs)
+    assert ok, f"not reached: at {io.position()}, phase {io.phase()}\n{outputs(procs)}"
+    assert math.dist(start, GOAL) > 1.0, "killed too late to matter"
+    log = procs[victim].output()
+    if victim == "path_selector":
+        assert "from hgq/goal" in log, log[-2000:]
+    else:
+        assert "taken by path_selector" in log, log[-2000:]
+    assert io.max_collisions == 0, io.diag("auv_sim")
+    print(f"{victim}: killed at {start}, reached {GOAL} {time.monotonic() - t0:.1f} s after the goal")
