@@ -56,3 +56,36 @@ def test_a_planner_killed_mid_mission_comes_back_to_the_same_goal(victim, launch
         assert "taken by path_selector" in log, log[-2000:]
     assert io.max_collisions == 0, io.diag("auv_sim")
     print(f"{victim}: killed at {start}, reached {GOAL} {time.monotonic() - t0:.1f} s after the goal")
+
+
+def test_a_simulator_restart_is_a_time_jump_and_the_mission_goes_on(launch, binary, rclpy_node):
+    """auv_sim killed and restarted: /clock starts again from 0 and the vehicle is
+    back at the start. The planners reset their time-based state (the clock went
+    back), obstacle_sensor's scans resume at once, and the goal is reached."""
+    argv = dict(sl.suite_commands(SMALL_2D, rtf=2.0, bins=binary("auv_sim").parent))
+    procs = {name: launch(a, name=name) for name, a in argv.items()}
+    io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
+    nav = Nav(rclpy_node)
+    wait_ready(rclpy_node, io, procs, nav)
+    nav.send(*GOAL)
+    assert io.spin_until(lambda: io.sim_time and io.sim_time > 8.0, 30.0), io.sim_time
+    before = io.position()
+    n_paths = len(io.paths)
+    os.kill(procs["auv_sim"].pid, signal.SIGKILL)
+    procs["auv_sim"].wait(timeout=10)
+    rclpy_node.spin_for(1.0)
+    procs["auv_sim"] = launch(argv["auv_sim"], name="auv_sim-restarted")
+    assert io.spin_until(lambda: io.sim_time is not None and io.sim_time < 5.0, 20.0), io.sim_time
+    ok = io.spin_until(
+        lambda: io.phase() == "reached" and math.dist(io.position(), GOAL) <= sl.GOAL_TOLERANCE + 0.2, 120.0
+    )
+    alive(procs)
+    assert ok, f"not reached after the restart: at {io.position()}, phase {io.phase()}\n{outputs(procs)}"
+    assert math.dist(before, (1.5, 1.5)) > 1.0, "restarted before it had moved"
+    for name in ("path_selector", "block_planner"):
+        assert "the clock went back" in procs[name].output(), procs[name].output()[-2000:]
+    # A new plan from the start after the restart.
+    assert len(io.paths) > n_paths
+    first_after = sl.path_points(io.paths[n_paths][2], 2)
+    assert math.dist(first_after[0], (1.5, 1.5)) <= 1.5, first_after[:2]
+    assert io.max_collisions == 0, io.diag("auv_sim")

@@ -90,6 +90,8 @@ struct Planner {
     last_error: Option<String>,
     /// The frame names and the static transforms.
     frames: Frames,
+    /// [`hgq_node::Clock::jumps`] seen.
+    seen_jumps: u64,
 }
 
 impl Planner {
@@ -122,6 +124,7 @@ impl Planner {
     }
 
     fn on_odometry(&mut self, m: &Odometry) {
+        self.watch_time_jumps();
         let t = self.node.clock().now_secs();
         match inputs::block_planner::odometry(&mut self.core, t, m) {
             Ok(s) => {
@@ -178,6 +181,22 @@ impl Planner {
                 ));
                 false
             }
+        }
+    }
+
+    /// A `/clock` that went back (a restarted simulator) resets the time-based
+    /// state, as rclcpp's jump handlers would: the core's clocks and position, and
+    /// the pose buffer.
+    fn watch_time_jumps(&mut self) {
+        let jumps = self.node.clock().jumps();
+        if jumps != self.seen_jumps {
+            self.seen_jumps = jumps;
+            self.core.on_time_jump();
+            self.poses = PoseBuffer::new(POSE_HISTORY);
+            self.odom = None;
+            self.node.logger().warn(
+                "the clock went back: time-based state reset, replanning from the next position",
+            );
         }
     }
 
@@ -259,6 +278,7 @@ impl Planner {
         if self.params_dirty {
             self.apply_params();
         }
+        self.watch_time_jumps();
         let t = self.node.clock().now_secs();
         match self.core.update(t) {
             Ok(Some(route)) => {
@@ -518,6 +538,7 @@ async fn run() -> Result<(), String> {
         params_dirty: false,
         last_error: None,
         frames,
+        seen_jumps: 0,
     };
     p.publish_obstacles();
     p.publish_blocks(&[]);

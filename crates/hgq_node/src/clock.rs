@@ -4,7 +4,7 @@
 //! time whatever the simulator's real-time factor, and not at all while
 //! `/clock` stands still.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -25,7 +25,13 @@ pub struct Clock {
     sim_now: Arc<Mutex<ROSTime>>,
     /// Bumped on every `/clock` message, for [`Rate`]s waiting on sim time.
     sim_changed: Arc<watch::Sender<i64>>,
+    /// `/clock` jumps back by more than [`JUMP_BACK_NS`] so far.
+    jumps: Arc<AtomicU64>,
 }
+
+/// A `/clock` that goes back by more than this is a time jump (a restarted
+/// simulator), as rclcpp's jump handlers see it: 1 s.
+pub const JUMP_BACK_NS: i64 = 1_000_000_000;
 
 impl Clock {
     /// A clock on system time.
@@ -34,7 +40,14 @@ impl Clock {
             use_sim: Arc::new(AtomicBool::new(false)),
             sim_now: Arc::new(Mutex::new(ROSTime::ZERO)),
             sim_changed: Arc::new(watch::channel(0).0),
+            jumps: Arc::new(AtomicU64::new(0)),
         }
+    }
+
+    /// How many times `/clock` went back by more than [`JUMP_BACK_NS`]; a node
+    /// that sees it change resets its time-based state.
+    pub fn jumps(&self) -> u64 {
+        self.jumps.load(Ordering::Relaxed)
     }
 
     /// Is simulated time in use?
@@ -75,6 +88,9 @@ impl Clock {
     /// `/clock` message); wakes every [`Rate`] waiting on sim time.
     pub fn set_sim_now(&self, t: ROSTime) {
         if let Ok(mut g) = self.sim_now.lock() {
+            if t.to_nanos() < g.to_nanos() - JUMP_BACK_NS {
+                self.jumps.fetch_add(1, Ordering::Relaxed);
+            }
             *g = t;
         }
         self.sim_changed.send_modify(|n| *n = n.wrapping_add(1));
@@ -198,6 +214,20 @@ impl Rate {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_clock_that_goes_back_counts_a_jump() {
+        let c = Clock::system();
+        c.set_sim(true);
+        let at = |s: f64| ROSTime::from_nanos((s * 1e9) as i64);
+        c.set_sim_now(at(30.0));
+        c.set_sim_now(at(29.5));
+        assert_eq!(c.jumps(), 0, "half a second back is jitter");
+        c.set_sim_now(at(0.1));
+        assert_eq!(c.jumps(), 1);
+        c.set_sim_now(at(0.2));
+        assert_eq!(c.jumps(), 1);
+    }
 
     #[test]
     fn sim_schedule_keeps_phase_rephases_when_late_and_restarts_on_a_jump_back() {

@@ -317,6 +317,11 @@ impl Every {
         if !(self.period.is_finite() && self.period > 0.0) {
             return true;
         }
+        // A clock that went back by more than two periods (a restarted
+        // simulator) starts the schedule again from it.
+        if t + 2.0 * self.period < self.next - self.period {
+            self.next = 0.0;
+        }
         // A tiny tolerance so that t = k * dt lands on the multiple it means.
         if t + 1e-9 < self.next {
             return false;
@@ -637,5 +642,14 @@ dynamic_obstacles:
         assert!(e.due(6.0));
         let mut always = Every::new(0.0);
         assert!(always.due(1.0) && always.due(1.0));
+        // A restarted simulator: the clock goes back from 30 s to 0; the
+        // schedule starts again instead of waiting for 30 s to come round.
+        let mut e = Every::hz(5.0);
+        assert!(e.due(30.0));
+        assert!(e.due(0.0), "after the jump back");
+        assert!(!e.due(0.1));
+        assert!(e.due(0.2));
+        // Jitter smaller than that is no jump.
+        assert!(!e.due(0.15));
     }
 }

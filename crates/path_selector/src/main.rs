@@ -126,6 +126,8 @@ struct Selector {
     nav: Option<(NavHandle, Navigation)>,
     /// The frame names and the static transforms.
     frames: Frames,
+    /// [`hgq_node::Clock::jumps`] seen.
+    seen_jumps: u64,
 }
 
 impl Selector {
@@ -166,6 +168,7 @@ impl Selector {
     }
 
     fn on_odometry(&mut self, m: &Odometry) {
+        self.watch_time_jumps();
         let t = self.node.clock().now_secs();
         match inputs::selector::odometry(&mut self.core, t, m) {
             Ok((s, used)) => {
@@ -505,7 +508,24 @@ impl Selector {
         }
     }
 
+    /// A `/clock` that went back (a restarted simulator) resets the time-based
+    /// state, as rclcpp's jump handlers would: the core's filter and clocks
+    /// ([`PathSelectorCore::on_time_jump`]) and the pose buffer.
+    fn watch_time_jumps(&mut self) {
+        let jumps = self.node.clock().jumps();
+        if jumps != self.seen_jumps {
+            self.seen_jumps = jumps;
+            self.core.on_time_jump();
+            self.poses = PoseBuffer::new(POSE_HISTORY);
+            self.odom = None;
+            self.node.logger().warn(
+                "the clock went back: time-based state reset, replanning from the next position",
+            );
+        }
+    }
+
     fn control(&mut self) {
+        self.watch_time_jumps();
         let t = self.node.clock().now_secs();
         let tick = self.core.tick(t);
         let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
@@ -884,6 +904,7 @@ async fn run() -> Result<(), String> {
         navigate,
         nav: None,
         frames,
+        seen_jumps: 0,
     };
     let mut odom = pin!(odom_sub.async_stream());
     let mut obstacles = pin!(obstacles_sub.async_stream());

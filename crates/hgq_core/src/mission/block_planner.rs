@@ -151,6 +151,16 @@ impl BlockPlannerCore {
         self
     }
 
+    /// The clock went back (a restarted simulator): the exploration clock and
+    /// the vehicle's position start again, and the route is planned anew at the
+    /// next [`BlockPlannerCore::update`] after a position. The belief is kept.
+    pub fn on_time_jump(&mut self) {
+        self.t_first = None;
+        self.position = None;
+        self.route = None;
+        self.route_goal = None;
+    }
+
     /// Whether a goal was given.
     pub fn has_goal(&self) -> bool {
         self.has_goal

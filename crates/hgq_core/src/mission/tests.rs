@@ -861,3 +861,41 @@ fn cores_without_a_goal_track_the_vehicle_and_plan_nothing_until_one_comes() {
     u.set_goal(Point::new(10.5, 10.5, 0.0)).unwrap();
     assert!(u.update(0.1).unwrap().is_some());
 }
+
+#[test]
+fn a_clock_jump_back_restarts_the_time_based_state_and_replans_from_the_new_position() {
+    let mut s = selector();
+    let (p, t) = following(&mut s, 60);
+    assert!(t > 5.0);
+    assert!((p - Point::new(0.5, 0.5, 0.0)).norm() > 2.0);
+    let version = s.path_version();
+    // The simulator restarted: time from 0, the vehicle back at the start.
+    s.on_time_jump();
+    assert_eq!(s.phase(), &Phase::WaitingForOdometry);
+    assert!(s.estimate().is_none());
+    let start = Point::new(0.5, 0.5, 0.0);
+    let used = s
+        .on_odometry(0.0, start, Matrix3::identity() * COV)
+        .unwrap();
+    assert!(matches!(used, RouteUse::Planned { .. }), "{used:?}");
+    assert!(s.path_version() > version);
+    assert_eq!(
+        s.current_path().unwrap()[0],
+        start,
+        "planned from where it is now"
+    );
+    // Ticks at the new, earlier times move it again.
+    let mut q = start;
+    let mut t = 0.0;
+    let last = drive(&mut s, &mut q, &mut t, 30);
+    assert_eq!(last.phase, Phase::Following);
+    assert!((q - start).norm() > 1.0, "moved {q:?}");
+
+    let mut u = upper(UpperConfig::default());
+    u.on_position(50.0, start).unwrap();
+    assert!(u.update(50.0).unwrap().is_some());
+    u.on_time_jump();
+    assert_eq!(u.update(0.0).unwrap(), None, "no position since the jump");
+    u.on_position(0.0, start).unwrap();
+    assert!(u.update(0.1).unwrap().is_some(), "planned again");
+}

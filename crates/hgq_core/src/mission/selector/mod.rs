@@ -445,6 +445,33 @@ impl PathSelectorCore {
         Ok(next)
     }
 
+    /// The clock went back (a restarted simulator; rclcpp's time-jump handler):
+    /// the time-based state starts again. The filter restarts at the next
+    /// odometry, the tick, stall and current clocks and the recent sonar returns
+    /// are cleared, and a mission under way is planned anew from where the vehicle
+    /// then is (the last route received is planned on again). The chart, the
+    /// obstacles taken in and the goal are kept.
+    pub fn on_time_jump(&mut self) {
+        self.kalman = None;
+        self.last_t = None;
+        self.last_tick = None;
+        self.stall_since = None;
+        self.stall_best = f64::INFINITY;
+        self.returns.clear();
+        self.last_cmd = Vector3::zeros();
+        self.lagged_cmd = Vector3::zeros();
+        self.guidance.reset();
+        match self.phase {
+            Phase::WaitingForGoal => {}
+            Phase::Stopped => self.hold = None,
+            _ => {
+                self.route = None;
+                self.tried_route = None;
+                self.phase = Phase::WaitingForOdometry;
+            }
+        }
+    }
+
     /// The goal is withdrawn (a `navigate_to_pose` cancel): the vehicle holds
     /// station where it is ([`Phase::Stopped`]) and plans nothing until a new goal.
     pub fn stop(&mut self) {
