@@ -6,7 +6,7 @@
 #   target/release/path_selector --ros-args --params-file launch_scripts/params/vehicle.yaml
 #
 # The chart: a nav_msgs/OccupancyGrid on /map (transient local, as Nav2's map_server
-# publishes it), origin [0, 0, 0]; cells >= occupied_threshold are obstacles. The
+# publishes it), any origin without rotation; cells >= occupied_threshold are obstacles. The
 # planners wait for it, then for a goal (navigate_to_pose or /goal_pose). A site
 # file instead (later values win):  ... --params-file vehicle.yaml -p scenario:=my_site.yaml
 

@@ -24,6 +24,14 @@ from test_planners import (  # noqa: E402
 )
 
 VEHICLE = ROOT / "launch_scripts" / "params" / "vehicle.yaml"
+# The chart's cell (0, 0) corner sits at (-3, -2) in map, as map_server maps often
+# start below zero: every map-frame position below is the chart's shifted by it.
+ORIGIN = (-3.0, -2.0)
+
+
+def m(x, y):
+    """A chart position (from cell (0, 0)'s corner) in the map frame."""
+    return (x + ORIGIN[0], y + ORIGIN[1])
 
 
 def occupancy(width=10, height=10, res=1.0, wall=True, origin=(0.0, 0.0), data=None):
@@ -94,7 +102,8 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
         assert "map refused" in p.output() and "7 values for 10 x 10" in p.output(), outputs(*procs)
     # A good chart: odometry comes in, but with no goal nothing is planned and the
     # commands are zero.
-    map_pub.publish(occupancy())
+    map_pub.publish(occupancy(origin=ORIGIN))
+    io.pose = list(m(1.5, 1.5))
     ok = io.spin_until(lambda: (io.diag("path_selector") or {}).get("phase") == "waiting_for_goal", 20.0)
     assert ok, (io.diag("path_selector"), outputs(*procs))
     io.spin(2.0)
@@ -102,17 +111,19 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     assert all(c.linear.x == 0.0 and c.linear.y == 0.0 for c in io.cmds), io.cmds[-1:]
     # A new rock the sonar sees 2.8 m ahead of itself, from the start (1.5, 1.5),
     # heading east: 3.2 m ahead of base_link, at (4.7, 1.5) on the chart (a
-    # planner that took the scan in base_link would put it at (4.3, 1.5)).
+    # planner that took the scan in base_link would put it at (4.3, 1.5)), so at
+    # m(4.7, 1.5) in map.
     rock = cloud(["x", "y", "z", "sigma"], [(2.8, 0.0, 0.0, 0.05)], frame="sonar_link")
     for _ in range(6):
         sonar_pub.publish(rock)
         io.spin(0.25)
 
     def rock_seen():
-        for m in obstacles[::-1]:
-            for x, y, _z, _s, _h in struct.iter_unpack("<5f", bytes(m.data)):
-                if abs(y - 1.5) < 0.3 and 4.0 <= x <= 5.0:
-                    return x
+        for msg in obstacles[::-1]:
+            for x, y, _z, _s, _h in struct.iter_unpack("<5f", bytes(msg.data)):
+                cx, cy = x - ORIGIN[0], y - ORIGIN[1]
+                if abs(cy - 1.5) < 0.3 and 4.0 <= cx <= 5.0:
+                    return cx
         return None
 
     assert io.spin_until(lambda: rock_seen() is not None, 10.0), (obstacles[-1:], outputs(*procs))
@@ -122,7 +133,7 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     assert client.wait_for_server(timeout_sec=20.0)
     g = NavigateToPose.Goal()
     g.pose.header.frame_id = "map"
-    g.pose.pose.position.x, g.pose.pose.position.y = 8.5, 4.5
+    g.pose.pose.position.x, g.pose.pose.position.y = m(8.5, 4.5)
     g.pose.pose.orientation.w = 1.0
     fut = client.send_goal_async(g)
     rclpy_node.executor.spin_until_future_complete(fut, timeout_sec=20.0)
@@ -143,7 +154,7 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
                 io.pose[0] += (cy * c.linear.x - sy * c.linear.y) * dt
                 io.pose[1] += (sy * c.linear.x + cy * c.linear.y) * dt
                 io.yaw += c.angular.z * dt
-                cells.add((math.floor(io.pose[0]), math.floor(io.pose[1])))
+                cells.add((math.floor(io.pose[0] - ORIGIN[0]), math.floor(io.pose[1] - ORIGIN[1])))
             io.odom_pub.publish(odometry(*io.pose, yaw=io.yaw))
             if now - last_scan >= 0.2:
                 sonar_pub.publish(empty_scan)
@@ -152,7 +163,10 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     assert result.done(), f"no result; pose {io.pose}\n{outputs(*procs)}"
     r = result.result()
     assert r.status == GoalStatus.STATUS_SUCCEEDED, (r.status, r.result.error_msg, outputs(*procs))
-    assert math.dist(io.pose, (8.5, 4.5)) <= GOAL_TOLERANCE + 0.1, io.pose
+    assert math.dist(io.pose, m(8.5, 4.5)) <= GOAL_TOLERANCE + 0.1, io.pose
+    # Everything published is in map: the followed path ends at the goal there.
+    last = io.paths[-1].poses[-1].pose.position
+    assert math.dist((last.x, last.y), m(8.5, 4.5)) <= GOAL_TOLERANCE, (last.x, last.y)
     # The chart's wall (cells x = 4, y = 2..6) and the new rock (4, 1) were never
     # entered, and no scan was refused for its frame.
     assert not [c for c in cells if c[0] == 4 and 1 <= c[1] <= 6], sorted(cells)
@@ -164,16 +178,18 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     assert all(p.popen.poll() is None for p in procs), outputs(*procs)
 
 
-def test_a_map_with_an_origin_is_refused_with_the_reason(launch, binary, rclpy_node):
+def test_a_rotated_map_is_refused_with_the_reason(launch, binary, rclpy_node):
     from nav_msgs.msg import OccupancyGrid
 
     procs = start(launch, binary)
     Planners(rclpy_node)
     map_pub = rclpy_node.node.create_publisher(OccupancyGrid, "/map", qos_latched())
-    map_pub.publish(occupancy(origin=(-5.0, -5.0)))
+    grid = occupancy()
+    grid.info.origin.orientation.z, grid.info.origin.orientation.w = 0.38268343, 0.92387953  # 45 deg
+    map_pub.publish(grid)
     deadline = time.monotonic() + 15.0
-    while time.monotonic() < deadline and "origin" not in procs[1].output():
+    while time.monotonic() < deadline and "rotation" not in procs[1].output():
         rclpy_node.executor.spin_once(timeout_sec=0.05)
     for p in procs:
         assert p.popen.poll() is None
-        assert "map refused" in p.output() and "re-origin the map" in p.output(), p.output()
+        assert "map refused" in p.output() and "no rotation" in p.output(), p.output()

@@ -126,7 +126,7 @@ impl Planner {
     fn on_odometry(&mut self, m: &Odometry) {
         self.watch_time_jumps();
         let t = self.node.clock().now_secs();
-        match inputs::block_planner::odometry(&mut self.core, t, m) {
+        match inputs::block_planner::odometry(&mut self.core, t, m, &self.frames) {
             Ok(s) => {
                 self.latch.clear("odometry");
                 self.odom = Some(s);
@@ -206,7 +206,7 @@ impl Planner {
         let msg = PoseStamped {
             header: self.header(),
             pose: hgq_msgs::geometry_msgs::Pose {
-                position: convert::to_msg_point(&g),
+                position: convert::to_msg_point(&self.frames.to_global(&g)),
                 orientation: hgq_msgs::geometry_msgs::Quaternion::IDENTITY,
             },
         };
@@ -260,6 +260,7 @@ impl Planner {
                 ));
                 self.site = site;
                 self.core = core;
+                self.frames.origin = hgq_node::chart::origin(m);
                 self.published_obstacles = None;
                 self.latch.clear("map");
                 self.publish_obstacles();
@@ -306,7 +307,15 @@ impl Planner {
 
     fn publish_obstacles(&mut self) {
         let obstacles = self.core.obstacles();
-        let msg = convert::obstacles_to_cloud(self.header(), &obstacles);
+        let global: Vec<_> = obstacles
+            .iter()
+            .map(|o| {
+                let mut g = o.clone();
+                g.mean = self.frames.to_global(&o.mean);
+                g
+            })
+            .collect();
+        let msg = convert::obstacles_to_cloud(self.header(), &global);
         if let Err(e) = self.out.obstacles.publish(msg) {
             self.latch.report(
                 "publish_obstacles",
@@ -319,7 +328,8 @@ impl Planner {
     fn publish_route(&self, route: &[Block]) {
         let bg = self.core.blocks();
         let h = self.header();
-        let path = convert::path_to_msg(h.clone(), &viz::route_centres(bg, route));
+        let centres = self.frames.to_global_all(&viz::route_centres(bg, route));
+        let path = convert::path_to_msg(h.clone(), &centres);
         if let Err(e) = self.out.route.publish(path) {
             self.latch
                 .report("publish_route", format!("publish /hgq/block_route: {e:?}"));
@@ -336,13 +346,17 @@ impl Planner {
                 &h,
                 "block_borders",
                 0,
-                &viz::block_border_segments(bg),
+                &viz::block_border_segments(bg)
+                    .iter()
+                    .map(|(a, b)| (self.frames.to_global(a), self.frames.to_global(b)))
+                    .collect::<Vec<_>>(),
                 0.05,
                 ColorRGBA::new(0.8, 0.8, 0.8, 1.0),
             ),
         ];
         for (i, b) in route.iter().enumerate() {
             let (c, s) = viz::block_box(bg, *b, 0.05);
+            let c = self.frames.to_global(&c);
             markers.push(convert::cube_marker(
                 &h,
                 "block_route",
@@ -446,7 +460,7 @@ async fn run() -> Result<(), String> {
     let scenario_path = resolve_data_path(&scenario_param);
     // An empty scenario: the chart comes from map_topic (a real vehicle's site).
     let chart_rules = hgq_node::chart::rules(&node)?;
-    let frames = Frames::from_node(&node)?;
+    let mut frames = Frames::from_node(&node)?;
     let map_sub = if scenario_param.is_empty() {
         Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
     } else {
@@ -454,7 +468,10 @@ async fn run() -> Result<(), String> {
     };
     let scenario = match &map_sub {
         Some(sub) => {
-            hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?
+            let (site, origin) =
+                hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?;
+            frames.origin = origin;
+            site
         }
         None => Site::load(&scenario_path)
             .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,

@@ -484,14 +484,14 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             }
             "/auv/odom" => {
                 let o: Odometry = decode(m)?;
-                if let Ok(s) = inputs::block_planner::odometry(&mut upper, t(now_ns), &o) {
+                if let Ok(s) = inputs::block_planner::odometry(&mut upper, t(now_ns), &o, &frames) {
                     upper_poses.push(o.header.stamp.as_secs_f64(), s);
                     if !upper_odom {
                         upper_odom = true;
                         upper_update(&mut upper, now_ns, lt, &mut routes);
                     }
                 }
-                if let Ok((s, _)) = inputs::selector::odometry(&mut sel, t(now_ns), &o) {
+                if let Ok((s, _)) = inputs::selector::odometry(&mut sel, t(now_ns), &o, &frames) {
                     sel_odom = Some(s);
                     sel_poses.push(o.header.stamp.as_secs_f64(), s);
                 }
@@ -530,12 +530,12 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 let p: PathMsg = decode(m)?;
                 let pts = convert::path_points(&p).unwrap_or_default();
                 rec_routes.push((m, pts));
-                let _ = inputs::selector::route(&mut sel, &p);
+                let _ = inputs::selector::route(&mut sel, &p, &frames);
                 true
             }
             "/hgq/obstacles" => {
                 let c: PointCloud2 = decode(m)?;
-                let _ = inputs::selector::obstacles(&mut sel, &c);
+                let _ = inputs::selector::obstacles(&mut sel, &c, &frames);
                 true
             }
             "/hgq/path" => {

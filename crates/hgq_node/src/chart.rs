@@ -90,6 +90,13 @@ pub fn site(m: &OccupancyGrid, rules: &ChartRules, hgq: &HgqParams) -> Result<Si
     Site::from_occupancy("map", &g, rules, hgq.clone())
 }
 
+/// Where a `/map`'s cell (0, 0) corner lies in the global frame (the grid's
+/// origin position): what [`crate::frames::Frames::origin`] holds for it.
+pub fn origin(m: &OccupancyGrid) -> nalgebra::Vector3<f64> {
+    let p = &m.info.origin.position;
+    nalgebra::Vector3::new(p.x, p.y, 0.0)
+}
+
 /// The subscription to the node's `map_topic`.
 pub fn subscribe(node: &HgqNode) -> Result<Subscription<OccupancyGrid>, NodeError> {
     let topic = node.param_str("map_topic")?;
@@ -97,13 +104,13 @@ pub fn subscribe(node: &HgqNode) -> Result<Subscription<OccupancyGrid>, NodeErro
 }
 
 /// Waits for the first usable grid on `sub` (one clear error per refused grid),
-/// or `Err` when the node is shut down first.
+/// or `Err` when the node is shut down first: its site and [`origin`].
 pub async fn first(
     node: &HgqNode,
     sub: &Subscription<OccupancyGrid>,
     rules: &ChartRules,
     hgq: &HgqParams,
-) -> Result<Site, String> {
+) -> Result<(Site, nalgebra::Vector3<f64>), String> {
     let log = node.logger();
     log.info(format!(
         "no scenario: waiting for the chart on {}",
@@ -115,7 +122,7 @@ pub async fn first(
             why = node.shutdown().wait() => return Err(format!("{why} before a chart arrived")),
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => match site(&m, rules, hgq) {
-                    Ok(s) => return Ok(s),
+                    Ok(s) => return Ok((s, origin(&m))),
                     Err(e) => log.error(format!("map refused: {e}")),
                 },
                 Err(e) => log.error(format!("map unreadable: {e:?}")),

@@ -4,9 +4,10 @@
 //! `sonar_link`) to `base_frame` ([`hgq_core::frame_tree::FrameTree`]).
 
 use hgq_core::frame_tree::FrameTree;
+use hgq_core::world::Point;
 use hgq_msgs::geometry_msgs::Transform;
 use hgq_msgs::tf2_msgs::TFMessage;
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use crate::node::{HgqNode, HgqNodeBuilder};
 
@@ -21,6 +22,10 @@ pub struct Frames {
     pub base: String,
     /// The static transforms from `/tf_static`.
     pub tree: FrameTree,
+    /// Where the chart's corner (cell (0, 0)) lies in the global frame: a `/map`'s
+    /// origin; zero for a scenario file. The cores work in chart coordinates;
+    /// [`Frames::to_chart`] and [`Frames::to_global`] cross over.
+    pub origin: Vector3<f64>,
 }
 
 impl Default for Frames {
@@ -30,6 +35,7 @@ impl Default for Frames {
             odom: "odom".into(),
             base: "base_link".into(),
             tree: FrameTree::new(),
+            origin: Vector3::zeros(),
         }
     }
 }
@@ -60,6 +66,7 @@ impl Frames {
             odom: get("odom_frame")?,
             base: get("base_frame")?,
             tree: FrameTree::new(),
+            origin: Vector3::zeros(),
         })
     }
 
@@ -68,6 +75,21 @@ impl Frames {
     pub fn is(frame: &str, frame_name: &str) -> bool {
         let f = frame.trim_start_matches('/');
         f == frame_name || f.ends_with(&format!("/{frame_name}"))
+    }
+
+    /// A point of the global frame in chart coordinates (what the cores take).
+    pub fn to_chart(&self, p: &Point) -> Point {
+        p - self.origin
+    }
+
+    /// A point of the cores (chart coordinates) in the global frame.
+    pub fn to_global(&self, p: &Point) -> Point {
+        p + self.origin
+    }
+
+    /// [`Frames::to_global`] for a polyline.
+    pub fn to_global_all(&self, pts: &[Point]) -> Vec<Point> {
+        pts.iter().map(|p| self.to_global(p)).collect()
     }
 
     /// A message's frame as the cores name it: the global frame is their `map`

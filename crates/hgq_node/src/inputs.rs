@@ -103,8 +103,10 @@ pub mod selector {
         core: &mut PathSelectorCore,
         t: f64,
         m: &Odometry,
+        frames: &Frames,
     ) -> Result<(OdomState, RouteUse), InputError> {
-        let s = convert::odometry_from_msg(m)?;
+        let mut s = convert::odometry_from_msg(m)?;
+        s.position = frames.to_chart(&s.position);
         let used = core.on_odometry(t, s.position, s.position_cov)?;
         Ok((s, used))
     }
@@ -127,8 +129,15 @@ pub mod selector {
     }
 
     /// `/hgq/block_route`: block centres back to blocks, then to the core.
-    pub fn route(core: &mut PathSelectorCore, m: &Path) -> Result<RouteUse, InputError> {
-        let pts = convert::path_points(m)?;
+    pub fn route(
+        core: &mut PathSelectorCore,
+        m: &Path,
+        frames: &Frames,
+    ) -> Result<RouteUse, InputError> {
+        let pts: Vec<Point> = convert::path_points(m)?
+            .iter()
+            .map(|p| frames.to_chart(p))
+            .collect();
         let route = route_from_points(core.planner().blocks(), &pts)?;
         Ok(core.on_route(route)?)
     }
@@ -138,8 +147,12 @@ pub mod selector {
     pub fn obstacles(
         core: &mut PathSelectorCore,
         m: &PointCloud2,
+        frames: &Frames,
     ) -> Result<(Vec<SwitchOutcome>, usize), InputError> {
-        let (obstacles, dropped) = convert::cloud_to_obstacles(m)?;
+        let (mut obstacles, dropped) = convert::cloud_to_obstacles(m)?;
+        for o in &mut obstacles {
+            o.mean = frames.to_chart(&o.mean);
+        }
         Ok((core.on_obstacles(&obstacles), dropped))
     }
 
@@ -149,7 +162,7 @@ pub mod selector {
         m: &PoseStamped,
         frames: &Frames,
     ) -> Result<RouteUse, InputError> {
-        let g = convert::pose_position(m)?;
+        let g = frames.to_chart(&convert::pose_position(m)?);
         Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
     }
 
@@ -160,7 +173,7 @@ pub mod selector {
         m: &PoseStamped,
         frames: &Frames,
     ) -> Result<Option<RouteUse>, InputError> {
-        let g = convert::pose_position(m)?;
+        let g = frames.to_chart(&convert::pose_position(m)?);
         let g =
             hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
         if g == core.goal() {
@@ -181,6 +194,7 @@ pub mod selector {
             code: navigate::code::GOAL_OUTSIDE_MAP,
             message: format!("goal pose: {e}"),
         })?;
+        let g = frames.to_chart(&g);
         Navigation::start(core, frames.core_frame(&m.pose.header.frame_id), g, t)
     }
 
@@ -225,7 +239,7 @@ pub mod selector {
         m: &GetPlanRequest,
         frames: &Frames,
     ) -> Result<Vec<Point>, InputError> {
-        let goal = convert::pose_position(&m.goal)?;
+        let goal = frames.to_chart(&convert::pose_position(&m.goal)?);
         let start = if m.start.header.frame_id.is_empty() {
             None
         } else {
@@ -235,9 +249,10 @@ pub mod selector {
                     m.start.header.frame_id, m.goal.header.frame_id
                 ))));
             }
-            Some(convert::pose_position(&m.start)?)
+            Some(frames.to_chart(&convert::pose_position(&m.start)?))
         };
-        Ok(core.preview_plan(frames.core_frame(&m.goal.header.frame_id), start, goal)?)
+        let plan = core.preview_plan(frames.core_frame(&m.goal.header.frame_id), start, goal)?;
+        Ok(frames.to_global_all(&plan))
     }
 }
 
@@ -250,8 +265,10 @@ pub mod block_planner {
         core: &mut BlockPlannerCore,
         t: f64,
         m: &Odometry,
+        frames: &Frames,
     ) -> Result<OdomState, InputError> {
-        let s = convert::odometry_from_msg(m)?;
+        let mut s = convert::odometry_from_msg(m)?;
+        s.position = frames.to_chart(&s.position);
         core.on_position(t, s.position)?;
         Ok(s)
     }
@@ -280,7 +297,7 @@ pub mod block_planner {
         m: &PoseStamped,
         frames: &Frames,
     ) -> Result<Option<Point>, InputError> {
-        let g = convert::pose_position(m)?;
+        let g = frames.to_chart(&convert::pose_position(m)?);
         let g =
             hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
         if g == core.goal() {
@@ -296,7 +313,7 @@ pub mod block_planner {
         m: &PoseStamped,
         frames: &Frames,
     ) -> Result<Point, InputError> {
-        let g = convert::pose_position(m)?;
+        let g = frames.to_chart(&convert::pose_position(m)?);
         Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
     }
 }

@@ -53,7 +53,13 @@ fn through_the_node(
                     yaw_rate: 0.0,
                 };
                 let m = convert::odometry_to_msg(header("map", *t), "base_link", &s);
-                let (got, _) = inputs::selector::odometry(&mut core, *t, &m).expect("odometry");
+                let (got, _) = inputs::selector::odometry(
+                    &mut core,
+                    *t,
+                    &m,
+                    &hgq_node::frames::Frames::default(),
+                )
+                .expect("odometry");
                 poses.push(*t, got);
             }
             SelectorInput::Scan { t, detections, .. } => {
@@ -70,11 +76,13 @@ fn through_the_node(
             SelectorInput::Route(blocks) => {
                 let pts = route_centres(core.planner().blocks(), blocks);
                 let m = convert::path_to_msg(header("map", 0.0), &pts);
-                inputs::selector::route(&mut core, &m).expect("route");
+                inputs::selector::route(&mut core, &m, &hgq_node::frames::Frames::default())
+                    .expect("route");
             }
             SelectorInput::Obstacles(list) => {
                 let m = convert::obstacles_to_cloud(header("map", 0.0), list);
-                inputs::selector::obstacles(&mut core, &m).expect("obstacles");
+                inputs::selector::obstacles(&mut core, &m, &hgq_node::frames::Frames::default())
+                    .expect("obstacles");
             }
             SelectorInput::Tick(t) => {
                 let tick = core.tick(*t);

@@ -51,10 +51,12 @@ impl Site {
     /// The 2D site of an occupancy grid, named `name`, with the method's `hgq`
     /// defaults. Refused with one error naming what is wrong: a zero or
     /// non-finite resolution, an empty or oversized grid, `data` whose length is
-    /// not `width * height`, blocks that do not fit, or an origin hgq cannot use
-    /// (the map frame's origin must be cell (0, 0)'s corner: origin (0, 0) and no
-    /// rotation; a map_server YAML's `origin: [0.0, 0.0, 0.0]`). Start and goal are
-    /// the first free cell's centre until a goal is given.
+    /// not `width * height`, blocks that do not fit, or a rotated origin (a
+    /// map_server YAML's yaw must be 0). The site is in chart coordinates, from
+    /// cell (0, 0)'s corner; the grid's origin position is where that corner lies
+    /// in the global frame, which the planner nodes add and subtract at their
+    /// boundary. Start and goal are the first free cell's centre until a goal is
+    /// given.
     pub fn from_occupancy(
         name: &str,
         g: &OccupancyGrid,
@@ -91,11 +93,17 @@ impl Site {
         let [ox, oy, oz] = g.origin;
         let [qx, qy, qz, qw] = g.orientation;
         let rotated = qx.abs() > 1e-9 || qy.abs() > 1e-9 || qz.abs() > 1e-9;
-        if ox.abs() > 1e-9 || oy.abs() > 1e-9 || oz.abs() > 1e-9 || rotated || qw <= 0.0 {
+        if !(ox.is_finite() && oy.is_finite() && oz.is_finite()) {
+            return Err(SiteError::invalid(
+                "map.info.origin",
+                format!("position [{ox}, {oy}, {oz}] is not finite"),
+            ));
+        }
+        if rotated || !(qw > 0.0) {
             return Err(SiteError::invalid(
                 "map.info.origin",
                 format!(
-                    "hgq needs the map frame's origin at cell (0, 0)'s corner (origin [0, 0, 0], no rotation), got position [{ox}, {oy}, {oz}] orientation [{qx}, {qy}, {qz}, {qw}]; re-origin the map (map_server YAML origin: [0.0, 0.0, 0.0])"
+                    "hgq takes a map whose axes are the global frame's (no rotation), got orientation [{qx}, {qy}, {qz}, {qw}]; rotate the map (map_server YAML origin: [x, y, 0.0])"
                 ),
             ));
         }

@@ -208,10 +208,24 @@ mod occupancy {
         .contains("resolution"));
         assert!(bad(grid(&[], 0, 0)).contains("map.info"));
         assert!(bad(OccupancyGrid {
-            origin: [-10.0, -5.0, 0.0],
+            orientation: [0.0, 0.0, 0.38, 0.92],
+            ..grid(&d, 4, 3)
+        })
+        .contains("rotation"));
+        assert!(bad(OccupancyGrid {
+            origin: [f64::NAN, 0.0, 0.0],
             ..grid(&d, 4, 3)
         })
         .contains("origin"));
+        // A shifted origin is fine: the site is in chart coordinates.
+        let shifted = OccupancyGrid {
+            origin: [-10.0, -5.0, 0.0],
+            ..grid(&d, 4, 3)
+        };
+        assert!(
+            Site::from_occupancy("m", &shifted, &ChartRules::default(), HgqParams::default())
+                .is_ok()
+        );
         assert!(bad(grid(&[100; 12], 4, 3)).contains("every cell is an obstacle"));
         let rules = ChartRules {
             blocks: Some(vec![9, 9]),

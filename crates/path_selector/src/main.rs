@@ -170,7 +170,7 @@ impl Selector {
     fn on_odometry(&mut self, m: &Odometry) {
         self.watch_time_jumps();
         let t = self.node.clock().now_secs();
-        match inputs::selector::odometry(&mut self.core, t, m) {
+        match inputs::selector::odometry(&mut self.core, t, m, &self.frames) {
             Ok((s, used)) => {
                 self.latch.clear("odometry");
                 self.odom = Some(s);
@@ -232,7 +232,7 @@ impl Selector {
     }
 
     fn on_route_msg(&mut self, m: &Path) {
-        match inputs::selector::route(&mut self.core, m) {
+        match inputs::selector::route(&mut self.core, m, &self.frames) {
             Ok(used) => {
                 self.latch.clear("route");
                 self.log_route(used);
@@ -264,7 +264,8 @@ impl Selector {
     }
 
     fn on_obstacles(&mut self, m: &PointCloud2) {
-        let (outcomes, dropped) = match inputs::selector::obstacles(&mut self.core, m) {
+        let (outcomes, dropped) = match inputs::selector::obstacles(&mut self.core, m, &self.frames)
+        {
             Ok(v) => v,
             Err(e) => {
                 self.latch.report(
@@ -315,6 +316,7 @@ impl Selector {
         }) {
             Ok(next) => {
                 self.core = next;
+                self.frames.origin = hgq_node::chart::origin(m);
                 self.odom = None;
                 self.published_version = None;
                 self.latch.clear("map");
@@ -356,7 +358,7 @@ impl Selector {
         let msg = PoseStamped {
             header: self.header(),
             pose: Pose {
-                position: convert::to_msg_point(&g),
+                position: convert::to_msg_point(&self.frames.to_global(&g)),
                 orientation: Quaternion::IDENTITY,
             },
         };
@@ -485,7 +487,7 @@ impl Selector {
         PoseStamped {
             header: self.header(),
             pose: Pose {
-                position: convert::to_msg_point(&p),
+                position: convert::to_msg_point(&self.frames.to_global(&p)),
                 orientation: Quaternion::from_yaw(yaw),
             },
         }
@@ -579,11 +581,10 @@ impl Selector {
     fn publish_plan(&self) {
         let h = self.header();
         let samples = self.core.current_path().unwrap_or_default();
-        if let Err(e) = self
-            .out
-            .path
-            .publish(convert::path_to_msg(h.clone(), &samples))
-        {
+        if let Err(e) = self.out.path.publish(convert::path_to_msg(
+            h.clone(),
+            &self.frames.to_global_all(&samples),
+        )) {
             self.latch
                 .report("publish_path", format!("publish /hgq/path: {e:?}"));
         }
@@ -600,7 +601,7 @@ impl Selector {
                 &h,
                 "candidates",
                 p.id as i32,
-                &p.samples,
+                &self.frames.to_global_all(&p.samples),
                 w,
                 color,
             ));
@@ -614,7 +615,9 @@ impl Selector {
         if planner.current().is_some() {
             let z = self.core.estimate().map(|(p, _, _)| p.z).unwrap_or(0.0);
             let slice = viz::field_slice(&planner.world().grid, z, |x| planner.q_value(x));
-            let grid = convert::occupancy_grid(h.clone(), &slice, h.stamp);
+            let mut grid = convert::occupancy_grid(h.clone(), &slice, h.stamp);
+            grid.info.origin.position.x += self.frames.origin.x;
+            grid.info.origin.position.y += self.frames.origin.y;
             if let Err(e) = self.out.q_field.publish(grid) {
                 self.latch
                     .report("publish_q_field", format!("publish /hgq/q_field: {e:?}"));
@@ -627,7 +630,7 @@ impl Selector {
             return;
         };
         let s = OdomState {
-            position: p,
+            position: self.frames.to_global(&p),
             yaw,
             position_cov: cov,
             velocity_body: map_vector_to_body(yaw, &v),
@@ -771,7 +774,7 @@ async fn run() -> Result<(), String> {
     let scenario_path = resolve_data_path(&scenario_param);
     // An empty scenario: the chart comes from map_topic (a real vehicle's site).
     let chart_rules = hgq_node::chart::rules(&node)?;
-    let frames = Frames::from_node(&node)?;
+    let mut frames = Frames::from_node(&node)?;
     let map_sub = if scenario_param.is_empty() {
         Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
     } else {
@@ -779,7 +782,10 @@ async fn run() -> Result<(), String> {
     };
     let scenario = match &map_sub {
         Some(sub) => {
-            hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?
+            let (site, origin) =
+                hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?;
+            frames.origin = origin;
+            site
         }
         None => Site::load(&scenario_path)
             .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
