@@ -99,7 +99,7 @@ impl Site {
                 format!("position [{ox}, {oy}, {oz}] is not finite"),
             ));
         }
-        if rotated || !(qw > 0.0) {
+        if rotated || qw.is_nan() || qw <= 0.0 {
             return Err(SiteError::invalid(
                 "map.info.origin",
                 format!(
