@@ -310,7 +310,7 @@ impl Planner {
         let global: Vec<_> = obstacles
             .iter()
             .map(|o| {
-                let mut g = o.clone();
+                let mut g = *o;
                 g.mean = self.frames.to_global(&o.mean);
                 g
             })
