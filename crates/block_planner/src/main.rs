@@ -29,7 +29,8 @@ use hgq_node::convert::{self, OdomState};
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::{
-    qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
+    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
+    Publisher,
 };
 
 /// Poses kept for placing detections at their scan's stamp: 10 s at 20 Hz.
@@ -369,7 +370,7 @@ async fn run() -> Result<(), String> {
         .subscription::<Odometry>("auv/odom", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     let det_sub = node
-        .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
+        .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
     let goal_sub = node
         .subscription::<PoseStamped>("goal_pose", qos::reliable(10))

@@ -84,7 +84,12 @@ fn json_array<T: std::fmt::Display>(v: &[T]) -> String {
 
 async fn run(o: Opts) -> Result<(), NodeError> {
     let node = HgqNode::builder("path_sub").build()?;
-    let sub = node.subscription::<Path>(&o.topic, qos::reliable(o.depth))?;
+    // The benchmark's paths are at most hgq_node::limits::MAX_PATH_POSES long.
+    let sub = node.subscription_limited::<Path>(
+        &o.topic,
+        qos::reliable(o.depth),
+        hgq_node::limits::path(hgq_node::limits::MAX_PATH_POSES),
+    )?;
     println!("path_sub: ready on {}", node.resolve_topic(&o.topic)?);
     let _ = std::io::stdout().flush();
 

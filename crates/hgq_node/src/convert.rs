@@ -43,6 +43,15 @@ pub enum ConvertError {
     /// A value is out of its range (e.g. a negative variance).
     #[error("{0}")]
     Range(String),
+    /// A point cloud with more points than its topic can hold
+    /// ([`crate::limits`]).
+    #[error("point cloud of {points} points, more than the {max} this topic takes")]
+    TooManyPoints {
+        /// `width * height`.
+        points: u64,
+        /// The topic's limit.
+        max: usize,
+    },
     /// The message is in a frame hgq does not take it in.
     #[error("frame {got:?} is not {expected}")]
     Frame {
@@ -62,6 +71,7 @@ impl ConvertError {
             ConvertError::Range(_) => "range",
             ConvertError::Frame { .. } => "frame",
             ConvertError::NoFields(_) => "cloud_no_fields",
+            ConvertError::TooManyPoints { .. } => "cloud_too_many_points",
             ConvertError::Cloud(c) => match c {
                 CloudError::MissingField(_) => "cloud_missing_field",
                 CloudError::UnsupportedDatatype { .. } => "cloud_datatype",
@@ -281,10 +291,22 @@ pub fn detections_to_cloud(header: Header, detections: &[Detection]) -> PointClo
         .expect("rows have one value per field")
 }
 
+/// Refuses a cloud of more than `max` points (`width * height`) before any is
+/// decoded: the byte limit of a subscription bounds the data, this bounds the
+/// per-point work and memory (points may overlap in a hostile layout).
+pub fn check_points(cloud: &PointCloud2, max: usize) -> Result<(), ConvertError> {
+    let points = cloud.width as u64 * cloud.height as u64;
+    if points > max as u64 {
+        return Err(ConvertError::TooManyPoints { points, max });
+    }
+    Ok(())
+}
+
 /// A sonar scan as both planners take it (`/sonar/detections`): frame
-/// `base_link` (or a namespaced `.../base_link`, or empty), then
-/// [`cloud_to_detections`].
+/// `base_link` (or a namespaced `.../base_link`, or empty), at most
+/// [`crate::limits::MAX_SCAN_POINTS`] points, then [`cloud_to_detections`].
 pub fn sonar_scan(cloud: &PointCloud2) -> Result<Vec<Detection>, ConvertError> {
+    check_points(cloud, crate::limits::MAX_SCAN_POINTS)?;
     let frame = cloud.header.frame_id.as_str();
     if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
         return Err(ConvertError::Frame {
@@ -605,6 +627,11 @@ mod tests {
             cloud_to_detections(&int).unwrap_err().key(),
             "cloud_datatype"
         );
+        // More points than a scan takes: refused before decoding.
+        let mut big = c.clone();
+        big.width = crate::limits::MAX_SCAN_POINTS as u32 + 1;
+        assert_eq!(sonar_scan(&big).unwrap_err().key(), "cloud_too_many_points");
+        assert!(check_points(&c, 2).is_ok() && check_points(&c, 1).is_err());
         // NaN points are kept for the planner to count.
         let nan = detections_to_cloud(h("base_link"), &[det(f64::NAN, 0.0, 0.0, 0.1)]);
         assert!(cloud_to_detections(&nan).unwrap()[0].point.x.is_nan());

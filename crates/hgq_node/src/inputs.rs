@@ -15,6 +15,7 @@ use hgq_msgs::nav_msgs::{Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 
 use crate::convert::{self, ConvertError, OdomState};
+use crate::limits::{self, Limits};
 use crate::pose_buffer::PoseBuffer;
 
 /// Why an input message was not used.
@@ -120,6 +121,16 @@ pub mod selector {
         Ok(core.on_scan(t, &pose.position, pose.yaw, var, &dets))
     }
 
+    /// The largest `/hgq/block_route` the core can use: one pose per block.
+    pub fn route_limits(core: &PathSelectorCore) -> Limits {
+        limits::route(core.planner().blocks().len())
+    }
+
+    /// The largest `/hgq/obstacles` on the core's map ([`limits::obstacles`]).
+    pub fn obstacle_limits(core: &PathSelectorCore) -> Limits {
+        limits::obstacles(core.planner().world().grid.len())
+    }
+
     /// `/hgq/block_route`: block centres back to blocks, then to the core.
     pub fn route(core: &mut PathSelectorCore, m: &Path) -> Result<RouteUse, InputError> {
         let pts = convert::path_points(m)?;
@@ -133,6 +144,10 @@ pub mod selector {
         core: &mut PathSelectorCore,
         m: &PointCloud2,
     ) -> Result<(Vec<SwitchOutcome>, usize), InputError> {
+        convert::check_points(
+            m,
+            limits::obstacle_points(core.planner().world().grid.len()),
+        )?;
         let (obstacles, dropped) = convert::cloud_to_obstacles(m)?;
         Ok((core.on_obstacles(&obstacles), dropped))
     }

@@ -37,7 +37,9 @@ pub mod convert;
 pub mod diagnostics;
 pub mod env;
 pub mod inputs;
+pub mod limits;
 pub mod logging;
+pub mod memory;
 pub mod names;
 mod node;
 pub mod params;
@@ -50,10 +52,11 @@ pub use args::{parse_args, RosArgs};
 pub use clock::Rate;
 pub use diagnostics::{DiagLevel, Diagnostics};
 pub use env::{DiscoveryRange, RosEnv};
+pub use limits::{FixedLimits, Limits};
 pub use logging::{ErrorLatch, LogOnce, Logger};
 pub use node::{
-    parse_type_name, Clock, HgqNode, HgqNodeBuilder, IntoParameterValue, NodeError, ParamSpec,
-    Params,
+    parse_type_name, BoundedSubscription, Clock, HgqNode, HgqNodeBuilder, IntoParameterValue,
+    NodeError, ParamSpec, Params,
 };
 pub use pose_buffer::PoseBuffer;
 pub use ros2_client::{

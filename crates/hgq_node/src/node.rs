@@ -12,7 +12,7 @@ use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
     QosProfile, ROSTime, Subscription,
 };
-use rustdds::DomainParticipantBuilder;
+use rustdds::{DomainParticipantBuilder, QosPolicies, QosPolicyBuilder};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use tokio::sync::watch;
@@ -21,6 +21,7 @@ use tokio::task::JoinHandle;
 use crate::args::{parse_args, ArgsError, RosArgs};
 pub use crate::clock::Clock;
 use crate::env::{DiscoveryRange, EnvError, RosEnv};
+use crate::limits::{Bounded, FixedLimits, Limits};
 use crate::logging::{install_log_bridge, logger_name, uninstall_log_bridge, Logger};
 use crate::names::{resolve, validate_namespace, validate_node_name, NameError};
 use crate::params::{coerce, ParamError};
@@ -225,6 +226,8 @@ impl HgqNodeBuilder {
     /// Must be called inside a tokio runtime.
     pub fn build(self) -> Result<HgqNode, NodeError> {
         let rt = tokio::runtime::Handle::try_current().map_err(|_| NodeError::NoRuntime)?;
+        // A hostile sample's buffers must not stay in the heap once freed.
+        crate::memory::release_large_buffers();
         let env = match self.env {
             Some(e) => e,
             None => RosEnv::from_env()?,
@@ -368,7 +371,8 @@ impl HgqNodeBuilder {
         let mut tasks = Vec::new();
         let c = clock.clone();
         tasks.push(rt.spawn(async move {
-            let mut s = std::pin::pin!(clock_sub.async_stream());
+            let seed = Bounded::<ClockMsg>::new(crate::limits::CLOCK);
+            let mut s = std::pin::pin!(clock_sub.async_stream_seed(seed));
             while let Some(m) = s.next().await {
                 if let Ok((m, _)) = m {
                     c.set_sim_now(ROSTime::from_nanos(m.clock.as_nanos()));
@@ -448,6 +452,41 @@ pub struct HgqNode {
     shutdown: Shutdown,
     tasks: Vec<JoinHandle<()>>,
     spinner_task: Option<JoinHandle<()>>,
+}
+
+/// A subscription whose samples are decoded within [`Limits`]
+/// ([`crate::limits::Bounded`]): a sample over them is an `Err` of the stream
+/// (`ReadError::Deserialization`, its reason starting with
+/// [`crate::limits::REFUSED`]) and is never decoded.
+pub struct BoundedSubscription<T> {
+    sub: Subscription<T>,
+    seed: Bounded<T>,
+}
+
+impl<T: DeserializeOwned + 'static> BoundedSubscription<T> {
+    /// Samples (and errors) as they come.
+    pub fn async_stream(
+        &self,
+    ) -> impl futures::stream::FusedStream<
+        Item = ros2_client::ReadResult<(T, ros2_client::MessageInfo)>,
+    > + '_ {
+        self.sub.async_stream_seed(self.seed.clone())
+    }
+
+    /// The next sample, if any.
+    pub fn take(&self) -> ros2_client::ReadResult<Option<(T, ros2_client::MessageInfo)>> {
+        self.sub.take_seed(self.seed.clone())
+    }
+
+    /// The limits samples are decoded within.
+    pub fn limits(&self) -> Limits {
+        self.seed.limits()
+    }
+
+    /// The ros2-client subscription (its GUID, matched publishers).
+    pub fn inner(&self) -> &Subscription<T> {
+        &self.sub
+    }
 }
 
 /// Parse `pkg/msg/Type` or `pkg/Type`.
@@ -612,14 +651,27 @@ impl HgqNode {
         self.publisher_with_type(topic, &T::ros_name(), qos)
     }
 
-    /// A subscription to `topic` (remapped) of the hgq_msgs type `T`.
-    /// Read it with `async_stream()` / `async_take()` / `take()`.
-    pub fn subscription<T: DeserializeOwned + RosType + 'static>(
+    /// A subscription to `topic` (remapped) of the fixed-size hgq_msgs type `T`
+    /// (PoseStamped, Odometry, Twist, ...), decoded within `T`'s
+    /// [`FixedLimits`]. Read it with `async_stream()` / `take()`.
+    pub fn subscription<T: DeserializeOwned + RosType + FixedLimits + 'static>(
         &self,
         topic: &str,
         qos: QosProfile,
-    ) -> Result<Subscription<T>, NodeError> {
-        self.subscription_with_type(topic, &T::ros_name(), qos)
+    ) -> Result<BoundedSubscription<T>, NodeError> {
+        self.subscription_with_type(topic, &T::ros_name(), qos, T::LIMITS)
+    }
+
+    /// A subscription to `topic` (remapped) of the hgq_msgs type `T`, whose
+    /// samples are decoded within `limits` (a larger one is an error of the
+    /// stream and is never allocated; see [`crate::limits`]).
+    pub fn subscription_limited<T: DeserializeOwned + RosType + 'static>(
+        &self,
+        topic: &str,
+        qos: QosProfile,
+        limits: Limits,
+    ) -> Result<BoundedSubscription<T>, NodeError> {
+        self.subscription_with_type(topic, &T::ros_name(), qos, limits)
     }
 
     /// A publisher of `T` (serde mirror of ROS type `type_name`, e.g.
@@ -635,16 +687,50 @@ impl HgqNode {
             .map_err(dds)
     }
 
-    /// A subscription to `topic` (remapped) carrying `type_name`, with `qos`.
+    /// A subscription to `topic` (remapped) carrying `type_name`, with `qos`,
+    /// decoded within `limits`. Its DDS topic keeps at most the history depth of
+    /// samples in the reader's cache (RustDDS keeps 64 without a resource limit),
+    /// so a refused sample is dropped as soon as that many newer ones arrived.
     pub fn subscription_with_type<T: DeserializeOwned + 'static>(
         &self,
         topic: &str,
         type_name: &str,
         qos: QosProfile,
-    ) -> Result<Subscription<T>, NodeError> {
-        let t = self.topic(topic, type_name, &qos)?;
-        self.with_node(|n| n.create_subscription(&t, Some(qos)))?
-            .map_err(dds)
+        limits: Limits,
+    ) -> Result<BoundedSubscription<T>, NodeError> {
+        let fqn = self.resolve_topic(topic)?;
+        let tn = parse_type_name(type_name)?;
+        let name = Name::parse(&fqn).map_err(dds)?;
+        let node_name = NodeName::new(&self.namespace, &self.name).map_err(dds)?;
+        let depth = match qos.history {
+            ros2_client::qos::History::KeepLast { depth } => depth.max(1),
+            ros2_client::qos::History::KeepAll => 64,
+        };
+        let depth = i32::try_from(depth).unwrap_or(i32::MAX);
+        let keep = QosPolicyBuilder::new()
+            .resource_limits(rustdds::policy::ResourceLimits {
+                max_samples: depth,
+                max_instances: 1,
+                max_samples_per_instance: depth,
+            })
+            .build();
+        let dds_qos = QosPolicies::from(&qos).modify_by(&keep);
+        let t = self
+            .domain_participant()?
+            .create_topic(
+                name.to_dds_name("rt", &node_name, ""),
+                tn.dds_msg_type(),
+                &dds_qos,
+                rustdds::TopicKind::NoKey,
+            )
+            .map_err(dds)?;
+        let sub = self
+            .with_node(|n| n.create_subscription(&t, Some(qos)))?
+            .map_err(dds)?;
+        Ok(BoundedSubscription {
+            sub,
+            seed: Bounded::new(limits),
+        })
     }
 
     /// The DDS topic `topic` (remapped) carrying `type_name`, for readers and

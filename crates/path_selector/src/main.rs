@@ -34,7 +34,8 @@ use hgq_node::convert::{self, OdomState};
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::{
-    qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
+    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
+    Publisher,
 };
 
 /// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
@@ -534,16 +535,24 @@ async fn run() -> Result<(), String> {
         .subscription::<Odometry>("auv/odom", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     let obstacles_sub = node
-        .subscription::<PointCloud2>("hgq/obstacles", qos::latched())
+        .subscription_limited::<PointCloud2>(
+            "hgq/obstacles",
+            qos::latched(),
+            inputs::selector::obstacle_limits(&core),
+        )
         .map_err(|e| e.to_string())?;
     let route_sub = node
-        .subscription::<Path>("hgq/block_route", qos::latched())
+        .subscription_limited::<Path>(
+            "hgq/block_route",
+            qos::latched(),
+            inputs::selector::route_limits(&core),
+        )
         .map_err(|e| e.to_string())?;
     let goal_sub = node
         .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
         .map_err(|e| e.to_string())?;
     let det_sub = node
-        .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
+        .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
     log.info(format!(
         "{} on scenario {} ({}D, goal [{:.2}, {:.2}, {:.2}])",

@@ -61,7 +61,7 @@ use clap::Parser;
 use futures::StreamExt;
 use hgq_msgs::diagnostic_msgs::DiagnosticArray;
 use hgq_msgs::nav_msgs::{Odometry, Path};
-use hgq_node::{parse_args, qos, HgqNode};
+use hgq_node::{limits, parse_args, qos, HgqNode};
 use state::{parse_goal, Mission, Verdict};
 
 /// Follows an hgq mission and exits with its verdict (see the crate docs).
@@ -103,7 +103,11 @@ async fn run() -> Result<i32, Box<dyn std::error::Error>> {
     let node = HgqNode::builder("hgq_monitor").args(argv).build()?;
     let diag_sub = node.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
     let truth_sub = node.subscription::<Odometry>("auv/ground_truth", qos::sensor_data())?;
-    let path_sub = node.subscription::<Path>("hgq/path", qos::latched())?;
+    let path_sub = node.subscription_limited::<Path>(
+        "hgq/path",
+        qos::latched(),
+        limits::path(limits::MAX_PATH_POSES),
+    )?;
     let mut diags = Box::pin(diag_sub.async_stream());
     let mut truths = Box::pin(truth_sub.async_stream());
     let mut paths = Box::pin(path_sub.async_stream());
