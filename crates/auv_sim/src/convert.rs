@@ -140,13 +140,6 @@ pub fn diagnostics(
     }
 }
 
-/// Whether a spawn request's frame is one we can place in the map (`map`, `odom`,
-/// which coincides with it, or empty).
-pub fn spawn_frame_ok(frame: &str) -> bool {
-    let f = frame.trim_start_matches('/');
-    f.is_empty() || f == MAP || f == ODOM
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,12 +225,5 @@ mod tests {
         let d = diagnostics(&mon, 3.0, 2, 0, 1, Time::default());
         assert_eq!(d.status[0].level, DiagnosticStatus::ERROR);
         assert_eq!(d.status[0].values[0].value, "1");
-    }
-
-    #[test]
-    fn frames_for_spawn() {
-        assert!(spawn_frame_ok("map") && spawn_frame_ok("/map") && spawn_frame_ok(""));
-        assert!(spawn_frame_ok("odom"));
-        assert!(!spawn_frame_ok("base_link"));
     }
 }

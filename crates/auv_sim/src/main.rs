@@ -191,12 +191,8 @@ async fn run() -> Result<(), BoxError> {
             },
             Some(m) = spawns.next() => match m {
                 Ok((m, _)) => {
-                    if !convert::spawn_frame_ok(&m.header.frame_id) {
-                        log.error(format!("refusing spawn in frame {:?} (use map)", m.header.frame_id));
-                        continue;
-                    }
                     let p = hgq_core::Point::new(m.point.x, m.point.y, m.point.z);
-                    match truth_world.spawn(&p, node.param_f64("spawn_radius_m")?) {
+                    match truth_world.spawn_in(&m.header.frame_id, &p, node.param_f64("spawn_radius_m")?) {
                         Ok(cells) => {
                             spawned += 1;
                             log.info(format!("spawned obstacle at ({:.2}, {:.2}, {:.2}): {} new cell(s)", p.x, p.y, p.z, cells.len()));

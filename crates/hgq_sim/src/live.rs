@@ -30,6 +30,19 @@ pub enum SpawnError {
     /// The radius is NaN, infinite or negative.
     #[error("spawn radius {0} must be finite and >= 0")]
     BadRadius(f64),
+    /// The request's frame is empty or not the map's.
+    #[error("spawn frame {0:?} is not map (header.frame_id must say map, or odom, which is map in the simulation)")]
+    Frame(String),
+}
+
+/// A spawn request must say its frame: `map`, or `odom` (auv_sim's odom frame is
+/// map). An empty frame is refused: a zero-filled sample has one, and it would
+/// spawn an obstacle at the origin.
+pub fn spawn_frame(frame: &str) -> Result<(), SpawnError> {
+    match frame.trim_start_matches('/') {
+        "map" | "odom" => Ok(()),
+        _ => Err(SpawnError::Frame(frame.to_string())),
+    }
 }
 
 /// The cells an obstacle spawned at `point` with `radius` m blocks: every cell whose
@@ -137,6 +150,19 @@ impl TrueWorld {
             self.version += 1;
         }
         Ok(new)
+    }
+
+    /// A spawn request as `/sim/spawn_obstacle` gives it, in frame `frame`
+    /// ([`spawn_frame`]), then [`TrueWorld::spawn`]. One rule for auv_sim and
+    /// obstacle_sensor.
+    pub fn spawn_in(
+        &mut self,
+        frame: &str,
+        point: &Point,
+        radius: f64,
+    ) -> Result<Vec<Cell>, SpawnError> {
+        spawn_frame(frame)?;
+        self.spawn(point, radius)
     }
 
     /// Centres of every obstacle cell, m.
@@ -462,8 +488,24 @@ dynamic_obstacles:
         assert!(a.spawn(&Point::new(1.5, 8.5, 0.0), 0.5).unwrap().is_empty());
         assert_eq!(a.version(), 3);
         assert!(a.spawn(&Point::new(1.5, f64::INFINITY, 0.0), 0.5).is_err());
+        // The frame: a zero-filled request (empty frame, origin) spawns nothing.
+        let before = a.world().obstacle_count();
+        assert_eq!(
+            a.spawn_in("", &Point::zeros(), 0.5),
+            Err(SpawnError::Frame(String::new()))
+        );
+        assert!(a
+            .spawn_in("base_link", &Point::new(2.5, 2.5, 0.0), 0.5)
+            .is_err());
+        assert_eq!(a.world().obstacle_count(), before);
         assert_eq!(a.obstacle_centres().len(), 4);
         assert!(a.obstacle_centres().contains(&Point::new(1.5, 8.5, 0.0)));
+        assert!(!a
+            .spawn_in("map", &Point::new(0.5, 0.5, 0.0), 0.0)
+            .unwrap()
+            .is_empty());
+        assert!(a.spawn_in("/odom", &Point::new(1.5, 0.5, 0.0), 0.0).is_ok());
+        assert_eq!(a.obstacle_centres().len(), 6);
     }
 
     #[test]

@@ -21,11 +21,16 @@ pub fn check_goal(map: &World, goal: &Point) -> Result<(), MissionError> {
     }
 }
 
-/// A goal from a message in frame `frame_id`: it must be given in `map` (an empty
-/// frame is taken as `map`), z is 0 on a 2D map, and it must pass [`check_goal`].
-/// One rule for both planners and every goal interface.
+/// A goal from a message in frame `frame_id`: it must be given in `map`, the
+/// global frame (an empty frame is refused: a zero-filled sample has one, and a
+/// goal that does not say its frame is not known to be in `map`), z is 0 on a 2D
+/// map, and it must pass [`check_goal`]. One rule for both planners and every
+/// goal interface.
 pub fn goal_in_map(map: &World, frame_id: &str, goal: Point) -> Result<Point, MissionError> {
-    if !(frame_id.is_empty() || frame_id == "map") {
+    if frame_id.is_empty() {
+        return Err(MissionError::GoalNoFrame);
+    }
+    if frame_id != "map" {
         return Err(MissionError::GoalFrame(frame_id.to_string()));
     }
     let mut g = goal;
@@ -118,8 +123,17 @@ mod tests {
         );
         w.set_obstacle(Cell::new(2, 2, 0), true);
         assert_eq!(
-            goal_in_map(&w, "", Point::new(1.5, 1.5, 7.0)),
+            goal_in_map(&w, "map", Point::new(1.5, 1.5, 7.0)),
             Ok(Point::new(1.5, 1.5, 0.0))
+        );
+        // No frame (a zero-filled sample has none), and a zero goal with none.
+        assert_eq!(
+            goal_in_map(&w, "", Point::new(1.5, 1.5, 0.0)),
+            Err(MissionError::GoalNoFrame)
+        );
+        assert_eq!(
+            goal_in_map(&w, "", Point::zeros()),
+            Err(MissionError::GoalNoFrame)
         );
         assert_eq!(
             goal_in_map(&w, "odom", Point::new(1.5, 1.5, 0.0)),

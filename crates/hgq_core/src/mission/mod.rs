@@ -39,6 +39,8 @@ use thiserror::Error;
 pub enum MissionError {
     #[error("goal frame {0:?} is not map")]
     GoalFrame(String),
+    #[error("goal has an empty frame_id; a goal must say it is in the global frame (header.frame_id \"map\")")]
+    GoalNoFrame,
     #[error("goal {0:?} is not finite")]
     GoalNotFinite([f64; 3]),
     #[error("goal {point:?} is outside the map [0, {size:?}]")]

@@ -614,9 +614,15 @@ fn a_route_for_another_goal_waits_for_it_and_a_goal_pose_must_be_in_map() {
     assert_eq!(s.goal(), Point::new(10.5, 10.5, 0.0));
     let mut u = upper(UpperConfig::default());
     assert_eq!(
-        u.set_goal_pose("", Point::new(2.5, 10.5, 1.0)).unwrap(),
+        u.set_goal_pose("map", Point::new(2.5, 10.5, 1.0)).unwrap(),
         Point::new(2.5, 10.5, 0.0)
     );
+    // No frame: refused, the goal kept.
+    assert_eq!(
+        u.set_goal_pose("", Point::new(5.5, 5.5, 0.0)),
+        Err(MissionError::GoalNoFrame)
+    );
+    assert_eq!(u.goal(), Point::new(2.5, 10.5, 0.0));
     assert!(u
         .set_goal_pose("base_link", Point::new(2.5, 10.5, 0.0))
         .is_err());
