@@ -66,23 +66,29 @@ async fn run() -> Result<(), BoxError> {
             DEFAULT_SCENARIO,
             "Scenario file; absolute, or relative to the working directory, $HGQ_ROOT or the repository",
         )
-        .declare("seed", 1i64, "Seed of the vehicle's process and odometry noise (>= 0)")
-        .declare("rate_hz", 50.0, "Simulation step rate, sim time [Hz] (read at start)")
-        .declare(
+        .declare_range("seed", 1i64, 0.0, 9.0e18, "Seed of the vehicle's process and odometry noise (>= 0)")
+        .declare_range("rate_hz", 50.0, 1.0, 10000.0, "Simulation step rate, sim time [Hz] (read at start)")
+        .declare_range(
             "real_time_factor",
             1.0,
+            0.01,
+            1000.0,
             "Sim seconds per wall second [1]; 5 runs five times faster than real time",
         )
-        .declare(
+        .declare_range(
             "cmd_timeout_s",
             0.5,
+            -1.0,
+            3600.0,
             "The command is zeroed when /auv/cmd_vel is silent this long, sim time [s]; <= 0: never",
         )
         .declare("publish_clock", true, "Publish sim time on /clock (stamps are sim time from 0)")
-        .declare("odom_rate_hz", 20.0, "Rate of /auv/odom, /auv/ground_truth and /tf, sim time [Hz] (read at start)")
-        .declare(
+        .declare_range("odom_rate_hz", 20.0, 1.0, 1000.0, "Rate of /auv/odom, /auv/ground_truth and /tf, sim time [Hz] (read at start)")
+        .declare_range(
             "spawn_radius_m",
             0.5,
+            0.0,
+            100.0,
             "Radius of an obstacle requested on /sim/spawn_obstacle [m]; same as obstacle_sensor's",
         )
         .build()?;

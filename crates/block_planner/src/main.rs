@@ -320,21 +320,25 @@ async fn run() -> Result<(), String> {
             DEFAULT_SCENARIO,
             "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd)",
         )
-        .declare(
+        .declare_range(
             "exploration_s",
             cfg.exploration_s,
+            0.0,
+            3600.0,
             "Exploration before the first route [s] (paper step 2); 0 = plan at once on the prior chart",
         )
-        .declare(
+        .declare_range(
             "replan_threshold",
             cfg.replan_threshold,
+            0.0,
+            10.0,
             "Replan when a block reward moves by more than this fraction of the largest [1]",
         )
-        .declare("a", d.a, "Weight of h1 (sum of rewards in a block) in r = a*h1 + b*(h2+h3) [1]; default: the scenario's")
-        .declare("b", d.b, "Weight of h2+h3 (obstacle position variances) in r [1/m^2]; default: the scenario's")
-        .declare("gamma", d.gamma, "Discount factor (paper: 0.5); default: the scenario's")
-        .declare("alpha", d.alpha, "Learning rate (paper: 0.7); default: the scenario's")
-        .declare("publish_rate_hz", 2.0, "Planning / publishing rate [Hz]")
+        .declare_range("a", d.a, -1000.0, 1000.0, "Weight of h1 (sum of rewards in a block) in r = a*h1 + b*(h2+h3) [1]; default: the scenario's")
+        .declare_range("b", d.b, -1000.0, 1000.0, "Weight of h2+h3 (obstacle position variances) in r [1/m^2]; default: the scenario's")
+        .declare_range("gamma", d.gamma, 0.001, 0.999, "Discount factor (paper: 0.5); default: the scenario's")
+        .declare_range("alpha", d.alpha, 0.001, 1.0, "Learning rate (paper: 0.7); default: the scenario's")
+        .declare_range("publish_rate_hz", 2.0, 0.1, 100.0, "Planning / publishing rate [Hz]")
         .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns)")
         .build()
         .map_err(|e| e.to_string())?;

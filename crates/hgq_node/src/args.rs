@@ -295,10 +295,29 @@ impl RosArgs {
         Ok(out)
     }
 
-    /// [`Self::param_overrides_with`] reading real files.
+    /// [`Self::param_overrides_with`] reading real files ([`read_regular_file`]).
     pub fn param_overrides(&self, fqn: &str) -> Result<Vec<(String, ParameterValue)>, ParamError> {
-        self.param_overrides_with(fqn, |p| std::fs::read_to_string(p))
+        self.param_overrides_with(fqn, read_regular_file)
     }
+}
+
+/// The text of the file at `path`, which must be a regular file: checked before
+/// it is opened, so a FIFO or a device never blocks a node's start-up (as for
+/// scenario files, `hgq_site::file::load_with`).
+pub fn read_regular_file(path: &std::path::Path) -> std::io::Result<String> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() {
+            "a directory"
+        } else {
+            "a FIFO, socket or device"
+        };
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("not a regular file ({what})"),
+        ));
+    }
+    std::fs::read_to_string(path)
 }
 
 fn last_rule<'a>(rules: &'a [NodeRule], name: &str) -> Option<&'a str> {
@@ -316,6 +335,32 @@ mod tests {
 
     fn parse(a: &[&str]) -> Result<(RosArgs, Vec<String>), ArgsError> {
         parse_args(a.iter().copied())
+    }
+
+    #[test]
+    fn params_file_must_be_a_regular_file() {
+        let dir = std::env::temp_dir().join(format!("hgq_args_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let e = read_regular_file(&dir).unwrap_err();
+        assert!(e.to_string().contains("a directory"), "{e}");
+        let fifo = dir.join("fifo");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .is_ok_and(|s| s.success());
+        if made {
+            // Refused without opening: opening a FIFO with no writer would block.
+            let e = read_regular_file(&fifo).unwrap_err();
+            assert!(e.to_string().contains("FIFO"), "{e}");
+            let (r, _) =
+                parse(&["p", "--ros-args", "--params-file", fifo.to_str().unwrap()]).unwrap();
+            let e = r.param_overrides("/n").unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+        let f = dir.join("p.yaml");
+        std::fs::write(&f, "n: {ros__parameters: {a: 1}}").unwrap();
+        assert!(read_regular_file(&f).unwrap().contains("ros__parameters"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

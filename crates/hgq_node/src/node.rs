@@ -24,7 +24,7 @@ use crate::env::{DiscoveryRange, EnvError, RosEnv};
 use crate::limits::{Bounded, FixedLimits, Limits};
 use crate::logging::{install_log_bridge, logger_name, uninstall_log_bridge, Logger};
 use crate::names::{resolve, validate_namespace, validate_node_name, NameError};
-use crate::params::{coerce, ParamError};
+use crate::params::{check_range, coerce, ParamError, Range};
 use crate::shutdown::Shutdown;
 
 /// Anything that can stop a node from starting or an operation on it.
@@ -111,6 +111,8 @@ pub struct ParamSpec {
     pub default: ParameterValue,
     /// What it does, with unit and the reason for the default.
     pub description: String,
+    /// The range a numeric value must lie in, if declared with one.
+    pub range: Option<Range>,
 }
 
 fn type_name(v: &ParameterValue) -> String {
@@ -212,6 +214,30 @@ impl HgqNodeBuilder {
             name: name.to_string(),
             default: default.into_parameter_value(),
             description: description.to_string(),
+            range: None,
+        });
+        self
+    }
+
+    /// Declare a numeric parameter whose value must lie in `[min, max]`
+    /// ([`crate::params::check_range`]): a start value out of range stops
+    /// [`HgqNodeBuilder::build`] with an error naming the parameter, and a set
+    /// (`ros2 param set`, [`HgqNode::set_param`]) out of range is refused with
+    /// the reason, the old value kept. Every numeric parameter of the suite's
+    /// nodes has one.
+    pub fn declare_range(
+        mut self,
+        name: &str,
+        default: impl IntoParameterValue,
+        min: f64,
+        max: f64,
+        description: &str,
+    ) -> Self {
+        self.params.push(ParamSpec {
+            name: name.to_string(),
+            default: default.into_parameter_value(),
+            description: description.to_string(),
+            range: Some(Range { min, max }),
         });
         self
     }
@@ -300,6 +326,16 @@ impl HgqNodeBuilder {
                 "parameter {p:?} was given but {fqn} does not declare it; ignored"
             ));
         }
+        let ranges: BTreeMap<String, Range> = self
+            .params
+            .iter()
+            .filter_map(|p| p.range.map(|r| (p.name.clone(), r)))
+            .collect();
+        for (name, range) in &ranges {
+            if let Some(v) = values.get(name) {
+                check_range(name, v, range)?;
+            }
+        }
 
         // DDS participant with the discovery range of the environment.
         let mut dpb = DomainParticipantBuilder::new(env.domain_id);
@@ -329,6 +365,14 @@ impl HgqNodeBuilder {
         if use_sim_time {
             opts = opts.declare_parameter("use_sim_time", ParameterValue::Boolean(true));
         }
+        // Sets out of range are refused before they apply (the reason goes back
+        // in SetParametersResult).
+        opts = opts.parameter_validator(Box::new(move |n: &str, v: &ParameterValue| match ranges
+            .get(n)
+        {
+            Some(r) => check_range(n, v, r).map_err(|e| e.to_string()),
+            None => Ok(()),
+        }));
         let tx = Arc::clone(&params_tx);
         opts = opts.parameter_set_action(Box::new(move |n: &str, v: &ParameterValue| {
             tx.send_modify(|p| {

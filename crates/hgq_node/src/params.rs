@@ -165,6 +165,46 @@ fn array(name: &str, items: &[Value]) -> Result<ParameterValue, ParamError> {
     Err(bad(name, "array elements must all have one type"))
 }
 
+/// The inclusive range a numeric parameter must lie in (integers, doubles and
+/// their arrays, element by element). Declared next to the parameter
+/// ([`crate::HgqNodeBuilder::declare_range`]); checked on the start values and
+/// on every set, local or through `ros2 param set`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Smallest value allowed.
+    pub min: f64,
+    /// Largest value allowed.
+    pub max: f64,
+}
+
+impl std::fmt::Display for Range {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "[{}, {}]", self.min, self.max)
+    }
+}
+
+/// Checks `value` of parameter `name` against `range`: a number (or each
+/// element of a number array) must be finite and within it; a parameter with a
+/// range cannot be unset. Other types have no range and pass.
+pub fn check_range(name: &str, value: &ParameterValue, range: &Range) -> Result<(), ParamError> {
+    use ParameterValue as P;
+    let check = |v: f64| {
+        if v.is_finite() && v >= range.min && v <= range.max {
+            Ok(())
+        } else {
+            Err(bad(name, format!("must be in {range}, got {v}")))
+        }
+    };
+    match value {
+        P::Double(v) => check(*v),
+        P::Integer(i) => check(*i as f64),
+        P::DoubleArray(a) => a.iter().try_for_each(|v| check(*v)),
+        P::IntegerArray(a) => a.iter().try_for_each(|i| check(*i as f64)),
+        P::NotSet => Err(bad(name, format!("cannot be unset (range {range})"))),
+        _ => Ok(()),
+    }
+}
+
 /// Make an override fit the declared default's type where ROS users expect it
 /// (integer → double, integer array → double array, empty array → any array).
 /// Any other type mismatch is an error naming the parameter.
@@ -401,6 +441,29 @@ mod tests {
         let e = coerce("g", &P::Integer(1), P::Double(1.5)).unwrap_err();
         assert!(e.to_string().contains("\"g\""), "{e}");
         assert!(coerce("g", &P::Boolean(true), P::String("x".into())).is_err());
+    }
+
+    #[test]
+    fn ranges() {
+        let r = Range {
+            min: 0.0,
+            max: 10.0,
+        };
+        assert!(check_range("v", &P::Double(0.0), &r).is_ok());
+        assert!(check_range("v", &P::Double(10.0), &r).is_ok());
+        assert!(check_range("v", &P::Integer(3), &r).is_ok());
+        let e = check_range("max_speed", &P::Double(-1.0), &r).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter \"max_speed\": must be in [0, 10], got -1"
+        );
+        assert!(check_range("v", &P::Double(f64::NAN), &r).is_err());
+        assert!(check_range("v", &P::Double(f64::INFINITY), &r).is_err());
+        assert!(check_range("v", &P::Integer(11), &r).is_err());
+        assert!(check_range("v", &P::DoubleArray(vec![1.0, -0.1]), &r).is_err());
+        assert!(check_range("v", &P::IntegerArray(vec![1, 2]), &r).is_ok());
+        assert!(check_range("v", &P::NotSet, &r).is_err());
+        assert!(check_range("v", &P::String("x".into()), &r).is_ok());
     }
 
     #[test]

@@ -40,15 +40,19 @@ async fn run() -> Result<(), BoxError> {
             DEFAULT_SCENARIO,
             "Scenario file; absolute, or relative to the working directory, $HGQ_ROOT or the repository",
         )
-        .declare("seed", 1i64, "Seed of the sonar's noise, misses and false positives (>= 0)")
-        .declare(
+        .declare_range("seed", 1i64, 0.0, 9.0e18, "Seed of the sonar's noise, misses and false positives (>= 0)")
+        .declare_range(
             "spawn_radius_m",
             0.5,
+            0.0,
+            100.0,
             "Radius of an obstacle requested on /sim/spawn_obstacle [m]; the point's cell is always taken",
         )
-        .declare(
+        .declare_range(
             "rate_hz",
             0.0,
+            0.0,
+            1000.0,
             "Scan rate in mission time [Hz]; 0 = the scenario's sonar.rate_hz (read at start)",
         )
         .build()?;
