@@ -191,6 +191,8 @@ pub enum Refusal {
     Str(usize),
     /// An enum (no ROS message is one).
     Enum,
+    /// More than this many bytes after the message.
+    Trailing(usize),
 }
 
 impl fmt::Display for Refusal {
@@ -200,6 +202,10 @@ impl fmt::Display for Refusal {
             Refusal::Seq(n) => write!(f, "sample refused: a sequence of more than {n} elements"),
             Refusal::Str(n) => write!(f, "sample refused: a string longer than {n} bytes"),
             Refusal::Enum => write!(f, "sample refused: enums are not decoded"),
+            Refusal::Trailing(n) => write!(
+                f,
+                "sample refused: more than {n} bytes after the message (not its layout, or oversized)"
+            ),
         }
     }
 }
@@ -236,14 +242,58 @@ impl<T> Clone for Bounded<T> {
     }
 }
 
+/// Bytes a sample may carry after its message: a writer may pad the payload to
+/// a multiple of 4 bytes.
+pub const MAX_TRAILING: usize = 3;
+
 impl<'de, T: DeserializeOwned> DeserializeSeed<'de> for Bounded<T> {
     type Value = T;
+    /// The message, then at most [`MAX_TRAILING`] more bytes: read as a CDR
+    /// tuple (which has no length prefix), so a sample longer than its message
+    /// (a zero-filled blob, say) is refused, not decoded from its first bytes.
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<T, D::Error> {
         let budget = Budget {
             limits: self.limits,
             used: Cell::new(0),
         };
-        T::deserialize(Guard { d, b: &budget })
+        d.deserialize_tuple(
+            2 + MAX_TRAILING,
+            Whole {
+                b: &budget,
+                _t: PhantomData::<fn() -> T>,
+            },
+        )
+    }
+}
+
+struct Whole<'b, T> {
+    b: &'b Budget,
+    _t: PhantomData<fn() -> T>,
+}
+
+impl<'de, T: DeserializeOwned> Visitor<'de> for Whole<'_, T> {
+    type Value = T;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("one message")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<T, A::Error> {
+        let v = seq
+            .next_element_seed(Seed {
+                s: PhantomData::<T>,
+                b: self.b,
+            })?
+            .ok_or_else(|| A::Error::invalid_length(0, &self))?;
+        // The end of the payload is an error of the next read: that is the
+        // normal case, so it is not an error here.
+        for _ in 0..MAX_TRAILING {
+            if !matches!(seq.next_element::<u8>(), Ok(Some(_))) {
+                return Ok(v);
+            }
+        }
+        match seq.next_element::<u8>() {
+            Ok(Some(_)) => Err(A::Error::custom(Refusal::Trailing(MAX_TRAILING))),
+            _ => Ok(v),
+        }
     }
 }
 
@@ -634,11 +684,21 @@ mod tests {
         };
         let e = decode_cdr::<PoseStamped>(&cdr(&g), true, POSE_STAMPED).unwrap_err();
         assert!(e.contains("string longer than 256"), "{e}");
-        // The limit is on the bytes the message needs, not on trailing bytes: a
-        // zero-filled blob decodes as a message of zeros (the goal rule refuses it).
+        // A zero-filled blob larger than the message: refused, not decoded from
+        // its first bytes.
         let zeros = vec![0u8; 4 << 20];
-        let z: PoseStamped = decode_cdr(&zeros, true, POSE_STAMPED).unwrap();
-        assert_eq!(z.header.frame_id, "");
+        let e = decode_cdr::<PoseStamped>(&zeros, true, POSE_STAMPED).unwrap_err();
+        assert!(e.contains("bytes after the message"), "{e}");
+        // Zeros of exactly a PoseStamped with an empty frame (+ padding) decode:
+        // the goal rule refuses the empty frame.
+        let exact = cdr(&PoseStamped::default());
+        for pad in 0..=MAX_TRAILING {
+            let z = vec![0u8; exact.len() + pad];
+            let g: PoseStamped = decode_cdr(&z, true, POSE_STAMPED).unwrap();
+            assert_eq!((g.header.frame_id.as_str(), g.pose.position.x), ("", 0.0));
+        }
+        let z = vec![0u8; exact.len() + MAX_TRAILING + 1];
+        assert!(decode_cdr::<PoseStamped>(&z, true, POSE_STAMPED).is_err());
     }
 
     #[test]
