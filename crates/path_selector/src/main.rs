@@ -549,7 +549,7 @@ async fn run() -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?;
     let goal_sub = node
-        .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
+        .subscription::<PoseStamped>("goal_pose", qos::reliable(1)) // the latest goal wins; RustDDS keeps 1 sample
         .map_err(|e| e.to_string())?;
     let det_sub = node
         .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
