@@ -42,14 +42,23 @@ impl RawMsg {
     }
 }
 
+/// The largest sample recorded, bytes. The suite's largest messages (the Q field
+/// of a 100 x 100 chart, the candidate paths' markers) are well under 1 MiB; a
+/// larger sample is a fault, counted as a read error and not copied.
+const MAX_SAMPLE: usize = 16 << 20;
+
 #[derive(Debug)]
-struct Never;
-impl std::fmt::Display for Never {
+struct TooLarge(usize);
+impl std::fmt::Display for TooLarge {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("unreachable")
+        write!(
+            f,
+            "sample of {} bytes not recorded: larger than {MAX_SAMPLE}",
+            self.0
+        )
     }
 }
-impl std::error::Error for Never {}
+impl std::error::Error for TooLarge {}
 
 /// Keeps the serialized payload.
 struct RawAdapter;
@@ -58,12 +67,15 @@ struct RawAdapter;
 struct RawDecoder;
 
 impl<'de> Decode<'de, RawMsg> for RawDecoder {
-    type Error = Never;
+    type Error = TooLarge;
     fn decode_bytes(
         self,
         input_bytes: &'de [u8],
         encoding: RepresentationIdentifier,
-    ) -> Result<RawMsg, Never> {
+    ) -> Result<RawMsg, TooLarge> {
+        if input_bytes.len() > MAX_SAMPLE {
+            return Err(TooLarge(input_bytes.len()));
+        }
         Ok(RawMsg {
             encoding,
             payload: input_bytes.to_vec(),
@@ -72,7 +84,7 @@ impl<'de> Decode<'de, RawMsg> for RawDecoder {
 }
 
 impl DeserializerAdapter<RawMsg> for RawAdapter {
-    type Error = Never;
+    type Error = TooLarge;
     type Decoded = RawMsg;
     fn supported_encodings() -> &'static [RepresentationIdentifier] {
         &[
@@ -262,5 +274,23 @@ async fn main() {
     if let Err(e) = run().await {
         eprintln!("hgq_record: {e}");
         std::process::exit(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_over_the_limit_are_not_copied() {
+        let le = RepresentationIdentifier::CDR_LE;
+        let small = RawDecoder.decode_bytes(&[1, 2, 3], le).unwrap();
+        assert_eq!(small.to_cdr(), [0, 1, 0, 0, 1, 2, 3]);
+        let big = vec![0u8; MAX_SAMPLE + 1];
+        match RawDecoder.decode_bytes(&big, le) {
+            Err(e) => assert!(e.to_string().contains("not recorded"), "{e}"),
+            Ok(_) => panic!("a sample over the limit was recorded"),
+        }
+        assert!(RawDecoder.decode_bytes(&big[..MAX_SAMPLE], le).is_ok());
     }
 }
