@@ -277,10 +277,13 @@ def test_hostile_samples(launch, binary, rclpy_node):
         assert "empty frame_id" in logs[p], f"{p} did not log the frameless goal:\n{logs[p]}"
         assert "panicked" not in logs[p]
     sel = logs["path_selector"]
-    assert "sample refused" in sel, sel
-    # One line per cause: the read errors of a topic are latched.
-    for key in ("route_read", "obstacles_read", "goal_read"):
-        assert sel.count(f"[{key};") <= 1, sel
+    # One line per cause and topic: refused (over its limits) and unreadable.
+    for key in ("obstacles_refused", "route_refused", "goal_refused"):
+        assert sel.count(f"[{key};") == 1, f"{key}:\n{sel}"
+    for key in ("detections_refused", "odometry_refused", "route_read", "obstacles_read", "goal_read",
+                "odometry_read", "detections_read"):
+        assert sel.count(f"[{key};") <= 1, f"{key}:\n{sel}"
+    assert "sample refused: larger than" in sel and "sample refused: a sequence of more than" in sel, sel
     # Memory: within 2x of the working size, plus what RustDDS may still hold of
     # the oversized samples, which the node never decoded: the last sample of a
     # topic (serialized, as received) until `depth` newer ones come, and a

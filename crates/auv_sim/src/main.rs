@@ -32,7 +32,7 @@ use hgq_msgs::geometry_msgs::{PointStamped, Twist as TwistMsg};
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::rosgraph_msgs::Clock;
 use hgq_msgs::tf2_msgs::TFMessage;
-use hgq_node::{qos, ErrorLatch, HgqNode};
+use hgq_node::{limits, qos, ErrorLatch, HgqNode};
 use hgq_sim::{CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld};
 use tokio::time::{interval, Interval, MissedTickBehavior};
 
@@ -193,7 +193,7 @@ async fn run() -> Result<(), BoxError> {
                         latch.report("cmd_vel", format!("ignoring /auv/cmd_vel with a non-finite component: {m:?}"));
                     }
                 }
-                Err(e) => { latch.report("cmd_vel_read", format!("reading /auv/cmd_vel: {e:?}")); }
+                Err(e) => { latch.report(&limits::read_key("cmd_vel", &e), format!("reading /auv/cmd_vel: {}", limits::read_reason(&e))); }
             },
             Some(m) = spawns.next() => match m {
                 Ok((m, _)) => {
@@ -206,7 +206,7 @@ async fn run() -> Result<(), BoxError> {
                         Err(e) => log.error(format!("refusing spawn: {e}")),
                     }
                 }
-                Err(e) => { latch.report("spawn_read", format!("reading /sim/spawn_obstacle: {e:?}")); }
+                Err(e) => { latch.report(&limits::read_key("spawn", &e), format!("reading /sim/spawn_obstacle: {}", limits::read_reason(&e))); }
             },
             _ = diag_tick.tick() => {
                 publish_diag(&monitor, auv.time(), truth_world.pending(), spawned, bad_commands);

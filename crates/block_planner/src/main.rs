@@ -433,15 +433,15 @@ async fn run() -> Result<(), String> {
                     p.on_odometry(&m);
                     if first && p.odom.is_some() { p.update(); }
                 }
-                Err(e) => { p.latch.report("odometry_read", format!("/auv/odom: {e:?}")); }
+                Err(e) => { p.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
             },
             Some(m) = dets.next() => match m {
                 Ok((m, _)) => p.on_detections(&m),
-                Err(e) => { p.latch.report("detections_read", format!("/sonar/detections: {e:?}")); }
+                Err(e) => { p.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
             },
             Some(m) = goals.next() => match m {
                 Ok((m, _)) => { if p.on_goal(&m) { p.update(); } }
-                Err(e) => { p.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+                Err(e) => { p.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
             },
             _ = tick.tick() => {
                 p.update();

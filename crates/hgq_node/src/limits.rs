@@ -582,6 +582,33 @@ impl<'de, S: DeserializeSeed<'de>> DeserializeSeed<'de> for Seed<'_, S> {
     }
 }
 
+/// The [`crate::ErrorLatch`] key of a subscription's read error on the topic
+/// `key` names: `<key>_refused` for a sample over its limits, `<key>_read` for one
+/// that could not be decoded (truncated, not the type's layout) or another
+/// failure. One logged line per cause.
+pub fn read_key(key: &str, e: &ros2_client::ReadError) -> String {
+    match e {
+        ros2_client::ReadError::Deserialization { reason } if reason.contains(REFUSED) => {
+            format!("{key}_refused")
+        }
+        _ => format!("{key}_read"),
+    }
+}
+
+/// A read error for a log line: the decoder's reason alone, without RustDDS's
+/// wrapping (topic and DDS type name), else the error.
+pub fn read_reason(e: &ros2_client::ReadError) -> String {
+    match e {
+        ros2_client::ReadError::Deserialization { reason } => {
+            let r = reason
+                .strip_prefix("Failed to deserialize sample bytes: ")
+                .unwrap_or(reason);
+            r.split(", , Topic = ").next().unwrap_or(r).to_string()
+        }
+        other => other.to_string(),
+    }
+}
+
 /// Decodes one CDR payload (without its 4-byte encapsulation header) within
 /// `limits`, as a bounded subscription does (for tests and tools).
 pub fn decode_cdr<T: DeserializeOwned>(
@@ -719,6 +746,26 @@ mod tests {
         assert_eq!(huge[at..at + 4], 20u32.to_le_bytes());
         huge[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
         assert!(decode_cdr::<PointCloud2>(&huge, true, cloud(1 << 20)).is_err());
+    }
+
+    #[test]
+    fn read_errors_by_cause() {
+        use ros2_client::ReadError;
+        let wrap = |r: &str| ReadError::Deserialization {
+            reason: format!(
+                "Failed to deserialize sample bytes: {r}, , Topic = rt/goal_pose, Type = x"
+            ),
+        };
+        let refused = wrap(&Refusal::Bytes(324).to_string());
+        assert_eq!(read_key("goal", &refused), "goal_refused");
+        assert_eq!(
+            read_reason(&refused),
+            "sample refused: larger than 324 bytes"
+        );
+        let eof = wrap("Unexpected end of input");
+        assert_eq!(read_key("goal", &eof), "goal_read");
+        assert_eq!(read_reason(&eof), "Unexpected end of input");
+        assert_eq!(read_key("goal", &ReadError::Closed), "goal_read");
     }
 
     #[test]

@@ -26,7 +26,7 @@ use hgq_msgs::geometry_msgs::PointStamped;
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::visualization_msgs::MarkerArray;
-use hgq_node::{qos, ErrorLatch, HgqNode};
+use hgq_node::{limits, qos, ErrorLatch, HgqNode};
 use hgq_sim::{Every, Scenario, Sonar, TrueWorld};
 
 type BoxError = Box<dyn std::error::Error>;
@@ -115,7 +115,7 @@ async fn run() -> Result<(), BoxError> {
             Some(m) = truths.next() => {
                 let m = match m {
                     Ok((m, _)) => m,
-                    Err(e) => { latch.report("truth_read", format!("reading /auv/ground_truth: {e:?}")); continue; }
+                    Err(e) => { latch.report(&limits::read_key("truth", &e), format!("reading /auv/ground_truth: {}", limits::read_reason(&e))); continue; }
                 };
                 let state = match convert::truth(&m) {
                     Ok(s) => { latch.clear("truth"); s }
@@ -147,7 +147,7 @@ async fn run() -> Result<(), BoxError> {
                         Err(e) => log.error(format!("refusing spawn: {e}")),
                     }
                 }
-                Err(e) => { latch.report("spawn_read", format!("reading /sim/spawn_obstacle: {e:?}")); }
+                Err(e) => { latch.report(&limits::read_key("spawn", &e), format!("reading /sim/spawn_obstacle: {}", limits::read_reason(&e))); }
             },
         }
     };

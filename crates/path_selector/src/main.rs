@@ -626,23 +626,23 @@ async fn run() -> Result<(), String> {
             }
             Some(m) = odom.next() => match m {
                 Ok((m, _)) => s.on_odometry(&m),
-                Err(e) => { s.latch.report("odometry_read", format!("/auv/odom: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
             },
             Some(m) = obstacles.next() => match m {
                 Ok((m, _)) => s.on_obstacles(&m),
-                Err(e) => { s.latch.report("obstacles_read", format!("/hgq/obstacles: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("obstacles", &e), format!("/hgq/obstacles: {}", limits::read_reason(&e))); }
             },
             Some(m) = routes.next() => match m {
                 Ok((m, _)) => s.on_route_msg(&m),
-                Err(e) => { s.latch.report("route_read", format!("/hgq/block_route: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("route", &e), format!("/hgq/block_route: {}", limits::read_reason(&e))); }
             },
             Some(m) = goals.next() => match m {
                 Ok((m, _)) => s.on_goal(&m),
-                Err(e) => { s.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
             },
             Some(m) = dets.next() => match m {
                 Ok((m, _)) => s.on_detections(&m),
-                Err(e) => { s.latch.report("detections_read", format!("/sonar/detections: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
             },
             _ = control.tick() => s.control(),
             _ = diag_tick.tick() => s.publish_diagnostics(),
