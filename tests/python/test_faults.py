@@ -5,10 +5,10 @@ planners subscribe, and parameters out of range.
   rclpy node publishes raw CDR samples that are truncated, of the wrong layout,
   oversized (a 20 MB PointCloud2 of 10^6 points on /hgq/obstacles and
   /sonar/detections, a 10^5-pose Path on /hgq/block_route, a 4 MB zero-filled
-  blob on /goal_pose and /auv/odom), with NaN, big-endian, and goals without a
-  frame. Afterwards both planners are alive, still publish /diagnostics (and
-  path_selector /auv/cmd_vel), kept the scenario's goal, logged the refusals
-  once per cause, and their RSS (/proc/PID/status VmRSS) is within 2x the
+  blob on /goal_pose and /auv/odom), with NaN, big-endian, and goals and spawn
+  requests without a frame. Afterwards both planners are alive, still publish
+  /diagnostics (and path_selector /auv/cmd_vel), kept the scenario's goal, logged
+  the refusals once per cause, no obstacle was spawned, and their RSS (/proc/PID/status VmRSS) is within 2x the
   working RSS measured before, plus what RustDDS itself may still hold of the
   oversized samples (see docs/limits.md).
 * ``test_out_of_range_parameter_stops_the_node``: ``-p max_speed:=-1`` and
@@ -44,7 +44,7 @@ READERS = {
     "/goal_pose": PLANNERS,
 }
 STREAMING = ("/auv/odom", "/sonar/detections")
-LATCHED = ("/hgq/obstacles", "/hgq/block_route", "/goal_pose")
+LATCHED = ("/hgq/obstacles", "/hgq/block_route", "/goal_pose", "/sim/spawn_obstacle")
 
 
 # ---------------------------------------------------------------------------
@@ -133,9 +133,15 @@ def path_msg(points, frame="map"):
 
 def hostile_samples():
     """{topic: [(what, raw CDR bytes)]} for every topic the planners subscribe."""
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import PointStamped, PoseStamped
     from nav_msgs.msg import Odometry, Path as PathMsg
     from rclpy.serialization import serialize_message as ser
+
+    def point_stamped(frame):
+        m = PointStamped()
+        m.header.frame_id = frame
+        m.point.x, m.point.y = 1.5, 8.5
+        return m
 
     det = ["x", "y", "z", "sigma"]
     obs = ["x", "y", "z", "sigma", "hits"]
@@ -180,6 +186,11 @@ def hostile_samples():
             ("NaN", ser(odom)),
             ("truncated", ser(odom_ok)[:-11]),
         ],
+        "/sim/spawn_obstacle": [
+            ("zero-filled 4 MB", bytes(4 << 20)),
+            ("zero-filled, a PointStamped's size", bytes(len(ser(PointStamped())))),
+            ("empty frame_id", ser(point_stamped(""))),
+        ],
         "/goal_pose": [
             ("zero-filled 4 MB", bytes(4 << 20)),
             ("zero-filled, a PoseStamped's size", zero_goal),
@@ -196,7 +207,7 @@ def hostile_samples():
 
 def test_hostile_samples(launch, binary, rclpy_node):
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseStamped, Twist
+    from geometry_msgs.msg import PointStamped, PoseStamped, Twist
     from nav_msgs.msg import Odometry, Path as PathMsg
     from sensor_msgs.msg import PointCloud2
 
@@ -224,11 +235,13 @@ def test_hostile_samples(launch, binary, rclpy_node):
         "/sonar/detections": n.create_publisher(PointCloud2, "/sonar/detections", sl.qos_reliable(5)),
         "/auv/odom": n.create_publisher(Odometry, "/auv/odom", sl.qos_reliable(5)),
         "/goal_pose": n.create_publisher(PoseStamped, "/goal_pose", sl.qos_reliable(10)),
+        "/sim/spawn_obstacle": n.create_publisher(PointStamped, "/sim/spawn_obstacle", sl.qos_reliable(10)),
     }
     samples = hostile_samples()
     # Matched before anything is sent.
     matched = rclpy_node.spin_until(
-        lambda: all(pubs[t].get_subscription_count() >= len(r) for t, r in READERS.items()), timeout=20.0)
+        lambda: all(pubs[t].get_subscription_count() >= len(r) for t, r in READERS.items())
+        and pubs["/sim/spawn_obstacle"].get_subscription_count() >= 2, timeout=20.0)
     assert matched, {t: p.get_subscription_count() for t, p in pubs.items()}
 
     working = sample_rss(rclpy_node, procs, 3.0)
@@ -277,6 +290,11 @@ def test_hostile_samples(launch, binary, rclpy_node):
         assert "empty frame_id" in logs[p], f"{p} did not log the frameless goal:\n{logs[p]}"
         assert "panicked" not in logs[p]
     sel = logs["path_selector"]
+    # No zero-filled or frameless spawn request became an obstacle.
+    for p in ("auv_sim", "obstacle_sensor"):
+        out = procs[p].output()
+        assert "spawned obstacle" not in out, f"{p}:\n{out}"
+        assert "refusing spawn" in out and "is not map" in out, f"{p}:\n{out}"
     # One line per cause and topic: refused (over its limits) and unreadable.
     for key in ("obstacles_refused", "route_refused", "goal_refused"):
         assert sel.count(f"[{key};") == 1, f"{key}:\n{sel}"
