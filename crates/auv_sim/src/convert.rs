@@ -71,24 +71,18 @@ pub fn ground_truth(s: &VehicleState, stamp: Time) -> OdometryMsg {
     }
 }
 
-/// `/tf`: map -> odom (identity) and odom -> base_link (the odometry pose).
+/// `/tf`: odom -> base_link (the odometry pose). map -> odom is path_selector's
+/// (REP-105: the localization publishes it).
 pub fn tf(o: &Odometry, stamp: Time) -> TFMessage {
     TFMessage {
-        transforms: vec![
-            TransformStamped {
-                header: Header::new(MAP, stamp),
-                child_frame_id: ODOM.into(),
-                transform: Transform::default(),
+        transforms: vec![TransformStamped {
+            header: Header::new(ODOM, stamp),
+            child_frame_id: BASE_LINK.into(),
+            transform: Transform {
+                translation: Vector3Msg::new(o.position.x, o.position.y, o.position.z),
+                rotation: Quaternion::from_yaw(o.yaw),
             },
-            TransformStamped {
-                header: Header::new(ODOM, stamp),
-                child_frame_id: BASE_LINK.into(),
-                transform: Transform {
-                    translation: Vector3Msg::new(o.position.x, o.position.y, o.position.z),
-                    rotation: Quaternion::from_yaw(o.yaw),
-                },
-            },
-        ],
+        }],
     }
 }
 
@@ -100,8 +94,10 @@ pub fn command(m: &TwistMsg) -> Twist {
 
 /// The auv_sim status: level ERROR once a collision happened, key-values
 /// `collisions`, `min_clearance_m`, `colliding`, `sim_time_s`, `pending_obstacles`,
-/// `spawned_obstacles`, `bad_commands`.
+/// `spawned_obstacles`, `bad_commands`; the hardware id is the node's fully
+/// qualified name (`node`), which tells vehicles in one domain apart.
 pub fn diagnostics(
+    node: &str,
     monitor: &CollisionMonitor,
     sim_time: f64,
     pending: usize,
@@ -126,7 +122,7 @@ pub fn diagnostics(
             level,
             name: DIAG_NAME.into(),
             message,
-            hardware_id: "hgq_sim".into(),
+            hardware_id: node.into(),
             values: vec![
                 KeyValue::new("collisions", n.to_string()),
                 KeyValue::new("min_clearance_m", format!("{:.3}", monitor.min_clearance())),
@@ -189,18 +185,13 @@ mod tests {
 
     #[test]
     fn tf_chain() {
+        // REP-105: the odometry source publishes odom -> base_link; map -> odom
+        // is the localization's (path_selector's drift estimate).
         let t = tf(&odo(), Time::new(2, 0));
-        assert_eq!(t.transforms.len(), 2);
-        assert_eq!(
-            (
-                t.transforms[0].header.frame_id.as_str(),
-                t.transforms[0].child_frame_id.as_str()
-            ),
-            ("map", "odom")
-        );
-        assert_eq!(t.transforms[0].transform.rotation, Quaternion::IDENTITY);
-        assert_eq!(t.transforms[1].child_frame_id, "base_link");
-        assert_eq!(t.transforms[1].transform.translation.y, 2.0);
+        assert_eq!(t.transforms.len(), 1);
+        assert_eq!(t.transforms[0].header.frame_id, "odom");
+        assert_eq!(t.transforms[0].child_frame_id, "base_link");
+        assert_eq!(t.transforms[0].transform.translation.y, 2.0);
     }
 
     #[test]
@@ -209,7 +200,7 @@ mod tests {
         w.set_obstacle(Cell::new2(5, 5), true);
         let mut mon = CollisionMonitor::new(0.3);
         mon.update(&w, &Point::new(2.0, 5.5, 0.0));
-        let d = diagnostics(&mon, 3.0, 2, 0, 0, Time::default());
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 0, Time::default());
         let s = &d.status[0];
         assert_eq!(s.name, "auv_sim");
         assert_eq!(s.level, DiagnosticStatus::OK);
@@ -222,7 +213,7 @@ mod tests {
         assert_eq!(get("collisions").as_deref(), Some("0"));
         assert_eq!(get("min_clearance_m").as_deref(), Some("3.000"));
         mon.update(&w, &Point::new(5.5, 5.5, 0.0));
-        let d = diagnostics(&mon, 3.0, 2, 0, 1, Time::default());
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 1, Time::default());
         assert_eq!(d.status[0].level, DiagnosticStatus::ERROR);
         assert_eq!(d.status[0].values[0].value, "1");
     }

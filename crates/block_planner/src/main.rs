@@ -6,7 +6,8 @@
 //! (set from the scenario unless given on the command line; a `ros2 param set`
 //! takes effect at once by replanning), `publish_rate_hz`.
 //!
-//! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map).
+//! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map) and
+//! hgq/goal (the goals path_selector took, latched).
 //! Publishes /hgq/obstacles, /hgq/block_route, /hgq/blocks (all latched) and
 //! /diagnostics (status `block_planner`: phase, known_obstacles, routes, reason).
 
@@ -21,11 +22,13 @@ use hgq_core::params::HgqParams;
 use hgq_core::viz;
 use hgq_core::world::Point;
 use hgq_msgs::geometry_msgs::PoseStamped;
-use hgq_msgs::nav_msgs::{Odometry, Path};
+use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
+use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::{
@@ -82,11 +85,13 @@ struct Planner {
     published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
     params_dirty: bool,
     last_error: Option<String>,
+    /// The frame names and the static transforms.
+    frames: Frames,
 }
 
 impl Planner {
     fn header(&self) -> Header {
-        Header::new("map", self.node.clock().stamp())
+        Header::new(&self.frames.global, self.node.clock().stamp())
     }
 
     /// Applies changed parameters: the core goes on with them, keeping what it
@@ -129,17 +134,17 @@ impl Planner {
     }
 
     fn on_detections(&mut self, m: &PointCloud2) {
-        let (confirmed, skipped) = match inputs::block_planner::scan(&mut self.core, m, &self.poses)
-        {
-            Ok(v) => v,
-            Err(e) => {
-                self.latch.report(
-                    &format!("detections_{}", e.key()),
-                    format!("sonar detections ignored: {e}"),
-                );
-                return;
-            }
-        };
+        let (confirmed, skipped) =
+            match inputs::block_planner::scan(&mut self.core, m, &self.poses, &self.frames) {
+                Ok(v) => v,
+                Err(e) => {
+                    self.latch.report(
+                        &format!("detections_{}", e.key()),
+                        format!("sonar detections ignored: {e}"),
+                    );
+                    return;
+                }
+            };
         if let Some(e) = skipped {
             self.latch
                 .report("detections_values", format!("some detections skipped: {e}"));
@@ -155,7 +160,7 @@ impl Planner {
     }
 
     fn on_goal(&mut self, m: &PoseStamped) -> bool {
-        match inputs::block_planner::goal(&mut self.core, m) {
+        match inputs::block_planner::goal(&mut self.core, m, &self.frames) {
             Ok(g) => {
                 self.node
                     .logger()
@@ -167,6 +172,62 @@ impl Planner {
                     "goal refused: {e}; keeping goal {:?}",
                     coords(&self.core.goal())
                 ));
+                false
+            }
+        }
+    }
+
+    /// A goal path_selector took (`hgq/goal`): the same as one on `goal_pose`,
+    /// except that the goal already held is no news (it is usually both).
+    fn on_taken_goal(&mut self, m: &PoseStamped) -> bool {
+        match inputs::block_planner::taken_goal(&mut self.core, m, &self.frames) {
+            Ok(None) => false,
+            Ok(Some(g)) => {
+                self.node.logger().info(format!(
+                    "new goal {:?} (taken by path_selector)",
+                    coords(&g)
+                ));
+                true
+            }
+            Err(e) => {
+                self.node.logger().error(format!(
+                    "hgq/goal refused: {e}; keeping goal {:?}",
+                    coords(&self.core.goal())
+                ));
+                false
+            }
+        }
+    }
+
+    /// A new chart on `map_topic` replaces the old one
+    /// ([`BlockPlannerCore::on_new_chart`]); a malformed one is refused and the
+    /// last good chart kept. Returns whether it was taken.
+    fn on_map(&mut self, m: &OccupancyGrid, rules: &hgq_site::ChartRules) -> bool {
+        let next = hgq_node::chart::site(m, rules, &self.site.hgq)
+            .map_err(|e| e.to_string())
+            .and_then(|site| {
+                let core = self
+                    .core
+                    .on_new_chart(site.world(), &site.blocks)
+                    .map_err(|e| e.to_string())?;
+                Ok((site, core))
+            });
+        match next {
+            Ok((site, core)) => {
+                self.node.logger().info(format!(
+                    "new chart: {} x {} cells of {} m, blocks {:?}; replanning",
+                    m.info.width, m.info.height, m.info.resolution, site.blocks
+                ));
+                self.site = site;
+                self.core = core;
+                self.published_obstacles = None;
+                self.latch.clear("map");
+                self.publish_obstacles();
+                true
+            }
+            Err(e) => {
+                self.latch
+                    .report("map", format!("map refused, keeping the last chart: {e}"));
                 false
             }
         }
@@ -313,12 +374,12 @@ fn fmt_route(route: &[Block]) -> String {
 async fn run() -> Result<(), String> {
     let d = HgqParams::default();
     let cfg = UpperConfig::default();
-    let node = HgqNode::builder("block_planner")
+    let node = hgq_node::frames::declare(hgq_node::chart::declare(HgqNode::builder("block_planner")))
         .args(std::env::args())
         .declare(
             "scenario",
             DEFAULT_SCENARIO,
-            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd)",
+            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd); empty = the chart from map_topic",
         )
         .declare_range(
             "exploration_s",
@@ -346,8 +407,21 @@ async fn run() -> Result<(), String> {
 
     let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
     let scenario_path = resolve_data_path(&scenario_param);
-    let scenario = Site::load(&scenario_path)
-        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
+    let chart_rules = hgq_node::chart::rules(&node)?;
+    let frames = Frames::from_node(&node)?;
+    let map_sub = if scenario_param.is_empty() {
+        Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let scenario = match &map_sub {
+        Some(sub) => {
+            hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?
+        }
+        None => Site::load(&scenario_path)
+            .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
+    };
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
     for (name, v) in HGQ_PARAMS.iter().zip([h.a, h.b, h.gamma, h.alpha]) {
@@ -357,6 +431,12 @@ async fn run() -> Result<(), String> {
     let cfg = upper_from_node(&node).map_err(|e| e.to_string())?;
     let core = BlockPlannerCore::new(scenario.world(), &scenario.blocks, params, cfg)
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // A chart from /map carries no goal: wait for one.
+    let core = if map_sub.is_some() {
+        core.without_goal()
+    } else {
+        core
+    };
 
     let out = Outputs {
         obstacles: node
@@ -376,8 +456,17 @@ async fn run() -> Result<(), String> {
     let det_sub = node
         .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
+    // path_selector republishes every goal it takes (from goal_pose or its
+    // navigate_to_pose action) here, latched: a goal sent on the action, or
+    // before this node started, reaches the upper level too.
+    let taken_goal_sub = node
+        .subscription::<PoseStamped>("hgq/goal", qos::latched())
+        .map_err(|e| e.to_string())?;
     let goal_sub = node
         .subscription::<PoseStamped>("goal_pose", qos::reliable(1)) // the latest goal wins; RustDDS keeps 1 sample
+        .map_err(|e| e.to_string())?;
+    let tf_static_sub = node
+        .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
         .map_err(|e| e.to_string())?;
 
     log.info(format!(
@@ -408,6 +497,7 @@ async fn run() -> Result<(), String> {
         published_obstacles: None,
         params_dirty: false,
         last_error: None,
+        frames,
     };
     p.publish_obstacles();
     p.publish_blocks(&[]);
@@ -415,6 +505,12 @@ async fn run() -> Result<(), String> {
     let mut odom = pin!(odom_sub.async_stream());
     let mut dets = pin!(det_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
+    let mut taken_goals = pin!(taken_goal_sub.async_stream());
+    let mut tf_static = pin!(tf_static_sub.async_stream());
+    let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
+        Some(sub) => Box::pin(sub.async_stream()),
+        None => Box::pin(futures::stream::pending()),
+    };
     let why = loop {
         tokio::select! {
             why = p.node.shutdown().wait() => break why,
@@ -442,6 +538,23 @@ async fn run() -> Result<(), String> {
             Some(m) = goals.next() => match m {
                 Ok((m, _)) => { if p.on_goal(&m) { p.update(); } }
                 Err(e) => { p.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
+            },
+            Some(m) = taken_goals.next() => match m {
+                Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
+                Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
+            },
+            Some(m) = tf_static.next() => match m {
+                Ok((m, _)) => {
+                    let refused = p.frames.on_tf_static(&m);
+                    if refused > 0 {
+                        p.latch.report("tf_static", format!("/tf_static: {refused} transform(s) refused (not finite, a loop or a zero rotation)"));
+                    }
+                }
+                Err(e) => { p.latch.report("tf_static_read", format!("/tf_static: {e:?}")); }
+            },
+            Some(m) = maps.next() => match m {
+                Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }
+                Err(e) => { p.latch.report("map_read", format!("map: {e:?}")); }
             },
             _ = tick.tick() => {
                 p.update();

@@ -37,6 +37,7 @@ pub mod detection;
 pub mod drift;
 pub mod dstar_lite;
 pub mod flat_q;
+pub mod frame_tree;
 pub mod frames;
 pub mod gaussian;
 pub mod grid_search;
@@ -57,7 +58,7 @@ pub mod viz;
 pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
-pub use blocks::{Block, BlockError, BlockGrid};
+pub use blocks::{default_counts, Block, BlockError, BlockGrid};
 pub use convergence::{
     compare, flat_convergence, hierarchical_convergence, ConvergenceParams, ConvergenceRun,
     ConvergenceSummary,

@@ -52,6 +52,14 @@ pub enum ConvertError {
         /// The topic's limit.
         max: usize,
     },
+    /// No static transform from the message's frame to the one hgq needs.
+    #[error("no /tf_static transform from frame {from:?} to {to:?}")]
+    NoTransform {
+        /// The message's `header.frame_id`.
+        from: String,
+        /// The frame it is needed in.
+        to: String,
+    },
     /// The message is in a frame hgq does not take it in.
     #[error("frame {got:?} is not {expected}")]
     Frame {
@@ -70,6 +78,7 @@ impl ConvertError {
             ConvertError::NotFinite { what, .. } => what,
             ConvertError::Range(_) => "range",
             ConvertError::Frame { .. } => "frame",
+            ConvertError::NoTransform { .. } => "no_transform",
             ConvertError::NoFields(_) => "cloud_no_fields",
             ConvertError::TooManyPoints { .. } => "cloud_too_many_points",
             ConvertError::Cloud(c) => match c {
@@ -302,19 +311,29 @@ pub fn check_points(cloud: &PointCloud2, max: usize) -> Result<(), ConvertError>
     Ok(())
 }
 
-/// A sonar scan as both planners take it (`/sonar/detections`): frame
-/// `base_link` (or a namespaced `.../base_link`, or empty), at most
-/// [`crate::limits::MAX_SCAN_POINTS`] points, then [`cloud_to_detections`].
-pub fn sonar_scan(cloud: &PointCloud2) -> Result<Vec<Detection>, ConvertError> {
+/// A sonar scan as both planners take it (`/sonar/detections`): in the base frame
+/// (or empty), or in a frame `/tf_static` connects to it (an off-centre
+/// `sonar_link`), whose points are carried into the base frame; then
+/// [`cloud_to_detections`]. At most [`crate::limits::MAX_SCAN_POINTS`] points.
+pub fn sonar_scan(
+    cloud: &PointCloud2,
+    frames: &crate::frames::Frames,
+) -> Result<Vec<Detection>, ConvertError> {
     check_points(cloud, crate::limits::MAX_SCAN_POINTS)?;
     let frame = cloud.header.frame_id.as_str();
-    if !(frame.is_empty() || frame == "base_link" || frame.ends_with("/base_link")) {
-        return Err(ConvertError::Frame {
-            expected: "base_link",
-            got: frame.to_string(),
+    let Some(to_base) = frames.to_base(frame) else {
+        return Err(ConvertError::NoTransform {
+            from: frame.to_string(),
+            to: frames.base.clone(),
         });
+    };
+    let mut d = cloud_to_detections(cloud)?;
+    if to_base != nalgebra::Isometry3::identity() {
+        for x in &mut d {
+            x.point = (to_base * nalgebra::Point3::from(x.point)).coords;
+        }
     }
-    cloud_to_detections(cloud)
+    Ok(d)
 }
 
 /// `sensor_msgs/PointCloud2` with fields x y z sigma (any order, FLOAT32 or
@@ -630,7 +649,12 @@ mod tests {
         // More points than a scan takes: refused before decoding.
         let mut big = c.clone();
         big.width = crate::limits::MAX_SCAN_POINTS as u32 + 1;
-        assert_eq!(sonar_scan(&big).unwrap_err().key(), "cloud_too_many_points");
+        assert_eq!(
+            sonar_scan(&big, &crate::frames::Frames::default())
+                .unwrap_err()
+                .key(),
+            "cloud_too_many_points"
+        );
         assert!(check_points(&c, 2).is_ok() && check_points(&c, 1).is_err());
         // NaN points are kept for the planner to count.
         let nan = detections_to_cloud(h("base_link"), &[det(f64::NAN, 0.0, 0.0, 0.1)]);

@@ -4,17 +4,22 @@
 //! that drive a core through them run exactly the node's input path.
 
 use hgq_core::drift::DriftParams;
+use hgq_core::mission::navigate;
 use hgq_core::mission::{
-    BlockPlannerCore, MissionError, PathSelectorCore, RouteUse, ScanOutcome, SelectorConfig,
+    BlockPlannerCore, MissionError, NavFailure, Navigation, PathSelectorCore, RouteUse,
+    ScanOutcome, SelectorConfig,
 };
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::upper::{route_from_points, RouteError};
 use hgq_core::world::Point;
+use hgq_msgs::builtin_interfaces::Duration;
 use hgq_msgs::geometry_msgs::PoseStamped;
-use hgq_msgs::nav_msgs::{Odometry, Path};
+use hgq_msgs::nav2_msgs::{NavigateToPoseFeedback, NavigateToPoseGoal, NavigateToPoseResult};
+use hgq_msgs::nav_msgs::{GetPlanRequest, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 
 use crate::convert::{self, ConvertError, OdomState};
+use crate::frames::Frames;
 use crate::limits::{self, Limits};
 use crate::pose_buffer::PoseBuffer;
 
@@ -105,15 +110,16 @@ pub mod selector {
         Ok((s, used))
     }
 
-    /// `/sonar/detections` at node time `t`, placed with the pose at the scan's
-    /// stamp from `poses`.
+    /// `/sonar/detections` at node time `t`, carried into the base frame
+    /// (`frames`) and placed with the pose at the scan's stamp from `poses`.
     pub fn scan(
         core: &mut PathSelectorCore,
         t: f64,
         m: &PointCloud2,
         poses: &PoseBuffer,
+        frames: &Frames,
     ) -> Result<ScanOutcome, InputError> {
-        let dets = convert::sonar_scan(m)?;
+        let dets = convert::sonar_scan(m, frames)?;
         let pose = poses
             .at_stamp(m.header.stamp.as_secs_f64())
             .ok_or(InputError::NoPose)?;
@@ -153,9 +159,100 @@ pub mod selector {
     }
 
     /// `/goal_pose`: `Err` when the goal is refused (the old one is kept).
-    pub fn goal(core: &mut PathSelectorCore, m: &PoseStamped) -> Result<RouteUse, InputError> {
+    pub fn goal(
+        core: &mut PathSelectorCore,
+        m: &PoseStamped,
+        frames: &Frames,
+    ) -> Result<RouteUse, InputError> {
         let g = convert::pose_position(m)?;
-        Ok(core.set_goal_pose(&m.header.frame_id, g)?)
+        Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
+    }
+
+    /// `hgq/goal` as recorded (the goals this node took, from `/goal_pose` or the
+    /// action), for a replay: `Ok(None)` when it is the goal held already.
+    pub fn taken_goal(
+        core: &mut PathSelectorCore,
+        m: &PoseStamped,
+        frames: &Frames,
+    ) -> Result<Option<RouteUse>, InputError> {
+        let g = convert::pose_position(m)?;
+        let g =
+            hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
+        if g == core.goal() {
+            return Ok(None);
+        }
+        Ok(Some(core.set_goal(g)?))
+    }
+
+    /// A `navigate_to_pose` goal at node time `t` ([`Navigation::start`]); a pose
+    /// that is not a number is refused like a goal outside the map.
+    pub fn navigate(
+        core: &mut PathSelectorCore,
+        t: f64,
+        m: &NavigateToPoseGoal,
+        frames: &Frames,
+    ) -> Result<Navigation, NavFailure> {
+        let g = convert::pose_position(&m.pose).map_err(|e| NavFailure {
+            code: navigate::code::GOAL_OUTSIDE_MAP,
+            message: format!("goal pose: {e}"),
+        })?;
+        Navigation::start(core, frames.core_frame(&m.pose.header.frame_id), g, t)
+    }
+
+    /// The feedback message of `nav` at node time `t`, with the vehicle's pose
+    /// (`pose`, stamped with `header`).
+    pub fn feedback(
+        nav: &Navigation,
+        core: &mut PathSelectorCore,
+        t: f64,
+        pose: PoseStamped,
+    ) -> NavigateToPoseFeedback {
+        let f = nav.feedback(core, t);
+        NavigateToPoseFeedback {
+            current_pose: pose,
+            navigation_time: Duration::from_secs_f64(f.navigation_time_s),
+            estimated_time_remaining: Duration::from_secs_f64(f.estimated_time_remaining_s),
+            number_of_recoveries: f.recoveries.min(i16::MAX as u64) as i16,
+            distance_remaining: f.distance_remaining_m as f32,
+        }
+    }
+
+    /// The result message of a navigation that ended (`None` = succeeded).
+    pub fn result(failure: Option<&NavFailure>) -> NavigateToPoseResult {
+        match failure {
+            None => NavigateToPoseResult {
+                error_code: navigate::code::NONE,
+                error_msg: String::new(),
+            },
+            Some(f) => NavigateToPoseResult {
+                error_code: f.code,
+                error_msg: f.message.clone(),
+            },
+        }
+    }
+
+    /// `hgq/get_plan`: the best HGQ path from the request's start (the vehicle's
+    /// estimate when the start's frame is empty) to its goal, on the current chart
+    /// and belief ([`PathSelectorCore::preview_plan`]). `Err` names why there is no
+    /// plan; the service then answers an empty one.
+    pub fn get_plan(
+        core: &PathSelectorCore,
+        m: &GetPlanRequest,
+        frames: &Frames,
+    ) -> Result<Vec<Point>, InputError> {
+        let goal = convert::pose_position(&m.goal)?;
+        let start = if m.start.header.frame_id.is_empty() {
+            None
+        } else {
+            if m.start.header.frame_id != m.goal.header.frame_id {
+                return Err(InputError::Core(MissionError::StartRefused(format!(
+                    "start frame {:?} is not the goal's frame {:?}",
+                    m.start.header.frame_id, m.goal.header.frame_id
+                ))));
+            }
+            Some(convert::pose_position(&m.start)?)
+        };
+        Ok(core.preview_plan(frames.core_frame(&m.goal.header.frame_id), start, goal)?)
     }
 }
 
@@ -174,14 +271,16 @@ pub mod block_planner {
         Ok(s)
     }
 
-    /// `/sonar/detections`, placed with the pose at the scan's stamp: the ids of
-    /// the new obstacles it confirmed, and the first detection skipped as unusable.
+    /// `/sonar/detections`, carried into the base frame (`frames`) and placed with
+    /// the pose at the scan's stamp: the ids of the new obstacles it confirmed,
+    /// and the first detection skipped as unusable.
     pub fn scan(
         core: &mut BlockPlannerCore,
         m: &PointCloud2,
         poses: &PoseBuffer,
+        frames: &Frames,
     ) -> Result<(Vec<u64>, Option<MissionError>), InputError> {
-        let dets = convert::sonar_scan(m)?;
+        let dets = convert::sonar_scan(m, frames)?;
         let pose = poses
             .at_stamp(m.header.stamp.as_secs_f64())
             .ok_or(InputError::NoPose)?;
@@ -189,9 +288,30 @@ pub mod block_planner {
         Ok(core.on_detections(&pose.position, pose.yaw, var, &dets))
     }
 
-    /// `/goal_pose`: the goal taken, or `Err` when it is refused.
-    pub fn goal(core: &mut BlockPlannerCore, m: &PoseStamped) -> Result<Point, InputError> {
+    /// `hgq/goal` (a goal path_selector took): like [`goal`], but `Ok(None)` when
+    /// it is the goal held already (it usually came on `/goal_pose` too).
+    pub fn taken_goal(
+        core: &mut BlockPlannerCore,
+        m: &PoseStamped,
+        frames: &Frames,
+    ) -> Result<Option<Point>, InputError> {
         let g = convert::pose_position(m)?;
-        Ok(core.set_goal_pose(&m.header.frame_id, g)?)
+        let g =
+            hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
+        if g == core.goal() {
+            return Ok(None);
+        }
+        core.set_goal(g)?;
+        Ok(Some(g))
+    }
+
+    /// `/goal_pose`: the goal taken, or `Err` when it is refused.
+    pub fn goal(
+        core: &mut BlockPlannerCore,
+        m: &PoseStamped,
+        frames: &Frames,
+    ) -> Result<Point, InputError> {
+        let g = convert::pose_position(m)?;
+        Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
     }
 }

@@ -32,10 +32,12 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod chart;
 pub mod clock;
 pub mod convert;
 pub mod diagnostics;
 pub mod env;
+pub mod frames;
 pub mod inputs;
 pub mod limits;
 pub mod logging;
@@ -46,6 +48,7 @@ pub mod params;
 pub mod paths;
 pub mod pose_buffer;
 pub mod qos;
+pub mod services;
 pub mod shutdown;
 
 pub use args::{parse_args, RosArgs};

@@ -96,8 +96,9 @@ pub const DIAGNOSTICS: Limits = Limits {
     max_str: 4096,
 };
 
-/// Message types of a fixed size but for their name strings: their limits need
-/// no count ([`crate::HgqNode::subscription`]).
+/// Message types whose limits need no count from the node
+/// ([`crate::HgqNode::subscription`]): the fixed-size ones (but for their name
+/// strings), and `tf2_msgs/TFMessage` at [`MAX_TRANSFORMS`].
 pub trait FixedLimits {
     /// The limits of one sample.
     const LIMITS: Limits;
@@ -118,7 +119,24 @@ fixed_limits!(
     hgq_msgs::nav_msgs::Odometry => ODOMETRY,
     hgq_msgs::rosgraph_msgs::Clock => CLOCK,
     hgq_msgs::diagnostic_msgs::DiagnosticArray => DIAGNOSTICS,
+    hgq_msgs::tf2_msgs::TFMessage => tf(MAX_TRANSFORMS),
 );
+
+/// Most transforms in one `tf2_msgs/TFMessage` (`/tf_static` holds a vehicle's
+/// static frames: a few, or a few hundred for a large robot).
+pub const MAX_TRANSFORMS: usize = 1024;
+
+/// `geometry_msgs/TransformStamped`: header, child frame, 7 doubles.
+pub const TRANSFORM_STAMPED: Limits = Limits::fixed(2, 8 + 7 * 8);
+
+/// `tf2_msgs/TFMessage` of at most `transforms` transforms.
+pub const fn tf(transforms: usize) -> Limits {
+    Limits {
+        max_bytes: 4 + transforms * TRANSFORM_STAMPED.max_bytes,
+        max_seq: transforms,
+        max_str: FRAME_ID_MAX,
+    }
+}
 
 /// `nav_msgs/Path` of at most `poses` poses.
 pub const fn path(poses: usize) -> Limits {

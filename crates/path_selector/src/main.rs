@@ -19,20 +19,27 @@ use std::time::Duration;
 
 use futures::StreamExt;
 use hgq_core::mission::{
-    body_command, map_vector_to_body, PathSelectorCore, Phase, RouteUse, SelectorConfig,
+    body_command, map_vector_to_body, NavFailure, NavStatus, Navigation, PathSelectorCore, Phase,
+    RouteUse, SelectorConfig,
 };
 use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::safety::Zone;
 use hgq_core::viz;
-use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
-use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
+use hgq_msgs::geometry_msgs::{Pose, PoseStamped, Quaternion, Transform, TransformStamped, Twist};
+use hgq_msgs::nav2_msgs::NavigateToPoseGoal;
+use hgq_msgs::nav_msgs::{GetPlanRequest, GetPlanResponse, OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
+use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
+use hgq_node::services::{
+    self, CancelHandle, GoalEndStatus, NavEvent, NavHandle, NavigateServer, NewGoalHandle,
+};
 use hgq_node::{
     limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
     Publisher,
@@ -93,6 +100,11 @@ struct Outputs {
     candidates: Publisher<MarkerArray>,
     q_field: Publisher<OccupancyGrid>,
     estimate: Publisher<Odometry>,
+    /// Every goal taken (from `goal_pose` or the action), latched, for
+    /// block_planner and for late joiners.
+    goal: Publisher<PoseStamped>,
+    /// `global_frame -> odom_frame`.
+    tf: Publisher<TFMessage>,
     diagnostics: Diagnostics,
 }
 
@@ -110,11 +122,48 @@ struct Selector {
     last_error: Option<String>,
     /// The command settings (heading loop), updated when its parameters change.
     cmd_cfg: SelectorConfig,
+    navigate: NavigateServer,
+    /// The `navigate_to_pose` goal being run.
+    nav: Option<(NavHandle, Navigation)>,
+    /// The frame names and the static transforms.
+    frames: Frames,
 }
 
 impl Selector {
     fn header(&self) -> Header {
-        Header::new("map", self.node.clock().stamp())
+        Header::new(&self.frames.global, self.node.clock().stamp())
+    }
+
+    /// `/tf_static`: the sensors' mounts, for the sonar's frame.
+    fn on_tf_static(&mut self, m: &TFMessage) {
+        let refused = self.frames.on_tf_static(m);
+        if refused > 0 {
+            self.latch.report(
+                "tf_static",
+                format!("/tf_static: {refused} transform(s) refused (not finite, a loop or a zero rotation)"),
+            );
+        }
+    }
+
+    /// REP-105: `global_frame -> odom_frame` on /tf carries the odometry drift the
+    /// lower level estimates from the chart (map = odom - drift), as a
+    /// localization node would publish it.
+    fn publish_map_to_odom(&self) {
+        let bias = self.core.drift().bias();
+        let msg = TFMessage {
+            transforms: vec![TransformStamped {
+                header: self.header(),
+                child_frame_id: self.frames.odom.clone(),
+                transform: Transform {
+                    translation: hgq_msgs::geometry_msgs::Vector3::new(-bias.x, -bias.y, -bias.z),
+                    rotation: Quaternion::IDENTITY,
+                },
+            }],
+        };
+        if let Err(e) = self.out.tf.publish(msg) {
+            self.latch
+                .report("publish_tf", format!("publish /tf: {e:?}"));
+        }
     }
 
     fn on_odometry(&mut self, m: &Odometry) {
@@ -138,7 +187,7 @@ impl Selector {
     /// tentative obstacles.
     fn on_detections(&mut self, m: &PointCloud2) {
         let t = self.node.clock().now_secs();
-        let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses) {
+        let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses, &self.frames) {
             Ok(scan) => scan,
             Err(e) => {
                 self.latch.report(
@@ -236,13 +285,14 @@ impl Selector {
 
     fn on_goal(&mut self, m: &PoseStamped) {
         let old = self.core.goal();
-        match inputs::selector::goal(&mut self.core, m) {
+        match inputs::selector::goal(&mut self.core, m, &self.frames) {
             Ok(used) => {
                 let g = self.core.goal();
                 self.node.logger().info(format!(
                     "new goal [{:.2}, {:.2}, {:.2}]: waiting for its block route",
                     g.x, g.y, g.z
                 ));
+                self.publish_goal();
                 self.log_route(used);
             }
             Err(why) => self.node.logger().error(format!(
@@ -252,13 +302,196 @@ impl Selector {
         }
     }
 
+    /// A new chart on `map_topic` replaces the old one ([`PathSelectorCore::on_new_chart`]);
+    /// a malformed one is refused and the last good chart kept.
+    fn on_map(&mut self, m: &OccupancyGrid, rules: &hgq_site::ChartRules) {
+        let site = hgq_node::chart::site(m, rules, self.core.planner().params());
+        match site.map_err(|e| e.to_string()).and_then(|site| {
+            self.core
+                .on_new_chart(site.world(), &site.blocks)
+                .map_err(|e| e.to_string())
+        }) {
+            Ok(next) => {
+                self.core = next;
+                self.odom = None;
+                self.published_version = None;
+                self.latch.clear("map");
+                self.node.logger().info(format!(
+                    "new chart: {} x {} cells of {} m; replanning",
+                    m.info.width, m.info.height, m.info.resolution
+                ));
+            }
+            Err(e) => {
+                self.latch
+                    .report("map", format!("map refused, keeping the last chart: {e}"));
+            }
+        }
+    }
+
+    /// The goal taken, on `hgq/goal` (latched) for block_planner.
+    fn publish_goal(&self) {
+        let g = self.core.goal();
+        let msg = PoseStamped {
+            header: self.header(),
+            pose: Pose {
+                position: convert::to_msg_point(&g),
+                orientation: Quaternion::IDENTITY,
+            },
+        };
+        if let Err(e) = self.out.goal.publish(msg) {
+            self.latch
+                .report("publish_goal", format!("publish hgq/goal: {e:?}"));
+        }
+    }
+
+    /// A `navigate_to_pose` goal: taken (it preempts the one running) or ended at
+    /// once with the core's error code and message.
+    async fn on_navigate_goal(
+        &mut self,
+        h: NewGoalHandle<NavigateToPoseGoal>,
+        g: NavigateToPoseGoal,
+    ) {
+        let t = self.node.clock().now_secs();
+        let taken = inputs::selector::navigate(&mut self.core, t, &g, &self.frames);
+        let exec = match self.navigate.start(h).await {
+            Ok(x) => x,
+            Err(e) => {
+                self.latch
+                    .report("navigate", format!("navigate_to_pose: {e}"));
+                return;
+            }
+        };
+        match taken {
+            Ok(nav) => {
+                if let Some((old, _)) = self.nav.take() {
+                    let why = NavFailure {
+                        code: hgq_core::mission::navigate::code::UNKNOWN,
+                        message: "preempted by a new navigate_to_pose goal".into(),
+                    };
+                    self.navigate.finish(
+                        old,
+                        GoalEndStatus::Aborted,
+                        inputs::selector::result(Some(&why)),
+                    );
+                }
+                let p = nav.goal();
+                self.node.logger().info(format!(
+                    "navigate_to_pose: goal [{:.2}, {:.2}, {:.2}] taken",
+                    p.x, p.y, p.z
+                ));
+                self.publish_goal();
+                self.nav = Some((exec, nav));
+            }
+            Err(f) => {
+                self.node.logger().error(format!(
+                    "navigate_to_pose: goal refused (error {}): {}",
+                    f.code, f.message
+                ));
+                self.navigate.finish(
+                    exec,
+                    GoalEndStatus::Aborted,
+                    inputs::selector::result(Some(&f)),
+                );
+            }
+        }
+    }
+
+    /// A cancel of the running goal stops the vehicle where it is (station
+    /// keeping) and ends the goal as canceled.
+    async fn on_navigate_cancel(&mut self, c: CancelHandle) {
+        let running = self.nav.as_ref().map(|(h, _)| h);
+        match self.navigate.cancel(&c, running).await {
+            Ok(true) => {
+                self.core.stop();
+                self.node
+                    .logger()
+                    .info("navigate_to_pose: goal canceled; holding station");
+                if let Some((h, _)) = self.nav.take() {
+                    self.navigate.finish(
+                        h,
+                        GoalEndStatus::Canceled,
+                        inputs::selector::result(None),
+                    );
+                }
+            }
+            Ok(false) => {}
+            Err(e) => {
+                self.latch
+                    .report("navigate", format!("navigate_to_pose cancel: {e}"));
+            }
+        }
+    }
+
+    /// Feedback for the running goal, or its end when the core says it ended.
+    async fn navigate_progress(&mut self) {
+        let Some((h, nav)) = self.nav.take() else {
+            return;
+        };
+        match nav.status(&self.core) {
+            NavStatus::Active => {
+                let t = self.node.clock().now_secs();
+                let pose = self.vehicle_pose();
+                let f = inputs::selector::feedback(&nav, &mut self.core, t, pose);
+                if let Err(e) = self.navigate.feedback(h.clone(), f).await {
+                    self.latch
+                        .report("navigate", format!("navigate_to_pose feedback: {e}"));
+                }
+                self.nav = Some((h, nav));
+            }
+            NavStatus::Succeeded => {
+                self.node.logger().info("navigate_to_pose: goal succeeded");
+                self.navigate
+                    .finish(h, GoalEndStatus::Succeeded, inputs::selector::result(None));
+            }
+            NavStatus::Failed(f) => {
+                self.node
+                    .logger()
+                    .warn(format!("navigate_to_pose: goal aborted: {}", f.message));
+                self.navigate.finish(
+                    h,
+                    GoalEndStatus::Aborted,
+                    inputs::selector::result(Some(&f)),
+                );
+            }
+        }
+    }
+
+    /// The vehicle's estimated pose, in `map`.
+    fn vehicle_pose(&self) -> PoseStamped {
+        let p = self.core.estimate().map(|(p, _, _)| p).unwrap_or_default();
+        let yaw = self.odom.map(|o| o.yaw).unwrap_or(0.0);
+        PoseStamped {
+            header: self.header(),
+            pose: Pose {
+                position: convert::to_msg_point(&p),
+                orientation: Quaternion::from_yaw(yaw),
+            },
+        }
+    }
+
+    /// `hgq/get_plan`: the best path from start to goal, or an empty plan and a
+    /// logged reason.
+    fn get_plan(&self, req: &GetPlanRequest) -> GetPlanResponse {
+        let points = match inputs::selector::get_plan(&self.core, req, &self.frames) {
+            Ok(p) => p,
+            Err(e) => {
+                self.node
+                    .logger()
+                    .warn(format!("hgq/get_plan: no plan: {e}"));
+                Vec::new()
+            }
+        };
+        GetPlanResponse {
+            plan: convert::path_to_msg(self.header(), &points),
+        }
+    }
+
     fn control(&mut self) {
         let t = self.node.clock().now_secs();
         let tick = self.core.tick(t);
         let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
         // Following: along the path; reached: station keeping at the goal.
-        let moving = matches!(tick.phase, Phase::Following | Phase::Reached);
-        let (linear, rate) = if moving {
+        let (linear, rate) = if tick.phase.commands_motion() {
             let c = body_command(&tick.velocity, yaw, yaw_rate, &self.cmd_cfg);
             (c.linear, c.yaw_rate)
         } else {
@@ -361,7 +594,7 @@ impl Selector {
             velocity_body: map_vector_to_body(yaw, &v),
             yaw_rate: self.odom.map(|o| o.yaw_rate).unwrap_or(0.0),
         };
-        let msg = convert::odometry_to_msg(self.header(), "base_link", &s);
+        let msg = convert::odometry_to_msg(self.header(), &self.frames.base, &s);
         if let Err(e) = self.out.estimate.publish(msg) {
             self.latch
                 .report("publish_estimate", format!("publish /hgq/estimate: {e:?}"));
@@ -462,12 +695,12 @@ async fn run() -> Result<(), String> {
     let d = HgqParams::default();
     let sd = SelectorConfig::default();
     let gd = sd.guidance;
-    let node = HgqNode::builder("path_selector")
+    let node = hgq_node::frames::declare(hgq_node::chart::declare(HgqNode::builder("path_selector")))
         .args(std::env::args())
         .declare(
             "scenario",
             DEFAULT_SCENARIO,
-            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd)",
+            "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd); empty = the chart from map_topic",
         )
         .declare_range("control_rate_hz", 10.0, 0.5, 200.0, "Control (cmd_vel) rate [Hz]")
         .declare_range("a", d.a, -1000.0, 1000.0, "Upper-level weight a (read at start); default: the scenario's")
@@ -497,8 +730,21 @@ async fn run() -> Result<(), String> {
     let log = node.logger().clone();
     let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
     let scenario_path = resolve_data_path(&scenario_param);
-    let scenario = Site::load(&scenario_path)
-        .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
+    let chart_rules = hgq_node::chart::rules(&node)?;
+    let frames = Frames::from_node(&node)?;
+    let map_sub = if scenario_param.is_empty() {
+        Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let scenario = match &map_sub {
+        Some(sub) => {
+            hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?
+        }
+        None => Site::load(&scenario_path)
+            .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
+    };
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
     for (name, v) in ["a", "b", "gamma", "alpha", "sigma2"]
@@ -512,6 +758,12 @@ async fn run() -> Result<(), String> {
     let cfg = selector_from_node(&node)?;
     let core = PathSelectorCore::new(scenario.world(), &scenario.blocks, params, cfg.clone())
         .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?;
+    // A chart from /map carries no goal: wait for one.
+    let core = if map_sub.is_some() {
+        core.without_goal()
+    } else {
+        core
+    };
 
     let out = Outputs {
         cmd: node
@@ -527,7 +779,13 @@ async fn run() -> Result<(), String> {
             .publisher("hgq/q_field", qos::latched())
             .map_err(|e| e.to_string())?,
         estimate: node
-            .publisher("hgq/estimate", qos::best_effort(5))
+            .publisher("hgq/estimate", qos::reliable(5))
+            .map_err(|e| e.to_string())?,
+        goal: node
+            .publisher("hgq/goal", qos::latched())
+            .map_err(|e| e.to_string())?,
+        tf: node
+            .publisher("/tf", qos::reliable(100))
             .map_err(|e| e.to_string())?,
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };
@@ -554,6 +812,17 @@ async fn run() -> Result<(), String> {
     let det_sub = node
         .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
+    let tf_static_sub = node
+        .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
+        .map_err(|e| e.to_string())?;
+    let navigate = NavigateServer::new(&node, "navigate_to_pose").map_err(|e| e.to_string())?;
+    let plan_server = services::service_server::<GetPlanRequest, GetPlanResponse>(
+        &node,
+        "hgq/get_plan",
+        "nav_msgs",
+        "GetPlan",
+    )
+    .map_err(|e| e.to_string())?;
     log.info(format!(
         "{} on scenario {} ({}D, goal [{:.2}, {:.2}, {:.2}])",
         node.fully_qualified_name(),
@@ -596,12 +865,20 @@ async fn run() -> Result<(), String> {
         published_version: Some(0),
         last_phase: "waiting_for_odometry",
         last_error: None,
+        navigate,
+        nav: None,
+        frames,
     };
     let mut odom = pin!(odom_sub.async_stream());
     let mut obstacles = pin!(obstacles_sub.async_stream());
     let mut routes = pin!(route_sub.async_stream());
     let mut goals = pin!(goal_sub.async_stream());
     let mut dets = pin!(det_sub.async_stream());
+    let mut tf_static = pin!(tf_static_sub.async_stream());
+    let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
+        Some(sub) => Box::pin(sub.async_stream()),
+        None => Box::pin(futures::stream::pending()),
+    };
     let why = loop {
         tokio::select! {
             why = s.node.shutdown().wait() => break why,
@@ -644,8 +921,34 @@ async fn run() -> Result<(), String> {
                 Ok((m, _)) => s.on_detections(&m),
                 Err(e) => { s.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
             },
+            ev = s.navigate.next() => match ev {
+                Ok(NavEvent::Goal(h, g)) => s.on_navigate_goal(h, g).await,
+                Ok(NavEvent::Cancel(c)) => s.on_navigate_cancel(c).await,
+                Err(e) => { s.latch.report("navigate", format!("navigate_to_pose: {e}")); }
+            },
+            r = plan_server.async_receive_request() => match r {
+                Ok((id, req)) => {
+                    let resp = s.get_plan(&req);
+                    if let Err(e) = plan_server.async_send_response(id, resp).await {
+                        s.latch.report("get_plan", format!("hgq/get_plan reply: {e:?}"));
+                    }
+                }
+                Err(e) => { s.latch.report("get_plan", format!("hgq/get_plan: {e:?}")); }
+            },
+            Some(m) = tf_static.next() => match m {
+                Ok((m, _)) => s.on_tf_static(&m),
+                Err(e) => { s.latch.report("tf_static_read", format!("/tf_static: {e:?}")); }
+            },
+            Some(m) = maps.next() => match m {
+                Ok((m, _)) => s.on_map(&m, &chart_rules),
+                Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
+            },
             _ = control.tick() => s.control(),
-            _ = diag_tick.tick() => s.publish_diagnostics(),
+            _ = diag_tick.tick() => {
+                s.navigate_progress().await;
+                s.publish_map_to_odom();
+                s.publish_diagnostics();
+            }
         }
     };
     log.info(format!("{why}: shutting down"));

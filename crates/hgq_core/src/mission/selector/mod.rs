@@ -5,10 +5,13 @@
 //! - this file: the state, its inputs (odometry, route, goal) and what it reports;
 //! - [`config`]: its settings;
 //! - `react`: a new obstacle or a sonar scan, the switch (steps 8-11);
-//! - `follow`: the control tick, the followed line, the safety layer's speed.
+//! - `follow`: the control tick, the followed line, the safety layer's speed;
+//! - `query`: what it answers without moving (distance left, reachability, a
+//!   plan preview).
 
 mod config;
 mod follow;
+mod query;
 mod react;
 
 pub use config::{PeerPlanner, SelectorConfig};
@@ -33,22 +36,36 @@ use serde::{Deserialize, Serialize};
 /// The lower level's phase, as /diagnostics reports it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Phase {
+    /// No goal given yet (a chart from `/map` comes without one): no command.
+    WaitingForGoal,
     WaitingForOdometry,
     WaitingForRoute,
     Following,
     Reached,
     Unreachable(String),
+    /// The goal was withdrawn (an action's cancel): the vehicle holds station
+    /// where it was when it stopped, until a new goal comes.
+    Stopped,
 }
 
 impl Phase {
+    /// Whether the tick's velocity is sent to the vehicle: while following, and
+    /// while holding station (at the goal, or stopped); otherwise the command is
+    /// zero.
+    pub fn commands_motion(&self) -> bool {
+        matches!(self, Phase::Following | Phase::Reached | Phase::Stopped)
+    }
+
     /// A short name for logs and diagnostics.
     pub fn name(&self) -> &'static str {
         match self {
+            Phase::WaitingForGoal => "waiting_for_goal",
             Phase::WaitingForOdometry => "waiting_for_odometry",
             Phase::WaitingForRoute => "waiting_for_route",
             Phase::Following => "following",
             Phase::Reached => "reached",
             Phase::Unreachable(_) => "unreachable",
+            Phase::Stopped => "stopped",
         }
     }
 }
@@ -157,6 +174,8 @@ pub struct PathSelectorCore {
     /// `stall_since` (path version, s).
     stall_best: f64,
     stall_since: Option<(u64, f64)>,
+    /// Where the vehicle holds station in [`Phase::Stopped`].
+    hold: Option<Point>,
 }
 
 impl PathSelectorCore {
@@ -213,6 +232,7 @@ impl PathSelectorCore {
             stall_since: None,
             dstar: None,
             peer_expanded: 0,
+            hold: None,
             cfg,
         })
     }
@@ -220,6 +240,14 @@ impl PathSelectorCore {
     /// The planner (path set, route, Q field).
     pub fn planner(&self) -> &HgqPlanner {
         &self.planner
+    }
+    /// The prior chart (with the goal and start it was made with).
+    pub fn map(&self) -> &World {
+        &self.map
+    }
+    /// The settings it was built with.
+    pub fn config(&self) -> &SelectorConfig {
+        &self.cfg
     }
     pub fn phase(&self) -> &Phase {
         &self.phase
@@ -346,6 +374,12 @@ impl PathSelectorCore {
         if self.kalman.is_none() {
             return RouteUse::Waiting("no odometry yet");
         }
+        if self.phase == Phase::Stopped {
+            return RouteUse::Waiting("stopped: no goal");
+        }
+        if self.phase == Phase::WaitingForGoal {
+            return RouteUse::Waiting("no goal yet");
+        }
         if !route_ends_at(self.planner.blocks(), &route, &self.goal) {
             return RouteUse::Waiting("the route leads to another goal");
         }
@@ -374,6 +408,7 @@ impl PathSelectorCore {
         self.goal = goal;
         self.route = None;
         self.tried_route = None;
+        self.hold = None;
         self.guidance.reset();
         self.phase = if self.kalman.is_some() {
             Phase::WaitingForRoute
@@ -381,6 +416,41 @@ impl PathSelectorCore {
             Phase::WaitingForOdometry
         };
         Ok(self.try_route())
+    }
+
+    /// The same core with no goal yet ([`Phase::WaitingForGoal`]): it tracks the
+    /// vehicle but plans and commands nothing until a goal comes. For a chart
+    /// that carries no goal (`/map`).
+    pub fn without_goal(mut self) -> Self {
+        self.phase = Phase::WaitingForGoal;
+        self
+    }
+
+    /// The same lower level on a new chart `map` split into `block_counts` (a new
+    /// `/map`): parameters and settings kept, and the goal when one was given and
+    /// the new chart allows it; the filter starts again at the next odometry and
+    /// the path set is planned anew when the new route comes.
+    pub fn on_new_chart(&self, map: World, block_counts: &[usize]) -> Result<Self, MissionError> {
+        let next = PathSelectorCore::new(
+            map,
+            block_counts,
+            self.planner.params().clone(),
+            self.cfg.clone(),
+        )?
+        .without_goal();
+        let mut next = next;
+        if self.phase != Phase::WaitingForGoal && self.phase != Phase::Stopped {
+            let _ = next.set_goal(self.goal);
+        }
+        Ok(next)
+    }
+
+    /// The goal is withdrawn (a `navigate_to_pose` cancel): the vehicle holds
+    /// station where it is ([`Phase::Stopped`]) and plans nothing until a new goal.
+    pub fn stop(&mut self) {
+        self.phase = Phase::Stopped;
+        self.hold = self.kalman.as_ref().map(|k| k.position());
+        self.guidance.reset();
     }
 
     /// A goal as a message gives it (`/goal_pose`, RViz's "2D Goal Pose"), in
