@@ -32,7 +32,7 @@ use hgq_msgs::geometry_msgs::{PointStamped, Twist as TwistMsg};
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::rosgraph_msgs::Clock;
 use hgq_msgs::tf2_msgs::TFMessage;
-use hgq_node::{qos, ErrorLatch, HgqNode};
+use hgq_node::{limits, qos, ErrorLatch, HgqNode};
 use hgq_sim::{ClockFollower, CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld};
 use tokio::time::{interval, Interval, MissedTickBehavior};
 
@@ -66,23 +66,29 @@ async fn run() -> Result<(), BoxError> {
             DEFAULT_SCENARIO,
             "Scenario file; absolute, or relative to the working directory, $HGQ_ROOT or the repository",
         )
-        .declare("seed", 1i64, "Seed of the vehicle's process and odometry noise (>= 0)")
-        .declare("rate_hz", 50.0, "Simulation step rate, sim time [Hz] (read at start)")
-        .declare(
+        .declare_range("seed", 1i64, 0.0, 9.0e18, "Seed of the vehicle's process and odometry noise (>= 0)")
+        .declare_range("rate_hz", 50.0, 1.0, 10000.0, "Simulation step rate, sim time [Hz] (read at start)")
+        .declare_range(
             "real_time_factor",
             1.0,
+            0.01,
+            1000.0,
             "Sim seconds per wall second [1]; 5 runs five times faster than real time",
         )
-        .declare(
+        .declare_range(
             "cmd_timeout_s",
             0.5,
+            -1.0,
+            3600.0,
             "The command is zeroed when /auv/cmd_vel is silent this long, sim time [s]; <= 0: never",
         )
         .declare("publish_clock", true, "Publish sim time on /clock (stamps are sim time from 0); false under use_sim_time: follow the /clock another auv_sim publishes (several vehicles, one clock)")
-        .declare("odom_rate_hz", 20.0, "Rate of /auv/odom, /auv/ground_truth and /tf, sim time [Hz] (read at start)")
-        .declare(
+        .declare_range("odom_rate_hz", 20.0, 1.0, 1000.0, "Rate of /auv/odom, /auv/ground_truth and /tf, sim time [Hz] (read at start)")
+        .declare_range(
             "spawn_radius_m",
             0.5,
+            0.0,
+            100.0,
             "Radius of an obstacle requested on /sim/spawn_obstacle [m]; same as obstacle_sensor's",
         )
         .build()?;
@@ -202,16 +208,12 @@ async fn run() -> Result<(), BoxError> {
                         latch.report("cmd_vel", format!("ignoring /auv/cmd_vel with a non-finite component: {m:?}"));
                     }
                 }
-                Err(e) => { latch.report("cmd_vel_read", format!("reading /auv/cmd_vel: {e:?}")); }
+                Err(e) => { latch.report(&limits::read_key("cmd_vel", &e), format!("reading /auv/cmd_vel: {}", limits::read_reason(&e))); }
             },
             Some(m) = spawns.next() => match m {
                 Ok((m, _)) => {
-                    if !convert::spawn_frame_ok(&m.header.frame_id) {
-                        log.error(format!("refusing spawn in frame {:?} (use map)", m.header.frame_id));
-                        continue;
-                    }
                     let p = hgq_core::Point::new(m.point.x, m.point.y, m.point.z);
-                    match truth_world.spawn(&p, node.param_f64("spawn_radius_m")?) {
+                    match truth_world.spawn_in(&m.header.frame_id, &p, node.param_f64("spawn_radius_m")?) {
                         Ok(cells) => {
                             spawned += 1;
                             log.info(format!("spawned obstacle at ({:.2}, {:.2}, {:.2}): {} new cell(s)", p.x, p.y, p.z, cells.len()));
@@ -219,7 +221,7 @@ async fn run() -> Result<(), BoxError> {
                         Err(e) => log.error(format!("refusing spawn: {e}")),
                     }
                 }
-                Err(e) => { latch.report("spawn_read", format!("reading /sim/spawn_obstacle: {e:?}")); }
+                Err(e) => { latch.report(&limits::read_key("spawn", &e), format!("reading /sim/spawn_obstacle: {}", limits::read_reason(&e))); }
             },
             _ = diag_tick.tick() => {
                 publish_diag(&monitor, auv.time(), truth_world.pending(), spawned, bad_commands);

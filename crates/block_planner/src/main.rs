@@ -32,7 +32,8 @@ use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
 use hgq_node::{
-    qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
+    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
+    Publisher,
 };
 
 /// Poses kept for placing detections at their scan's stamp: 10 s at 20 Hz.
@@ -436,21 +437,25 @@ async fn run() -> Result<(), String> {
             DEFAULT_SCENARIO,
             "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd); empty = the chart from map_topic",
         )
-        .declare(
+        .declare_range(
             "exploration_s",
             cfg.exploration_s,
+            0.0,
+            3600.0,
             "Exploration before the first route [s] (paper step 2); 0 = plan at once on the prior chart",
         )
-        .declare(
+        .declare_range(
             "replan_threshold",
             cfg.replan_threshold,
+            0.0,
+            10.0,
             "Replan when a block reward moves by more than this fraction of the largest [1]",
         )
-        .declare("a", d.a, "Weight of h1 (sum of rewards in a block) in r = a*h1 + b*(h2+h3) [1]; default: the scenario's")
-        .declare("b", d.b, "Weight of h2+h3 (obstacle position variances) in r [1/m^2]; default: the scenario's")
-        .declare("gamma", d.gamma, "Discount factor (paper: 0.5); default: the scenario's")
-        .declare("alpha", d.alpha, "Learning rate (paper: 0.7); default: the scenario's")
-        .declare("publish_rate_hz", 2.0, "Planning / publishing rate [Hz]")
+        .declare_range("a", d.a, -1000.0, 1000.0, "Weight of h1 (sum of rewards in a block) in r = a*h1 + b*(h2+h3) [1]; default: the scenario's")
+        .declare_range("b", d.b, -1000.0, 1000.0, "Weight of h2+h3 (obstacle position variances) in r [1/m^2]; default: the scenario's")
+        .declare_range("gamma", d.gamma, 0.001, 0.999, "Discount factor (paper: 0.5); default: the scenario's")
+        .declare_range("alpha", d.alpha, 0.001, 1.0, "Learning rate (paper: 0.7); default: the scenario's")
+        .declare_range("publish_rate_hz", 2.0, 0.1, 100.0, "Planning / publishing rate [Hz]")
         .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns)")
         .build()
         .map_err(|e| e.to_string())?;
@@ -511,7 +516,7 @@ async fn run() -> Result<(), String> {
         .subscription::<Odometry>("auv/odom", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     let det_sub = node
-        .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
+        .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
     // path_selector republishes every goal it takes (from goal_pose or its
     // navigate_to_pose action) here, latched: a goal sent on the action, or
@@ -520,7 +525,7 @@ async fn run() -> Result<(), String> {
         .subscription::<PoseStamped>("hgq/goal", qos::latched())
         .map_err(|e| e.to_string())?;
     let goal_sub = node
-        .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
+        .subscription::<PoseStamped>("goal_pose", qos::reliable(1)) // the latest goal wins; RustDDS keeps 1 sample
         .map_err(|e| e.to_string())?;
     let tf_static_sub = node
         .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
@@ -587,15 +592,15 @@ async fn run() -> Result<(), String> {
                     p.on_odometry(&m);
                     if first && p.odom.is_some() { p.update(); }
                 }
-                Err(e) => { p.latch.report("odometry_read", format!("/auv/odom: {e:?}")); }
+                Err(e) => { p.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
             },
             Some(m) = dets.next() => match m {
                 Ok((m, _)) => p.on_detections(&m),
-                Err(e) => { p.latch.report("detections_read", format!("/sonar/detections: {e:?}")); }
+                Err(e) => { p.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
             },
             Some(m) = goals.next() => match m {
                 Ok((m, _)) => { if p.on_goal(&m) { p.update(); } }
-                Err(e) => { p.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+                Err(e) => { p.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
             },
             Some(m) = taken_goals.next() => match m {
                 Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }

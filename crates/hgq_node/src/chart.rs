@@ -11,8 +11,8 @@ use hgq_core::params::HgqParams;
 use hgq_msgs::nav_msgs::OccupancyGrid;
 use hgq_site::{ChartRules, Site, SiteError};
 
-use crate::node::{HgqNode, HgqNodeBuilder, NodeError};
-use crate::{qos, Subscription};
+use crate::node::{BoundedSubscription, HgqNode, HgqNodeBuilder, NodeError};
+use crate::{limits, qos};
 
 /// The chart parameters every planner declares.
 pub fn declare(b: HgqNodeBuilder) -> HgqNodeBuilder {
@@ -21,9 +21,11 @@ pub fn declare(b: HgqNodeBuilder) -> HgqNodeBuilder {
         "/map",
         "With an empty scenario: the nav_msgs/OccupancyGrid topic the chart comes from (transient local)",
     )
-    .declare(
+    .declare_range(
         "occupied_threshold",
         65i64,
+        0.0,
+        100.0,
         "With a chart from map_topic: a cell at or above this (0..100) is an obstacle",
     )
     .declare(
@@ -31,9 +33,11 @@ pub fn declare(b: HgqNodeBuilder) -> HgqNodeBuilder {
         false,
         "With a chart from map_topic: unknown cells (-1) are obstacles",
     )
-    .declare(
+    .declare_range(
         "blocks",
         Vec::<i64>::new(),
+        1.0,
+        4096.0,
         "With a chart from map_topic: upper-level blocks per axis; empty = chosen from the map's size",
     )
 }
@@ -97,17 +101,23 @@ pub fn origin(m: &OccupancyGrid) -> nalgebra::Vector3<f64> {
     nalgebra::Vector3::new(p.x, p.y, 0.0)
 }
 
-/// The subscription to the node's `map_topic`.
-pub fn subscribe(node: &HgqNode) -> Result<Subscription<OccupancyGrid>, NodeError> {
+/// The subscription to the node's `map_topic`: a grid of at most
+/// [`hgq_site::occupancy::MAX_GRID_CELLS`] cells, the largest chart [`site`] takes
+/// ([`limits::grid`]); a larger one is refused before it is decoded.
+pub fn subscribe(node: &HgqNode) -> Result<BoundedSubscription<OccupancyGrid>, NodeError> {
     let topic = node.param_str("map_topic")?;
-    node.subscription::<OccupancyGrid>(&topic, qos::latched())
+    node.subscription_limited::<OccupancyGrid>(
+        &topic,
+        qos::latched(),
+        limits::grid(hgq_site::occupancy::MAX_GRID_CELLS),
+    )
 }
 
 /// Waits for the first usable grid on `sub` (one clear error per refused grid),
 /// or `Err` when the node is shut down first: its site and [`origin`].
 pub async fn first(
     node: &HgqNode,
-    sub: &Subscription<OccupancyGrid>,
+    sub: &BoundedSubscription<OccupancyGrid>,
     rules: &ChartRules,
     hgq: &HgqParams,
 ) -> Result<(Site, nalgebra::Vector3<f64>), String> {

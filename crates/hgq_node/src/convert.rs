@@ -43,6 +43,15 @@ pub enum ConvertError {
     /// A value is out of its range (e.g. a negative variance).
     #[error("{0}")]
     Range(String),
+    /// A point cloud with more points than its topic can hold
+    /// ([`crate::limits`]).
+    #[error("point cloud of {points} points, more than the {max} this topic takes")]
+    TooManyPoints {
+        /// `width * height`.
+        points: u64,
+        /// The topic's limit.
+        max: usize,
+    },
     /// No static transform from the message's frame to the one hgq needs.
     #[error("no /tf_static transform from frame {from:?} to {to:?}")]
     NoTransform {
@@ -71,6 +80,7 @@ impl ConvertError {
             ConvertError::Frame { .. } => "frame",
             ConvertError::NoTransform { .. } => "no_transform",
             ConvertError::NoFields(_) => "cloud_no_fields",
+            ConvertError::TooManyPoints { .. } => "cloud_too_many_points",
             ConvertError::Cloud(c) => match c {
                 CloudError::MissingField(_) => "cloud_missing_field",
                 CloudError::UnsupportedDatatype { .. } => "cloud_datatype",
@@ -290,14 +300,26 @@ pub fn detections_to_cloud(header: Header, detections: &[Detection]) -> PointClo
         .expect("rows have one value per field")
 }
 
+/// Refuses a cloud of more than `max` points (`width * height`) before any is
+/// decoded: the byte limit of a subscription bounds the data, this bounds the
+/// per-point work and memory (points may overlap in a hostile layout).
+pub fn check_points(cloud: &PointCloud2, max: usize) -> Result<(), ConvertError> {
+    let points = cloud.width as u64 * cloud.height as u64;
+    if points > max as u64 {
+        return Err(ConvertError::TooManyPoints { points, max });
+    }
+    Ok(())
+}
+
 /// A sonar scan as both planners take it (`/sonar/detections`): in the base frame
 /// (or empty), or in a frame `/tf_static` connects to it (an off-centre
 /// `sonar_link`), whose points are carried into the base frame; then
-/// [`cloud_to_detections`].
+/// [`cloud_to_detections`]. At most [`crate::limits::MAX_SCAN_POINTS`] points.
 pub fn sonar_scan(
     cloud: &PointCloud2,
     frames: &crate::frames::Frames,
 ) -> Result<Vec<Detection>, ConvertError> {
+    check_points(cloud, crate::limits::MAX_SCAN_POINTS)?;
     let frame = cloud.header.frame_id.as_str();
     let Some(to_base) = frames.to_base(frame) else {
         return Err(ConvertError::NoTransform {
@@ -624,6 +646,16 @@ mod tests {
             cloud_to_detections(&int).unwrap_err().key(),
             "cloud_datatype"
         );
+        // More points than a scan takes: refused before decoding.
+        let mut big = c.clone();
+        big.width = crate::limits::MAX_SCAN_POINTS as u32 + 1;
+        assert_eq!(
+            sonar_scan(&big, &crate::frames::Frames::default())
+                .unwrap_err()
+                .key(),
+            "cloud_too_many_points"
+        );
+        assert!(check_points(&c, 2).is_ok() && check_points(&c, 1).is_err());
         // NaN points are kept for the planner to count.
         let nan = detections_to_cloud(h("base_link"), &[det(f64::NAN, 0.0, 0.0, 0.1)]);
         assert!(cloud_to_detections(&nan).unwrap()[0].point.x.is_nan());

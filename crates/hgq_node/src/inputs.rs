@@ -20,6 +20,7 @@ use hgq_msgs::sensor_msgs::PointCloud2;
 
 use crate::convert::{self, ConvertError, OdomState};
 use crate::frames::Frames;
+use crate::limits::{self, Limits};
 use crate::pose_buffer::PoseBuffer;
 
 /// Why an input message was not used.
@@ -128,6 +129,16 @@ pub mod selector {
         Ok(core.on_scan(t, &pose.position, pose.yaw, var, &dets))
     }
 
+    /// The largest `/hgq/block_route` the core can use: one pose per block.
+    pub fn route_limits(core: &PathSelectorCore) -> Limits {
+        limits::route(core.planner().blocks().len())
+    }
+
+    /// The largest `/hgq/obstacles` on the core's map ([`limits::obstacles`]).
+    pub fn obstacle_limits(core: &PathSelectorCore) -> Limits {
+        limits::obstacles(core.planner().world().grid.len())
+    }
+
     /// `/hgq/block_route`: block centres back to blocks, then to the core.
     pub fn route(
         core: &mut PathSelectorCore,
@@ -149,6 +160,10 @@ pub mod selector {
         m: &PointCloud2,
         frames: &Frames,
     ) -> Result<(Vec<SwitchOutcome>, usize), InputError> {
+        convert::check_points(
+            m,
+            limits::obstacle_points(core.planner().world().grid.len()),
+        )?;
         let (mut obstacles, dropped) = convert::cloud_to_obstacles(m)?;
         for o in &mut obstacles {
             o.mean = frames.to_chart(&o.mean);

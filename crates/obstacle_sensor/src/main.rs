@@ -27,7 +27,7 @@ use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
-use hgq_node::{qos, ErrorLatch, HgqNode};
+use hgq_node::{limits, qos, ErrorLatch, HgqNode};
 use hgq_sim::{Every, Scenario, Sonar, TrueWorld};
 
 type BoxError = Box<dyn std::error::Error>;
@@ -41,19 +41,23 @@ async fn run() -> Result<(), BoxError> {
             DEFAULT_SCENARIO,
             "Scenario file; absolute, or relative to the working directory, $HGQ_ROOT or the repository",
         )
-        .declare("seed", 1i64, "Seed of the sonar's noise, misses and false positives (>= 0)")
-        .declare(
+        .declare_range("seed", 1i64, 0.0, 9.0e18, "Seed of the sonar's noise, misses and false positives (>= 0)")
+        .declare_range(
             "spawn_radius_m",
             0.5,
+            0.0,
+            100.0,
             "Radius of an obstacle requested on /sim/spawn_obstacle [m]; the point's cell is always taken",
         )
-        .declare(
+        .declare_range(
             "rate_hz",
             0.0,
+            0.0,
+            1000.0,
             "Scan rate in mission time [Hz]; 0 = the scenario's sonar.rate_hz (read at start)",
         )
         .declare("sonar_frame", "sonar_link", "The sonar's frame: detections are published in it, and base_link -> it on /tf_static")
-        .declare("sonar_mount_m", vec![0.4, 0.0, 0.0], "The sonar's position in base_link, x y z [m] (no rotation)")
+        .declare_range("sonar_mount_m", vec![0.4, 0.0, 0.0], -100.0, 100.0, "The sonar's position in base_link, x y z [m] (no rotation)")
         .build()?;
     let log = node.logger().clone();
 
@@ -146,7 +150,7 @@ async fn run() -> Result<(), BoxError> {
             Some(m) = truths.next() => {
                 let m = match m {
                     Ok((m, _)) => m,
-                    Err(e) => { latch.report("truth_read", format!("reading /auv/ground_truth: {e:?}")); continue; }
+                    Err(e) => { latch.report(&limits::read_key("truth", &e), format!("reading /auv/ground_truth: {}", limits::read_reason(&e))); continue; }
                 };
                 let state = match convert::truth(&m) {
                     Ok(s) => { latch.clear("truth"); s }
@@ -169,13 +173,8 @@ async fn run() -> Result<(), BoxError> {
             }
             Some(m) = spawns.next() => match m {
                 Ok((m, _)) => {
-                    let f = m.header.frame_id.trim_start_matches('/');
-                    if !(f.is_empty() || f == "map" || f == "odom") {
-                        log.error(format!("refusing spawn in frame {:?} (use map)", m.header.frame_id));
-                        continue;
-                    }
                     let p = hgq_core::Point::new(m.point.x, m.point.y, m.point.z);
-                    match truth_world.spawn(&p, node.param_f64("spawn_radius_m")?) {
+                    match truth_world.spawn_in(&m.header.frame_id, &p, node.param_f64("spawn_radius_m")?) {
                         Ok(cells) => {
                             log.info(format!("spawned obstacle at ({:.2}, {:.2}, {:.2}): {} new cell(s)", p.x, p.y, p.z, cells.len()));
                             publish_markers(&truth_world, last_stamp);
@@ -183,7 +182,7 @@ async fn run() -> Result<(), BoxError> {
                         Err(e) => log.error(format!("refusing spawn: {e}")),
                     }
                 }
-                Err(e) => { latch.report("spawn_read", format!("reading /sim/spawn_obstacle: {e:?}")); }
+                Err(e) => { latch.report(&limits::read_key("spawn", &e), format!("reading /sim/spawn_obstacle: {}", limits::read_reason(&e))); }
             },
         }
     };

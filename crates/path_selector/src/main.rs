@@ -41,7 +41,8 @@ use hgq_node::services::{
     self, CancelHandle, GoalEndStatus, NavEvent, NavHandle, NavigateServer, NewGoalHandle,
 };
 use hgq_node::{
-    qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer, Publisher,
+    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
+    Publisher,
 };
 
 /// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
@@ -744,29 +745,29 @@ async fn run() -> Result<(), String> {
             DEFAULT_SCENARIO,
             "Scenario file: map, blocks, goal, prior chart, hgq defaults (relative to the repo root or cwd); empty = the chart from map_topic",
         )
-        .declare("control_rate_hz", 10.0, "Control (cmd_vel) rate [Hz]")
-        .declare("a", d.a, "Upper-level weight a (read at start); default: the scenario's")
-        .declare("b", d.b, "Upper-level weight b (read at start); default: the scenario's")
-        .declare("gamma", d.gamma, "Discount factor (paper: 0.5; read at start); default: the scenario's")
-        .declare("alpha", d.alpha, "Learning rate (paper: 0.7; read at start); default: the scenario's")
-        .declare("sigma2", d.sigma2, "Gaussian variance sigma^2 [cells^2] (paper: 0.1; read at start); default: the scenario's")
-        .declare("paths", d.paths as i64, "Stored paths K (paper: 10; read at start); default: the scenario's")
-        .declare("max_speed", gd.max_speed, "Largest commanded speed [m/s] (read at start)")
-        .declare("lookahead_m", gd.lookahead_m, "Line-of-sight lookahead [m] (read at start)")
-        .declare("goal_tolerance_m", gd.goal_tolerance_m, "Goal reached within this distance [m] (read at start)")
-        .declare("heading_gain", SelectorConfig::default().heading_gain, "Yaw rate per rad of heading error towards the velocity [1/s]")
-        .declare("max_yaw_rate", SelectorConfig::default().max_yaw_rate, "Largest commanded yaw rate [rad/s]")
-        .declare("vehicle_radius_m", sd.vehicle_radius_m, "The vehicle's radius [m] (read at start)")
-        .declare("clearance_margin_m", sd.clearance_margin_m, "Clearance kept from known obstacles beyond the radius [m] (read at start)")
+        .declare_range("control_rate_hz", 10.0, 0.5, 200.0, "Control (cmd_vel) rate [Hz]")
+        .declare_range("a", d.a, -1000.0, 1000.0, "Upper-level weight a (read at start); default: the scenario's")
+        .declare_range("b", d.b, -1000.0, 1000.0, "Upper-level weight b (read at start); default: the scenario's")
+        .declare_range("gamma", d.gamma, 0.001, 0.999, "Discount factor (paper: 0.5; read at start); default: the scenario's")
+        .declare_range("alpha", d.alpha, 0.001, 1.0, "Learning rate (paper: 0.7; read at start); default: the scenario's")
+        .declare_range("sigma2", d.sigma2, 1e-6, 100.0, "Gaussian variance sigma^2 [cells^2] (paper: 0.1; read at start); default: the scenario's")
+        .declare_range("paths", d.paths as i64, 1.0, 100.0, "Stored paths K (paper: 10; read at start); default: the scenario's")
+        .declare_range("max_speed", gd.max_speed, 0.01, 10.0, "Largest commanded speed [m/s] (read at start)")
+        .declare_range("lookahead_m", gd.lookahead_m, 0.1, 100.0, "Line-of-sight lookahead [m] (read at start)")
+        .declare_range("goal_tolerance_m", gd.goal_tolerance_m, 0.01, 100.0, "Goal reached within this distance [m] (read at start)")
+        .declare_range("heading_gain", SelectorConfig::default().heading_gain, 0.0, 100.0, "Yaw rate per rad of heading error towards the velocity [1/s]")
+        .declare_range("max_yaw_rate", SelectorConfig::default().max_yaw_rate, 0.01, 10.0, "Largest commanded yaw rate [rad/s]")
+        .declare_range("vehicle_radius_m", sd.vehicle_radius_m, 0.0, 10.0, "The vehicle's radius [m] (read at start)")
+        .declare_range("clearance_margin_m", sd.clearance_margin_m, 0.0, 10.0, "Clearance kept from known obstacles beyond the radius [m] (read at start)")
         .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns; read at start)")
-        .declare("desired_clearance_m", sd.desired_clearance_m, "The followed line is pushed out to this clearance where open water allows [m]; 0 = off (read at start)")
+        .declare_range("desired_clearance_m", sd.desired_clearance_m, 0.0, 100.0, "The followed line is pushed out to this clearance where open water allows [m]; 0 = off (read at start)")
         .declare("safety", sd.safety.enabled, "Reactive safety layer: limit the speed so the vehicle stops short of what the sonar and the map show (read at start)")
-        .declare("safety_reaction_s", sd.safety.reaction_s, "Safety layer: time from an obstacle's first return to a changed command [s] (read at start)")
-        .declare("safety_deceleration_mps2", sd.safety.deceleration_mps2, "Safety layer: the vehicle's deceleration limit [m/s^2]; 0 = its velocity lag only (read at start)")
-        .declare("safety_stop_margin_m", sd.safety.stop_margin_m, "Safety layer: distance left between the disc and an obstacle once stopped [m] (read at start)")
-        .declare("safety_return_radius_m", sd.safety.return_radius_m, "Safety layer: radius of the obstacle one sonar return stands for [m] (read at start)")
+        .declare_range("safety_reaction_s", sd.safety.reaction_s, 0.0, 10.0, "Safety layer: time from an obstacle's first return to a changed command [s] (read at start)")
+        .declare_range("safety_deceleration_mps2", sd.safety.deceleration_mps2, 0.0, 100.0, "Safety layer: the vehicle's deceleration limit [m/s^2]; 0 = its velocity lag only (read at start)")
+        .declare_range("safety_stop_margin_m", sd.safety.stop_margin_m, 0.0, 10.0, "Safety layer: distance left between the disc and an obstacle once stopped [m] (read at start)")
+        .declare_range("safety_return_radius_m", sd.safety.return_radius_m, 0.0, 10.0, "Safety layer: radius of the obstacle one sonar return stands for [m] (read at start)")
         .declare("tentative_obstacles", sd.tentative.enabled, "Take returns near the path in as tentative obstacles before confirmation (read at start)")
-        .declare("tentative_range_m", sd.tentative.range_m, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
+        .declare_range("tentative_range_m", sd.tentative.range_m, 0.0, 100.0, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
@@ -838,16 +839,24 @@ async fn run() -> Result<(), String> {
         .subscription::<Odometry>("auv/odom", qos::best_effort(5))
         .map_err(|e| e.to_string())?;
     let obstacles_sub = node
-        .subscription::<PointCloud2>("hgq/obstacles", qos::latched())
+        .subscription_limited::<PointCloud2>(
+            "hgq/obstacles",
+            qos::latched(),
+            inputs::selector::obstacle_limits(&core),
+        )
         .map_err(|e| e.to_string())?;
     let route_sub = node
-        .subscription::<Path>("hgq/block_route", qos::latched())
+        .subscription_limited::<Path>(
+            "hgq/block_route",
+            qos::latched(),
+            inputs::selector::route_limits(&core),
+        )
         .map_err(|e| e.to_string())?;
     let goal_sub = node
-        .subscription::<PoseStamped>("goal_pose", qos::reliable(10))
+        .subscription::<PoseStamped>("goal_pose", qos::reliable(1)) // the latest goal wins; RustDDS keeps 1 sample
         .map_err(|e| e.to_string())?;
     let det_sub = node
-        .subscription::<PointCloud2>("sonar/detections", qos::best_effort(5))
+        .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
     let tf_static_sub = node
         .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
@@ -947,23 +956,23 @@ async fn run() -> Result<(), String> {
             }
             Some(m) = odom.next() => match m {
                 Ok((m, _)) => s.on_odometry(&m),
-                Err(e) => { s.latch.report("odometry_read", format!("/auv/odom: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
             },
             Some(m) = obstacles.next() => match m {
                 Ok((m, _)) => s.on_obstacles(&m),
-                Err(e) => { s.latch.report("obstacles_read", format!("/hgq/obstacles: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("obstacles", &e), format!("/hgq/obstacles: {}", limits::read_reason(&e))); }
             },
             Some(m) = routes.next() => match m {
                 Ok((m, _)) => s.on_route_msg(&m),
-                Err(e) => { s.latch.report("route_read", format!("/hgq/block_route: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("route", &e), format!("/hgq/block_route: {}", limits::read_reason(&e))); }
             },
             Some(m) = goals.next() => match m {
                 Ok((m, _)) => s.on_goal(&m),
-                Err(e) => { s.latch.report("goal_read", format!("/goal_pose: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
             },
             Some(m) = dets.next() => match m {
                 Ok((m, _)) => s.on_detections(&m),
-                Err(e) => { s.latch.report("detections_read", format!("/sonar/detections: {e:?}")); }
+                Err(e) => { s.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
             },
             ev = s.navigate.next() => match ev {
                 Ok(NavEvent::Goal(h, g)) => s.on_navigate_goal(h, g).await,

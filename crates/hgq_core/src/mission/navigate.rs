@@ -41,7 +41,7 @@ impl NavFailure {
 /// The Nav2 error code of a refused goal or plan.
 pub fn failure_of(e: &MissionError) -> NavFailure {
     let c = match e {
-        MissionError::GoalFrame(_) => code::TF_ERROR,
+        MissionError::GoalFrame(_) | MissionError::GoalNoFrame => code::TF_ERROR,
         MissionError::GoalNotFinite(_) | MissionError::GoalOutsideMap { .. } => {
             code::GOAL_OUTSIDE_MAP
         }
