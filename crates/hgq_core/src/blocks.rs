@@ -50,6 +50,12 @@ pub fn default_counts(cells_per_axis: &[usize]) -> Vec<usize> {
         .collect()
 }
 
+/// Blocks per axis of the paper's split (section 4: "The environment is divided
+/// to 3*3 blocks"). A split with at most this many blocks on every axis is
+/// "paper-sized" ([`BlockGrid::is_paper_sized`]); some defaults of the upper and
+/// lower levels differ beyond it, so the paper's experiments run as before.
+pub const PAPER_BLOCKS_PER_AXIS: usize = 3;
+
 /// A block index triple; `z == 0` in 2D.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Block {
@@ -129,6 +135,12 @@ impl BlockGrid {
             grid: grid.clone(),
             counts: c,
         })
+    }
+
+    /// Whether no axis has more than [`PAPER_BLOCKS_PER_AXIS`] blocks (the paper's
+    /// 3 x 3 and anything coarser).
+    pub fn is_paper_sized(&self) -> bool {
+        self.counts.iter().all(|k| *k <= PAPER_BLOCKS_PER_AXIS)
     }
 
     /// Number of blocks.
@@ -269,6 +281,9 @@ mod tests {
             );
         }
         assert_eq!(bg.block_of(Cell::new2(15, 15)), Block::new(2, 2, 0));
+        assert!(bg.is_paper_sized());
+        assert!(!BlockGrid::new(&g, &[4, 3]).unwrap().is_paper_sized());
+        assert!(BlockGrid::new(&g, &[1, 2]).unwrap().is_paper_sized());
         assert_eq!(bg.cells_of(Block::new(1, 1, 0)).count(), 49);
     }
 

@@ -7,6 +7,7 @@
 //! Every field has a default, so a file may leave any of them out; unknown keys are
 //! errors.
 
+use crate::blocks::BlockGrid;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -45,6 +46,16 @@ pub struct HgqParams {
     pub block_episodes: usize,
     /// Exploration rate of the upper level's epsilon-greedy episodes. Default 0.3.
     pub block_epsilon: f64,
+    /// Discount of the upper level's Q-learning over blocks. Default (`None`,
+    /// [`HgqParams::block_discount`]): `gamma` (the paper's 0.5) on a paper-sized
+    /// split (at most 3 blocks per axis), 1.0 (undiscounted) on a finer one. With
+    /// 0.5 the goal block's +100 is worth `100 * 0.5^d` `d` block moves away
+    /// (6e-6 across a 13 x 13 split) while each block costs 100 per obstacle, so
+    /// the route only avoids the next dense block and wanders: on 200 x 200 maps
+    /// with 20 % obstacles and 13 x 13 blocks the planner's best path was 1.96 x
+    /// A*'s (1.07 x undiscounted). Undiscounted, the route is the one of least
+    /// total block cost (obstacles and steps), as on the paper's 3 x 3.
+    pub block_gamma: Option<f64>,
 
     // ---- lower level (paper 3.2) ----
     /// Cells per cluster along each axis (paper step 1: "divide the environment
@@ -169,6 +180,7 @@ impl Default for HgqParams {
             block_goal_reward: 100.0,
             block_episodes: 300,
             block_epsilon: 0.3,
+            block_gamma: None,
             cluster_cells: 1,
             width_gain: 1.0,
             corridor_cells: 2,
@@ -201,6 +213,17 @@ pub struct ParamError {
 }
 
 impl HgqParams {
+    /// The upper level's discount on the split `blocks` (paper 3.1, step 3; see
+    /// [`HgqParams::block_gamma`]): `block_gamma` when given, else `gamma` on a
+    /// paper-sized split and 1.0 on a finer one.
+    pub fn block_discount(&self, blocks: &BlockGrid) -> f64 {
+        self.block_gamma.unwrap_or(if blocks.is_paper_sized() {
+            self.gamma
+        } else {
+            1.0
+        })
+    }
+
     /// Checks every range; the error names the key.
     pub fn validate(&self) -> Result<(), ParamError> {
         fn err(key: &'static str, problem: impl Into<String>) -> Result<(), ParamError> {
@@ -254,6 +277,11 @@ impl HgqParams {
         }
         if !(0.0..=1.0).contains(&self.block_epsilon) {
             return err("block_epsilon", "must be in [0, 1]");
+        }
+        if let Some(g) = self.block_gamma {
+            if !(g > 0.0 && g <= 1.0) {
+                return err("block_gamma", format!("must be in (0, 1], got {g}"));
+            }
         }
         if self.block_episodes == 0 {
             return err("block_episodes", "must be at least 1");
@@ -345,5 +373,29 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(p.validate().unwrap_err().key, "paths");
+        for bad in [0.0, 1.5, f64::NAN] {
+            let p = HgqParams {
+                block_gamma: Some(bad),
+                ..Default::default()
+            };
+            assert_eq!(p.validate().unwrap_err().key, "block_gamma");
+        }
+    }
+
+    #[test]
+    fn the_upper_discount_is_the_papers_on_paper_sized_splits() {
+        use crate::world::Grid;
+        let g = Grid::cells2(200, 200);
+        let p = HgqParams::default();
+        let paper = BlockGrid::new(&g, &[3, 3]).unwrap();
+        let fine = BlockGrid::new(&g, &[13, 13]).unwrap();
+        assert_eq!(p.block_discount(&paper), 0.5);
+        assert_eq!(p.block_discount(&fine), 1.0);
+        let fixed = HgqParams {
+            block_gamma: Some(0.9),
+            ..Default::default()
+        };
+        assert_eq!(fixed.block_discount(&paper), 0.9);
+        assert_eq!(fixed.block_discount(&fine), 0.9);
     }
 }

@@ -165,7 +165,9 @@ fn max_q(bg: &BlockGrid, q: &[f64], b: Block) -> f64 {
 
 /// Tabular epsilon-greedy Q-learning over blocks (paper 3.1, step 3), with the
 /// standard update `Q(s,a) += alpha * (r + gamma * max_a' Q(s',a') - Q(s,a))` (the
-/// paper's eq. 1 is misprinted).
+/// paper's eq. 1 is misprinted). Its `gamma` is [`HgqParams::block_discount`]: the
+/// paper's 0.5 on a paper-sized split, 1 (a route of least total block cost) on a
+/// finer one.
 ///
 /// Actions are the face neighbours (`BlockGrid::step`). Every episode starts in
 /// `start` and ends on entering `goal` (terminal) or after `8 * blocks + 16` steps.
@@ -212,6 +214,7 @@ pub fn learn_block_route(
         return Err(PlanError::BadInput("block stats: reward not finite".into()));
     }
     let na = bg.action_count();
+    let gamma = p.block_discount(bg);
     let mut q = vec![0.0f64; bg.len() * na];
     let max_steps = 8 * bg.len() + 16;
     let mut steps = 0u64;
@@ -246,7 +249,7 @@ pub fn learn_block_route(
                 let r = enter_reward(bg, stats, n, goal, p);
                 let future = if n == goal { 0.0 } else { max_q(bg, &q, n) };
                 let old = q[base + a];
-                let new = old + p.alpha * (r + p.gamma * future - old);
+                let new = old + p.alpha * (r + gamma * future - old);
                 q[base + a] = new;
                 max_change = max_change.max((new - old).abs());
                 s = n;
@@ -454,6 +457,43 @@ mod tests {
         assert!(s2.iter().all(|b| b.count == 0));
     }
 
+    /// On a fine split of a map with obstacles everywhere, the discounted upper
+    /// level (gamma 0.5) wanders from one light block to the next; the default
+    /// (undiscounted beyond 3 x 3) takes a route of the fewest blocks.
+    #[test]
+    fn fine_splits_get_short_routes() {
+        use rand::Rng;
+        let g = Grid::cells2(200, 200);
+        let bg = BlockGrid::new(&g, &[13, 13]).unwrap();
+        let shortest = 13 + 13 - 1;
+        let (mut undiscounted, mut discounted) = (0, 0);
+        for seed in 0..3u64 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let obs: Vec<ObstacleEstimate> = g
+                .cells()
+                .filter(|_| rng.gen::<f64>() < 0.2)
+                .map(|c| ObstacleEstimate::exact(g.center(c)))
+                .collect();
+            let (from, to) = (Block::new(0, 0, 0), Block::new(12, 12, 0));
+            let p = HgqParams::default();
+            let s = block_stats(&bg, &obs, &p);
+            let r = learn_block_route(&bg, &s, from, to, &p, &mut rng).unwrap();
+            assert_eq!(r.blocks.len(), shortest, "seed {seed}");
+            assert!(check_route(&bg, &r.blocks).is_ok());
+            undiscounted += r.blocks.len();
+            let half = HgqParams {
+                block_gamma: Some(0.5),
+                ..p
+            };
+            let r = learn_block_route(&bg, &s, from, to, &half, &mut rng).unwrap();
+            discounted += r.blocks.len();
+        }
+        assert!(
+            discounted > undiscounted + 6,
+            "{discounted} vs {undiscounted}"
+        );
+    }
+
     #[test]
     fn stats_in_3d_use_h4() {
         let g = Grid::cells3(10, 10, 10);
@@ -595,12 +635,13 @@ mod tests {
 
     #[test]
     fn converged_q_matches_the_bellman_fixed_point() {
-        // 1 x 4 blocks, no obstacles: Q(enter goal) = 100, one block earlier
-        // -1 + 0.5 * 100 = 49, then -1 + 0.5 * 49 = 23.5.
+        // 1 x 4 blocks, no obstacles, gamma 0.5: Q(enter goal) = 100, one block
+        // earlier -1 + 0.5 * 100 = 49, then -1 + 0.5 * 49 = 23.5.
         let g = Grid::cells2(8, 2);
         let bg = BlockGrid::new(&g, &[4, 1]).unwrap();
         let p = HgqParams {
             block_episodes: 3000,
+            block_gamma: Some(0.5),
             ..Default::default()
         };
         let stats = vec![BlockStats::default(); 4];
@@ -620,6 +661,25 @@ mod tests {
         assert!((q(1) - 49.0).abs() < 1e-3, "{}", q(1));
         assert!((q(0) - 23.5).abs() < 1e-3, "{}", q(0));
         assert_eq!(r.blocks.len(), 4);
+        // The default on 4 blocks per axis (more than the paper's 3) is
+        // undiscounted: 100, 100 - 1, 100 - 2.
+        let p = HgqParams {
+            block_gamma: None,
+            ..p
+        };
+        let r = learn_block_route(
+            &bg,
+            &stats,
+            Block::new(0, 0, 0),
+            Block::new(3, 0, 0),
+            &p,
+            &mut rng,
+        )
+        .unwrap();
+        let q = |b: i32| r.q[bg.index(Block::new(b, 0, 0)) * 4 + right];
+        assert!((q(2) - 100.0).abs() < 1e-3, "{}", q(2));
+        assert!((q(1) - 99.0).abs() < 1e-3, "{}", q(1));
+        assert!((q(0) - 98.0).abs() < 1e-3, "{}", q(0));
     }
 
     #[test]
