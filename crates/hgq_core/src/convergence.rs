@@ -31,7 +31,9 @@
 //!      the block model, so this is a cost of computation rather than of driving;
 //!      set it to the block side in cells to charge an upper step like the cell
 //!      moves it stands for).
-//!   2. *Lower level.* For each route block in turn a fresh `RegionQ` learns from
+//!   2. *Lower level* ([`LowerLevel`]; `Auto`, the default, takes `Block` on a
+//!      paper-sized split of at most 3 blocks per axis and `Lookahead` on a finer
+//!      one). `Block`, the paper's: for each route block in turn a fresh `RegionQ` learns from
 //!      the block's entry cell (the start, then the cell where the previous block's
 //!      greedy sub-path ended) to a sub-goal: any free cell of the next route block
 //!      (for the last block: the goal cell). Moves are restricted to the block plus
@@ -40,6 +42,23 @@
 //!      restarts for each block (each is a fresh learning problem). A block is done
 //!      when its greedy sub-path meets the criterion below against the BFS optimum
 //!      *inside its region*; then the next block starts.
+//!
+//!      `Lookahead`, for many small blocks (measured on 50 x 50 to 200 x 200 maps
+//!      with 20 % obstacles and 16-cell blocks, where `Block` converged on few
+//!      seeds): the learner of route block `k` uses blocks `k` and `k + 1` (each
+//!      grown by the margin) and learns toward any free cell of block `k + 2`
+//!      (the goal when block `k + 1` is the last); its greedy path is kept up to
+//!      its first cell in a later route block, where the next learner starts, so
+//!      each block is left at a cell from which the next block can be crossed
+//!      well. Its Q starts optimistic from the map's geometry, `Q(c, a) =
+//!      goal_reward * gamma^h(c + a)` with `h` the fewest moves from the cell `a`
+//!      leads to into the targets' box on an obstacle-free grid (the value the
+//!      move would have without obstacles; untried detours then look better
+//!      than a known longer way, so a learner does not lock onto the first way
+//!      it found). Each problem is learned to its optimum (tolerance 0, the
+//!      global check below keeps `tol`); one whose targets cannot be reached
+//!      inside its region ends the run at once, not converged. The learner whose
+//!      targets are the goal keeps its whole path and is the last.
 //!   3. The per-block greedy sub-paths are chained into one path from start to goal,
 //!      and the chained path is checked once more with the same criterion against
 //!      the *global* BFS optimum (the policies are frozen by then, so one check
@@ -60,12 +79,20 @@
 //! hierarchical learner `steps` is the upper level's cost plus the sum over route
 //! blocks of each block's steps up to its own E.
 //!
+//! The hierarchical learner thus uses what it knows and flat Q-learning does not:
+//! the obstacle map (upper level) and, with `Lookahead`, the goal's position and
+//! the grid's geometry (the initial Q). Flat Q-learning with the same initial Q
+//! is not part of the paper's comparison; see `hgq bench` for what it gives.
+//!
 //! # Budgets
 //!
 //! Learning stops, not converged, when `max_episodes` episodes or `max_steps`
 //! environment steps have been spent (for the hierarchical learner: lower-level
 //! episodes summed over blocks; steps including the upper level's). An unreachable
-//! goal therefore ends with `converged == false` after at most the budget.
+//! goal therefore ends with `converged == false` after at most the budget. An
+//! episode ends after `max(max_episode_steps, episode_steps_per_cell * cells of
+//! the learner's region)` steps (1000 on the paper's 20 x 20 map for both
+//! learners; 25 000 for flat Q-learning on 100 x 100).
 
 use crate::blocks::{Block, BlockGrid};
 use crate::flat_q::RegionQ;
@@ -73,7 +100,7 @@ use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::stats::median;
 use crate::upper::{block_stats, learn_block_route, PlanError};
-use crate::world::{Cell, World};
+use crate::world::{Cell, Connectivity, World};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -124,7 +151,46 @@ pub struct ConvergenceParams {
     /// Initial value of every Q entry of both learners. Default 0 (no optimism):
     /// the paper's rewards stay the only signal. A positive value (e.g. 100)
     /// makes both learners try every state-action pair before exploiting.
+    /// (`LowerLevel::Lookahead` sets its own initial Q, see the module doc.)
     pub q_init: f64,
+    /// Per-episode step cap per cell of the learner's region: an episode ends
+    /// after `max(max_episode_steps, episode_steps_per_cell * cells)` steps.
+    /// Default 2.5, the ratio of the default cap to the paper's 400 cells, so
+    /// paper_2d keeps 1000 for both learners while a random walk that has to
+    /// find the goal on a bigger map gets a longer episode (with 1000 steps, flat
+    /// Q-learning on 50 x 50 maps never converged within 5 M steps; with 6250 it
+    /// needs about 2 M).
+    pub episode_steps_per_cell: f64,
+    /// The hierarchical learner's lower level (see the module doc). Default
+    /// `Auto`.
+    pub lower: LowerLevel,
+}
+
+/// How the hierarchical learner learns its route blocks (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LowerLevel {
+    /// `Block` on a paper-sized split (at most 3 blocks per axis), `Lookahead`
+    /// on a finer one.
+    #[default]
+    Auto,
+    /// One learner per route block toward the next block, Q from `q_init`,
+    /// checked against the block's optimum with `tol` (paper 3.1, section 4).
+    Block,
+    /// One learner per route block over it and the next, toward the block after,
+    /// optimistic initial Q, learned to its optimum.
+    Lookahead,
+}
+
+impl LowerLevel {
+    /// `Block` or `Lookahead` for the split `bg` (`Auto` resolved).
+    pub fn resolve(self, bg: &BlockGrid) -> LowerLevel {
+        match self {
+            LowerLevel::Auto if bg.is_paper_sized() => LowerLevel::Block,
+            LowerLevel::Auto => LowerLevel::Lookahead,
+            other => other,
+        }
+    }
 }
 
 impl Default for ConvergenceParams {
@@ -142,6 +208,8 @@ impl Default for ConvergenceParams {
             margin_cells: 1,
             upper_step_cost: 1,
             q_init: 0.0,
+            episode_steps_per_cell: 2.5,
+            lower: LowerLevel::Auto,
         }
     }
 }
@@ -151,6 +219,16 @@ impl ConvergenceParams {
     pub fn epsilon(&self, e: usize) -> f64 {
         let d = self.epsilon_decay.powi(e.min(i32::MAX as usize) as i32);
         self.epsilon_end + (self.epsilon_start - self.epsilon_end) * d
+    }
+
+    /// The step cap of one episode of a learner whose region has `cells` cells.
+    pub fn episode_cap(&self, cells: usize) -> usize {
+        let per = (self.episode_steps_per_cell * cells as f64).ceil();
+        if per > self.max_episode_steps as f64 {
+            per as usize
+        } else {
+            self.max_episode_steps
+        }
     }
 
     /// Checks the ranges; errors name the key.
@@ -178,6 +256,9 @@ impl ConvergenceParams {
         }
         if !self.q_init.is_finite() {
             return bad("q_init");
+        }
+        if !(self.episode_steps_per_cell.is_finite() && self.episode_steps_per_cell >= 0.0) {
+            return bad("episode_steps_per_cell");
         }
         Ok(())
     }
@@ -240,21 +321,22 @@ struct Solved {
     path: Option<Vec<Cell>>,
 }
 
-/// Runs episodes of `learner` until the criterion holds for `window` checks in a
-/// row or the budgets (already used: `used_steps`, `used_episodes`) run out.
+/// Runs episodes of `learner` until the greedy path is within `tol` of `optimum`
+/// for `window` checks in a row or the budgets (already used: `used_steps`,
+/// `used_episodes`) run out. The learner's step cap and initial Q must be set.
 /// `on_episode(steps_so_far_of_this_learner, episode_steps, greedy_path)` sees
 /// every episode.
+#[allow(clippy::too_many_arguments)]
 fn solve(
     learner: &mut RegionQ,
     optimum: Option<usize>,
+    tol: f64,
     cp: &ConvergenceParams,
     rng: &mut ChaCha8Rng,
     used_steps: u64,
     used_episodes: usize,
     mut on_episode: impl FnMut(u64, u64, &Option<Vec<Cell>>),
 ) -> Solved {
-    learner.max_episode_steps = cp.max_episode_steps;
-    learner.fill_q(cp.q_init);
     let start = learner.start();
     let mut run = 0usize;
     let mut first: Option<(u64, usize)> = None;
@@ -275,7 +357,7 @@ fn solve(
         e += 1;
         let path = learner.greedy_path(start);
         on_episode(learner.total_steps(), st.steps, &path);
-        if passes(&path, optimum, cp.tol) {
+        if passes(&path, optimum, tol) {
             if run == 0 {
                 first = Some((learner.total_steps(), e));
             }
@@ -325,9 +407,12 @@ pub fn flat_convergence(world: &World, cp: &ConvergenceParams, seed: u64) -> Con
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut curve = Vec::new();
     let mut ep_steps = Vec::new();
+    learner.max_episode_steps = cp.episode_cap(learner.region_cells());
+    learner.fill_q(cp.q_init);
     let solved = solve(
         &mut learner,
         optimum,
+        cp.tol,
         cp,
         &mut rng,
         0,
@@ -415,8 +500,8 @@ pub fn hierarchical_convergence(
     let n = g.len();
     let mut global_goal = vec![false; n];
     global_goal[g.index(goal)] = true;
-    let optimum = RegionQ::new(world, vec![true; n], global_goal.clone(), start, &cp.hgq)
-        .optimum_steps(start);
+    let optimum =
+        RegionQ::new(world, vec![true; n], global_goal, start, &cp.hgq).optimum_steps(start);
 
     let mut out = ConvergenceRun {
         converged: false,
@@ -433,18 +518,52 @@ pub fn hierarchical_convergence(
         upper_episodes: route.episodes,
     };
 
-    // Lower level, block by block.
+    let lower = if cp.lower.resolve(&bg) == LowerLevel::Lookahead {
+        lookahead_lower(world, &bg, &route.blocks, cp, &mut rng, &mut out)
+    } else {
+        block_lower(world, &bg, &route.blocks, cp, &mut rng, &mut out)
+    };
+    if let Some(chain) = lower {
+        if chain.last() == Some(&goal) {
+            let path = Some(chain);
+            out.converged = passes(&path, optimum, cp.tol);
+            out.path = path;
+        }
+    }
+    if !out.converged {
+        out.steps = out.steps_spent;
+        out.episodes = out.episodes_spent;
+    }
+    Ok(out)
+}
+
+/// The paper's lower level ([`LowerLevel::Block`], paper section 4: "calculates
+/// the lower level of HQ-learning to find optimal policy inside the block. Then
+/// it moves to next block"): one learner per route block toward any free cell
+/// of the next one. Adds its steps, episodes and curve to `out`; the chained
+/// path, or `None` when a block did not converge.
+fn block_lower(
+    world: &World,
+    bg: &BlockGrid,
+    route: &[Block],
+    cp: &ConvergenceParams,
+    rng: &mut ChaCha8Rng,
+    out: &mut ConvergenceRun,
+) -> Option<Vec<Cell>> {
+    let g = &world.grid;
+    let (start, goal) = (world.start_cell(), world.goal_cell());
+    let mut global_goal = vec![false; g.len()];
+    global_goal[g.index(goal)] = true;
     let mut chain: Vec<Cell> = vec![start];
     let mut entry = start;
     let mut lower_episodes = 0usize;
-    let mut all_blocks = true;
-    for (k, &b) in route.blocks.iter().enumerate() {
-        let last = k + 1 == route.blocks.len();
-        let mut allowed = region_mask(&bg, b, cp.margin_cells);
+    for (k, &b) in route.iter().enumerate() {
+        let last = k + 1 == route.len();
+        let mut allowed = region_mask(bg, b, cp.margin_cells);
         let sub_goal: Vec<bool> = if last {
             global_goal.clone()
         } else {
-            let next = route.blocks[k + 1];
+            let next = route[k + 1];
             g.cells()
                 .map(|c| bg.block_of(c) == next && world.is_free(c))
                 .collect()
@@ -453,6 +572,8 @@ pub fn hierarchical_convergence(
             *a |= *s;
         }
         let mut learner = RegionQ::new(world, allowed, sub_goal, entry, &cp.hgq);
+        learner.max_episode_steps = cp.episode_cap(learner.region_cells());
+        learner.fill_q(cp.q_init);
         let local_opt = learner.optimum_steps(entry);
         let base_spent = out.steps_spent;
         let curve = &mut out.curve;
@@ -461,8 +582,9 @@ pub fn hierarchical_convergence(
         let solved = solve(
             &mut learner,
             local_opt,
+            cp.tol,
             cp,
-            &mut rng,
+            rng,
             base_spent,
             lower_episodes,
             |total, st, path| {
@@ -485,22 +607,132 @@ pub fn hierarchical_convergence(
                 entry = *p.last().unwrap_or(&entry);
                 chain.extend_from_slice(&p[1..]);
             }
-            _ => {
-                all_blocks = false;
-                break;
-            }
+            _ => return None,
         }
     }
-    if all_blocks && chain.last() == Some(&goal) {
-        let path = Some(chain);
-        out.converged = passes(&path, optimum, cp.tol);
-        out.path = path;
+    Some(chain)
+}
+
+/// Fewest moves from `c` into the box `lo..=hi` on an obstacle-free grid with
+/// `conn`'s moves (a lower bound of the moves on the real map).
+fn open_moves_to_box(conn: Connectivity, c: Cell, lo: Cell, hi: Cell) -> u32 {
+    let d = |v: i32, a: i32, b: i32| (a - v).max(v - b).max(0) as u32;
+    let (dx, dy, dz) = (d(c.x, lo.x, hi.x), d(c.y, lo.y, hi.y), d(c.z, lo.z, hi.z));
+    match conn {
+        Connectivity::Four | Connectivity::Six => dx + dy + dz,
+        Connectivity::Eight => dx.max(dy),
+        Connectivity::Paper10 => dx.max(dy) + dz,
+        Connectivity::TwentySix => dx.max(dy).max(dz),
     }
-    if !out.converged {
-        out.steps = out.steps_spent;
-        out.episodes = out.episodes_spent;
+}
+
+/// The lower level for fine splits ([`LowerLevel::Lookahead`], see the module
+/// doc; paper 3.1: "Increasing the number of blocks in upper level results in
+/// decreasing the time convergence"). Adds its steps, episodes and curve to
+/// `out`; the chained path, or `None` when a learning problem did not converge.
+fn lookahead_lower(
+    world: &World,
+    bg: &BlockGrid,
+    route: &[Block],
+    cp: &ConvergenceParams,
+    rng: &mut ChaCha8Rng,
+    out: &mut ConvergenceRun,
+) -> Option<Vec<Cell>> {
+    let g = &world.grid;
+    let (start, goal) = (world.start_cell(), world.goal_cell());
+    let last = route.len().checked_sub(1)?;
+    let offsets = world.connectivity.offsets();
+    let mut chain: Vec<Cell> = vec![start];
+    let mut lower_episodes = 0usize;
+    let mut k = 0usize;
+    loop {
+        let entry = *chain.last().expect("the chain holds the start");
+        let to_goal = k + 1 >= last;
+        let mut allowed = region_mask(bg, route[k], cp.margin_cells);
+        if k < last {
+            let next = region_mask(bg, route[k + 1], cp.margin_cells);
+            for (a, n) in allowed.iter_mut().zip(next) {
+                *a |= n;
+            }
+        }
+        let (targets, lo, hi): (Vec<bool>, Cell, Cell) = if to_goal {
+            (g.cells().map(|c| c == goal).collect(), goal, goal)
+        } else {
+            let after = route[k + 2];
+            let (lo, hi) = bg.cell_range(after);
+            let t = g
+                .cells()
+                .map(|c| bg.block_of(c) == after && world.is_free(c))
+                .collect();
+            (t, lo, hi)
+        };
+        for (a, t) in allowed.iter_mut().zip(&targets) {
+            *a |= *t;
+        }
+        let mut learner = RegionQ::new(world, allowed, targets, entry, &cp.hgq);
+        learner.max_episode_steps = cp.episode_cap(learner.region_cells());
+        let local_opt = learner.optimum_steps(entry)?;
+        // Optimistic initial Q: the value of each move on an obstacle-free grid.
+        let conn = world.connectivity;
+        let (r, gamma) = (cp.hgq.goal_reward, cp.hgq.gamma);
+        let pow: Vec<f64> = (0..=g.shape.iter().sum::<usize>() + 2)
+            .map(|d| r * gamma.powi(d as i32))
+            .collect();
+        learner.init_q(|c, a| {
+            let h = open_moves_to_box(conn, c.offset(offsets[a]), lo, hi) as usize;
+            pow[h.min(pow.len() - 1)]
+        });
+        let base_spent = out.steps_spent;
+        let curve = &mut out.curve;
+        let ep_steps = &mut out.episode_steps;
+        let prefix_moves = (chain.len() - 1) as f64;
+        let solved = solve(
+            &mut learner,
+            Some(local_opt),
+            0.0,
+            cp,
+            rng,
+            base_spent,
+            lower_episodes,
+            |total, st, path| {
+                let len = if to_goal {
+                    moves(path) + prefix_moves
+                } else {
+                    f64::NAN
+                };
+                curve.push((base_spent + total, len));
+                ep_steps.push(st);
+            },
+        );
+        out.steps_spent += learner.total_steps();
+        out.episodes_spent += learner.episodes();
+        lower_episodes += learner.episodes();
+        out.steps += solved.steps;
+        out.episodes += solved.episodes;
+        let p = match (solved.converged, solved.path) {
+            (true, Some(p)) => p,
+            _ => return None,
+        };
+        if to_goal {
+            chain.extend_from_slice(&p[1..]);
+            return Some(chain);
+        }
+        // Keep the path up to its first cell in a later route block.
+        let later = |c: &Cell| {
+            let b = bg.block_of(*c);
+            (b == route[k + 1])
+                .then_some(k + 1)
+                .or((b == route[k + 2]).then_some(k + 2))
+        };
+        let (cut, next) = p
+            .iter()
+            .enumerate()
+            .skip(1)
+            .find_map(|(i, c)| later(c).map(|j| (i, j)))
+            .unwrap_or((p.len() - 1, k + 2));
+        chain.extend_from_slice(&p[1..=cut]);
+        k = next;
     }
-    Ok(out)
 }
 
 /// Flat against hierarchical over a range of seeds (paper Fig. 1, 3.1: "flat RL
@@ -567,6 +799,7 @@ pub fn compare(
 mod tests {
     use super::*;
     use crate::world::{Grid, Point, Shape};
+    use rand::SeedableRng;
 
     fn open(n: usize) -> World {
         World::new(
@@ -594,6 +827,129 @@ mod tests {
             let d = (p[0].x - p[1].x).abs() + (p[0].y - p[1].y).abs() + (p[0].z - p[1].z).abs();
             assert_eq!(d, 1, "{:?} -> {:?} not a 4-neighbour move", p[0], p[1]);
         }
+    }
+
+    /// A map of `n` x `n` (or `n`^3) cells with obstacles at `density`, start at
+    /// cell 1 and goal at `n - 2` on every axis, the first seed from `seed` on whose
+    /// goal can be reached.
+    fn random(dims: usize, n: usize, density: f64, seed: u64) -> World {
+        use rand::Rng;
+        for s in seed.. {
+            let grid = if dims == 3 {
+                Grid::cells3(n, n, n)
+            } else {
+                Grid::cells2(n, n)
+            };
+            let (z0, z1) = if dims == 3 {
+                (1.5, n as f64 - 1.5)
+            } else {
+                (0.0, 0.0)
+            };
+            let mut w = World::new(
+                grid,
+                Point::new(1.5, 1.5, z0),
+                Point::new(n as f64 - 1.5, n as f64 - 1.5, z1),
+            );
+            w.connectivity = Connectivity::default_for(dims);
+            let mut rng = ChaCha8Rng::seed_from_u64(s);
+            for c in w.grid.cells().collect::<Vec<_>>() {
+                if rng.gen::<f64>() < density && c != w.start_cell() && c != w.goal_cell() {
+                    w.set_obstacle(c, true);
+                }
+            }
+            if flat_convergence(&w, &ConvergenceParams::default(), 0)
+                .optimum
+                .is_some()
+            {
+                return w;
+            }
+        }
+        unreachable!()
+    }
+
+    #[test]
+    fn episode_cap_scales_with_the_region_and_keeps_the_papers() {
+        let cp = ConvergenceParams::default();
+        assert_eq!(cp.episode_cap(400), 1000);
+        assert_eq!(cp.episode_cap(81), 1000);
+        assert_eq!(cp.episode_cap(2500), 6250);
+        assert_eq!(cp.episode_cap(10_000), 25_000);
+        let fixed = ConvergenceParams {
+            episode_steps_per_cell: 0.0,
+            ..cp
+        };
+        assert_eq!(fixed.episode_cap(10_000), 1000);
+        let bad = ConvergenceParams {
+            episode_steps_per_cell: f64::NAN,
+            ..Default::default()
+        };
+        assert!(bad.validate().is_err());
+    }
+
+    #[test]
+    fn auto_lower_level_is_the_papers_on_paper_sized_splits() {
+        let g = Grid::cells2(60, 60);
+        let paper = BlockGrid::new(&g, &[3, 3]).unwrap();
+        let fine = BlockGrid::new(&g, &[4, 4]).unwrap();
+        assert_eq!(LowerLevel::Auto.resolve(&paper), LowerLevel::Block);
+        assert_eq!(LowerLevel::Auto.resolve(&fine), LowerLevel::Lookahead);
+        assert_eq!(LowerLevel::Block.resolve(&fine), LowerLevel::Block);
+        assert_eq!(LowerLevel::Lookahead.resolve(&paper), LowerLevel::Lookahead);
+    }
+
+    #[test]
+    fn lookahead_converges_on_fine_splits_in_2d_and_3d() {
+        // In 3D the face-adjacent block route costs the paper's diagonal moves
+        // more (see `three_d_with_the_papers_ten_actions`): 28 moves against 23
+        // on this map, so the check there is looser.
+        for (dims, n, blocks, tol) in [(2, 60, vec![4, 4], 0.1), (3, 14, vec![4, 4, 4], 0.3)] {
+            let w = random(dims, n, 0.2, 3);
+            let cp = ConvergenceParams {
+                tol,
+                ..Default::default()
+            };
+            for seed in 0..2 {
+                let r = hierarchical_convergence(&w, &blocks, &cp, seed).unwrap();
+                assert!(r.converged, "{dims}D seed {seed}: {r:?}");
+                let p = r.path.clone().unwrap();
+                assert_eq!(p.first(), Some(&w.start_cell()));
+                assert_eq!(p.last(), Some(&w.goal_cell()));
+                assert!(p.iter().all(|c| w.is_free(*c)));
+                assert!(p.windows(2).all(|s| s[0].chebyshev(s[1]) == 1));
+                let opt = r.optimum.unwrap() as f64;
+                assert!((p.len() - 1) as f64 <= (1.0 + tol) * opt);
+                assert!(r.upper_steps > 0 && r.steps > r.upper_steps);
+                assert!(r.steps <= r.steps_spent && r.episodes <= r.episodes_spent);
+                assert_eq!(
+                    r.episode_steps.iter().sum::<u64>() + r.upper_steps,
+                    r.steps_spent
+                );
+                // The route is one of fewest blocks (undiscounted upper level).
+                let shortest = blocks.iter().map(|k| k - 1).sum::<usize>() + 1;
+                assert_eq!(r.route.len(), shortest);
+                assert_eq!(r.curve.last().unwrap().1, (p.len() - 1) as f64);
+                let again = hierarchical_convergence(&w, &blocks, &cp, seed).unwrap();
+                assert_eq!((again.steps, again.path), (r.steps, r.path));
+            }
+        }
+    }
+
+    #[test]
+    fn lookahead_stops_at_once_when_its_targets_cannot_be_reached() {
+        let mut w = open(12);
+        for c in [Cell::new2(10, 11), Cell::new2(10, 10), Cell::new2(11, 10)] {
+            w.set_obstacle(c, true);
+        }
+        let cp = ConvergenceParams {
+            lower: LowerLevel::Lookahead,
+            ..Default::default()
+        };
+        let h = hierarchical_convergence(&w, &[4, 4], &cp, 1).unwrap();
+        assert!(!h.converged && h.path.is_none());
+        // The last learner's goal is walled off: no episode is run for it, far
+        // from the 5 M-step budget.
+        assert!(h.steps_spent < 20_000, "{}", h.steps_spent);
+        assert_eq!(h.steps, h.steps_spent);
     }
 
     #[test]

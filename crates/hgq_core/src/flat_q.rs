@@ -123,6 +123,26 @@ impl RegionQ {
         self.q.iter_mut().for_each(|q| *q = v);
     }
 
+    /// Sets every `Q(c, a)` to `f(c, a)` (initial values before learning, e.g. an
+    /// optimistic estimate from the distance to the goal).
+    pub fn init_q(&mut self, f: impl Fn(Cell, usize) -> f64) {
+        let actions = self.actions;
+        for (i, c) in self.world.grid.cells().enumerate() {
+            for a in 0..actions {
+                self.q[i * actions + a] = f(c, a);
+            }
+        }
+    }
+
+    /// Cells the learner can be in or end in: the allowed cells and the goal cells.
+    pub fn region_cells(&self) -> usize {
+        self.allowed
+            .iter()
+            .zip(&self.goal)
+            .filter(|(a, g)| **a || **g)
+            .count()
+    }
+
     /// The world learned on.
     pub fn world(&self) -> &World {
         &self.world
@@ -475,6 +495,22 @@ mod tests {
         );
         assert_eq!(f.optimum_steps(), None);
         assert_eq!(f.greedy_path(w.start_cell()), None);
+    }
+
+    #[test]
+    fn initial_values_and_region_size() {
+        let w = open5();
+        let allowed: Vec<bool> = w.grid.cells().map(|c| c.y <= 1).collect();
+        let goal: Vec<bool> = w.grid.cells().map(|c| c == Cell::new2(4, 4)).collect();
+        let mut r = RegionQ::new(&w, allowed, goal, Cell::new2(0, 0), &HgqParams::default());
+        assert_eq!(r.region_cells(), 11);
+        r.init_q(|c, a| (c.x * 10 + c.y) as f64 + a as f64 / 10.0);
+        assert!((r.q(Cell::new2(3, 2), 1) - 32.1).abs() < 1e-12);
+        assert!((r.value(Cell::new2(4, 0)) - 40.3).abs() < 1e-12);
+        // Cell enumeration order and the Q table's index agree.
+        for c in w.grid.cells() {
+            assert_eq!(r.q(c, 0), (c.x * 10 + c.y) as f64);
+        }
     }
 
     #[test]

@@ -60,7 +60,7 @@ pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
 pub use blocks::{default_counts, Block, BlockError, BlockGrid};
 pub use convergence::{
     compare, flat_convergence, hierarchical_convergence, ConvergenceParams, ConvergenceRun,
-    ConvergenceSummary,
+    ConvergenceSummary, LowerLevel,
 };
 pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
 pub use gaussian::{Gaussian, GaussianQ, LearnStats, Region, RewardField};
