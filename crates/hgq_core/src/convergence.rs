@@ -82,7 +82,8 @@
 //! The hierarchical learner thus uses what it knows and flat Q-learning does not:
 //! the obstacle map (upper level) and, with `Lookahead`, the goal's position and
 //! the grid's geometry (the initial Q). Flat Q-learning with the same initial Q
-//! is not part of the paper's comparison; see `hgq bench` for what it gives.
+//! is not part of the paper's comparison; it is a control
+//! ([`ConvergenceParams::flat_open_space_init`]), run by `hgq bench`.
 //!
 //! # Budgets
 //!
@@ -164,6 +165,12 @@ pub struct ConvergenceParams {
     /// The hierarchical learner's lower level (see the module doc). Default
     /// `Auto`.
     pub lower: LowerLevel,
+    /// Flat Q-learning starts from the same optimistic Q as
+    /// `LowerLevel::Lookahead` (toward the goal cell) instead of `q_init`. Default
+    /// false (the paper's flat learner knows nothing of the goal); true is a
+    /// control that separates what the hierarchy gains from what the initial Q
+    /// gains.
+    pub flat_open_space_init: bool,
 }
 
 /// How the hierarchical learner learns its route blocks (see the module doc).
@@ -210,6 +217,7 @@ impl Default for ConvergenceParams {
             q_init: 0.0,
             episode_steps_per_cell: 2.5,
             lower: LowerLevel::Auto,
+            flat_open_space_init: false,
         }
     }
 }
@@ -408,7 +416,12 @@ pub fn flat_convergence(world: &World, cp: &ConvergenceParams, seed: u64) -> Con
     let mut curve = Vec::new();
     let mut ep_steps = Vec::new();
     learner.max_episode_steps = cp.episode_cap(learner.region_cells());
-    learner.fill_q(cp.q_init);
+    if cp.flat_open_space_init {
+        let gc = world.goal_cell();
+        open_space_init(&mut learner, world, cp, gc, gc);
+    } else {
+        learner.fill_q(cp.q_init);
+    }
     let solved = solve(
         &mut learner,
         optimum,
@@ -626,6 +639,28 @@ fn open_moves_to_box(conn: Connectivity, c: Cell, lo: Cell, hi: Cell) -> u32 {
     }
 }
 
+/// Optimistic initial Q toward the targets' box `lo..=hi`: `Q(c, a) =
+/// goal_reward * gamma^h`, `h` the fewest moves from the cell action `a` leads to
+/// into the box on an obstacle-free grid (the move's value without obstacles).
+fn open_space_init(
+    learner: &mut RegionQ,
+    world: &World,
+    cp: &ConvergenceParams,
+    lo: Cell,
+    hi: Cell,
+) {
+    let conn = world.connectivity;
+    let offsets = conn.offsets();
+    let (r, gamma) = (cp.hgq.goal_reward, cp.hgq.gamma);
+    let pow: Vec<f64> = (0..=world.grid.shape.iter().sum::<usize>() + 2)
+        .map(|d| r * gamma.powi(d as i32))
+        .collect();
+    learner.init_q(|c, a| {
+        let h = open_moves_to_box(conn, c.offset(offsets[a]), lo, hi) as usize;
+        pow[h.min(pow.len() - 1)]
+    });
+}
+
 /// The lower level for fine splits ([`LowerLevel::Lookahead`], see the module
 /// doc; paper 3.1: "Increasing the number of blocks in upper level results in
 /// decreasing the time convergence"). Adds its steps, episodes and curve to
@@ -641,7 +676,6 @@ fn lookahead_lower(
     let g = &world.grid;
     let (start, goal) = (world.start_cell(), world.goal_cell());
     let last = route.len().checked_sub(1)?;
-    let offsets = world.connectivity.offsets();
     let mut chain: Vec<Cell> = vec![start];
     let mut lower_episodes = 0usize;
     let mut k = 0usize;
@@ -672,16 +706,7 @@ fn lookahead_lower(
         let mut learner = RegionQ::new(world, allowed, targets, entry, &cp.hgq);
         learner.max_episode_steps = cp.episode_cap(learner.region_cells());
         let local_opt = learner.optimum_steps(entry)?;
-        // Optimistic initial Q: the value of each move on an obstacle-free grid.
-        let conn = world.connectivity;
-        let (r, gamma) = (cp.hgq.goal_reward, cp.hgq.gamma);
-        let pow: Vec<f64> = (0..=g.shape.iter().sum::<usize>() + 2)
-            .map(|d| r * gamma.powi(d as i32))
-            .collect();
-        learner.init_q(|c, a| {
-            let h = open_moves_to_box(conn, c.offset(offsets[a]), lo, hi) as usize;
-            pow[h.min(pow.len() - 1)]
-        });
+        open_space_init(&mut learner, world, cp, lo, hi);
         let base_spent = out.steps_spent;
         let curve = &mut out.curve;
         let ep_steps = &mut out.episode_steps;
@@ -932,6 +957,23 @@ mod tests {
                 assert_eq!((again.steps, again.path), (r.steps, r.path));
             }
         }
+    }
+
+    #[test]
+    fn flat_with_open_space_init_starts_on_the_shortest_open_path() {
+        let w = open(10);
+        let cp = ConvergenceParams {
+            flat_open_space_init: true,
+            ..small_budget()
+        };
+        // Without obstacles the initial greedy path is already a shortest one:
+        // the first check passes, so convergence is at the first episode.
+        let r = flat_convergence(&w, &cp, 1);
+        assert!(r.converged);
+        assert_eq!(r.episodes, 1);
+        assert_eq!(r.path.unwrap().len() - 1, 18);
+        let plain = flat_convergence(&w, &small_budget(), 1);
+        assert!(plain.episodes > 1);
     }
 
     #[test]
