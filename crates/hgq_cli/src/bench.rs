@@ -22,12 +22,20 @@
 //!   repeated searches on one map, whose median is warm too). Ratios and targets
 //!   compare the warm figures; the after-a-clone ones are reported beside them;
 //! - flat against hierarchical Q-learning convergence (paper Fig. 1,
-//!   [`hgq_core::convergence`]) in environment steps and seconds, within budgets;
+//!   [`hgq_core::convergence`]) in environment steps and seconds, within budgets:
+//!   on paper_2d as `hgq reproduce` runs it (its 3 x 3 blocks, the paper's lower
+//!   level) and on generated maps with the default blocks
+//!   ([`hgq_core::blocks::default_counts`]) and the lookahead lower level for
+//!   every size (also paper_2d once more), in two accountings (an upper-level
+//!   block move as one step, and as the block side in cell moves), with a control
+//!   (flat Q-learning from the lookahead's optimistic initial Q);
 //! - the growth exponent of each cost against the number of cells (least squares
-//!   of log cost against log cells over the 2D sizes).
+//!   of log cost against log cells over the 2D sizes; for convergence over the
+//!   generated maps where most seeds converged).
 //!
-//! Maps: the paper's scenario (`paper_2d.yaml`), random 2D maps (4-connected) and
-//! random 3D maps (the paper's 10 actions), obstacle cells drawn independently with
+//! Maps: the paper's scenario (`paper_2d.yaml`, its own blocks), random 2D maps
+//! (4-connected) and random 3D maps (the paper's 10 actions) with the default
+//! blocks unless `blocks` fixes them, obstacle cells drawn independently with
 //! the given density from a seeded generator; the start and goal corner cells are
 //! kept free, and a seed whose goal cannot be reached is replaced by the next one
 //! (counted as `resampled`). Wall time is measured with `std::time::Instant` around
@@ -37,13 +45,18 @@
 //! above) and the median is kept. Tables give medians and 95th percentiles over
 //! seeds.
 
+use crate::cmd_reproduce::block_side_cells;
 use hgq_core::astar::astar;
-use hgq_core::convergence::{flat_convergence, hierarchical_convergence, ConvergenceParams};
+use hgq_core::blocks::default_counts;
+use hgq_core::convergence::{
+    flat_convergence, hierarchical_convergence, ConvergenceParams, LowerLevel,
+};
 use hgq_core::dstar_lite::DStarLite;
 use hgq_core::grid_search::reachable;
 use hgq_core::stats::{median, median_sorted, percentile_sorted};
 use hgq_core::{
-    Connectivity, Grid, HgqParams, HgqPlanner, ObstacleEstimate, PlanOutcome, Point, World,
+    BlockGrid, Connectivity, Grid, HgqParams, HgqPlanner, ObstacleEstimate, PlanOutcome, Point,
+    World,
 };
 use hgq_sim::Scenario;
 use rand::{Rng, SeedableRng};
@@ -72,22 +85,27 @@ pub struct BenchOpts {
     pub sizes_3d: Vec<usize>,
     /// Obstacle densities (fraction of cells).
     pub densities: Vec<f64>,
-    /// Upper-level blocks per axis.
-    pub blocks: usize,
+    /// Upper-level blocks per axis of the generated maps; `None`: the default
+    /// ([`hgq_core::blocks::default_counts`]).
+    pub blocks: Option<usize>,
     /// Repeats per seed of the sub-millisecond operations (switch, D* Lite update,
     /// A* replan); the median is kept.
     pub repeats: usize,
-    /// Convergence experiment: map sides (besides paper_2d), seeds, density and the
-    /// flat learner's budgets.
+    /// Convergence experiment: sides of the generated maps (besides paper_2d),
+    /// seeds, density and the budgets (both learners).
     pub conv_sizes: Vec<usize>,
     pub conv_seeds: usize,
     pub conv_density: f64,
     pub conv_max_steps: u64,
     pub conv_max_episodes: usize,
-    /// Blocks per axis of the hierarchical learner on the generated maps (3 as on
-    /// paper_2d; with blocks of paper_2d's ~7 cells, i.e. 8 x 8 blocks on 50 x 50,
-    /// the chained block route missed the 10 % tolerance on every seed of a trial).
-    pub conv_blocks: usize,
+    /// Blocks per axis of the hierarchical learner on the generated maps; `None`:
+    /// the default ([`hgq_core::blocks::default_counts`], 3 x 3 up to 48 cells per
+    /// axis, blocks of at most 16 cells beyond). With 3 x 3 blocks it converged on
+    /// 2 of 10 seeds at 50 x 50 and on none from 100 x 100.
+    pub conv_blocks: Option<usize>,
+    /// The control (flat Q-learning from the lookahead's optimistic initial Q)
+    /// runs on generated maps of at most this side.
+    pub conv_control_max_side: usize,
 }
 
 impl Default for BenchOpts {
@@ -107,18 +125,20 @@ impl BenchOpts {
             sizes_2d: vec![50, 100, 200, 500],
             sizes_3d: vec![20, 50],
             densities: vec![0.1, 0.2, 0.3],
-            blocks: 3,
+            blocks: None,
             repeats: 5,
-            conv_sizes: vec![50, 100, 200],
+            conv_sizes: vec![20, 50, 100, 200],
             conv_seeds: 10,
             conv_density: 0.2,
-            conv_max_steps: 5_000_000,
+            conv_max_steps: 100_000_000,
             conv_max_episodes: 20_000,
-            conv_blocks: 3,
+            conv_blocks: None,
+            conv_control_max_side: 100,
         }
     }
 
-    /// `--quick`: 3 seeds, sizes up to 100 and 20^3.
+    /// `--quick`: 3 seeds, sizes up to 100 and 20^3 (convergence up to 100 x 100,
+    /// flat budget 50 M steps).
     pub fn quick() -> BenchOpts {
         BenchOpts {
             quick: true,
@@ -127,9 +147,10 @@ impl BenchOpts {
             sizes_2d: vec![50, 100],
             sizes_3d: vec![20],
             repeats: 3,
-            conv_sizes: vec![50],
+            conv_sizes: vec![20, 50, 100],
             conv_seeds: 3,
-            conv_max_steps: 2_000_000,
+            conv_max_steps: 50_000_000,
+            conv_control_max_side: 50,
             ..BenchOpts::full()
         }
     }
@@ -236,8 +257,12 @@ pub struct MapResult {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConvResult {
     pub name: String,
+    /// A generated map (the growth series), not paper_2d.
+    pub generated: bool,
     pub cells: usize,
     pub blocks: Vec<usize>,
+    /// The hierarchical learner's lower level ("block" or "lookahead").
+    pub lower: String,
     pub seeds: usize,
     /// Flat learner not run (a smaller map already exhausted its budget).
     pub flat_skipped: bool,
@@ -252,6 +277,27 @@ pub struct ConvResult {
     /// flat / hierarchical medians; a lower bound when flat did not converge.
     pub ratio_steps: f64,
     pub ratio_s: f64,
+    /// Median of the hierarchical runs' upper-level steps (one per block move,
+    /// included in `hier_steps`).
+    pub hier_upper_steps: f64,
+    /// The block side in cells (rounded mean over the axes): what one block move
+    /// stands for in cell moves.
+    pub block_side: u64,
+    /// The hierarchical runs again with each block move charged as `block_side`
+    /// steps: converged runs, median steps, flat / hierarchical.
+    pub hier_block_converged: usize,
+    pub hier_steps_block: f64,
+    pub ratio_steps_block: f64,
+    /// Median over converged hierarchical runs of the path's moves over the BFS
+    /// optimum.
+    pub hier_path_ratio: f64,
+    /// The control: flat Q-learning from the lookahead's optimistic initial Q
+    /// (`flat_open_space_init`); not run: `control_run == false`.
+    pub control_run: bool,
+    pub control_converged: usize,
+    pub control_steps: f64,
+    /// control / hierarchical medians.
+    pub control_ratio_steps: f64,
     pub budget_steps: u64,
 }
 
@@ -320,6 +366,9 @@ pub fn random_world(dims: usize, side: usize, density: f64, seed: u64) -> World 
 
 /// A median picked from a map result.
 type Metric = fn(&MapResult) -> f64;
+/// A figure picked from a convergence result, or a condition on it.
+type Metric2 = fn(&ConvResult) -> f64;
+type Cond = fn(&ConvResult) -> bool;
 
 /// Per-seed measurements of one world.
 #[derive(Debug, Default, Clone)]
@@ -582,29 +631,70 @@ pub fn fit_exponent(points: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
-fn conv_run(
+/// What to run on one convergence map.
+struct ConvJob<'a> {
     name: String,
-    w: &World,
-    blocks: &[usize],
-    cp: &ConvergenceParams,
+    generated: bool,
+    world: &'a World,
+    blocks: Vec<usize>,
+    cp: ConvergenceParams,
     seeds: usize,
     run_flat: bool,
-) -> ConvResult {
+    run_control: bool,
+}
+
+fn conv_run(job: ConvJob) -> ConvResult {
+    let ConvJob {
+        name,
+        generated,
+        world: w,
+        blocks,
+        cp,
+        seeds,
+        run_flat,
+        run_control,
+    } = job;
+    let side = block_side_cells(w, &blocks);
+    let cp_block = ConvergenceParams {
+        upper_step_cost: side,
+        ..cp.clone()
+    };
+    let cp_control = ConvergenceParams {
+        flat_open_space_init: true,
+        ..cp.clone()
+    };
     let (mut fs, mut ft, mut hs, mut ht) = (vec![], vec![], vec![], vec![]);
-    let (mut fc, mut hc) = (0, 0);
+    let (mut hu, mut hb, mut hp, mut cs) = (vec![], vec![], vec![], vec![]);
+    let (mut fc, mut hc, mut hbc, mut cc) = (0, 0, 0, 0);
+    let lower = BlockGrid::new(&w.grid, &blocks)
+        .map(|bg| cp.lower.resolve(&bg))
+        .unwrap_or(cp.lower);
     for s in 0..seeds as u64 {
         if run_flat {
             let t = Instant::now();
-            let f = flat_convergence(w, cp, s);
+            let f = flat_convergence(w, &cp, s);
             ft.push(t.elapsed().as_secs_f64());
             fs.push(f.steps as f64);
             fc += usize::from(f.converged);
         }
+        if run_control {
+            let f = flat_convergence(w, &cp_control, s);
+            cs.push(f.steps as f64);
+            cc += usize::from(f.converged);
+        }
         let t = Instant::now();
-        if let Ok(h) = hierarchical_convergence(w, blocks, cp, s) {
+        if let Ok(h) = hierarchical_convergence(w, &blocks, &cp, s) {
             ht.push(t.elapsed().as_secs_f64());
             hs.push(h.steps as f64);
+            hu.push(h.upper_steps as f64);
             hc += usize::from(h.converged);
+            if let (true, Some(p), Some(o)) = (h.converged, &h.path, h.optimum) {
+                hp.push((p.len() - 1) as f64 / o.max(1) as f64);
+            }
+        }
+        if let Ok(h) = hierarchical_convergence(w, &blocks, &cp_block, s) {
+            hb.push(h.steps as f64);
+            hbc += usize::from(h.converged);
         }
     }
     let (flat_steps, flat_s) = if run_flat {
@@ -613,10 +703,14 @@ fn conv_run(
         (f64::NAN, f64::NAN)
     };
     let (hier_steps, hier_s) = (median(&hs), median(&ht));
+    let hier_steps_block = median(&hb);
+    let control_steps = if run_control { median(&cs) } else { f64::NAN };
     ConvResult {
         name,
+        generated,
         cells: w.grid.len(),
-        blocks: blocks.to_vec(),
+        blocks,
+        lower: format!("{lower:?}").to_lowercase(),
         seeds,
         flat_skipped: !run_flat,
         flat_converged: fc,
@@ -627,6 +721,16 @@ fn conv_run(
         hier_s,
         ratio_steps: flat_steps / hier_steps,
         ratio_s: flat_s / hier_s,
+        hier_upper_steps: median(&hu),
+        block_side: side,
+        hier_block_converged: hbc,
+        hier_steps_block,
+        ratio_steps_block: flat_steps / hier_steps_block,
+        hier_path_ratio: median(&hp),
+        control_run: run_control,
+        control_converged: cc,
+        control_steps,
+        control_ratio_steps: control_steps / hier_steps,
         budget_steps: cp.max_steps,
     }
 }
@@ -646,7 +750,7 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
             configs.push((3, n, d));
         }
     }
-    let total = (configs.len() + 1 + opts.conv_sizes.len() + 1) as u64;
+    let total = (configs.len() + 1 + opts.conv_sizes.len() + 2) as u64;
     let mut done = 0u64;
     let mut notes = Vec::new();
 
@@ -678,7 +782,10 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
         } else {
             opts.seeds
         };
-        let blocks = vec![opts.blocks; dims];
+        let blocks = match opts.blocks {
+            Some(b) => vec![b.max(1); dims],
+            None => default_counts(&vec![side; dims]),
+        };
         let mut runs = Vec::new();
         let mut resampled = 0;
         let mut seed = 0u64;
@@ -716,16 +823,26 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
         max_episodes: opts.conv_max_episodes,
         ..Default::default()
     };
-    progress("convergence paper_2d", done, total);
-    convergence.push(conv_run(
-        "paper_2d".into(),
-        &pw,
-        &sc.site.blocks,
-        &cp,
-        opts.conv_seeds,
-        true,
-    ));
-    done += 1;
+    let look = ConvergenceParams {
+        lower: LowerLevel::Lookahead,
+        ..cp.clone()
+    };
+    // paper_2d as `hgq reproduce` runs it (3 x 3: the paper's lower level), then
+    // with the lookahead lower level of the generated series.
+    for (label, p) in [("paper_2d", &cp), ("paper_2d, lookahead", &look)] {
+        progress(&format!("convergence {label}"), done, total);
+        convergence.push(conv_run(ConvJob {
+            name: label.into(),
+            generated: false,
+            world: &pw,
+            blocks: sc.site.blocks.clone(),
+            cp: p.clone(),
+            seeds: opts.conv_seeds,
+            run_flat: true,
+            run_control: true,
+        }));
+        done += 1;
+    }
     let mut flat_ok = true;
     for &n in &opts.conv_sizes {
         let name = map_name(2, n);
@@ -738,15 +855,20 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
             }
             seed += 1;
         };
-        let b = opts.conv_blocks.max(1);
-        let r = conv_run(
-            format!("{name} {:.0}%", opts.conv_density * 100.0),
-            &w,
-            &[b, b],
-            &cp,
-            opts.conv_seeds,
-            flat_ok,
-        );
+        let blocks = match opts.conv_blocks {
+            Some(b) => vec![b.max(1); 2],
+            None => default_counts(&[n, n]),
+        };
+        let r = conv_run(ConvJob {
+            name: format!("{name} {:.0}%", opts.conv_density * 100.0),
+            generated: true,
+            world: &w,
+            blocks,
+            cp: look.clone(),
+            seeds: opts.conv_seeds,
+            run_flat: flat_ok,
+            run_control: n <= opts.conv_control_max_side,
+        });
         if r.flat_converged == 0 && !r.flat_skipped {
             flat_ok = false;
         }
@@ -785,30 +907,42 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
             });
         }
     }
-    let conv_pts = |f: fn(&ConvResult) -> f64, only_conv: fn(&ConvResult) -> bool| {
-        convergence
+    // Convergence: the generated maps where most seeds converged.
+    let conv_fits: [(&str, Metric2, Cond); 4] = [
+        (
+            "flat Q steps to converge",
+            |c| c.flat_steps,
+            |c| !c.flat_skipped && c.flat_converged * 2 > c.seeds,
+        ),
+        (
+            "hierarchical Q steps to converge",
+            |c| c.hier_steps,
+            |c| c.hier_converged * 2 > c.seeds,
+        ),
+        (
+            "hierarchical Q steps to converge, block move = block side",
+            |c| c.hier_steps_block,
+            |c| c.hier_block_converged * 2 > c.seeds,
+        ),
+        (
+            "flat Q steps to converge, open-space initial Q (control)",
+            |c| c.control_steps,
+            |c| c.control_run && c.control_converged * 2 > c.seeds,
+        ),
+    ];
+    for (metric, f, ok) in conv_fits {
+        let pts: Vec<(f64, f64)> = convergence
             .iter()
-            .filter(|c| only_conv(c))
+            .filter(|c| c.generated && ok(c))
             .map(|c| (c.cells as f64, f(c)))
-            .collect::<Vec<_>>()
-    };
-    let fp = conv_pts(
-        |c| c.flat_steps,
-        |c| !c.flat_skipped && c.flat_converged * 2 > c.seeds,
-    );
-    let hp = conv_pts(|c| c.hier_steps, |c| c.hier_converged * 2 > c.seeds);
-    exponents.push(Exponent {
-        metric: "flat Q steps to converge".into(),
-        density: opts.conv_density,
-        exponent: fit_exponent(&fp),
-        points: fp.len(),
-    });
-    exponents.push(Exponent {
-        metric: "hierarchical Q steps to converge".into(),
-        density: opts.conv_density,
-        exponent: fit_exponent(&hp),
-        points: hp.len(),
-    });
+            .collect();
+        exponents.push(Exponent {
+            metric: metric.into(),
+            density: opts.conv_density,
+            exponent: fit_exponent(&pts),
+            points: pts.len(),
+        });
+    }
 
     let targets = targets(&paper, &maps, &convergence);
     notes.push(
@@ -824,6 +958,17 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
         opts.big_cells,
         opts.big_seeds.min(opts.seeds),
         opts.seeds
+    ));
+    notes.push(format!(
+        "Blocks of the generated maps: {}. Convergence: learner seeds 0..{} on one map per \
+         size (the first generator seed from 0 whose goal is reachable); the lookahead \
+         lower level was designed on generator seeds 0, 10 and 20 with learner seeds 0-2 \
+         at 50x50 to 200x200.",
+        match opts.blocks {
+            Some(b) => format!("{b} per axis"),
+            None => "hgq_core::blocks::default_counts".into(),
+        },
+        opts.conv_seeds
     ));
     if !flat_ok {
         notes.push(
@@ -930,27 +1075,94 @@ fn targets(paper: &MapResult, maps: &[MapResult], conv: &[ConvResult]) -> Vec<Ta
             met: c.ratio_steps >= 5.0,
         });
     }
-    let ratios: Vec<String> = conv
-        .iter()
-        .map(|c| {
-            if c.flat_skipped {
-                format!("{}: > budget", c.name)
+    let generated: Vec<&ConvResult> = conv.iter().filter(|c| c.generated).collect();
+    let all_seeds = |label: &str, sides: &[&str], hier: bool| {
+        let rows: Vec<&&ConvResult> = generated
+            .iter()
+            .filter(|c| sides.iter().any(|s| c.name.starts_with(s)))
+            .collect();
+        let measured: Vec<String> = rows
+            .iter()
+            .map(|c| {
+                let (k, run) = if hier {
+                    (c.hier_converged, true)
+                } else {
+                    (c.flat_converged, !c.flat_skipped)
+                };
+                if run {
+                    format!("{}: {k} / {}", c.name, c.seeds)
+                } else {
+                    format!("{}: not run", c.name)
+                }
+            })
+            .collect();
+        let met = rows.len() == sides.len()
+            && rows.iter().all(|c| {
+                if hier {
+                    c.hier_converged == c.seeds
+                } else {
+                    !c.flat_skipped && c.flat_converged == c.seeds
+                }
+            });
+        Target {
+            target: label.into(),
+            measured: if measured.is_empty() {
+                "not run".into()
             } else {
-                format!("{}: {:.1}x", c.name, c.ratio_steps)
-            }
-        })
-        .collect();
+                measured.join(", ")
+            },
+            met,
+        }
+    };
+    t.push(all_seeds(
+        "hierarchical Q-learning converges on every seed, 100x100 and 200x200",
+        &["100x100", "200x200"],
+        true,
+    ));
+    t.push(all_seeds(
+        "flat Q-learning converges on every seed, 50x50 and 100x100",
+        &["50x50", "100x100"],
+        false,
+    ));
     // A ratio counts only where the hierarchical learner converged on most seeds
-    // (otherwise both are lower bounds and their quotient means nothing).
-    let growing = conv.windows(2).all(|w| {
-        w[1].hier_converged * 2 > w[1].seeds
-            && (w[1].flat_skipped || w[1].ratio_steps >= w[0].ratio_steps)
-    });
-    t.push(Target {
-        target: "flat / hierarchical ratio grows with the map".into(),
-        measured: ratios.join(", "),
-        met: growing && conv.len() > 1,
-    });
+    // (otherwise both are lower bounds and their quotient means nothing); a flat
+    // learner over its budget gives a lower bound, which may only grow.
+    for (label, ratio, hier_ok) in [
+        (
+            "flat / hierarchical ratio grows with the map (generated maps)",
+            (|c: &ConvResult| c.ratio_steps) as fn(&ConvResult) -> f64,
+            (|c: &ConvResult| c.hier_converged * 2 > c.seeds) as fn(&ConvResult) -> bool,
+        ),
+        (
+            "the same, a block move charged as the block side in cells",
+            |c: &ConvResult| c.ratio_steps_block,
+            |c: &ConvResult| c.hier_block_converged * 2 > c.seeds,
+        ),
+    ] {
+        let ratios: Vec<String> = generated
+            .iter()
+            .map(|c| {
+                let lb = if c.flat_converged * 2 <= c.seeds {
+                    "> "
+                } else {
+                    ""
+                };
+                if c.flat_skipped {
+                    format!("{}: > budget", c.name)
+                } else {
+                    format!("{}: {lb}{:.1}x", c.name, ratio(c))
+                }
+            })
+            .collect();
+        let growing = generated
+            .windows(2)
+            .all(|w| hier_ok(w[1]) && (w[1].flat_skipped || ratio(w[1]) >= ratio(w[0])));
+        t.push(Target {
+            target: label.into(),
+            measured: ratios.join(", "),
+            met: growing && generated.len() > 1,
+        });
+    }
     t
 }
 
@@ -1045,46 +1257,78 @@ pub fn print_tables(r: &BenchReport) -> String {
     let _ = writeln!(
         o,
         "\n### Flat vs hierarchical Q-learning convergence (environment steps and seconds, medians)\n\n\
-         | map | blocks | seeds | flat steps | hier. steps | ratio | flat s | hier. s | ratio (s) | converged flat / hier. |\n\
-         |---|---|---|---|---|---|---|---|---|---|"
+         Hierarchical steps include the upper level's block moves, one step each; \
+         \"block move = side\" charges each as the block side in cell moves. \
+         \"> \": the flat learner did not converge on most seeds (a lower bound).\n\n\
+         | map | blocks | lower level | seeds | flat steps | hier. steps (upper) | ratio | hier. steps, block move = side | ratio | flat s | hier. s | ratio (s) | converged flat / hier. / hier. (side) | hier. path / optimum |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for c in &r.convergence {
         let budget = format!("> {}", c.budget_steps);
-        let (fs, ratio, fsec, rs) = if c.flat_skipped {
-            (budget.clone(), "-".to_string(), "-".into(), "-".into())
-        } else if c.flat_converged * 2 <= c.seeds {
-            (
-                format!("{budget} ({})", f(c.flat_steps, 0)),
-                format!("> {}", f(c.ratio_steps, 1)),
-                f(c.flat_s, 3),
-                format!("> {}", f(c.ratio_s, 1)),
-            )
+        let lb = c.flat_converged * 2 <= c.seeds;
+        let fmt_ratio = |v: f64| {
+            if c.flat_skipped {
+                "-".to_string()
+            } else if lb {
+                format!("> {}", f(v, 1))
+            } else {
+                f(v, 1)
+            }
+        };
+        let fs = if c.flat_skipped {
+            budget.clone()
+        } else if lb {
+            format!("{budget} ({})", f(c.flat_steps, 0))
         } else {
-            (
-                f(c.flat_steps, 0),
-                f(c.ratio_steps, 1),
-                f(c.flat_s, 3),
-                f(c.ratio_s, 1),
-            )
+            f(c.flat_steps, 0)
         };
         let _ = writeln!(
             o,
-            "| {} | {:?} | {} | {} | {} | {} | {} | {} | {} | {} / {} |",
+            "| {} | {:?} | {} | {} | {} | {} ({}) | {} | {} ({}) | {} | {} | {} | {} | {} / {} / {} | {} |",
             c.name,
             c.blocks,
+            c.lower,
             c.seeds,
             fs,
             f(c.hier_steps, 0),
-            ratio,
-            fsec,
+            f(c.hier_upper_steps, 0),
+            fmt_ratio(c.ratio_steps),
+            f(c.hier_steps_block, 0),
+            c.block_side,
+            fmt_ratio(c.ratio_steps_block),
+            if c.flat_skipped { "-".into() } else { f(c.flat_s, 3) },
             f(c.hier_s, 3),
-            rs,
+            fmt_ratio(c.ratio_s),
             if c.flat_skipped {
                 "-".to_string()
             } else {
                 c.flat_converged.to_string()
             },
-            c.hier_converged
+            c.hier_converged,
+            c.hier_block_converged,
+            f(c.hier_path_ratio, 3),
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\nControl: flat Q-learning from the lookahead's optimistic initial Q \
+         (`flat_open_space_init`), same budgets.\n\n\
+         | map | converged | steps | control / hier. |\n|---|---|---|---|"
+    );
+    for c in r.convergence.iter().filter(|c| c.control_run) {
+        let lb = if c.control_converged * 2 <= c.seeds {
+            "> "
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            o,
+            "| {} | {} / {} | {lb}{} | {lb}{} |",
+            c.name,
+            c.control_converged,
+            c.seeds,
+            f(c.control_steps, 0),
+            f(c.control_ratio_steps, 2),
         );
     }
     let dens: Vec<f64> = r.opts.densities.clone();
@@ -1117,7 +1361,7 @@ pub fn print_tables(r: &BenchReport) -> String {
     for e in r.exponents.iter().filter(|e| e.metric.contains("converge")) {
         let _ = writeln!(
             o,
-            "\n{} ({:.0}% maps, {} points): exponent {}",
+            "\n{} (generated {:.0}% maps, {} points): exponent {}",
             e.metric,
             e.density * 100.0,
             e.points,
@@ -1167,19 +1411,49 @@ mod tests {
     fn tiny_run_produces_every_table() {
         let opts = BenchOpts {
             seeds: 1,
-            sizes_2d: vec![20],
+            sizes_2d: vec![50],
             sizes_3d: vec![],
             densities: vec![0.1],
             repeats: 1,
-            conv_sizes: vec![],
+            conv_sizes: vec![20],
             conv_seeds: 1,
-            conv_max_steps: 200_000,
+            conv_max_steps: 1_000_000,
             ..BenchOpts::quick()
         };
         let mut calls = 0;
         let r = run(&opts, &mut |_, _, _| calls += 1);
         assert!(calls >= 3);
         assert_eq!(r.maps.len(), 1);
+        // The generated map's blocks are the default: 16-cell blocks beyond 48.
+        assert_eq!(r.maps[0].blocks, vec![4, 4]);
+        // paper_2d twice (the paper's lower level, then the lookahead), then the
+        // generated 20 x 20 with the lookahead on the default 3 x 3.
+        let c = &r.convergence;
+        assert_eq!(c.len(), 3);
+        assert_eq!((c[0].lower.as_str(), c[0].generated), ("block", false));
+        assert_eq!((c[1].lower.as_str(), c[1].generated), ("lookahead", false));
+        assert_eq!((c[2].lower.as_str(), c[2].generated), ("lookahead", true));
+        assert_eq!(c[2].blocks, vec![3, 3]);
+        for row in c {
+            assert_eq!(
+                (row.hier_converged, row.hier_block_converged),
+                (1, 1),
+                "{row:?}"
+            );
+            assert_eq!(row.block_side, 7);
+            // Charging a block move as 7 cells adds 6 steps per move.
+            assert_eq!(
+                row.hier_steps_block,
+                row.hier_steps + 6.0 * row.hier_upper_steps,
+                "{row:?}"
+            );
+            assert!(row.hier_path_ratio >= 1.0 && row.hier_path_ratio <= 1.1);
+            assert!(row.control_run && row.control_converged == 1);
+        }
+        assert!(r
+            .exponents
+            .iter()
+            .any(|e| e.metric == "hierarchical Q steps to converge" && e.points == 1));
         assert!(r.maps[0].best_ratio.median >= 1.0 - 1e-9);
         let t = print_tables(&r);
         assert!(t.contains("| paper_2d |") && t.contains("### Targets"));

@@ -1,4 +1,4 @@
-//! `hgq bench [--quick] [--json FILE]`: runs [`crate::bench`], prints the markdown
+//! `hgq bench [--quick] [--seeds N] [--blocks N] [--json FILE]`: runs [`crate::bench`], prints the markdown
 //! tables on stdout (progress on stderr) and optionally writes the JSON report.
 
 use crate::bench::{self, BenchOpts};
@@ -7,12 +7,17 @@ use crate::common::{bar, CliError, CliResult};
 /// Arguments of `hgq bench`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BenchArgs {
-    /// 3 seeds, maps up to 100 x 100 and 20^3 (about a minute).
+    /// 3 seeds, maps up to 100 x 100 and 20^3 (about 10 seconds).
     #[arg(long)]
     pub quick: bool,
     /// Seeds per map size and density (default 20; 3 with --quick).
     #[arg(long)]
     pub seeds: Option<usize>,
+    /// Upper-level blocks per axis on the generated maps of the planner tables
+    /// (default: hgq_core::blocks::default_counts, 3 per axis up to 48 cells per
+    /// axis, blocks of at most 16 cells beyond, 8 in 3D).
+    #[arg(long, value_name = "N")]
+    pub blocks: Option<usize>,
     /// Write the full report as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<std::path::PathBuf>,
@@ -27,6 +32,9 @@ pub fn run(args: &BenchArgs) -> CliResult<()> {
     };
     if let Some(s) = args.seeds {
         opts.seeds = s.max(1);
+    }
+    if let Some(b) = args.blocks {
+        opts.blocks = Some(b.max(1));
     }
     let pb = bar(0, "bench");
     let report = bench::run(&opts, &mut |stage, done, total| {
