@@ -41,9 +41,17 @@ pub struct HgqParams {
     pub block_step_reward: f64,
     /// Reward of entering the goal block. Default +100 (the goal's R_max).
     pub block_goal_reward: f64,
-    /// Q-learning episodes over blocks. Default 300: a 3 x 3 map converges in far
-    /// fewer; larger block grids need more.
+    /// Q-learning episodes over blocks, at least. Default 300: a 3 x 3 map
+    /// converges in far fewer; larger block grids need more (see
+    /// `block_episodes_per_block`).
     pub block_episodes: usize,
+    /// Episodes over blocks per block of the split: the upper level runs
+    /// `max(block_episodes, block_episodes_per_block * blocks)` episodes at most
+    /// ([`HgqParams::block_episode_budget`]). Default 3 (more than 300 from 101
+    /// blocks on): on 500 x 500 maps with 32 x 32 blocks, 300 episodes left routes
+    /// of 93-123 blocks where 63 suffice (planner best/A* 1.81), 3000 gave 63
+    /// (1.09). 0: `block_episodes` alone.
+    pub block_episodes_per_block: usize,
     /// Exploration rate of the upper level's epsilon-greedy episodes. Default 0.3.
     pub block_epsilon: f64,
     /// Discount of the upper level's Q-learning over blocks. Default (`None`,
@@ -179,6 +187,7 @@ impl Default for HgqParams {
             block_step_reward: -1.0,
             block_goal_reward: 100.0,
             block_episodes: 300,
+            block_episodes_per_block: 3,
             block_epsilon: 0.3,
             block_gamma: None,
             cluster_cells: 1,
@@ -222,6 +231,13 @@ impl HgqParams {
         } else {
             1.0
         })
+    }
+
+    /// The most episodes the upper level runs on the split `blocks` (paper 3.1,
+    /// step 3): `max(block_episodes, block_episodes_per_block * blocks)`.
+    pub fn block_episode_budget(&self, blocks: &BlockGrid) -> usize {
+        self.block_episodes
+            .max(self.block_episodes_per_block.saturating_mul(blocks.len()))
     }
 
     /// Checks every range; the error names the key.
@@ -391,6 +407,13 @@ mod tests {
         let fine = BlockGrid::new(&g, &[13, 13]).unwrap();
         assert_eq!(p.block_discount(&paper), 0.5);
         assert_eq!(p.block_discount(&fine), 1.0);
+        assert_eq!(p.block_episode_budget(&paper), 300);
+        assert_eq!(p.block_episode_budget(&fine), 3 * 169);
+        let floor = HgqParams {
+            block_episodes_per_block: 0,
+            ..Default::default()
+        };
+        assert_eq!(floor.block_episode_budget(&fine), 300);
         let fixed = HgqParams {
             block_gamma: Some(0.9),
             ..Default::default()

@@ -172,7 +172,8 @@ fn max_q(bg: &BlockGrid, q: &[f64], b: Block) -> f64 {
 /// Actions are the face neighbours (`BlockGrid::step`). Every episode starts in
 /// `start` and ends on entering `goal` (terminal) or after `8 * blocks + 16` steps.
 /// Greedy ties are broken at random, so the first episodes are random walks.
-/// Learning runs `block_episodes` episodes, or stops earlier once the greedy route
+/// Learning runs [`HgqParams::block_episode_budget`] episodes (300 on the
+/// paper's 3 x 3, 3 per block on a split of more than 100), or stops earlier once the greedy route
 /// reaches the goal and [`UPPER_STABLE_EPISODES`] episodes in a row changed no Q by
 /// more than [`UPPER_STABLE_TOL`] of the largest |Q|.
 ///
@@ -222,7 +223,7 @@ pub fn learn_block_route(
     let mut stable = 0usize;
     let mut valid: Vec<usize> = Vec::with_capacity(na);
     if start != goal {
-        for _ in 0..p.block_episodes {
+        for _ in 0..p.block_episode_budget(bg) {
             episodes += 1;
             let mut s = start;
             let mut max_change = 0.0f64;
@@ -494,6 +495,33 @@ mod tests {
         );
     }
 
+    /// 32 x 32 blocks need more than 300 episodes for a route of fewest blocks.
+    #[test]
+    fn many_blocks_get_episodes_per_block() {
+        use rand::Rng;
+        let g = Grid::cells2(320, 320);
+        let bg = BlockGrid::new(&g, &[32, 32]).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let obs: Vec<ObstacleEstimate> = g
+            .cells()
+            .filter(|_| rng.gen::<f64>() < 0.2)
+            .map(|c| ObstacleEstimate::exact(g.center(c)))
+            .collect();
+        let p = HgqParams::default();
+        let s = block_stats(&bg, &obs, &p);
+        let (from, to) = (Block::new(0, 0, 0), Block::new(31, 31, 0));
+        let r = learn_block_route(&bg, &s, from, to, &p, &mut rng).unwrap();
+        assert_eq!(r.blocks.len(), 63);
+        assert!(r.episodes > 300 && r.episodes <= 3 * 1024, "{}", r.episodes);
+        let floor = HgqParams {
+            block_episodes_per_block: 0,
+            ..p
+        };
+        let r = learn_block_route(&bg, &s, from, to, &floor, &mut rng).unwrap();
+        assert!(r.episodes <= 300);
+        assert!(r.blocks.len() > 63, "{}", r.blocks.len());
+    }
+
     #[test]
     fn stats_in_3d_use_h4() {
         let g = Grid::cells3(10, 10, 10);
@@ -561,6 +589,7 @@ mod tests {
         let bg = BlockGrid::new(&g, &[5, 5]).unwrap();
         let p = HgqParams {
             block_episodes: 1,
+            block_episodes_per_block: 0,
             ..Default::default()
         };
         let stats = vec![BlockStats::default(); 25];
@@ -641,6 +670,7 @@ mod tests {
         let bg = BlockGrid::new(&g, &[4, 1]).unwrap();
         let p = HgqParams {
             block_episodes: 3000,
+            block_episodes_per_block: 0,
             block_gamma: Some(0.5),
             ..Default::default()
         };
