@@ -104,8 +104,14 @@ pub struct BenchOpts {
     /// 2 of 10 seeds at 50 x 50 and on none from 100 x 100.
     pub conv_blocks: Option<usize>,
     /// The control (flat Q-learning from the lookahead's optimistic initial Q)
-    /// runs on generated maps of at most this side.
+    /// runs on generated maps of at most this side, with this step budget (it
+    /// locks onto a detour on 100 x 100 and would spend any budget).
     pub conv_control_max_side: usize,
+    pub conv_control_max_steps: u64,
+    /// Seeds of flat Q-learning on generated maps of more than `conv_big_cells`
+    /// cells (200 x 200: about 25 s per seed).
+    pub conv_flat_big_seeds: usize,
+    pub conv_big_cells: usize,
 }
 
 impl Default for BenchOpts {
@@ -130,15 +136,18 @@ impl BenchOpts {
             conv_sizes: vec![20, 50, 100, 200],
             conv_seeds: 10,
             conv_density: 0.2,
-            conv_max_steps: 100_000_000,
-            conv_max_episodes: 20_000,
+            conv_max_steps: 1_000_000_000,
+            conv_max_episodes: 1_000_000,
             conv_blocks: None,
             conv_control_max_side: 100,
+            conv_control_max_steps: 100_000_000,
+            conv_flat_big_seeds: 3,
+            conv_big_cells: 10_000,
         }
     }
 
     /// `--quick`: 3 seeds, sizes up to 100 and 20^3 (convergence up to 100 x 100,
-    /// flat budget 50 M steps).
+    /// budgets 50 M steps).
     pub fn quick() -> BenchOpts {
         BenchOpts {
             quick: true,
@@ -151,6 +160,7 @@ impl BenchOpts {
             conv_seeds: 3,
             conv_max_steps: 50_000_000,
             conv_control_max_side: 50,
+            conv_control_max_steps: 50_000_000,
             ..BenchOpts::full()
         }
     }
@@ -264,6 +274,8 @@ pub struct ConvResult {
     /// The hierarchical learner's lower level ("block" or "lookahead").
     pub lower: String,
     pub seeds: usize,
+    /// Seeds of the flat learner (fewer on big maps).
+    pub flat_seeds: usize,
     /// Flat learner not run (a smaller map already exhausted its budget).
     pub flat_skipped: bool,
     pub flat_converged: usize,
@@ -298,6 +310,7 @@ pub struct ConvResult {
     pub control_steps: f64,
     /// control / hierarchical medians.
     pub control_ratio_steps: f64,
+    pub control_budget_steps: u64,
     pub budget_steps: u64,
 }
 
@@ -639,8 +652,10 @@ struct ConvJob<'a> {
     blocks: Vec<usize>,
     cp: ConvergenceParams,
     seeds: usize,
+    flat_seeds: usize,
     run_flat: bool,
     run_control: bool,
+    control_max_steps: u64,
 }
 
 fn conv_run(job: ConvJob) -> ConvResult {
@@ -651,8 +666,10 @@ fn conv_run(job: ConvJob) -> ConvResult {
         blocks,
         cp,
         seeds,
+        flat_seeds,
         run_flat,
         run_control,
+        control_max_steps,
     } = job;
     let side = block_side_cells(w, &blocks);
     let cp_block = ConvergenceParams {
@@ -661,6 +678,7 @@ fn conv_run(job: ConvJob) -> ConvResult {
     };
     let cp_control = ConvergenceParams {
         flat_open_space_init: true,
+        max_steps: control_max_steps,
         ..cp.clone()
     };
     let (mut fs, mut ft, mut hs, mut ht) = (vec![], vec![], vec![], vec![]);
@@ -670,7 +688,7 @@ fn conv_run(job: ConvJob) -> ConvResult {
         .map(|bg| cp.lower.resolve(&bg))
         .unwrap_or(cp.lower);
     for s in 0..seeds as u64 {
-        if run_flat {
+        if run_flat && s < flat_seeds as u64 {
             let t = Instant::now();
             let f = flat_convergence(w, &cp, s);
             ft.push(t.elapsed().as_secs_f64());
@@ -712,6 +730,7 @@ fn conv_run(job: ConvJob) -> ConvResult {
         blocks,
         lower: format!("{lower:?}").to_lowercase(),
         seeds,
+        flat_seeds: if run_flat { flat_seeds.min(seeds) } else { 0 },
         flat_skipped: !run_flat,
         flat_converged: fc,
         hier_converged: hc,
@@ -731,6 +750,7 @@ fn conv_run(job: ConvJob) -> ConvResult {
         control_converged: cc,
         control_steps,
         control_ratio_steps: control_steps / hier_steps,
+        control_budget_steps: control_max_steps,
         budget_steps: cp.max_steps,
     }
 }
@@ -838,8 +858,10 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
             blocks: sc.site.blocks.clone(),
             cp: p.clone(),
             seeds: opts.conv_seeds,
+            flat_seeds: opts.conv_seeds,
             run_flat: true,
             run_control: true,
+            control_max_steps: opts.conv_control_max_steps,
         }));
         done += 1;
     }
@@ -866,8 +888,14 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
             blocks,
             cp: look.clone(),
             seeds: opts.conv_seeds,
+            flat_seeds: if n * n > opts.conv_big_cells {
+                opts.conv_flat_big_seeds.max(1)
+            } else {
+                opts.conv_seeds
+            },
             run_flat: flat_ok,
             run_control: n <= opts.conv_control_max_side,
+            control_max_steps: opts.conv_control_max_steps,
         });
         if r.flat_converged == 0 && !r.flat_skipped {
             flat_ok = false;
@@ -912,7 +940,7 @@ pub fn run(opts: &BenchOpts, progress: &mut dyn FnMut(&str, u64, u64)) -> BenchR
         (
             "flat Q steps to converge",
             |c| c.flat_steps,
-            |c| !c.flat_skipped && c.flat_converged * 2 > c.seeds,
+            |c| !c.flat_skipped && c.flat_converged * 2 > c.flat_seeds,
         ),
         (
             "hierarchical Q steps to converge",
@@ -1084,13 +1112,13 @@ fn targets(paper: &MapResult, maps: &[MapResult], conv: &[ConvResult]) -> Vec<Ta
         let measured: Vec<String> = rows
             .iter()
             .map(|c| {
-                let (k, run) = if hier {
-                    (c.hier_converged, true)
+                let (k, n, run) = if hier {
+                    (c.hier_converged, c.seeds, true)
                 } else {
-                    (c.flat_converged, !c.flat_skipped)
+                    (c.flat_converged, c.flat_seeds, !c.flat_skipped)
                 };
                 if run {
-                    format!("{}: {k} / {}", c.name, c.seeds)
+                    format!("{}: {k} / {n}", c.name)
                 } else {
                     format!("{}: not run", c.name)
                 }
@@ -1101,7 +1129,7 @@ fn targets(paper: &MapResult, maps: &[MapResult], conv: &[ConvResult]) -> Vec<Ta
                 if hier {
                     c.hier_converged == c.seeds
                 } else {
-                    !c.flat_skipped && c.flat_converged == c.seeds
+                    !c.flat_skipped && c.flat_converged == c.flat_seeds
                 }
             });
         Target {
@@ -1142,7 +1170,7 @@ fn targets(paper: &MapResult, maps: &[MapResult], conv: &[ConvResult]) -> Vec<Ta
         let ratios: Vec<String> = generated
             .iter()
             .map(|c| {
-                let lb = if c.flat_converged * 2 <= c.seeds {
+                let lb = if c.flat_converged * 2 <= c.flat_seeds {
                     "> "
                 } else {
                     ""
@@ -1260,12 +1288,12 @@ pub fn print_tables(r: &BenchReport) -> String {
          Hierarchical steps include the upper level's block moves, one step each; \
          \"block move = side\" charges each as the block side in cell moves. \
          \"> \": the flat learner did not converge on most seeds (a lower bound).\n\n\
-         | map | blocks | lower level | seeds | flat steps | hier. steps (upper) | ratio | hier. steps, block move = side | ratio | flat s | hier. s | ratio (s) | converged flat / hier. / hier. (side) | hier. path / optimum |\n\
+         | map | blocks | lower level | seeds flat / hier. | flat steps | hier. steps (upper) | ratio | hier. steps, block move = side | ratio | flat s | hier. s | ratio (s) | converged flat / hier. / hier. (side) | hier. path / optimum |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for c in &r.convergence {
         let budget = format!("> {}", c.budget_steps);
-        let lb = c.flat_converged * 2 <= c.seeds;
+        let lb = c.flat_converged * 2 <= c.flat_seeds;
         let fmt_ratio = |v: f64| {
             if c.flat_skipped {
                 "-".to_string()
@@ -1284,10 +1312,11 @@ pub fn print_tables(r: &BenchReport) -> String {
         };
         let _ = writeln!(
             o,
-            "| {} | {:?} | {} | {} | {} | {} ({}) | {} | {} ({}) | {} | {} | {} | {} | {} / {} / {} | {} |",
+            "| {} | {:?} | {} | {} / {} | {} | {} ({}) | {} | {} ({}) | {} | {} | {} | {} | {} / {} / {} | {} |",
             c.name,
             c.blocks,
             c.lower,
+            c.flat_seeds,
             c.seeds,
             fs,
             f(c.hier_steps, 0),
@@ -1312,8 +1341,9 @@ pub fn print_tables(r: &BenchReport) -> String {
     let _ = writeln!(
         o,
         "\nControl: flat Q-learning from the lookahead's optimistic initial Q \
-         (`flat_open_space_init`), same budgets.\n\n\
-         | map | converged | steps | control / hier. |\n|---|---|---|---|"
+         (`flat_open_space_init`), budget {} M steps.\n\n\
+         | map | converged | steps | control / hier. |\n|---|---|---|---|",
+        r.opts.conv_control_max_steps / 1_000_000
     );
     for c in r.convergence.iter().filter(|c| c.control_run) {
         let lb = if c.control_converged * 2 <= c.seeds {
