@@ -4,7 +4,8 @@
 //! no clocks; every random choice comes from a caller-supplied seed.
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
-//! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
+//! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1) and the
+//!   default split of a map that does not give one ([`blocks::default_counts`]).
 //! - [`convergence`]: the Fig. 1 experiment, flat against hierarchical Q-learning.
 //! - [`flat_q`]: flat tabular Q-learning, the baseline of Fig. 1.
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
