@@ -17,9 +17,10 @@ pub const DEFAULT_MAX_SIDE_2D: usize = 16;
 /// paper's 10 actions per cell instead of 4).
 pub const DEFAULT_MAX_SIDE_3D: usize = 8;
 
-/// The default number of upper-level blocks per axis for a map of
-/// `cells_per_axis` cells (one entry per axis, 2 or 3 entries), used wherever a
-/// map does not fix its blocks.
+/// The bounded number of upper-level blocks per axis for a map of
+/// `cells_per_axis` cells (one entry per axis, 2 or 3 entries): the split of
+/// Fig. 1's experiment at scale (`hgq bench`'s convergence series). The planner's
+/// own default is [`planner_counts`].
 ///
 /// Paper 3.1: "the time convergence ... depends on number of blocks in upper
 /// level. Increasing the number of blocks in upper level results in decreasing
@@ -49,6 +50,25 @@ pub fn default_counts(cells_per_axis: &[usize]) -> Vec<usize> {
         .map(|&n| (n / 2).clamp(1, 3).max(n.div_ceil(max_side)))
         .collect()
 }
+
+/// The planner's split when a site gives no `blocks`: the paper's 3 per axis
+/// (section 4), fewer on an axis of under 6 cells so each block keeps at least 2.
+/// The bounded split of [`default_counts`] is what Fig. 1's experiment needs to
+/// converge at scale; on the planner it lengthens paths (200 x 200: best / A*
+/// 1.04-1.18 against 1.007-1.048 on 3 x 3, docs/bench.md), so the planner keeps
+/// this one until short legs join better (issue 13, item 4).
+pub fn planner_counts(cells_per_axis: &[usize]) -> Vec<usize> {
+    cells_per_axis
+        .iter()
+        .map(|&n| (n / 2).clamp(1, 3))
+        .collect()
+}
+
+/// Blocks per axis of the paper's split (section 4: "The environment is divided
+/// to 3*3 blocks"). A split with at most this many blocks on every axis is
+/// "paper-sized" ([`BlockGrid::is_paper_sized`]); some defaults of the upper and
+/// lower levels differ beyond it, so the paper's experiments run as before.
+pub const PAPER_BLOCKS_PER_AXIS: usize = 3;
 
 /// A block index triple; `z == 0` in 2D.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -129,6 +149,12 @@ impl BlockGrid {
             grid: grid.clone(),
             counts: c,
         })
+    }
+
+    /// Whether no axis has more than [`PAPER_BLOCKS_PER_AXIS`] blocks (the paper's
+    /// 3 x 3 and anything coarser).
+    pub fn is_paper_sized(&self) -> bool {
+        self.counts.iter().all(|k| *k <= PAPER_BLOCKS_PER_AXIS)
     }
 
     /// Number of blocks.
@@ -269,6 +295,9 @@ mod tests {
             );
         }
         assert_eq!(bg.block_of(Cell::new2(15, 15)), Block::new(2, 2, 0));
+        assert!(bg.is_paper_sized());
+        assert!(!BlockGrid::new(&g, &[4, 3]).unwrap().is_paper_sized());
+        assert!(BlockGrid::new(&g, &[1, 2]).unwrap().is_paper_sized());
         assert_eq!(bg.cells_of(Block::new(1, 1, 0)).count(), 49);
     }
 

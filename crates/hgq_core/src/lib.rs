@@ -4,7 +4,9 @@
 //! no clocks; every random choice comes from a caller-supplied seed.
 //! - [`world`]: grid, cells, obstacles, actions (2D and 3D).
 //! - [`belief`]: obstacle tracks from noisy detections (paper steps 2, 8, 11).
-//! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1).
+//! - [`blocks`]: the upper level's split of the map into blocks (paper 3.1) and the
+//!   default split of a map that does not give one ([`blocks::planner_counts`]; the
+//!   bounded split of Fig. 1 at scale, [`blocks::default_counts`]).
 //! - [`convergence`]: the Fig. 1 experiment, flat against hierarchical Q-learning.
 //! - [`flat_q`]: flat tabular Q-learning, the baseline of Fig. 1.
 //! - [`obstacle`]: an obstacle estimate with uncertainty.
@@ -58,10 +60,10 @@ pub mod viz;
 pub mod world;
 
 pub use belief::{BeliefError, BeliefEvent, ObstacleBelief, Track};
-pub use blocks::{default_counts, Block, BlockError, BlockGrid};
+pub use blocks::{default_counts, planner_counts, Block, BlockError, BlockGrid};
 pub use convergence::{
     compare, flat_convergence, hierarchical_convergence, ConvergenceParams, ConvergenceRun,
-    ConvergenceSummary,
+    ConvergenceSummary, LowerLevel,
 };
 pub use flat_q::{EpisodeStats, FlatQ, RegionQ};
 pub use gaussian::{Gaussian, GaussianQ, LearnStats, Region, RewardField};

@@ -6,7 +6,7 @@
 use crate::error::SiteError;
 use crate::site::Site;
 use crate::RandomObstacles;
-use hgq_core::{default_counts, BlockGrid, Cell, Connectivity, Grid, HgqParams, Point};
+use hgq_core::{planner_counts, BlockGrid, Cell, Connectivity, Grid, HgqParams, Point};
 
 /// An occupancy grid's fields: `width` x `height` cells of `resolution` m, row-major
 /// from cell (0, 0) (values 0..=100, -1 unknown), with its origin (the pose of
@@ -30,7 +30,7 @@ pub struct ChartRules {
     pub occupied_threshold: i8,
     /// Whether unknown cells (-1) are obstacles.
     pub unknown_is_obstacle: bool,
-    /// Blocks per axis; `None` = [`default_counts`] of the grid's size.
+    /// Blocks per axis; `None` = [`planner_counts`] of the grid's size.
     pub blocks: Option<Vec<usize>>,
 }
 
@@ -115,7 +115,7 @@ impl Site {
         let blocks = rules
             .blocks
             .clone()
-            .unwrap_or_else(|| default_counts(&grid.shape[..2]));
+            .unwrap_or_else(|| planner_counts(&grid.shape[..2]));
         BlockGrid::new(&grid, &blocks)?;
         let occupied = |v: i8| {
             if v < 0 {

@@ -2,7 +2,7 @@
 //! a scenario file.
 //!
 //! Required keys: `name`, `dims`, `size`, `resolution`, `start`, `goal`. Optional:
-//! `blocks` (default [`hgq_core::blocks::default_counts`]: 3 per axis, fewer where
+//! `blocks` (default [`hgq_core::blocks::planner_counts`]: 3 per axis, fewer where
 //! an axis has under 6 cells, more where a block would exceed 16 cells per axis in
 //! 2D or 8 in 3D),
 //! `obstacles`, `random_obstacles` (`{count: 0, seed: 1}`), `connectivity`
@@ -15,7 +15,7 @@ use crate::file::{load_with, SiteFile};
 use crate::random::{draw_random, RandomObstacles};
 use crate::shape::{shape, vector};
 use hgq_core::{
-    default_counts, BlockGrid, Cell, Connectivity, Grid, HgqParams, Point, Shape, World,
+    planner_counts, BlockGrid, Cell, Connectivity, Grid, HgqParams, Point, Shape, World,
 };
 use std::path::Path;
 
@@ -26,7 +26,7 @@ pub struct Site {
     /// The grid (`dims`, `size`, `resolution`).
     pub grid: Grid,
     /// Upper-level blocks per axis (`dims` entries; default
-    /// [`hgq_core::blocks::default_counts`] of the grid's cells per axis).
+    /// [`hgq_core::blocks::planner_counts`] of the grid's cells per axis).
     pub blocks: Vec<usize>,
     /// The action set (top-level `connectivity`, an extension; default four in 2D,
     /// paper10 in 3D).
@@ -79,7 +79,7 @@ impl Site {
         let blocks = raw
             .blocks
             .clone()
-            .unwrap_or_else(|| default_counts(&grid.shape[..dims]));
+            .unwrap_or_else(|| planner_counts(&grid.shape[..dims]));
         BlockGrid::new(&grid, &blocks)?;
         let start = vector("start", &raw.start, dims)?;
         let goal = vector("goal", &raw.goal, dims)?;
