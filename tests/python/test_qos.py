@@ -3,8 +3,7 @@ not sensor-rate or /clock reaches an rclpy subscriber made with rclpy's default
 QoS (reliable, volatile, keep last 10), the way `ros2 topic echo` and RViz
 subscribe. /sonar/detections (SensorDataQoS) and /clock (best effort, as rclcpp's
 ClockQoS) are the exceptions, and they reach a best-effort reader.
-(/tf is reliable too; tf2_msgs has no Python package in tests/.venv.) Run inside
-launch_scripts/isolated.sh.
+Run inside launch_scripts/isolated.sh.
 """
 
 import sys
@@ -21,6 +20,7 @@ DEFAULT_QOS = {
     "/auv/cmd_vel": ("geometry_msgs.msg", "Twist"),
     "/auv/odom": ("nav_msgs.msg", "Odometry"),
     "/auv/ground_truth": ("nav_msgs.msg", "Odometry"),
+    "/tf": ("tf2_msgs.msg", "TFMessage"),
     "/sim/obstacles": ("visualization_msgs.msg", "MarkerArray"),
     "/hgq/goal": ("geometry_msgs.msg", "PoseStamped"),
     "/hgq/obstacles": ("sensor_msgs.msg", "PointCloud2"),
@@ -60,6 +60,17 @@ def test_every_topic_reaches_a_reader_with_rclpy_default_qos(launch, binary, rcl
     # topics' first samples too.
     for topic, (mod, name) in DEFAULT_QOS.items():
         node.create_subscription(msg_type(mod, name), topic, counter(topic), 10)
+    edges, static = set(), set()
+    from tf2_msgs.msg import TFMessage
+
+    def tf_edges(into):
+        def cb(m):
+            into.update((t.header.frame_id, t.child_frame_id) for t in m.transforms)
+
+        return cb
+
+    node.create_subscription(TFMessage, "/tf", tf_edges(edges), 100)
+    node.create_subscription(TFMessage, "/tf_static", tf_edges(static), sl.qos_latched())
     for topic, (mod, name) in SENSOR.items():
         node.create_subscription(msg_type(mod, name), topic, counter(topic), sl.qos_best_effort(5))
     goal_pub = node.create_publisher(PoseStamped, "/goal_pose", 10)  # default QoS too
@@ -82,3 +93,7 @@ def test_every_topic_reaches_a_reader_with_rclpy_default_qos(launch, binary, rcl
     rclpy_node.spin_for(3.0)
     missing = [t for t, n in got.items() if n == 0]
     assert not missing, f"nothing on {missing} ({got})\n{outputs(procs)}"
+    # REP-105 on /tf: auv_sim sends odom -> base_link, path_selector map -> odom (its
+    # drift estimate), and obstacle_sensor's mount is on /tf_static.
+    assert {("odom", "base_link"), ("map", "odom")} <= edges, edges
+    assert ("base_link", "sonar_link") in static, static
