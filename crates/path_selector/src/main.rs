@@ -1011,7 +1011,15 @@ async fn run() -> Result<(), String> {
     log.info(format!("{why}: shutting down"));
     // Leave the vehicle stopped.
     let _ = s.out.cmd.publish(Twist::default());
-    let Selector { node, out, .. } = s;
+    // Endpoints go before the node, so the participant leaves cleanly.
+    let Selector {
+        node,
+        out,
+        navigate,
+        ..
+    } = s;
+    drop(navigate);
+    drop(plan_server);
     drop(out);
     node.close().await;
     Ok(())
