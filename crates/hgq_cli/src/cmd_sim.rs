@@ -145,6 +145,7 @@ pub fn report_json(grid: &Grid, r: &MissionReport, brief: bool) -> Value {
         "false_alarm_switches": r.reaction.false_alarm_switches,
         "slowdown_ticks": r.reaction.slowdown_ticks,
         "stop_ticks": r.reaction.stop_ticks,
+        "guard_ticks": r.reaction.guard_ticks,
         "recoveries": r.reaction.recoveries,
         "reaction_s": r.reaction_s,
         "plan_compute_ms": r.plan_compute_ms,

@@ -64,6 +64,16 @@ pub struct SafetyParams {
     pub range_m: f64,
     /// Step of the walk along the lines, m. Default 0.1.
     pub step_m: f64,
+    /// Check the vehicle's predicted track, not only the lines (the lag guard,
+    /// [`guard`]): its velocity lags the command, so after a turn or a push by the
+    /// current the disc keeps drifting where the lines do not go. Default true.
+    pub lag_guard: bool,
+    /// The lag guard keeps the predicted disc this far from obstacles, m: room for
+    /// the estimate's error. Default 0.15 (noisy paper_2d, the shipped scenario and
+    /// its 3.0 / 2.5 / 2.0 m variants, seeds 1001-3000 (tuning): 24 runs with a
+    /// contact without the guard, 13 at 0.05, 9 at 0.15; 0.25 gave 9 on 1001-2000
+    /// with missions 2 s longer).
+    pub guard_margin_m: f64,
 }
 
 impl Default for SafetyParams {
@@ -77,6 +87,8 @@ impl Default for SafetyParams {
             return_memory_s: 0.5,
             range_m: 8.0,
             step_m: 0.1,
+            lag_guard: true,
+            guard_margin_m: 0.15,
         }
     }
 }
@@ -91,6 +103,7 @@ impl SafetyParams {
             ("return_radius_m", self.return_radius_m, 0.0),
             ("return_memory_s", self.return_memory_s, 0.0),
             ("range_m", self.range_m, 0.0),
+            ("guard_margin_m", self.guard_margin_m, 0.0),
         ];
         for (name, v, lo) in checks {
             if !(v.is_finite() && v >= lo) {
@@ -297,6 +310,131 @@ pub fn limit(
     }
 }
 
+/// The vehicle's predicted position `t` s from now at `position` with ground
+/// velocity `v0`, commanded the ground velocity `u`: the old velocity for the
+/// `reaction_s` the command takes to act, then a first-order lag `lag_s` towards
+/// `u` (exact: `u t' + (v0 - u) lag (1 - e^(-t'/lag))`).
+pub fn predicted(
+    position: &Point,
+    v0: &Vector3<f64>,
+    u: &Vector3<f64>,
+    t: f64,
+    reaction_s: f64,
+    lag_s: f64,
+) -> Point {
+    let r = t.min(reaction_s).max(0.0);
+    let tl = (t - reaction_s).max(0.0);
+    let lagged = if lag_s > 0.0 {
+        (v0 - u) * (lag_s * (1.0 - (-tl / lag_s).exp()))
+    } else {
+        Vector3::zeros()
+    };
+    position + v0 * r + u * tl + lagged
+}
+
+impl Surroundings<'_> {
+    /// Distance from the vehicle's disc at `q` to the nearest obstacle (known cell,
+    /// return disc, or the chart's edge: beyond it is uncharted water), m, looked
+    /// for up to `look` m beyond the disc.
+    fn clearance(&self, q: &Point, look: f64, p: &SafetyParams) -> f64 {
+        let r = self.vehicle_radius_m;
+        let mut c = segment_clearance(self.world, q, q, r + look) - r;
+        c = c.min(self.world.grid.edge_distance(q) - r);
+        for o in self.returns {
+            c = c.min((q - o).norm() - p.return_radius_m - r);
+        }
+        c
+    }
+
+    /// The smallest clearance of the disc along the predicted track of command `u`
+    /// (see [`predicted`]) over `reaction_s + 2 lag_s` (86 % of the lag settled),
+    /// m, capped at `look`.
+    fn predicted_clearance(
+        &self,
+        position: &Point,
+        v0: &Vector3<f64>,
+        u: &Vector3<f64>,
+        lag_s: f64,
+        look: f64,
+        p: &SafetyParams,
+    ) -> f64 {
+        let horizon = p.reaction_s + 2.0 * lag_s.max(0.0);
+        let n = (horizon / 0.1).ceil().max(1.0) as usize;
+        let mut worst = look;
+        for k in 1..=n {
+            let t = horizon * k as f64 / n as f64;
+            let q = predicted(position, v0, u, t, p.reaction_s, lag_s);
+            worst = worst.min(self.clearance(&q, look, p));
+        }
+        worst
+    }
+}
+
+/// The lag guard: the command `u` (ground velocity) kept, or changed, so that the
+/// vehicle's predicted track from its velocity `v0` does not bring its disc within
+/// `guard_margin_m` of an obstacle it is not already that near to. The safety
+/// layer's lines ([`limit`]) are where the vehicle is told to go; this is where it
+/// will go, given that its velocity lags the command (paper section 2.3: thrusters
+/// that do not give accurate actions). A predicted contact is answered first by a
+/// lower speed along `u`, then by adding a push away from the nearest obstacle
+/// (the clearance's gradient), then, if nothing clears, by the candidate that keeps
+/// the most clearance. Returns the command and whether it was changed.
+pub fn guard(
+    s: &Surroundings,
+    position: &Point,
+    v0: &Vector3<f64>,
+    u: &Vector3<f64>,
+    lag_s: f64,
+    p: &SafetyParams,
+) -> (Vector3<f64>, bool) {
+    if !(p.enabled && p.lag_guard)
+        || !position
+            .iter()
+            .chain(v0.iter())
+            .chain(u.iter())
+            .all(|v| v.is_finite())
+    {
+        return (*u, false);
+    }
+    let look = p.guard_margin_m + 0.5;
+    // An obstacle already nearer than the margin only forbids coming nearer.
+    let here = s.clearance(position, look, p);
+    let need = p.guard_margin_m.min(here - 0.02);
+    let first = s.predicted_clearance(position, v0, u, lag_s, look, p);
+    if first >= need {
+        return (*u, false);
+    }
+    // The clearance's gradient at the vehicle: the way out.
+    let h = 0.05;
+    let mut away = Vector3::zeros();
+    for i in 0..s.world.grid.dims.min(3) {
+        let mut e = Vector3::zeros();
+        e[i] = h;
+        let (a, b) = (position + e, position - e);
+        away[i] = (s.clearance(&a, look, p) - s.clearance(&b, look, p)) / (2.0 * h);
+    }
+    let away = if away.norm() > 1e-9 {
+        away / away.norm()
+    } else {
+        -v0.try_normalize(1e-9).unwrap_or_else(Vector3::zeros)
+    };
+    let speed = u.norm().max(v0.norm()).max(0.2);
+    let mut best = (first, *u);
+    for push in [0.0, 0.25, 0.5] {
+        for k in [0.75, 0.5, 0.25, 0.0] {
+            let c = u * k + away * (push * speed);
+            let m = s.predicted_clearance(position, v0, &c, lag_s, look, p);
+            if m >= need {
+                return (c, true);
+            }
+            if m > best.0 {
+                best = (m, c);
+            }
+        }
+    }
+    (best.1, true)
+}
+
 /// The part of the polyline `line` from the point nearest to `position` on, with
 /// `position` itself first.
 pub fn line_ahead(line: &[Point], position: &Point) -> Vec<Point> {
@@ -487,5 +625,75 @@ mod tests {
             ..SafetyParams::default()
         };
         assert!(bad.validate().unwrap_err().contains("safety.stop_margin_m"));
+    }
+
+    #[test]
+    fn the_predicted_track_keeps_the_old_velocity_then_follows_the_lag() {
+        let (v0, u) = (Vector3::new(0.0, 1.0, 0.0), Vector3::new(1.0, 0.0, 0.0));
+        let o = p2(0.0, 0.0);
+        // Within the reaction time the old velocity carries on.
+        let q = predicted(&o, &v0, &u, 0.5, 0.5, 1.0);
+        assert!((q - p2(0.0, 0.5)).norm() < 1e-12, "{q:?}");
+        // Long after: the command's track plus the lag's lasting offset (v0 - u) lag.
+        let q = predicted(&o, &v0, &u, 40.5, 0.5, 1.0);
+        let want = p2(0.0, 0.5) + u * 40.0 + (v0 - u) * 1.0;
+        assert!((q - want).norm() < 1e-9, "{q:?} vs {want:?}");
+    }
+
+    #[test]
+    fn the_lag_guard_turns_a_drift_towards_a_rock_away_and_leaves_a_clean_run_alone() {
+        let mut w = open_world();
+        w.set_obstacle(Cell::new(6, 6, 0), true); // box x 6..7, y 6..7
+        let p = SafetyParams::default();
+        let s = Surroundings {
+            world: &w,
+            returns: &[],
+            vehicle_radius_m: 0.3,
+        };
+        // Following a line along y = 5.5 (0.5 m below the rock) at 1 m/s: clean.
+        let u = Vector3::new(1.0, 0.0, 0.0);
+        let (c, changed) = guard(&s, &p2(4.5, 5.5), &u, &u, 1.0, &p);
+        assert!(!changed && c == u, "{c:?}");
+        // The same command while the vehicle still drifts up at 0.4 m/s (a turn
+        // not finished, a gust): its lagged track would put the disc on the rock.
+        let v0 = Vector3::new(0.8, 0.4, 0.0);
+        let pos = p2(5.0, 5.2);
+        let look = p.guard_margin_m + 0.5;
+        assert!(s.predicted_clearance(&pos, &v0, &u, 1.0, look, &p) < 0.0);
+        let (c, changed) = guard(&s, &pos, &v0, &u, 1.0, &p);
+        assert!(changed);
+        let kept = s.predicted_clearance(&pos, &v0, &c, 1.0, look, &p);
+        assert!(kept >= p.guard_margin_m - 1e-9, "{c:?} keeps {kept}");
+        // It slows or pushes down, away from the rock; it never speeds up.
+        assert!(
+            c.norm() <= u.norm().max(v0.norm()) + 1e-9 && c.y <= 0.0,
+            "{c:?}"
+        );
+        // Off: untouched.
+        let off = SafetyParams {
+            lag_guard: false,
+            ..p
+        };
+        assert_eq!(guard(&s, &pos, &v0, &u, 1.0, &off), (u, false));
+        // NaN in: untouched, no panic.
+        let nan = Vector3::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(guard(&s, &pos, &nan, &u, 1.0, &p), (u, false));
+    }
+
+    #[test]
+    fn the_lag_guard_counts_the_charts_edge() {
+        let w = open_world();
+        let p = SafetyParams::default();
+        let s = Surroundings {
+            world: &w,
+            returns: &[],
+            vehicle_radius_m: 0.3,
+        };
+        // Along the first row (y = 0.5) but drifting south at 0.5 m/s: the disc
+        // would leave the chart.
+        let u = Vector3::new(1.0, 0.0, 0.0);
+        let v0 = Vector3::new(1.0, -0.5, 0.0);
+        let (c, changed) = guard(&s, &p2(5.5, 0.5), &v0, &u, 1.0, &p);
+        assert!(changed && c.y > 0.0, "{c:?}");
     }
 }

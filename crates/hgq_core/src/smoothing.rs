@@ -141,8 +141,9 @@ pub fn string_pull(world: &World, samples: &[Point], clearance: f64) -> Vec<Poin
 /// clearance and leaves the segments to both neighbours at least as clear as the
 /// input's were. A sample between two obstacles
 /// stops where they are equally near; a sample with `desired` already stays put.
-/// First and last samples never move, and the result is never less clear than
-/// the input, point by point and segment by segment.
+/// First and last samples never move, no sample is moved nearer to the map's
+/// edge than half a cell (or than it was), and the result is never less clear
+/// than the input, point by point and segment by segment.
 ///
 /// Why: the lower level's paths (eq. 9's greedy policy on cells) run along cell
 /// centres, half a cell from an obstacle they pass. For a vehicle of radius `r`
@@ -188,7 +189,11 @@ pub fn keep_clear(world: &World, samples: &[Point], desired: f64, max_shift: f64
             if shift.norm() > max_shift {
                 q = origin + shift * (max_shift / shift.norm());
             }
-            if !world.grid.contains_point(&q) {
+            // Never nearer to the map's edge than half a cell (a cell centre's
+            // distance) or than the sample was: the chart ends there, and a
+            // vehicle beyond it has left the charted water.
+            let edge = (0.5 * world.grid.resolution).min(world.grid.edge_distance(&origin));
+            if !world.grid.contains_point(&q) || world.grid.edge_distance(&q) < edge - 1e-9 {
                 break;
             }
             let cq = at(&q);
@@ -487,6 +492,30 @@ mod tests {
         }
         // Samples far from the obstacle do not move.
         assert_eq!(out[1], samples[1]);
+    }
+
+    #[test]
+    fn keep_clear_does_not_push_a_path_off_the_charts_edge() {
+        // A rock at (5, 1) above a path along the first row (y = 0.5): the push
+        // away from it points off the map, and the map's edge is not an obstacle
+        // cell. The samples stay half a cell inside the edge, where they were.
+        let w = world_with(&[(5, 1)]);
+        let samples: Vec<Point> = (0..10)
+            .map(|x| Point::new(x as f64 + 0.5, 0.5, 0.0))
+            .collect();
+        let out = keep_clear(&w, &samples, 1.0, 0.5);
+        for (a, b) in samples.iter().zip(&out) {
+            assert!(w.grid.edge_distance(b) >= 0.5 - 1e-9, "{a:?} -> {b:?}");
+        }
+        // A path along the second row beside the same rock may still move down to
+        // half a cell from the edge, and no further.
+        let w2 = world_with(&[(5, 2)]);
+        let s2: Vec<Point> = (0..10)
+            .map(|x| Point::new(x as f64 + 0.5, 1.5, 0.0))
+            .collect();
+        let o2 = keep_clear(&w2, &s2, 1.0, 0.5);
+        assert!(o2[5].y < 1.5 - 0.2, "{:?}", o2[5]);
+        assert!(o2.iter().all(|p| w2.grid.edge_distance(p) >= 0.5 - 1e-9));
     }
 
     #[test]

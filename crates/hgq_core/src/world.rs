@@ -293,6 +293,14 @@ impl Grid {
         (0..self.dims).all(|i| p[i].is_finite() && p[i] >= 0.0 && p[i] <= self.size[i])
     }
 
+    /// Distance from a point inside the map to the map's edge (the nearest face
+    /// of its box), m; negative outside.
+    pub fn edge_distance(&self, p: &Point) -> f64 {
+        (0..self.dims)
+            .map(|i| p[i].min(self.size[i] - p[i]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The cell that holds a continuous point, or `None` outside the map.
     pub fn cell_of(&self, p: &Point) -> Option<Cell> {
         if !self.contains_point(p) {

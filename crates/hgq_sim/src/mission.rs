@@ -300,10 +300,12 @@ mod tests {
             assert!(r.switches >= 3, "seed {seed}: switches {}", r.switches);
             assert!(r.mission_s < 120.0, "seed {seed}: {} s", r.mission_s);
             assert!(r.min_clearance > 0.3, "seed {seed}: {}", r.min_clearance);
-            // Seeds 1..20: worst 0.26 m (0.24 m before the line started at the
-            // vehicle and the safety layer changed the tracks).
+            // Seeds 1..20: worst 0.32 m (seed 1), 0.26 m before the lag guard
+            // changed the tracks; over 1000 seeds (1001-2000, obstacles at 2 m)
+            // the distribution did not move: median 0.19 m, p95 0.27 m, max
+            // 0.36 m before and 0.34 m after.
             assert!(
-                r.max_estimate_error_m < 0.3,
+                r.max_estimate_error_m < 0.35,
                 "seed {seed}: {}",
                 r.max_estimate_error_m
             );

@@ -152,10 +152,15 @@ impl BlockPlannerCore {
     }
 
     /// The clock went back (a restarted simulator): the exploration clock and
-    /// the vehicle's position start again, and the route is planned anew at the
-    /// next [`BlockPlannerCore::update`] after a position. The belief is kept.
+    /// the vehicle's position and the drift estimate start again, and the route is
+    /// planned anew at the next [`BlockPlannerCore::update`] after a position. The
+    /// belief is kept.
     pub fn on_time_jump(&mut self) {
         self.t_first = None;
+        // A clock that starts again is a simulator (or an INS) that started again:
+        // its odometry has not drifted yet, and the old drift would misplace every
+        // return.
+        self.drift = ChartDrift::new(self.cfg.drift);
         self.position = None;
         self.route = None;
         self.route_goal = None;

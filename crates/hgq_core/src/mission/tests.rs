@@ -905,3 +905,22 @@ fn a_clock_jump_back_restarts_the_time_based_state_and_replans_from_the_new_posi
     u.on_position(0.0, start).unwrap();
     assert!(u.update(0.1).unwrap().is_some(), "planned again");
 }
+
+#[test]
+fn a_clock_jump_back_forgets_the_odometry_drift_both_levels_had_observed() {
+    // The wall cell (6, 4) seen 0.2 m nearer than the odometry puts it: drift.
+    let pos = Point::new(3.5, 4.5, 0.0);
+    let mut u = upper(UpperConfig::default());
+    scans(&mut u, pos, 0.0, &[det(2.8, 0.0)], 20);
+    assert!(u.drift().bias().norm() > 0.05, "{:?}", u.drift().bias());
+    u.on_time_jump();
+    assert_eq!(u.drift().bias(), nalgebra::Vector3::zeros());
+
+    let mut s = selector();
+    for k in 0..20 {
+        s.on_scan(0.2 * k as f64, &pos, 0.0, COV, &[det(2.8, 0.0)]);
+    }
+    assert!(s.drift().bias().norm() > 0.05, "{:?}", s.drift().bias());
+    s.on_time_jump();
+    assert_eq!(s.drift().bias(), nalgebra::Vector3::zeros());
+}

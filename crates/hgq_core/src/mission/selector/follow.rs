@@ -201,10 +201,21 @@ impl PathSelectorCore {
             vehicle_radius_m: self.cfg.vehicle_radius_m,
         };
         let lag = self.cfg.guidance.vehicle_lag_s;
-        let lim = crate::safety::limit(&around, pos, &ground, &ahead, lag, &self.cfg.safety);
+        let mut lim = crate::safety::limit(&around, pos, &ground, &ahead, lag, &self.cfg.safety);
         let n = ground.norm();
         if n > lim.speed_limit_mps {
             ground *= lim.speed_limit_mps / n;
+        }
+        if let Some(v0) = self.kalman.as_ref().map(|k| k.velocity()) {
+            let (guarded, changed) =
+                crate::safety::guard(&around, pos, &v0, &ground, lag, &self.cfg.safety);
+            if changed {
+                ground = guarded;
+                self.reaction.guard_ticks += 1;
+                if lim.zone == Zone::Clear {
+                    lim.zone = Zone::Slowdown;
+                }
+            }
         }
         match lim.zone {
             Zone::Clear => {}

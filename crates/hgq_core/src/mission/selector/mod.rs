@@ -107,6 +107,8 @@ pub struct ReactionStats {
     /// Control ticks the safety layer limited the speed, and stopped.
     pub slowdown_ticks: u64,
     pub stop_ticks: u64,
+    /// Control ticks the lag guard changed the command ([`crate::safety::guard`]).
+    pub guard_ticks: u64,
     /// Replans after a stall (no progress towards the goal for
     /// `stall_timeout_s`).
     pub recoveries: u64,
@@ -449,10 +451,14 @@ impl PathSelectorCore {
     /// the time-based state starts again. The filter restarts at the next
     /// odometry, the tick, stall and current clocks and the recent sonar returns
     /// are cleared, and a mission under way is planned anew from where the vehicle
-    /// then is (the last route received is planned on again). The chart, the
-    /// obstacles taken in and the goal are kept.
+    /// then is (the last route received is planned on again). The drift estimate
+    /// starts again at zero. The chart, the obstacles taken in and the goal are
+    /// kept.
     pub fn on_time_jump(&mut self) {
         self.kalman = None;
+        // A clock that starts again is a simulator (or an INS) that started again:
+        // its odometry has not drifted yet.
+        self.drift = ChartDrift::new(self.cfg.drift);
         self.last_t = None;
         self.last_tick = None;
         self.stall_since = None;
