@@ -25,12 +25,12 @@ use hgq_msgs::geometry_msgs::PoseStamped;
 use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
-use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
-use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
+use hgq_node::paths::{overridden_params, seed_param};
+use hgq_node::planners::{self, TimeJumps};
 use hgq_node::{
     limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
     Publisher,
@@ -91,8 +91,8 @@ struct Planner {
     last_error: Option<String>,
     /// The frame names and the static transforms.
     frames: Frames,
-    /// [`hgq_node::Clock::jumps`] seen.
-    seen_jumps: u64,
+    /// `/clock` going back.
+    jumps: TimeJumps,
 }
 
 impl Planner {
@@ -186,35 +186,25 @@ impl Planner {
     }
 
     /// A `/clock` that went back (a restarted simulator) resets the time-based
-    /// state, as rclcpp's jump handlers would: the core's clocks and position, and
-    /// the pose buffer.
+    /// state: the core's clocks and position, and the pose buffer.
     fn watch_time_jumps(&mut self) {
-        let jumps = self.node.clock().jumps();
-        if jumps != self.seen_jumps {
-            self.seen_jumps = jumps;
+        if self
+            .jumps
+            .check(&self.node, &mut self.poses, &mut self.odom)
+        {
             self.core.on_time_jump();
-            self.poses = PoseBuffer::new(POSE_HISTORY);
-            self.odom = None;
-            self.node.logger().warn(
-                "the clock went back: time-based state reset, replanning from the next position",
-            );
         }
     }
 
     /// The goal held, on `hgq/goal` (latched).
     fn publish_goal(&self) {
-        let g = self.core.goal();
-        let msg = PoseStamped {
-            header: self.header(),
-            pose: hgq_msgs::geometry_msgs::Pose {
-                position: convert::to_msg_point(&self.frames.to_global(&g)),
-                orientation: hgq_msgs::geometry_msgs::Quaternion::IDENTITY,
-            },
-        };
-        if let Err(e) = self.out.goal.publish(msg) {
-            self.latch
-                .report("publish_goal", format!("publish hgq/goal: {e:?}"));
-        }
+        planners::publish_goal(
+            &self.out.goal,
+            self.header(),
+            &self.frames,
+            &self.core.goal(),
+            &self.latch,
+        );
     }
 
     /// A goal path_selector took (`hgq/goal`): the same as one on `goal_pose`,
@@ -461,26 +451,14 @@ async fn run() -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
 
-    let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
-    let scenario_path = resolve_data_path(&scenario_param);
-    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
-    let chart_rules = hgq_node::chart::rules(&node)?;
     let mut frames = Frames::from_node(&node)?;
-    let map_sub = if scenario_param.is_empty() {
-        Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
-    } else {
-        None
-    };
-    let scenario = match &map_sub {
-        Some(sub) => {
-            let (site, origin) =
-                hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?;
-            frames.origin = origin;
-            site
-        }
-        None => Site::load(&scenario_path)
-            .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
-    };
+    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
+    let hgq_node::chart::Loaded {
+        site: scenario,
+        path: scenario_path,
+        rules: chart_rules,
+        maps: map_sub,
+    } = hgq_node::chart::load(&node, &mut frames).await?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
     for (name, v) in HGQ_PARAMS.iter().zip([h.a, h.b, h.gamma, h.alpha]) {
@@ -527,9 +505,7 @@ async fn run() -> Result<(), String> {
     let goal_sub = node
         .subscription::<PoseStamped>("goal_pose", qos::reliable(1)) // the latest goal wins; RustDDS keeps 1 sample
         .map_err(|e| e.to_string())?;
-    let tf_static_sub = node
-        .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
-        .map_err(|e| e.to_string())?;
+    let tf_static_sub = planners::subscribe_tf_static(&node).map_err(|e| e.to_string())?;
 
     log.info(format!(
         "{} on scenario {} ({}D, blocks {:?}, goal {:?})",
@@ -560,7 +536,7 @@ async fn run() -> Result<(), String> {
         params_dirty: false,
         last_error: None,
         frames,
-        seen_jumps: 0,
+        jumps: TimeJumps::new(),
     };
     p.publish_obstacles();
     p.publish_blocks(&[]);
@@ -570,10 +546,7 @@ async fn run() -> Result<(), String> {
     let mut goals = pin!(goal_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
     let mut tf_static = pin!(tf_static_sub.async_stream());
-    let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
-        Some(sub) => Box::pin(sub.async_stream()),
-        None => Box::pin(futures::stream::pending()),
-    };
+    let mut maps = hgq_node::chart::updates(map_sub.as_ref());
     let why = loop {
         tokio::select! {
             why = p.node.shutdown().wait() => break why,
@@ -606,15 +579,7 @@ async fn run() -> Result<(), String> {
                 Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
                 Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
             },
-            Some(m) = tf_static.next() => match m {
-                Ok((m, _)) => {
-                    let refused = p.frames.on_tf_static(&m);
-                    if refused > 0 {
-                        p.latch.report("tf_static", format!("/tf_static: {refused} transform(s) refused (not finite, a loop or a zero rotation)"));
-                    }
-                }
-                Err(e) => { p.latch.report("tf_static_read", format!("/tf_static: {e:?}")); }
-            },
+            Some(m) = tf_static.next() => planners::on_tf_static(&mut p.frames, m, &p.latch),
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }
                 Err(e) => { p.latch.report("map_read", format!("map: {e:?}")); }

@@ -4,14 +4,18 @@
 //! conversion ([`hgq_site::Site::from_occupancy`] decides what it means) and the
 //! wait for the first good grid.
 
-use std::pin::pin;
+use std::path::PathBuf;
+use std::pin::{pin, Pin};
 
-use futures::StreamExt;
+use futures::{Stream, StreamExt};
 use hgq_core::params::HgqParams;
 use hgq_msgs::nav_msgs::OccupancyGrid;
 use hgq_site::{ChartRules, Site, SiteError};
+use ros2_client::{MessageInfo, ReadResult};
 
+use crate::frames::Frames;
 use crate::node::{BoundedSubscription, HgqNode, HgqNodeBuilder, NodeError};
+use crate::paths::resolve_data_path;
 use crate::{limits, qos};
 
 /// The chart parameters every planner declares.
@@ -139,4 +143,57 @@ pub async fn first(
             },
         }
     }
+}
+
+/// A planner's chart at start ([`load`]).
+pub struct Loaded {
+    /// The site: the scenario file's, or the first good grid's.
+    pub site: Site,
+    /// The `scenario` parameter as resolved ([`resolve_data_path`]), for
+    /// messages.
+    pub path: PathBuf,
+    /// The chart rules of the node's parameters, for later grids.
+    pub rules: ChartRules,
+    /// With an empty `scenario`: the `map_topic` subscription, whose later grids
+    /// replace the chart.
+    pub maps: Option<BoundedSubscription<OccupancyGrid>>,
+}
+
+/// The later grids on `map_topic` ([`Loaded::maps`]); with none (a scenario
+/// file) a stream that never yields.
+#[allow(clippy::type_complexity)]
+pub fn updates(
+    maps: Option<&BoundedSubscription<OccupancyGrid>>,
+) -> Pin<Box<dyn Stream<Item = ReadResult<(OccupancyGrid, MessageInfo)>> + Send + '_>> {
+    match maps {
+        Some(sub) => Box::pin(sub.async_stream()),
+        None => Box::pin(futures::stream::pending()),
+    }
+}
+
+/// The start-up chart choice both planners make: the `scenario` file, or with
+/// an empty `scenario` the first good grid on `map_topic` (waited for; its
+/// origin goes into `frames`).
+pub async fn load(node: &HgqNode, frames: &mut Frames) -> Result<Loaded, String> {
+    let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
+    let path = resolve_data_path(&scenario_param);
+    let rules = rules(node)?;
+    if !scenario_param.is_empty() {
+        let site = Site::load(&path).map_err(|e| format!("scenario {}: {e}", path.display()))?;
+        return Ok(Loaded {
+            site,
+            path,
+            rules,
+            maps: None,
+        });
+    }
+    let sub = subscribe(node).map_err(|e| e.to_string())?;
+    let (site, origin) = first(node, &sub, &rules, &HgqParams::default()).await?;
+    frames.origin = origin;
+    Ok(Loaded {
+        site,
+        path,
+        rules,
+        maps: Some(sub),
+    })
 }

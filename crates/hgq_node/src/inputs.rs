@@ -11,7 +11,7 @@ use hgq_core::mission::{
 };
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::upper::{route_from_points, RouteError};
-use hgq_core::world::Point;
+use hgq_core::world::{Point, World};
 use hgq_msgs::builtin_interfaces::Duration;
 use hgq_msgs::geometry_msgs::PoseStamped;
 use hgq_msgs::nav2_msgs::{NavigateToPoseFeedback, NavigateToPoseGoal, NavigateToPoseResult};
@@ -50,6 +50,63 @@ impl InputError {
             InputError::NoPose => "before_odometry",
         }
     }
+}
+
+/// A core that holds a goal and takes one from `hgq/goal`.
+pub trait GoalCore {
+    /// What taking a goal gives back.
+    type Taken;
+    /// The chart goals are checked against.
+    fn goal_map(&self) -> &World;
+    /// The goal held.
+    fn held_goal(&self) -> Point;
+    /// Takes `g` (already in the map).
+    fn take_goal(&mut self, g: Point) -> Result<Self::Taken, MissionError>;
+}
+
+impl GoalCore for PathSelectorCore {
+    /// What became of the block route.
+    type Taken = RouteUse;
+    fn goal_map(&self) -> &World {
+        self.map()
+    }
+    fn held_goal(&self) -> Point {
+        self.goal()
+    }
+    fn take_goal(&mut self, g: Point) -> Result<RouteUse, MissionError> {
+        self.set_goal(g)
+    }
+}
+
+impl GoalCore for BlockPlannerCore {
+    /// The goal taken.
+    type Taken = Point;
+    fn goal_map(&self) -> &World {
+        self.map()
+    }
+    fn held_goal(&self) -> Point {
+        self.goal()
+    }
+    fn take_goal(&mut self, g: Point) -> Result<Point, MissionError> {
+        self.set_goal(g)?;
+        Ok(g)
+    }
+}
+
+/// `hgq/goal` (the goal the other planner took, latched): like a goal on
+/// `/goal_pose`, but `Ok(None)` when it is the goal held already.
+pub fn taken_goal<C: GoalCore>(
+    core: &mut C,
+    m: &PoseStamped,
+    frames: &Frames,
+) -> Result<Option<C::Taken>, InputError> {
+    let g = frames.to_chart(&convert::pose_position(m)?);
+    let g =
+        hgq_core::mission::goal_in_map(core.goal_map(), frames.core_frame(&m.header.frame_id), g)?;
+    if g == core.held_goal() {
+        return Ok(None);
+    }
+    Ok(Some(core.take_goal(g)?))
 }
 
 /// path_selector's inputs ([`PathSelectorCore`]).
@@ -181,21 +238,9 @@ pub mod selector {
         Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
     }
 
-    /// `hgq/goal` as recorded (the goals this node took, from `/goal_pose` or the
-    /// action), for a replay: `Ok(None)` when it is the goal held already.
-    pub fn taken_goal(
-        core: &mut PathSelectorCore,
-        m: &PoseStamped,
-        frames: &Frames,
-    ) -> Result<Option<RouteUse>, InputError> {
-        let g = frames.to_chart(&convert::pose_position(m)?);
-        let g =
-            hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
-        if g == core.goal() {
-            return Ok(None);
-        }
-        Ok(Some(core.set_goal(g)?))
-    }
+    /// `hgq/goal`: block_planner's latched goal after a restart, or as recorded
+    /// for a replay ([`super::taken_goal`]; what the route became).
+    pub use super::taken_goal;
 
     /// A `navigate_to_pose` goal at node time `t` ([`Navigation::start`]); a pose
     /// that is not a number is refused like a goal outside the map.
@@ -305,22 +350,9 @@ pub mod block_planner {
         Ok(core.on_detections(&pose.position, pose.yaw, var, &dets))
     }
 
-    /// `hgq/goal` (a goal path_selector took): like [`goal`], but `Ok(None)` when
-    /// it is the goal held already (it usually came on `/goal_pose` too).
-    pub fn taken_goal(
-        core: &mut BlockPlannerCore,
-        m: &PoseStamped,
-        frames: &Frames,
-    ) -> Result<Option<Point>, InputError> {
-        let g = frames.to_chart(&convert::pose_position(m)?);
-        let g =
-            hgq_core::mission::goal_in_map(core.map(), frames.core_frame(&m.header.frame_id), g)?;
-        if g == core.goal() {
-            return Ok(None);
-        }
-        core.set_goal(g)?;
-        Ok(Some(g))
-    }
+    /// `hgq/goal` (a goal path_selector took; it usually came on `/goal_pose`
+    /// too): [`super::taken_goal`], the goal taken.
+    pub use super::taken_goal;
 
     /// `/goal_pose`: the goal taken, or `Err` when it is refused.
     pub fn goal(

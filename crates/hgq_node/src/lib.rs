@@ -46,6 +46,7 @@ pub mod names;
 mod node;
 pub mod params;
 pub mod paths;
+pub mod planners;
 pub mod pose_buffer;
 pub mod qos;
 pub mod services;

@@ -27,6 +27,11 @@ impl PoseBuffer {
         }
     }
 
+    /// Forgets every pose (a clock that went back), keeping the capacity.
+    pub fn clear(&mut self) {
+        self.poses.clear();
+    }
+
     /// Adds the pose stamped `t`. A stamp older than the newest one (time went
     /// back: a restarted simulator) starts the buffer again; a non-finite stamp
     /// is ignored.

@@ -36,7 +36,8 @@ use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
-use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
+use hgq_node::paths::{overridden_params, seed_param};
+use hgq_node::planners::{self, TimeJumps};
 use hgq_node::services::{
     self, CancelHandle, GoalEndStatus, NavEvent, NavHandle, NavigateServer, NewGoalHandle,
 };
@@ -47,7 +48,6 @@ use hgq_node::{
 
 /// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
 const POSE_HISTORY: usize = 200;
-use hgq_site::Site;
 use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
@@ -127,24 +127,13 @@ struct Selector {
     nav: Option<(NavHandle, Navigation)>,
     /// The frame names and the static transforms.
     frames: Frames,
-    /// [`hgq_node::Clock::jumps`] seen.
-    seen_jumps: u64,
+    /// `/clock` going back.
+    jumps: TimeJumps,
 }
 
 impl Selector {
     fn header(&self) -> Header {
         Header::new(&self.frames.global, self.node.clock().stamp())
-    }
-
-    /// `/tf_static`: the sensors' mounts, for the sonar's frame.
-    fn on_tf_static(&mut self, m: &TFMessage) {
-        let refused = self.frames.on_tf_static(m);
-        if refused > 0 {
-            self.latch.report(
-                "tf_static",
-                format!("/tf_static: {refused} transform(s) refused (not finite, a loop or a zero rotation)"),
-            );
-        }
     }
 
     /// REP-105: `global_frame -> odom_frame` on /tf carries the odometry drift the
@@ -355,18 +344,13 @@ impl Selector {
 
     /// The goal taken, on `hgq/goal` (latched) for block_planner.
     fn publish_goal(&self) {
-        let g = self.core.goal();
-        let msg = PoseStamped {
-            header: self.header(),
-            pose: Pose {
-                position: convert::to_msg_point(&self.frames.to_global(&g)),
-                orientation: Quaternion::IDENTITY,
-            },
-        };
-        if let Err(e) = self.out.goal.publish(msg) {
-            self.latch
-                .report("publish_goal", format!("publish hgq/goal: {e:?}"));
-        }
+        planners::publish_goal(
+            &self.out.goal,
+            self.header(),
+            &self.frames,
+            &self.core.goal(),
+            &self.latch,
+        );
     }
 
     /// A `navigate_to_pose` goal: taken (it preempts the one running) or ended at
@@ -512,18 +496,14 @@ impl Selector {
     }
 
     /// A `/clock` that went back (a restarted simulator) resets the time-based
-    /// state, as rclcpp's jump handlers would: the core's filter and clocks
-    /// ([`PathSelectorCore::on_time_jump`]) and the pose buffer.
+    /// state: the core's filter and clocks ([`PathSelectorCore::on_time_jump`])
+    /// and the pose buffer.
     fn watch_time_jumps(&mut self) {
-        let jumps = self.node.clock().jumps();
-        if jumps != self.seen_jumps {
-            self.seen_jumps = jumps;
+        if self
+            .jumps
+            .check(&self.node, &mut self.poses, &mut self.odom)
+        {
             self.core.on_time_jump();
-            self.poses = PoseBuffer::new(POSE_HISTORY);
-            self.odom = None;
-            self.node.logger().warn(
-                "the clock went back: time-based state reset, replanning from the next position",
-            );
         }
     }
 
@@ -771,26 +751,14 @@ async fn run() -> Result<(), String> {
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
-    let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
-    let scenario_path = resolve_data_path(&scenario_param);
-    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
-    let chart_rules = hgq_node::chart::rules(&node)?;
     let mut frames = Frames::from_node(&node)?;
-    let map_sub = if scenario_param.is_empty() {
-        Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
-    } else {
-        None
-    };
-    let scenario = match &map_sub {
-        Some(sub) => {
-            let (site, origin) =
-                hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?;
-            frames.origin = origin;
-            site
-        }
-        None => Site::load(&scenario_path)
-            .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
-    };
+    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
+    let hgq_node::chart::Loaded {
+        site: scenario,
+        path: scenario_path,
+        rules: chart_rules,
+        maps: map_sub,
+    } = hgq_node::chart::load(&node, &mut frames).await?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
     for (name, v) in ["a", "b", "gamma", "alpha", "sigma2"]
@@ -858,9 +826,7 @@ async fn run() -> Result<(), String> {
     let det_sub = node
         .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
-    let tf_static_sub = node
-        .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
-        .map_err(|e| e.to_string())?;
+    let tf_static_sub = planners::subscribe_tf_static(&node).map_err(|e| e.to_string())?;
     // block_planner's latched goal: after a restart, the mission's goal comes
     // back from there (this node's own samples are the goal it holds: no news).
     let taken_goal_sub = node
@@ -919,7 +885,7 @@ async fn run() -> Result<(), String> {
         navigate,
         nav: None,
         frames,
-        seen_jumps: 0,
+        jumps: TimeJumps::new(),
     };
     let mut odom = pin!(odom_sub.async_stream());
     let mut obstacles = pin!(obstacles_sub.async_stream());
@@ -928,10 +894,7 @@ async fn run() -> Result<(), String> {
     let mut dets = pin!(det_sub.async_stream());
     let mut tf_static = pin!(tf_static_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
-    let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
-        Some(sub) => Box::pin(sub.async_stream()),
-        None => Box::pin(futures::stream::pending()),
-    };
+    let mut maps = hgq_node::chart::updates(map_sub.as_ref());
     let why = loop {
         tokio::select! {
             why = s.node.shutdown().wait() => break why,
@@ -992,10 +955,7 @@ async fn run() -> Result<(), String> {
                 Ok((m, _)) => s.on_taken_goal(&m),
                 Err(e) => { s.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
             },
-            Some(m) = tf_static.next() => match m {
-                Ok((m, _)) => s.on_tf_static(&m),
-                Err(e) => { s.latch.report("tf_static_read", format!("/tf_static: {e:?}")); }
-            },
+            Some(m) = tf_static.next() => planners::on_tf_static(&mut s.frames, m, &s.latch),
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => s.on_map(&m, &chart_rules),
                 Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
