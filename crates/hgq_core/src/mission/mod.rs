@@ -13,6 +13,8 @@
 //! - [`messages`]: what an input means (goal, pose variance), one rule for both.
 //! - [`command`]: the body-frame command from a tick's velocity.
 //! - [`navigate`]: a `navigate_to_pose` goal: taken or refused, feedback, result.
+//! - [`trust`]: whose samples an internal topic takes (the writer's node, named
+//!   through the ROS 2 graph).
 
 pub mod block_planner;
 pub mod command;
@@ -21,6 +23,7 @@ pub mod navigate;
 pub mod selector;
 #[cfg(test)]
 mod tests;
+pub mod trust;
 
 pub use block_planner::{BlockPlannerCore, UpperConfig, UpperPhase};
 pub use command::{body_command, heading_rate, BodyCommand};
@@ -28,7 +31,7 @@ pub use messages::{check_goal, goal_in_map, position_variance};
 pub use navigate::{NavFailure, NavFeedback, NavStatus, Navigation};
 pub use selector::{
     PathSelectorCore, PeerPlanner, Phase, ReactionStats, RouteUse, ScanOutcome, SelectorConfig,
-    Tick,
+    Tick, ROUTE_FOR_ANOTHER_GOAL,
 };
 // The frame transforms and the sensor type, where the nodes have always found them.
 pub use crate::detection::Detection;

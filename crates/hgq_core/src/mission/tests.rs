@@ -590,6 +590,41 @@ fn body_command_compensates_the_yaw_rate() {
 }
 
 #[test]
+fn a_route_for_another_goal_does_not_displace_the_current_goals_route() {
+    let mut s = selector();
+    s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)
+        .unwrap();
+    let used = s.on_route(route()).unwrap();
+    assert!(matches!(used, RouteUse::Planned { .. }), "{used:?}");
+    let version = s.path_version();
+    // A well-formed route to block (1, 0), not the goal's (1, 1): not taken.
+    let other = vec![Block::new(0, 0, 0), Block::new(1, 0, 0)];
+    assert_eq!(
+        s.on_route(other).unwrap(),
+        RouteUse::Waiting(ROUTE_FOR_ANOTHER_GOAL)
+    );
+    assert_eq!(s.path_version(), version, "the path followed is unchanged");
+    assert_eq!(s.phase(), &Phase::Following);
+    // Another goal in the same block: planned at once on the route kept for
+    // the goal's block, not on the other one.
+    let used = s.set_goal(Point::new(9.5, 10.5, 0.0)).unwrap();
+    assert!(matches!(used, RouteUse::Planned { .. }), "{used:?}");
+    // A goal in block (1, 0): the route set aside for it is planned on.
+    let used = s.set_goal(Point::new(10.5, 1.5, 0.0)).unwrap();
+    assert!(matches!(used, RouteUse::Planned { .. }), "{used:?}");
+    // Off the map or not adjacent: refused, the route kept.
+    assert!(matches!(
+        s.on_route(vec![Block::new(0, 0, 0), Block::new(1, 1, 0)]),
+        Err(MissionError::BadRoute(_))
+    ));
+    assert!(matches!(
+        s.on_route(vec![Block::new(0, 0, 0), Block::new(2, 0, 0)]),
+        Err(MissionError::BadRoute(_))
+    ));
+    assert_eq!(s.phase(), &Phase::Following);
+}
+
+#[test]
 fn a_route_for_another_goal_waits_for_it_and_a_goal_pose_must_be_in_map() {
     let mut s = selector();
     s.on_odometry(0.0, Point::new(0.5, 0.5, 0.0), Matrix3::identity() * COV)

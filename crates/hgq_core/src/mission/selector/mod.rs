@@ -126,6 +126,10 @@ pub enum RouteUse {
     Failed(MissionError),
 }
 
+/// [`RouteUse::Waiting`]'s reason for a route that does not lead to the
+/// current goal's block.
+pub const ROUTE_FOR_ANOTHER_GOAL: &str = "the route leads to another goal";
+
 /// The path_selector node's logic (paper 3.2, steps 4-12).
 #[derive(Debug, Clone)]
 pub struct PathSelectorCore {
@@ -136,9 +140,13 @@ pub struct PathSelectorCore {
     guidance: LosGuidance,
     goal: Point,
     route: Option<Vec<Block>>,
-    /// The last block route received, and the (route, goal) last planned on, so
-    /// a failing one is not retried.
+    /// The last block route received for the current goal (or before any
+    /// goal), the last one received for another goal (kept for when that goal
+    /// comes: block_planner may route a `/goal_pose` goal before this node takes
+    /// it), and the (route, goal) last planned on, so a failing one is not
+    /// retried.
     received_route: Option<Vec<Block>>,
+    other_route: Option<Vec<Block>>,
     tried_route: Option<(Vec<Block>, Point)>,
     known: Vec<ObstacleEstimate>,
     gate_m: f64,
@@ -208,6 +216,7 @@ impl PathSelectorCore {
             goal,
             route: None,
             received_route: None,
+            other_route: None,
             tried_route: None,
             known: Vec::new(),
             gate_m,
@@ -351,13 +360,22 @@ impl PathSelectorCore {
     }
 
     /// A block route from the upper level (`/hgq/block_route`). It is checked
-    /// ([`check_route`]) and kept as the last route received, then planned on (steps
-    /// 4-6) from the current estimate when it can be: at once, or when the first
-    /// odometry or the goal it leads to arrives (see `try_route`). `Err` only
-    /// when the route is malformed (it is then not kept).
+    /// ([`check_route`]: not empty, on the map, consecutive blocks adjacent) and
+    /// kept as the last route received, then planned on (steps 4-6) from the
+    /// current estimate when it can be: at once, or when the first odometry
+    /// arrives (see `try_route`). `Err` only when the route is malformed (it is
+    /// then not kept). A route that does not lead to the current goal's block is
+    /// not taken for it ([`ROUTE_FOR_ANOTHER_GOAL`]): the current goal's route
+    /// is kept, and the other is set aside for when its goal comes.
     pub fn on_route(&mut self, route: Vec<Block>) -> Result<RouteUse, MissionError> {
         check_route(self.planner.blocks(), &route)
             .map_err(|e| MissionError::BadRoute(e.to_string()))?;
+        if self.phase != Phase::WaitingForGoal
+            && !route_ends_at(self.planner.blocks(), &route, &self.goal)
+        {
+            self.other_route = Some(route);
+            return Ok(RouteUse::Waiting(ROUTE_FOR_ANOTHER_GOAL));
+        }
         self.received_route = Some(route);
         Ok(self.try_route())
     }
@@ -381,7 +399,7 @@ impl PathSelectorCore {
             return RouteUse::Waiting("no goal yet");
         }
         if !route_ends_at(self.planner.blocks(), &route, &self.goal) {
-            return RouteUse::Waiting("the route leads to another goal");
+            return RouteUse::Waiting(ROUTE_FOR_ANOTHER_GOAL);
         }
         if self.route.as_ref() == Some(&route) && self.planned_version > 0 {
             return RouteUse::Kept;
@@ -406,6 +424,14 @@ impl PathSelectorCore {
     pub fn set_goal(&mut self, goal: Point) -> Result<RouteUse, MissionError> {
         check_goal(&self.map, &goal)?;
         self.goal = goal;
+        let blocks = self.planner.blocks();
+        let leads = |r: &Option<Vec<Block>>| {
+            r.as_ref()
+                .is_some_and(|r| route_ends_at(blocks, r, &self.goal))
+        };
+        if !leads(&self.received_route) && leads(&self.other_route) {
+            std::mem::swap(&mut self.received_route, &mut self.other_route);
+        }
         self.route = None;
         self.tried_route = None;
         self.hold = None;
