@@ -11,6 +11,19 @@ planners subscribe, and parameters out of range.
   the refusals once per cause, no obstacle was spawned, and their RSS (/proc/PID/status VmRSS) is within 2x the
   working RSS measured before, plus what RustDDS itself may still hold of the
   oversized samples (see docs/limits.md).
+  path_selector runs with ``trusted_publishers:=false`` here, so the hostile
+  samples on ``hgq/obstacles`` and ``hgq/block_route`` reach its content checks
+  (with the default, the ones that decode are refused as a foreign node's).
+* ``test_foreign_publishers_are_refused``: once the suite follows a path, a
+  foreign rclpy node (``/forger``) publishes, on the same topics and with the
+  same QoS as block_planner, a forged block route (the other way round the
+  wall) and a forged obstacle cloud with an obstacle on the followed path, twice
+  each. path_selector logs one refusal per topic naming ``/forger``, plans on
+  no route and switches for no obstacle after them, and the vehicle reaches the
+  goal. ``test_foreign_publishers_taken_without_trust`` sends the same forgeries
+  to a suite with ``trusted_publishers:=false``: they are taken (a new plan on
+  the forged route, a switch for the forged obstacle), so the first test can
+  fail.
 * ``test_out_of_range_parameter_stops_the_node``: ``-p max_speed:=-1`` and
   friends end the node with a non-zero status and a line naming the parameter.
 * ``test_set_out_of_range_is_refused``: a live ``set_parameters`` of a negative
@@ -213,7 +226,8 @@ def test_hostile_samples(launch, binary, rclpy_node):
 
     scn = sl.Scenario(SMALL_2D)
     procs = {}
-    for name, argv in sl.suite_commands(SMALL_2D, rtf=RTF, bins=binary("auv_sim").parent):
+    extra = {"path_selector": ["-p", "trusted_publishers:=false"]}
+    for name, argv in sl.suite_commands(SMALL_2D, rtf=RTF, bins=binary("auv_sim").parent, extra=extra):
         procs[name] = launch(argv, name=name)
     n = rclpy_node.node
     cmds, diags, paths = [], {}, []
@@ -311,6 +325,103 @@ def test_hostile_samples(launch, binary, rclpy_node):
     for p, f in figures.items():
         kept = sum(2 * len(samples[t][0][1]) for t in READERS if p in READERS[t]) // 1024
         assert f["after"] <= 2 * f["working"] + kept, f"{p}: {f}, RustDDS {kept} kB\n{outputs(procs)}"
+
+
+# ---------------------------------------------------------------------------
+# foreign publishers (issue 12 item 2)
+
+FORGER = "forger"
+FORGED = "hgq/{topic} from node /forger refused"
+
+
+def other_route(route_points):
+    """small_2d's 2 x 2 blocks: the block route the other way round the wall."""
+    centres = [(round(x, 1), round(y, 1)) for x, y in route_points]
+    via = (7.5, 2.5) if (2.5, 7.5) in centres else (2.5, 7.5)
+    return [(2.5, 2.5), via, (7.5, 7.5)]
+
+
+def forge(launch, binary, rclpy_node, trusted):
+    """Runs small_2d; once path_selector follows a path, a node named /forger
+    publishes a forged route and an obstacle on the followed path (latched,
+    reliable, as block_planner does), twice each. Returns (procs, io, log
+    offset of path_selector at the forgery, scenario)."""
+    import rclpy
+    from nav_msgs.msg import Path as PathMsg
+    from sensor_msgs.msg import PointCloud2
+
+    scn = sl.Scenario(SMALL_2D)
+    extra = {"path_selector": ["-p", f"trusted_publishers:={'true' if trusted else 'false'}"]}
+    procs = {}
+    for name, argv in sl.suite_commands(SMALL_2D, rtf=RTF, bins=binary("auv_sim").parent, extra=extra):
+        procs[name] = launch(argv, name=name)
+    io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor, dims=2)
+    routes = []
+    rclpy_node.node.create_subscription(PathMsg, "/hgq/block_route", routes.append, sl.qos_latched())
+    ok = io.spin_until(lambda: routes and io.phase() == "following" and io.latest_points()
+                       and io.position(), timeout=FIRST_PATH_S)
+    assert ok, f"not following in {FIRST_PATH_S} s\n{outputs(procs)}"
+    ok = io.spin_until(lambda: "planned on the block route" in procs["path_selector"].output(), timeout=10.0)
+    assert ok, outputs(procs)
+    forger = rclpy.create_node(FORGER, context=rclpy_node.context)
+    rclpy_node.executor.add_node(forger)
+    try:
+        route_pub = forger.create_publisher(PathMsg, "/hgq/block_route", sl.qos_latched())
+        obs_pub = forger.create_publisher(PointCloud2, "/hgq/obstacles", sl.qos_latched())
+        matched = io.spin_until(lambda: route_pub.get_subscription_count() >= 2
+                                and obs_pub.get_subscription_count() >= 1, timeout=20.0)
+        assert matched, (route_pub.get_subscription_count(), obs_pub.get_subscription_count())
+        # An obstacle 3-7 m ahead of the vehicle on the followed path.
+        idx, points = None, None
+        for _ in range(40):
+            points = io.latest_points()
+            idx = sl.pick_spawn(scn, points, io.position(), min_ahead=3.0, max_ahead=7.0)
+            if idx is not None:
+                break
+            io.spin_until(lambda: False, timeout=0.25)
+        assert idx is not None, f"no cell ahead on {points} from {io.position()}"
+        cx, cy = scn.centre(scn.cell_of(points[idx]))
+        route = other_route(sl.path_points(routes[-1], 2))
+        offset = len(procs["path_selector"].output())
+        print(f"forging route {route} and an obstacle at ({cx}, {cy}); vehicle at {io.position()}")
+        for _ in range(2):
+            obs_pub.publish(cloud_msg(["x", "y", "z", "sigma", "hits"], [[cx, cy, 0.0, 0.05, 5.0]]))
+            route_pub.publish(path_msg(route))
+            io.spin_until(lambda: False, timeout=1.5)
+        io.spin_until(lambda: False, timeout=3.0)
+    finally:
+        rclpy_node.executor.remove_node(forger)
+        forger.destroy_node()
+    return procs, io, offset, scn
+
+
+def test_foreign_publishers_are_refused(launch, binary, rclpy_node):
+    procs, io, offset, scn = forge(launch, binary, rclpy_node, trusted=True)
+    sel = procs["path_selector"].output()
+    for topic in ("block_route", "obstacles"):
+        line = FORGED.format(topic=topic)
+        assert sel.count(line) == 1, f"{line!r} {sel.count(line)} times, expected once per writer:\n{sel}"
+    after = sel[offset:]
+    assert "new obstacle" not in after, f"a forged obstacle was taken:\n{after}"
+    assert "planned on the block route" not in after, f"a forged route was planned on:\n{after}"
+    ok = io.spin_until(lambda: "goal reached" in procs["path_selector"].output(), timeout=120.0)
+    sel = procs["path_selector"].output()
+    assert ok, f"goal not reached\n{outputs(procs)}"
+    after = sel[offset:]
+    assert "new obstacle" not in after and "planned on the block route" not in after, after
+    assert "panicked" not in sel
+    assert io.max_collisions == 0, outputs(procs)
+    dead = {k: p.popen.poll() for k, p in procs.items() if p.popen.poll() is not None}
+    assert not dead, f"node(s) died: {dead}\n{outputs(procs)}"
+
+
+def test_foreign_publishers_taken_without_trust(launch, binary, rclpy_node):
+    procs, io, offset, scn = forge(launch, binary, rclpy_node, trusted=False)
+    sel = procs["path_selector"].output()
+    after = sel[offset:]
+    assert "from node /forger refused" not in sel, sel
+    assert "planned on the block route" in after, f"the forged route was not planned on:\n{after}"
+    assert "new obstacle blocks" in after, f"the forged obstacle caused no switch:\n{after}"
 
 
 # ---------------------------------------------------------------------------

@@ -51,6 +51,7 @@ pub mod pose_buffer;
 pub mod qos;
 pub mod services;
 pub mod shutdown;
+pub mod trust;
 
 pub use args::{parse_args, RosArgs};
 pub use clock::Rate;
@@ -64,6 +65,7 @@ pub use node::{
 };
 pub use pose_buffer::PoseBuffer;
 pub use ros2_client::{
-    ros2::LogLevel, ParameterValue, Publisher, QosProfile, ROSTime, Subscription,
+    ros2::LogLevel, MessageInfo, ParameterValue, Publisher, QosProfile, ROSTime, ReadResult,
+    Subscription,
 };
 pub use shutdown::Shutdown;

@@ -746,6 +746,24 @@ impl HgqNode {
         let tn = parse_type_name(type_name)?;
         let name = Name::parse(&fqn).map_err(dds)?;
         let node_name = NodeName::new(&self.namespace, &self.name).map_err(dds)?;
+        self.dds_subscription(
+            name.to_dds_name("rt", &node_name, ""),
+            tn.dds_msg_type(),
+            qos,
+            limits,
+        )
+    }
+
+    /// A subscription to the DDS topic `dds_name` (no ROS name expansion, e.g.
+    /// `ros_discovery_info`) of DDS type `dds_type`, with `qos`, decoded within
+    /// `limits`; the reader's cache keeps at most the history depth.
+    pub fn dds_subscription<T: DeserializeOwned + 'static>(
+        &self,
+        dds_name: String,
+        dds_type: String,
+        qos: QosProfile,
+        limits: Limits,
+    ) -> Result<BoundedSubscription<T>, NodeError> {
         let depth = match qos.history {
             ros2_client::qos::History::KeepLast { depth } => depth.max(1),
             ros2_client::qos::History::KeepAll => 64,
@@ -761,12 +779,7 @@ impl HgqNode {
         let dds_qos = QosPolicies::from(&qos).modify_by(&keep);
         let t = self
             .domain_participant()?
-            .create_topic(
-                name.to_dds_name("rt", &node_name, ""),
-                tn.dds_msg_type(),
-                &dds_qos,
-                rustdds::TopicKind::NoKey,
-            )
+            .create_topic(dds_name, dds_type, &dds_qos, rustdds::TopicKind::NoKey)
             .map_err(dds)?;
         let sub = self
             .with_node(|n| n.create_subscription(&t, Some(qos)))?

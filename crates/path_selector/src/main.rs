@@ -18,6 +18,8 @@ use std::pin::pin;
 use std::time::Duration;
 
 use futures::StreamExt;
+use hgq_core::mission::trust::{fully_qualified, TrustGate};
+use hgq_core::mission::ROUTE_FOR_ANOTHER_GOAL;
 use hgq_core::mission::{
     body_command, map_vector_to_body, NavFailure, NavStatus, Navigation, PathSelectorCore, Phase,
     RouteUse, SelectorConfig,
@@ -41,10 +43,12 @@ use hgq_node::planners::{self, TimeJumps};
 use hgq_node::services::{
     self, CancelHandle, GoalEndStatus, NavEvent, NavHandle, NavigateServer, NewGoalHandle,
 };
+use hgq_node::trust::{ParticipantEntitiesInfo, Trust};
 use hgq_node::{
     limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
     Publisher,
 };
+use hgq_node::{MessageInfo, ReadResult};
 
 /// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
 const POSE_HISTORY: usize = 200;
@@ -52,7 +56,7 @@ use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 21] = [
+const READ_AT_START: [&str; 22] = [
     "scenario",
     "a",
     "b",
@@ -74,6 +78,7 @@ const READ_AT_START: [&str; 21] = [
     "safety_return_radius_m",
     "tentative_obstacles",
     "tentative_range_m",
+    "trusted_publishers",
 ];
 
 fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeError> {
@@ -129,6 +134,17 @@ struct Selector {
     frames: Frames,
     /// `/clock` going back.
     jumps: TimeJumps,
+    /// With `trusted_publishers`: the graph and the gates of the two topics
+    /// block_planner publishes for this node.
+    trust: Option<Trusted>,
+}
+
+/// `hgq/block_route` and `hgq/obstacles` are taken only from the namespace's
+/// block_planner ([`hgq_core::mission::trust`]).
+struct Trusted {
+    trust: Trust,
+    routes: TrustGate<Path>,
+    obstacles: TrustGate<PointCloud2>,
 }
 
 impl Selector {
@@ -221,10 +237,59 @@ impl Selector {
         }
     }
 
+    /// A `hgq/block_route` sample: through the trust gate when it is on.
+    fn route_sample(&mut self, m: Path, info: &MessageInfo) {
+        let m = match self.trust.as_mut() {
+            None => Some(m),
+            Some(t) => t.trust.admit(&mut t.routes, "hgq/block_route", info, m),
+        };
+        if let Some(m) = m {
+            self.on_route_msg(&m);
+        }
+    }
+
+    /// A `hgq/obstacles` sample: through the trust gate when it is on.
+    fn obstacles_sample(&mut self, m: PointCloud2, info: &MessageInfo) {
+        let m = match self.trust.as_mut() {
+            None => Some(m),
+            Some(t) => t.trust.admit(&mut t.obstacles, "hgq/obstacles", info, m),
+        };
+        if let Some(m) = m {
+            self.on_obstacles(&m);
+        }
+    }
+
+    /// A `ros_discovery_info` sample (or the hold timer, `None`): the held
+    /// samples the graph now decides.
+    fn on_graph(&mut self, sample: Option<ReadResult<(ParticipantEntitiesInfo, MessageInfo)>>) {
+        let Some(t) = self.trust.as_mut() else {
+            return;
+        };
+        if let Some(sample) = sample {
+            t.trust.on_graph(sample, &self.latch);
+        }
+        let route = t.trust.release(&mut t.routes, "hgq/block_route");
+        let obstacles = t.trust.release(&mut t.obstacles, "hgq/obstacles");
+        if let Some(m) = route {
+            self.on_route_msg(&m);
+        }
+        if let Some(m) = obstacles {
+            self.on_obstacles(&m);
+        }
+    }
+
     fn on_route_msg(&mut self, m: &Path) {
         match inputs::selector::route(&mut self.core, m, &self.frames) {
+            Ok(RouteUse::Waiting(why)) if why == ROUTE_FOR_ANOTHER_GOAL => {
+                self.latch.clear("route");
+                self.latch.report(
+                    "route_goal",
+                    "block route refused: it leads to another goal's block; the current goal's route is kept",
+                );
+            }
             Ok(used) => {
                 self.latch.clear("route");
+                self.latch.clear("route_goal");
                 self.log_route(used);
             }
             Err(e) => {
@@ -747,6 +812,7 @@ async fn run() -> Result<(), String> {
         .declare_range("safety_stop_margin_m", sd.safety.stop_margin_m, 0.0, 10.0, "Safety layer: distance left between the disc and an obstacle once stopped [m] (read at start)")
         .declare_range("safety_return_radius_m", sd.safety.return_radius_m, 0.0, 10.0, "Safety layer: radius of the obstacle one sonar return stands for [m] (read at start)")
         .declare("tentative_obstacles", sd.tentative.enabled, "Take returns near the path in as tentative obstacles before confirmation (read at start)")
+        .declare("trusted_publishers", true, "Take hgq/block_route and hgq/obstacles only from the block_planner of this namespace, by the writer's node in the ROS graph (read at start)")
         .declare_range("tentative_range_m", sd.tentative.range_m, 0.0, 100.0, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
@@ -832,6 +898,27 @@ async fn run() -> Result<(), String> {
     let taken_goal_sub = node
         .subscription::<PoseStamped>("hgq/goal", qos::latched_depth(4))
         .map_err(|e| e.to_string())?;
+    // The graph first, so block_planner's announcement is there when its
+    // latched samples come (they are held until it is, see hgq_node::trust).
+    let trusted_publishers = node
+        .param_bool("trusted_publishers")
+        .map_err(|e| e.to_string())?;
+    let graph_sub = if trusted_publishers {
+        Some(hgq_node::trust::subscribe_graph(&node).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let trusted = trusted_publishers.then(|| {
+        let expected = fully_qualified(node.namespace(), "block_planner");
+        log.info(format!(
+            "hgq/block_route and hgq/obstacles are taken only from {expected} (trusted_publishers)"
+        ));
+        Trusted {
+            trust: Trust::new(log.clone()),
+            routes: TrustGate::new(expected.clone(), hgq_node::trust::HOLD_S),
+            obstacles: TrustGate::new(expected, hgq_node::trust::HOLD_S),
+        }
+    });
     let navigate = NavigateServer::new(&node, "navigate_to_pose").map_err(|e| e.to_string())?;
     let plan_server = services::service_server::<GetPlanRequest, GetPlanResponse>(
         &node,
@@ -886,6 +973,7 @@ async fn run() -> Result<(), String> {
         nav: None,
         frames,
         jumps: TimeJumps::new(),
+        trust: trusted,
     };
     let mut odom = pin!(odom_sub.async_stream());
     let mut obstacles = pin!(obstacles_sub.async_stream());
@@ -894,6 +982,11 @@ async fn run() -> Result<(), String> {
     let mut dets = pin!(det_sub.async_stream());
     let mut tf_static = pin!(tf_static_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
+    let mut graph: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &graph_sub
+    {
+        Some(sub) => Box::pin(sub.async_stream()),
+        None => Box::pin(futures::stream::pending()),
+    };
     let mut maps = hgq_node::chart::updates(map_sub.as_ref());
     let why = loop {
         tokio::select! {
@@ -922,11 +1015,11 @@ async fn run() -> Result<(), String> {
                 Err(e) => { s.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
             },
             Some(m) = obstacles.next() => match m {
-                Ok((m, _)) => s.on_obstacles(&m),
+                Ok((m, info)) => s.obstacles_sample(m, &info),
                 Err(e) => { s.latch.report(&limits::read_key("obstacles", &e), format!("/hgq/obstacles: {}", limits::read_reason(&e))); }
             },
             Some(m) = routes.next() => match m {
-                Ok((m, _)) => s.on_route_msg(&m),
+                Ok((m, info)) => s.route_sample(m, &info),
                 Err(e) => { s.latch.report(&limits::read_key("route", &e), format!("/hgq/block_route: {}", limits::read_reason(&e))); }
             },
             Some(m) = goals.next() => match m {
@@ -961,7 +1054,9 @@ async fn run() -> Result<(), String> {
                 Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
             },
             _ = control.tick() => s.control(),
+            Some(m) = graph.next() => s.on_graph(Some(m)),
             _ = diag_tick.tick() => {
+                s.on_graph(None);
                 s.navigate_progress().await;
                 s.publish_map_to_odom();
                 s.publish_diagnostics();
