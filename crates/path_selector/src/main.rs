@@ -118,6 +118,8 @@ struct Selector {
     core: PathSelectorCore,
     out: Outputs,
     latch: ErrorLatch,
+    /// Warnings logged once per cause (a route for another goal).
+    notes: ErrorLatch,
     odom: Option<OdomState>,
     /// Recent raw odometry poses by stamp: a sonar scan is matched to the chart
     /// with the pose it was taken at.
@@ -282,14 +284,16 @@ impl Selector {
         match inputs::selector::route(&mut self.core, m, &self.frames) {
             Ok(RouteUse::Waiting(why)) if why == ROUTE_FOR_ANOTHER_GOAL => {
                 self.latch.clear("route");
-                self.latch.report(
+                // Also after a restart, when block_planner's latched route
+                // comes before its goal: a warning, once until a route is taken.
+                self.notes.report(
                     "route_goal",
-                    "block route refused: it leads to another goal's block; the current goal's route is kept",
+                    "block route for another goal's block not followed: the current goal's route is kept, that one set aside for its goal",
                 );
             }
             Ok(used) => {
                 self.latch.clear("route");
-                self.latch.clear("route_goal");
+                self.notes.clear("route_goal");
                 self.log_route(used);
             }
             Err(e) => {
@@ -963,6 +967,7 @@ async fn run() -> Result<(), String> {
         core,
         out,
         latch: ErrorLatch::new(log.clone()).with_level(LogLevel::Error),
+        notes: ErrorLatch::new(log.clone()),
         odom: None,
         poses: PoseBuffer::new(POSE_HISTORY),
         // Version 0 is "nothing planned yet": no empty path before the first plan.
