@@ -50,10 +50,12 @@ pub struct ParticipantEntitiesInfo {
     pub node_entities_info_seq: Vec<NodeEntitiesInfo>,
 }
 
-/// The largest announcement taken: 1 MiB, 1024 nodes per participant and
-/// gids per node, names of 256 bytes (the message's bound).
+/// The largest announcement taken: 256 KiB (some 16 000 gids), 1024 nodes
+/// per participant and gids per node, names of 256 bytes (the message's
+/// bound). With `hgq_core::mission::trust::MAX_PARTICIPANTS` (256) the graph
+/// stays under 64 MiB whatever is announced.
 pub const GRAPH_LIMITS: Limits = Limits {
-    max_bytes: 1 << 20,
+    max_bytes: 256 << 10,
     max_seq: 1024,
     max_str: limits::FRAME_ID_MAX,
 };

@@ -30,7 +30,7 @@ use std::collections::{BTreeMap, BTreeSet};
 pub type Gid = [u8; 16];
 
 /// Participants kept at most; announcements of more are refused.
-pub const MAX_PARTICIPANTS: usize = 1024;
+pub const MAX_PARTICIPANTS: usize = 256;
 /// Foreign writers remembered (for logging each once) at most.
 pub const MAX_REMEMBERED: usize = 256;
 /// Samples held per topic at most (the newest of each unknown writer).
@@ -256,10 +256,13 @@ impl<T> TrustGate<T> {
                 self.held.clear();
                 Offer::Accepted(sample)
             }
-            Verdict::Foreign(node) => Offer::Refused {
-                node,
-                first: self.first(writer),
-            },
+            Verdict::Foreign(node) => {
+                self.held.retain(|(w, _, _)| w != writer);
+                Offer::Refused {
+                    node,
+                    first: self.first(writer),
+                }
+            }
             Verdict::Unknown => {
                 self.held.retain(|(w, _, _)| w != writer);
                 if self.held.len() >= MAX_HELD {
@@ -484,6 +487,25 @@ mod tests {
             }]
         );
         assert_eq!(gate.held(), 0);
+    }
+
+    #[test]
+    fn a_refused_writer_has_nothing_left_held() {
+        let mut g = Graph::new();
+        let mut gate = TrustGate::new("/block_planner", 5.0);
+        assert_eq!(gate.offer(&g, &gid(2, 7), 0.0, "early"), Offer::Held);
+        g.update(
+            &gid(2, 9),
+            &participant(2),
+            &[node("/", "forger", &[gid(2, 7)])],
+        )
+        .unwrap();
+        assert!(matches!(
+            gate.offer(&g, &gid(2, 7), 0.1, "late"),
+            Offer::Refused { first: true, .. }
+        ));
+        assert_eq!(gate.held(), 0);
+        assert!(gate.release(&g, 0.2).is_empty());
     }
 
     #[test]
