@@ -141,6 +141,19 @@ struct Selector {
     trust: Option<Trusted>,
 }
 
+/// `m` of `topic` through its gate when the trust check is on, else as it is.
+fn admit<T>(
+    gate: Option<(&Trust, &mut TrustGate<T>)>,
+    topic: &str,
+    info: &MessageInfo,
+    m: T,
+) -> Option<T> {
+    match gate {
+        None => Some(m),
+        Some((trust, gate)) => trust.admit(gate, topic, info, m),
+    }
+}
+
 /// `hgq/block_route` and `hgq/obstacles` are taken only from the namespace's
 /// block_planner ([`hgq_core::mission::trust`]).
 struct Trusted {
@@ -241,22 +254,16 @@ impl Selector {
 
     /// A `hgq/block_route` sample: through the trust gate when it is on.
     fn route_sample(&mut self, m: Path, info: &MessageInfo) {
-        let m = match self.trust.as_mut() {
-            None => Some(m),
-            Some(t) => t.trust.admit(&mut t.routes, "hgq/block_route", info, m),
-        };
-        if let Some(m) = m {
+        let gate = self.trust.as_mut().map(|t| (&t.trust, &mut t.routes));
+        if let Some(m) = admit(gate, "hgq/block_route", info, m) {
             self.on_route_msg(&m);
         }
     }
 
     /// A `hgq/obstacles` sample: through the trust gate when it is on.
     fn obstacles_sample(&mut self, m: PointCloud2, info: &MessageInfo) {
-        let m = match self.trust.as_mut() {
-            None => Some(m),
-            Some(t) => t.trust.admit(&mut t.obstacles, "hgq/obstacles", info, m),
-        };
-        if let Some(m) = m {
+        let gate = self.trust.as_mut().map(|t| (&t.trust, &mut t.obstacles));
+        if let Some(m) = admit(gate, "hgq/obstacles", info, m) {
             self.on_obstacles(&m);
         }
     }
