@@ -18,6 +18,8 @@ use std::pin::pin;
 use std::time::Duration;
 
 use futures::StreamExt;
+use hgq_core::mission::trust::{fully_qualified, TrustGate};
+use hgq_core::mission::ROUTE_FOR_ANOTHER_GOAL;
 use hgq_core::mission::{
     body_command, map_vector_to_body, NavFailure, NavStatus, Navigation, PathSelectorCore, Phase,
     RouteUse, SelectorConfig,
@@ -36,23 +38,25 @@ use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
-use hgq_node::paths::{overridden_params, resolve_data_path, seed_param};
+use hgq_node::paths::{overridden_params, seed_param};
+use hgq_node::planners::{self, TimeJumps};
 use hgq_node::services::{
     self, CancelHandle, GoalEndStatus, NavEvent, NavHandle, NavigateServer, NewGoalHandle,
 };
+use hgq_node::trust::{ParticipantEntitiesInfo, Trust};
 use hgq_node::{
     limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
     Publisher,
 };
+use hgq_node::{MessageInfo, ReadResult};
 
 /// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
 const POSE_HISTORY: usize = 200;
-use hgq_site::Site;
 use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 21] = [
+const READ_AT_START: [&str; 22] = [
     "scenario",
     "a",
     "b",
@@ -74,6 +78,7 @@ const READ_AT_START: [&str; 21] = [
     "safety_return_radius_m",
     "tentative_obstacles",
     "tentative_range_m",
+    "trusted_publishers",
 ];
 
 fn hgq_from_node(node: &HgqNode, base: &HgqParams) -> Result<HgqParams, NodeError> {
@@ -113,6 +118,8 @@ struct Selector {
     core: PathSelectorCore,
     out: Outputs,
     latch: ErrorLatch,
+    /// Warnings logged once per cause (a route for another goal).
+    notes: ErrorLatch,
     odom: Option<OdomState>,
     /// Recent raw odometry poses by stamp: a sonar scan is matched to the chart
     /// with the pose it was taken at.
@@ -127,24 +134,37 @@ struct Selector {
     nav: Option<(NavHandle, Navigation)>,
     /// The frame names and the static transforms.
     frames: Frames,
-    /// [`hgq_node::Clock::jumps`] seen.
-    seen_jumps: u64,
+    /// `/clock` going back.
+    jumps: TimeJumps,
+    /// With `trusted_publishers`: the graph and the gates of the two topics
+    /// block_planner publishes for this node.
+    trust: Option<Trusted>,
+}
+
+/// `m` of `topic` through its gate when the trust check is on, else as it is.
+fn admit<T>(
+    gate: Option<(&Trust, &mut TrustGate<T>)>,
+    topic: &str,
+    info: &MessageInfo,
+    m: T,
+) -> Option<T> {
+    match gate {
+        None => Some(m),
+        Some((trust, gate)) => trust.admit(gate, topic, info, m),
+    }
+}
+
+/// `hgq/block_route` and `hgq/obstacles` are taken only from the namespace's
+/// block_planner ([`hgq_core::mission::trust`]).
+struct Trusted {
+    trust: Trust,
+    routes: TrustGate<Path>,
+    obstacles: TrustGate<PointCloud2>,
 }
 
 impl Selector {
     fn header(&self) -> Header {
         Header::new(&self.frames.global, self.node.clock().stamp())
-    }
-
-    /// `/tf_static`: the sensors' mounts, for the sonar's frame.
-    fn on_tf_static(&mut self, m: &TFMessage) {
-        let refused = self.frames.on_tf_static(m);
-        if refused > 0 {
-            self.latch.report(
-                "tf_static",
-                format!("/tf_static: {refused} transform(s) refused (not finite, a loop or a zero rotation)"),
-            );
-        }
     }
 
     /// REP-105: `global_frame -> odom_frame` on /tf carries the odometry drift the
@@ -232,10 +252,55 @@ impl Selector {
         }
     }
 
+    /// A `hgq/block_route` sample: through the trust gate when it is on.
+    fn route_sample(&mut self, m: Path, info: &MessageInfo) {
+        let gate = self.trust.as_mut().map(|t| (&t.trust, &mut t.routes));
+        if let Some(m) = admit(gate, "hgq/block_route", info, m) {
+            self.on_route_msg(&m);
+        }
+    }
+
+    /// A `hgq/obstacles` sample: through the trust gate when it is on.
+    fn obstacles_sample(&mut self, m: PointCloud2, info: &MessageInfo) {
+        let gate = self.trust.as_mut().map(|t| (&t.trust, &mut t.obstacles));
+        if let Some(m) = admit(gate, "hgq/obstacles", info, m) {
+            self.on_obstacles(&m);
+        }
+    }
+
+    /// A `ros_discovery_info` sample (or the hold timer, `None`): the held
+    /// samples the graph now decides.
+    fn on_graph(&mut self, sample: Option<ReadResult<(ParticipantEntitiesInfo, MessageInfo)>>) {
+        let Some(t) = self.trust.as_mut() else {
+            return;
+        };
+        if let Some(sample) = sample {
+            t.trust.on_graph(sample, &self.latch);
+        }
+        let route = t.trust.release(&mut t.routes, "hgq/block_route");
+        let obstacles = t.trust.release(&mut t.obstacles, "hgq/obstacles");
+        if let Some(m) = route {
+            self.on_route_msg(&m);
+        }
+        if let Some(m) = obstacles {
+            self.on_obstacles(&m);
+        }
+    }
+
     fn on_route_msg(&mut self, m: &Path) {
         match inputs::selector::route(&mut self.core, m, &self.frames) {
+            Ok(RouteUse::Waiting(why)) if why == ROUTE_FOR_ANOTHER_GOAL => {
+                self.latch.clear("route");
+                // Also after a restart, when block_planner's latched route
+                // comes before its goal: a warning, once until a route is taken.
+                self.notes.report(
+                    "route_goal",
+                    "block route for another goal's block not followed: the current goal's route is kept, that one set aside for its goal",
+                );
+            }
             Ok(used) => {
                 self.latch.clear("route");
+                self.notes.clear("route_goal");
                 self.log_route(used);
             }
             Err(e) => {
@@ -355,18 +420,13 @@ impl Selector {
 
     /// The goal taken, on `hgq/goal` (latched) for block_planner.
     fn publish_goal(&self) {
-        let g = self.core.goal();
-        let msg = PoseStamped {
-            header: self.header(),
-            pose: Pose {
-                position: convert::to_msg_point(&self.frames.to_global(&g)),
-                orientation: Quaternion::IDENTITY,
-            },
-        };
-        if let Err(e) = self.out.goal.publish(msg) {
-            self.latch
-                .report("publish_goal", format!("publish hgq/goal: {e:?}"));
-        }
+        planners::publish_goal(
+            &self.out.goal,
+            self.header(),
+            &self.frames,
+            &self.core.goal(),
+            &self.latch,
+        );
     }
 
     /// A `navigate_to_pose` goal: taken (it preempts the one running) or ended at
@@ -512,18 +572,14 @@ impl Selector {
     }
 
     /// A `/clock` that went back (a restarted simulator) resets the time-based
-    /// state, as rclcpp's jump handlers would: the core's filter and clocks
-    /// ([`PathSelectorCore::on_time_jump`]) and the pose buffer.
+    /// state: the core's filter and clocks ([`PathSelectorCore::on_time_jump`])
+    /// and the pose buffer.
     fn watch_time_jumps(&mut self) {
-        let jumps = self.node.clock().jumps();
-        if jumps != self.seen_jumps {
-            self.seen_jumps = jumps;
+        if self
+            .jumps
+            .check(&self.node, &mut self.poses, &mut self.odom)
+        {
             self.core.on_time_jump();
-            self.poses = PoseBuffer::new(POSE_HISTORY);
-            self.odom = None;
-            self.node.logger().warn(
-                "the clock went back: time-based state reset, replanning from the next position",
-            );
         }
     }
 
@@ -767,30 +823,19 @@ async fn run() -> Result<(), String> {
         .declare_range("safety_stop_margin_m", sd.safety.stop_margin_m, 0.0, 10.0, "Safety layer: distance left between the disc and an obstacle once stopped [m] (read at start)")
         .declare_range("safety_return_radius_m", sd.safety.return_radius_m, 0.0, 10.0, "Safety layer: radius of the obstacle one sonar return stands for [m] (read at start)")
         .declare("tentative_obstacles", sd.tentative.enabled, "Take returns near the path in as tentative obstacles before confirmation (read at start)")
+        .declare("trusted_publishers", true, "Take hgq/block_route and hgq/obstacles only from the block_planner of this namespace, by the writer's node in the ROS graph (read at start)")
         .declare_range("tentative_range_m", sd.tentative.range_m, 0.0, 100.0, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
-    let scenario_param = node.param_str("scenario").map_err(|e| e.to_string())?;
-    let scenario_path = resolve_data_path(&scenario_param);
-    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
-    let chart_rules = hgq_node::chart::rules(&node)?;
     let mut frames = Frames::from_node(&node)?;
-    let map_sub = if scenario_param.is_empty() {
-        Some(hgq_node::chart::subscribe(&node).map_err(|e| e.to_string())?)
-    } else {
-        None
-    };
-    let scenario = match &map_sub {
-        Some(sub) => {
-            let (site, origin) =
-                hgq_node::chart::first(&node, sub, &chart_rules, &HgqParams::default()).await?;
-            frames.origin = origin;
-            site
-        }
-        None => Site::load(&scenario_path)
-            .map_err(|e| format!("scenario {}: {e}", scenario_path.display()))?,
-    };
+    // An empty scenario: the chart comes from map_topic (a real vehicle's site).
+    let hgq_node::chart::Loaded {
+        site: scenario,
+        path: scenario_path,
+        rules: chart_rules,
+        maps: map_sub,
+    } = hgq_node::chart::load(&node, &mut frames).await?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
     for (name, v) in ["a", "b", "gamma", "alpha", "sigma2"]
@@ -858,14 +903,33 @@ async fn run() -> Result<(), String> {
     let det_sub = node
         .subscription_limited::<PointCloud2>("sonar/detections", qos::best_effort(5), limits::SCAN)
         .map_err(|e| e.to_string())?;
-    let tf_static_sub = node
-        .subscription::<TFMessage>("/tf_static", qos::latched_depth(100))
-        .map_err(|e| e.to_string())?;
+    let tf_static_sub = planners::subscribe_tf_static(&node).map_err(|e| e.to_string())?;
     // block_planner's latched goal: after a restart, the mission's goal comes
     // back from there (this node's own samples are the goal it holds: no news).
     let taken_goal_sub = node
         .subscription::<PoseStamped>("hgq/goal", qos::latched_depth(4))
         .map_err(|e| e.to_string())?;
+    // The graph first, so block_planner's announcement is there when its
+    // latched samples come (they are held until it is, see hgq_node::trust).
+    let trusted_publishers = node
+        .param_bool("trusted_publishers")
+        .map_err(|e| e.to_string())?;
+    let graph_sub = if trusted_publishers {
+        Some(hgq_node::trust::subscribe_graph(&node).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let trusted = trusted_publishers.then(|| {
+        let expected = fully_qualified(node.namespace(), "block_planner");
+        log.info(format!(
+            "hgq/block_route and hgq/obstacles are taken only from {expected} (trusted_publishers)"
+        ));
+        Trusted {
+            trust: Trust::new(log.clone()),
+            routes: TrustGate::new(expected.clone(), hgq_node::trust::HOLD_S),
+            obstacles: TrustGate::new(expected, hgq_node::trust::HOLD_S),
+        }
+    });
     let navigate = NavigateServer::new(&node, "navigate_to_pose").map_err(|e| e.to_string())?;
     let plan_server = services::service_server::<GetPlanRequest, GetPlanResponse>(
         &node,
@@ -910,6 +974,7 @@ async fn run() -> Result<(), String> {
         core,
         out,
         latch: ErrorLatch::new(log.clone()).with_level(LogLevel::Error),
+        notes: ErrorLatch::new(log.clone()),
         odom: None,
         poses: PoseBuffer::new(POSE_HISTORY),
         // Version 0 is "nothing planned yet": no empty path before the first plan.
@@ -919,7 +984,8 @@ async fn run() -> Result<(), String> {
         navigate,
         nav: None,
         frames,
-        seen_jumps: 0,
+        jumps: TimeJumps::new(),
+        trust: trusted,
     };
     let mut odom = pin!(odom_sub.async_stream());
     let mut obstacles = pin!(obstacles_sub.async_stream());
@@ -928,10 +994,12 @@ async fn run() -> Result<(), String> {
     let mut dets = pin!(det_sub.async_stream());
     let mut tf_static = pin!(tf_static_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
-    let mut maps: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &map_sub {
+    let mut graph: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &graph_sub
+    {
         Some(sub) => Box::pin(sub.async_stream()),
         None => Box::pin(futures::stream::pending()),
     };
+    let mut maps = hgq_node::chart::updates(map_sub.as_ref());
     let why = loop {
         tokio::select! {
             why = s.node.shutdown().wait() => break why,
@@ -959,11 +1027,11 @@ async fn run() -> Result<(), String> {
                 Err(e) => { s.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
             },
             Some(m) = obstacles.next() => match m {
-                Ok((m, _)) => s.on_obstacles(&m),
+                Ok((m, info)) => s.obstacles_sample(m, &info),
                 Err(e) => { s.latch.report(&limits::read_key("obstacles", &e), format!("/hgq/obstacles: {}", limits::read_reason(&e))); }
             },
             Some(m) = routes.next() => match m {
-                Ok((m, _)) => s.on_route_msg(&m),
+                Ok((m, info)) => s.route_sample(m, &info),
                 Err(e) => { s.latch.report(&limits::read_key("route", &e), format!("/hgq/block_route: {}", limits::read_reason(&e))); }
             },
             Some(m) = goals.next() => match m {
@@ -992,16 +1060,15 @@ async fn run() -> Result<(), String> {
                 Ok((m, _)) => s.on_taken_goal(&m),
                 Err(e) => { s.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
             },
-            Some(m) = tf_static.next() => match m {
-                Ok((m, _)) => s.on_tf_static(&m),
-                Err(e) => { s.latch.report("tf_static_read", format!("/tf_static: {e:?}")); }
-            },
+            Some(m) = tf_static.next() => planners::on_tf_static(&mut s.frames, m, &s.latch),
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => s.on_map(&m, &chart_rules),
                 Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
             },
             _ = control.tick() => s.control(),
+            Some(m) = graph.next() => s.on_graph(Some(m)),
             _ = diag_tick.tick() => {
+                s.on_graph(None);
                 s.navigate_progress().await;
                 s.publish_map_to_odom();
                 s.publish_diagnostics();
