@@ -153,7 +153,7 @@ impl LocalBfs {
             side: [0; 3],
             dist: vec![BLOCKED; n],
             parent: vec![u32::MAX; n],
-            reached: vec![(0, 0); n],
+            reached: vec![(0, 0); n + 1],
             n_reached: 0,
             cell_at: vec![Cell::new(0, 0, 0); n],
         }
@@ -194,7 +194,7 @@ impl LocalBfs {
         b.dist.resize(n, BLOCKED);
         b.parent.clear();
         b.parent.resize(n, u32::MAX);
-        b.reached.resize(n.max(b.reached.len()), (0, 0));
+        b.reached.resize((n + 1).max(b.reached.len()), (0, 0));
         b.cell_at.resize(n.max(b.cell_at.len()), from);
         let occ = world.occupancy();
         let [gx, gy, gz] = grid.shape.map(|v| v as i32);
@@ -211,10 +211,11 @@ impl LocalBfs {
                 }
                 let row = gx as i64 * (cy as i64 + gy as i64 * cz as i64) + lo.x as i64;
                 let w0 = (side[0] * (y + side[1] * z)) as usize;
-                for x in xa..xb {
-                    if !occ[(row + x as i64) as usize] {
-                        b.dist[w0 + x as usize] = UNREACHED;
-                    }
+                // Without a branch on the occupancy, so the rows' loads overlap.
+                let src = &occ[(row + xa as i64) as usize..(row + xb as i64) as usize];
+                let dst = &mut b.dist[w0 + xa as usize..w0 + xb as usize];
+                for (d, o) in dst.iter_mut().zip(src) {
+                    *d = UNREACHED - u32::from(*o);
                 }
             }
         }
@@ -374,7 +375,29 @@ impl LocalBfs {
         let d = self.dist[self.idx(c)?];
         (d < BLOCKED).then_some(d as f64)
     }
+    /// Number of cells from the window's centre to `c` (inclusive); `c` must be
+    /// reached.
+    pub(crate) fn path_len(&self, c: Cell) -> usize {
+        self.dist[self.idx(c).unwrap()] as usize + 1
+    }
+
+    /// Writes the cells from the window's centre to `c` (inclusive, `c` reached)
+    /// into `out`, of [`LocalBfs::path_len`] cells: [`LocalBfs::path_to`] without
+    /// allocating.
+    pub(crate) fn path_into(&self, c: Cell, out: &mut [Cell]) {
+        let mut i = self.idx(c).unwrap();
+        let mut k = out.len() - 1;
+        out[k] = c;
+        while self.parent[i] != u32::MAX {
+            i = self.parent[i] as usize;
+            k -= 1;
+            out[k] = self.reached_cell(i);
+        }
+        debug_assert_eq!(k, 0);
+    }
+
     /// Cells from the window's centre to `c` (inclusive); `c` must be reached.
+    #[cfg(test)]
     pub(crate) fn path_to(&self, c: Cell) -> Vec<Cell> {
         let mut i = self.idx(c).unwrap();
         let mut out = Vec::with_capacity(self.dist[i].min(BLOCKED - 1) as usize + 1);

@@ -75,6 +75,24 @@ struct Entry {
     /// Sample index counted from the path's end.
     from_end: u32,
     next: u32,
+    /// The path's `rest` at `from_end` (kept here so the join's scan of the
+    /// window's entries reads no per-path vector).
+    rest: f64,
+}
+
+/// What the entry scans need of a slot, in one small array (a few cache lines
+/// for all K paths) instead of the slot's vectors.
+#[derive(Debug, Clone, Copy, Default)]
+struct Meta {
+    alive: bool,
+    /// No stale entry of the slot is linked: every entry of a live slot is valid.
+    clean: bool,
+    /// Every sample on the grid is exactly its cell's centre (`Grid::center`).
+    centered: bool,
+    /// Position in the set's order.
+    pos: u32,
+    /// Number of samples.
+    len: u32,
 }
 
 /// What the index keeps of one stored path; every vector is indexed from the end.
@@ -129,6 +147,8 @@ pub(crate) struct PathIndex {
     pool: Vec<Entry>,
     free: u32,
     slots: Vec<Slot>,
+    /// Per slot, what the entry scans read (kept in step with `slots`).
+    meta: Vec<Meta>,
     /// Slots of the stored paths in the set's order.
     order: Vec<u32>,
     /// Dead slots whose entries are still linked.
@@ -137,6 +157,11 @@ pub(crate) struct PathIndex {
     spare: Vec<u32>,
     /// World generation the obstacle samples were last brought up to date with.
     world_gen: Option<u64>,
+    /// Every path's obstacle sample was computed against the known map (no path
+    /// was filled since the last [`PathIndex::sync_obstacles`]).
+    all_synced: bool,
+    /// Some path had a sample off the grid since the index was cleared.
+    any_outside: bool,
 }
 
 /// Extra capacity a clone keeps in the entry pool and the paths' vectors, so the
@@ -180,10 +205,13 @@ impl Clone for PathIndex {
             pool: roomy(&self.pool),
             free: self.free,
             slots: self.slots.clone(),
+            meta: self.meta.clone(),
             order: self.order.clone(),
             dead: roomy(&self.dead),
             spare: self.spare.clone(),
             world_gen: self.world_gen,
+            all_synced: self.all_synced,
+            any_outside: self.any_outside,
         }
     }
 }
@@ -404,10 +432,13 @@ impl PathIndex {
         self.pool.clear();
         self.free = NONE;
         self.slots.clear();
+        self.meta.clear();
         self.order.clear();
         self.dead.clear();
         self.spare.clear();
         self.world_gen = None;
+        self.all_synced = false;
+        self.any_outside = false;
     }
 
     /// Rebuilds the index of `paths` (cells and samples) on `grid`.
@@ -426,11 +457,12 @@ impl PathIndex {
         }
     }
 
-    fn link(&mut self, cell: u32, slot: u32, from_end: u32) {
+    fn link(&mut self, cell: u32, slot: u32, from_end: u32, rest: f64) {
         let e = Entry {
             slot,
             from_end,
             next: self.head[cell as usize],
+            rest,
         };
         let id = if self.free != NONE {
             let id = self.free;
@@ -479,17 +511,17 @@ impl PathIndex {
         false
     }
 
-    /// Whether `cell` holds the entry `(slot, from_end)` (valid or not).
-    fn has_exact(&self, cell: u32, slot: u32, from_end: u32) -> bool {
+    /// The entry `(slot, from_end)` of `cell` (valid or not), if linked.
+    fn find_exact(&self, cell: u32, slot: u32, from_end: u32) -> Option<u32> {
         let mut cur = self.head[cell as usize];
         while cur != NONE {
             let e = &self.pool[cur as usize];
             if e.slot == slot && e.from_end == from_end {
-                return true;
+                return Some(cur);
             }
             cur = e.next;
         }
-        false
+        None
     }
 
     /// Whether the path in `slot` passes `cell` at a from-the-end index below `below`.
@@ -525,6 +557,7 @@ impl PathIndex {
             sl.stale.clear();
             sl.stale_runs.clear();
             self.slots[s as usize] = sl;
+            self.meta[s as usize] = Meta::default();
             self.spare.push(s);
         }
         for k in 0..self.order.len() {
@@ -538,6 +571,7 @@ impl PathIndex {
             sl.stale.clear();
             sl.stale_runs.clear();
             self.slots[s as usize] = sl;
+            self.meta[s as usize].clean = true;
         }
     }
 
@@ -559,7 +593,9 @@ impl PathIndex {
         sl.simple = true;
         sl.obstacle = None;
         sl.obstacle_synced = false;
+        self.all_synced = false;
         sl.run = 0;
+        let mut centered = true;
         for e in 0..n {
             let j = n - 1 - e;
             let c = cells[j];
@@ -581,10 +617,12 @@ impl PathIndex {
                 if self.has_any(f, s) {
                     sl.simple = false;
                 }
-                self.link(f, s, e as u32);
+                centered &= samples[j] == grid.center(c);
+                self.link(f, s, e as u32, sl.rest[e]);
                 sl.cells.push(f);
             } else {
                 sl.outside.push(e as u32);
+                self.any_outside = true;
                 sl.cells.push(NONE);
             }
         }
@@ -594,6 +632,13 @@ impl PathIndex {
         sl.extend_supers();
         sl.alive = true;
         self.slots[s as usize] = sl;
+        self.meta[s as usize] = Meta {
+            alive: true,
+            clean: true,
+            centered,
+            pos: self.meta[s as usize].pos,
+            len: n as u32,
+        };
     }
 
     /// Adds a path at the end of the set's order (the index must be built).
@@ -603,11 +648,13 @@ impl PathIndex {
             Some(s) => s,
             None => {
                 self.slots.push(Slot::default());
+                self.meta.push(Meta::default());
                 (self.slots.len() - 1) as u32
             }
         };
         self.fill(s, cells, samples);
         self.slots[s as usize].pos = self.order.len();
+        self.meta[s as usize].pos = self.order.len() as u32;
         self.order.push(s);
     }
 
@@ -626,9 +673,11 @@ impl PathIndex {
     pub(crate) fn remove(&mut self, pos: usize) {
         let s = self.order.remove(pos);
         self.slots[s as usize].alive = false;
+        self.meta[s as usize].alive = false;
         self.dead.push(s);
-        for (p, s) in self.order.iter().enumerate() {
+        for (p, s) in self.order.iter().enumerate().skip(pos) {
             self.slots[*s as usize].pos = p;
+            self.meta[*s as usize].pos = p as u32;
         }
     }
 
@@ -649,6 +698,7 @@ impl PathIndex {
         self.slots[s as usize] = old;
         self.fill(s, cells, samples);
         self.slots[s as usize].pos = pos;
+        self.meta[s as usize].pos = pos as u32;
     }
 
     /// Step 8, the join: the path at `pos` (`path`: the stored path's cells,
@@ -689,6 +739,7 @@ impl PathIndex {
         if keep + 1 < n {
             sl.stale.extend_from_slice(&sl.cells[keep + 1..n]);
             sl.stale_runs.push((keep as u32 + 1, (n - keep - 1) as u32));
+            self.meta[s as usize].clean = false;
         }
         sl.cells.truncate(keep + 1);
         sl.rest.truncate(keep + 1);
@@ -711,11 +762,12 @@ impl PathIndex {
         for k in (0..h - 1).rev() {
             let e = sl.cells.len();
             let f = grid.index(head[k]) as u32;
-            if !self.has_exact(f, s, e as u32) {
-                self.link(f, s, e as u32);
+            let r = sl.rest[e - 1] + step_between(&step, head[k], head[k + 1]);
+            match self.find_exact(f, s, e as u32) {
+                Some(id) => self.pool[id as usize].rest = r,
+                None => self.link(f, s, e as u32, r),
             }
             sl.cells.push(f);
-            let r = sl.rest[e - 1] + step_between(&step, head[k], head[k + 1]);
             sl.rest.push(r);
             let d = (grid.center(head[k + 1]) - grid.center(head[k])).norm();
             sl.seg.push(d);
@@ -747,6 +799,7 @@ impl PathIndex {
             sl.boxes.push(box_of(samples, m, c));
         }
         sl.extend_supers();
+        self.meta[s as usize].len = sl.cells.len() as u32;
         self.slots[s as usize] = sl;
         true
     }
@@ -756,6 +809,9 @@ impl PathIndex {
     /// paths added since.
     pub(crate) fn sync_obstacles(&mut self, world: &World, gen: u64) {
         let all = self.world_gen != Some(gen);
+        if !all && self.all_synced {
+            return;
+        }
         let occ = world.occupancy();
         for s in &self.order {
             let sl = &mut self.slots[*s as usize];
@@ -769,6 +825,7 @@ impl PathIndex {
             }
         }
         self.world_gen = Some(gen);
+        self.all_synced = true;
     }
 
     /// Records that `cells` became obstacles, the world now at generation `gen`
@@ -783,12 +840,11 @@ impl PathIndex {
             let mut cur = self.head[f as usize];
             while cur != NONE {
                 let e = self.pool[cur as usize];
-                let sl = &mut self.slots[e.slot as usize];
-                if sl.alive
-                    && sl.cells.get(e.from_end as usize) == Some(&f)
-                    && sl.obstacle.is_none_or(|o| e.from_end < o)
-                {
-                    sl.obstacle = Some(e.from_end);
+                if self.valid(&e, f) {
+                    let sl = &mut self.slots[e.slot as usize];
+                    if sl.obstacle.is_none_or(|o| e.from_end < o) {
+                        sl.obstacle = Some(e.from_end);
+                    }
                 }
                 cur = e.next;
             }
@@ -800,13 +856,34 @@ impl PathIndex {
     /// of the set's order) in the cell with flat index `cell`.
     #[inline]
     pub(crate) fn for_each_in(&self, cell: usize, mut f: impl FnMut(usize, usize)) {
+        self.for_each_entry(cell, |pos, i, _, _| f(pos, i));
+    }
+
+    /// Whether entry `e` of cell `f` counts: its slot is alive and, unless the slot
+    /// has no stale entries, its path's sample at that index still lies in `f`.
+    #[inline]
+    fn valid(&self, e: &Entry, f: u32) -> bool {
+        let m = &self.meta[e.slot as usize];
+        m.alive
+            && (m.clean || self.slots[e.slot as usize].cells.get(e.from_end as usize) == Some(&f))
+    }
+
+    /// [`PathIndex::for_each_in`] with, per sample, the path's length to its end
+    /// from it ([`PathIndex::rest`]) and whether the sample is exactly the cell's
+    /// centre: `f(pos, i, rest, centered)`.
+    #[inline]
+    pub(crate) fn for_each_entry(&self, cell: usize, mut f: impl FnMut(usize, usize, f64, bool)) {
         let mut cur = self.head[cell];
         while cur != NONE {
             let e = &self.pool[cur as usize];
-            let sl = &self.slots[e.slot as usize];
-            let k = e.from_end as usize;
-            if sl.alive && sl.cells.get(k) == Some(&(cell as u32)) {
-                f(sl.pos, sl.cells.len() - 1 - k);
+            if self.valid(e, cell as u32) {
+                let m = &self.meta[e.slot as usize];
+                f(
+                    m.pos as usize,
+                    (m.len - 1 - e.from_end) as usize,
+                    e.rest,
+                    m.centered,
+                );
             }
             cur = e.next;
         }
@@ -827,8 +904,7 @@ impl PathIndex {
                     let mut cur = self.head[f];
                     while cur != NONE {
                         let e = &self.pool[cur as usize];
-                        let sl = &self.slots[e.slot as usize];
-                        if sl.alive && sl.cells.get(e.from_end as usize) == Some(&(f as u32)) {
+                        if self.valid(e, f as u32) {
                             return true;
                         }
                         cur = e.next;
@@ -882,8 +958,17 @@ impl PathIndex {
                 for y in b[1].0..=b[1].1 {
                     for xx in b[0].0..=b[0].1 {
                         let f = xx + nx * (y + ny * z);
-                        self.for_each_in(f, |pos, i| {
-                            if (samples(pos)[i] - x).norm_squared() <= r2 {
+                        // A sample that is its cell's centre (the normal case) needs
+                        // no look at the path's samples.
+                        let c = grid.center(Cell::new(xx as i32, y as i32, z as i32));
+                        let cd2 = (c - x).norm_squared();
+                        self.for_each_entry(f, |pos, i, _, centered| {
+                            let d2 = if centered {
+                                cd2
+                            } else {
+                                (samples(pos)[i] - x).norm_squared()
+                            };
+                            if d2 <= r2 {
                                 note(pos, i);
                             }
                         });
@@ -891,7 +976,7 @@ impl PathIndex {
                 }
             }
         }
-        for s in &self.order {
+        for s in self.order.iter().filter(|_| self.any_outside) {
             let sl = &self.slots[*s as usize];
             for e in &sl.outside {
                 let i = sl.cells.len() - 1 - *e as usize;
@@ -935,11 +1020,48 @@ impl PathIndex {
             .iter()
             .map(|s| (s - x).norm_squared())
             .fold(f64::INFINITY, f64::min);
-        if self.min_d2_after(pos, samples, x, last, bound) >= bound {
+        if !self.any_nearer_after(pos, samples, x, last, bound) {
             // Every sample after `last` is at least as far as one up to `last`.
             return true;
         }
         self.nearest(pos, samples, x) <= last
+    }
+
+    /// Whether a sample after index `i` of the path at `pos` lies strictly nearer
+    /// to `x` than `sqrt(bound)`: `min_d2_after(pos, samples, x, i, bound) < bound`,
+    /// skipping every super-chunk and chunk whose box bound is not below `bound`.
+    pub(crate) fn any_nearer_after(
+        &self,
+        pos: usize,
+        samples: &[Point],
+        x: &Point,
+        i: usize,
+        bound: f64,
+    ) -> bool {
+        // A squared distance is never below 0 (nor below NaN).
+        if bound.is_nan() || bound <= 0.0 {
+            return false;
+        }
+        let sl = &self.slots[self.order[pos] as usize];
+        let n = samples.len();
+        let below = n - 1 - i;
+        let chunks = below.div_ceil(CHUNK);
+        for k in 0..below.div_ceil(SUPER * CHUNK) {
+            if box_bound(&sl.supers[k], x) >= bound {
+                continue;
+            }
+            for c in k * SUPER..((k + 1) * SUPER).min(chunks) {
+                if box_bound(&sl.boxes[c], x) >= bound {
+                    continue;
+                }
+                for e in c * CHUNK..((c + 1) * CHUNK).min(below) {
+                    if (samples[n - 1 - e] - x).norm_squared() < bound {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
     }
 
     /// The smallest `(s - x).norm_squared()` over the samples after index `i` of the
@@ -986,7 +1108,7 @@ impl PathIndex {
 
     /// The join's "rest" of the path at `pos` from sample `i`: the length to its end
     /// along the moves, as the switch sums it from the end.
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn rest(&self, pos: usize, i: usize) -> f64 {
         let sl = &self.slots[self.order[pos] as usize];
         sl.rest[sl.rest.len() - 1 - i]
@@ -1027,6 +1149,19 @@ impl PathIndex {
             let b = &fresh.slots[fresh.order[pos] as usize];
             if a.pos != pos || !a.alive {
                 return Err(format!("slot of {pos}"));
+            }
+            let m = &self.meta[self.order[pos] as usize];
+            let centered = cells
+                .iter()
+                .zip(samples.iter())
+                .all(|(c, x)| !grid.contains(*c) || *x == grid.center(*c));
+            if !m.alive
+                || m.pos as usize != pos
+                || m.len as usize != cells.len()
+                || m.centered != centered
+                || (m.clean && !a.stale_runs.is_empty())
+            {
+                return Err(format!("meta of {pos}"));
             }
             if a.cells != b.cells || a.outside != b.outside || a.simple != b.simple {
                 return Err(format!("cells of {pos}"));
@@ -1079,6 +1214,18 @@ impl PathIndex {
                 let e = self.pool[cur as usize];
                 let sl = &self.slots[e.slot as usize];
                 let valid = sl.alive && sl.cells.get(e.from_end as usize) == Some(&(f as u32));
+                if valid && e.rest != sl.rest[e.from_end as usize] {
+                    return Err(format!(
+                        "rest of entry ({}, {}) in cell {f}",
+                        e.slot, e.from_end
+                    ));
+                }
+                if valid != self.valid(&e, f as u32) {
+                    return Err(format!(
+                        "validity of entry ({}, {}) in cell {f}",
+                        e.slot, e.from_end
+                    ));
+                }
                 let listed = !sl.alive || sl.stale_entries().any(|p| p == (f as u32, e.from_end));
                 if !valid && !listed {
                     return Err(format!(

@@ -108,7 +108,7 @@ pub fn path_distance(a: &CandidatePath, b: &CandidatePath) -> f64 {
 /// (`path_index`): every addition, deletion and rewrite goes through this
 /// type, so the index always describes exactly the stored paths. The index is not
 /// serialised; it is rebuilt when first needed.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Default, Serialize, Deserialize)]
 pub struct PathSet {
     paths: Vec<CandidatePath>,
     next_id: usize,
@@ -117,6 +117,21 @@ pub struct PathSet {
     /// Paths deleted by [`PathSet::retire`], freed at the next insertion.
     #[serde(skip)]
     retired: Vec<CandidatePath>,
+}
+
+impl Clone for PathSet {
+    /// A copy whose `retired` list has room for every stored path, so the first
+    /// switch on a clone (step 8 deletes blocked paths) does not allocate it.
+    fn clone(&self) -> Self {
+        let mut retired = Vec::with_capacity(self.retired.len() + self.paths.len());
+        retired.extend(self.retired.iter().cloned());
+        PathSet {
+            paths: self.paths.clone(),
+            next_id: self.next_id,
+            index: self.index.clone(),
+            retired,
+        }
+    }
 }
 
 impl PartialEq for PathSet {
@@ -519,6 +534,10 @@ mod tests {
                     min_after
                 );
                 let fl = floor * floor;
+                prop_assert_eq!(
+                    index.any_nearer_after(pos, &p.samples, x, j, fl),
+                    min_after < fl
+                );
                 let got = index.min_d2_after(pos, &p.samples, x, j, fl);
                 if min_after < fl {
                     prop_assert!(got < fl, "{} {} {}", got, fl, min_after);

@@ -422,6 +422,16 @@ impl HgqPlanner {
         changed
     }
 
+    /// [`HgqPlanner::mark_cells`] without listing the changed cells (the switch,
+    /// step 8, allocates nothing for them).
+    fn mark_cells_only(&mut self, cells: &[Cell], keep_free: Option<Cell>) {
+        for c in cells {
+            if Some(*c) != keep_free && self.world.set_obstacle(*c, true) {
+                self.world_gen += 1;
+            }
+        }
+    }
+
     /// Marks `cells` as obstacles on the known map, but never `keep_free` (the
     /// vehicle's cell); each change moves the map's generation. Returns the cells
     /// that changed.
@@ -946,12 +956,31 @@ impl HgqPlanner {
         let vc = grid.cell_of(position);
         // The index's obstacle samples describe the known map before this obstacle.
         self.set.sync_obstacles(&self.world, self.world_gen);
-        let mut ocs = obs.cells(&grid, self.params.mark_radius_m);
-        self.mark_cells(&ocs, vc);
-        if self.close_new_passages {
-            let closed = self.close_passages_beside(&ocs, vc);
-            ocs.extend(closed);
-        }
+        // The obstacle's cells (`ObstacleEstimate::cells`); with no marking radius
+        // (the default) that is its own cell, kept on the stack.
+        let heap: Vec<Cell>;
+        let mut one = [Cell::new(0, 0, 0)];
+        let own: &[Cell] = if self.params.mark_radius_m <= 0.0 {
+            match grid.cell_of(&obs.mean) {
+                Some(c) => {
+                    one[0] = c;
+                    &one
+                }
+                None => &[],
+            }
+        } else {
+            heap = obs.cells(&grid, self.params.mark_radius_m);
+            &heap
+        };
+        self.mark_cells_only(own, vc);
+        let with_closed: Vec<Cell>;
+        let ocs: &[Cell] = if self.close_new_passages {
+            let closed = self.close_passages_beside(own, vc);
+            with_closed = own.iter().chain(&closed).copied().collect();
+            &with_closed
+        } else {
+            own
+        };
         // Every cell of `ocs` but the vehicle's is an obstacle now.
         self.set.mark_obstacles(
             ocs.iter().copied().filter(|c| Some(*c) != vc),
@@ -969,7 +998,7 @@ impl HgqPlanner {
         index.last_near(
             &obs.mean,
             r2,
-            &ocs,
+            ocs,
             |pos| paths[pos].samples.as_slice(),
             last.as_mut(),
         );
@@ -1012,8 +1041,8 @@ impl HgqPlanner {
         let join = join.as_mut();
         for (w, g) in win.reached() {
             let base = win.moves(*w as usize) as f64 * grid.resolution;
-            index.for_each_in(*g as usize, |pos, i| {
-                let total = base + index.rest(pos, i);
+            index.for_each_entry(*g as usize, |pos, i, rest, _| {
+                let total = base + rest;
                 if join[pos].is_none_or(|(t, j)| total < t || (total == t && i < j)) {
                     join[pos] = Some((total, i));
                 }
@@ -1075,10 +1104,14 @@ impl HgqPlanner {
         }
         if let Some((_, _, pos, i)) = best {
             let id = paths[pos].id;
-            let head = win.path_to(paths[pos].cells[i]);
-            if !self.set.join(&self.world, id, i, &head) {
+            let to = paths[pos].cells[i];
+            let n = win.path_len(to);
+            let mut head = Buf::<Cell, 64>::new(n, to);
+            win.path_into(to, head.as_mut());
+            let head = head.as_mut();
+            if !self.set.join(&self.world, id, i, head) {
                 // The connection meets the path again further on: cut the loop.
-                let mut cells = head;
+                let mut cells = head.to_vec();
                 if let Some(p) = self.set.get(id) {
                     cells.extend_from_slice(&p.cells[i + 1..]);
                 }
