@@ -10,7 +10,8 @@
 //!
 //! - Per grid cell, the head of a list of entries `(path slot, sample)`, one entry per
 //!   sample of a stored path in that cell (4 bytes per cell, `u32::MAX` for none;
-//!   12 bytes per entry, pooled). The sample is counted **from the end of the path**
+//!   24 bytes per entry, pooled, each with the path's length to its end from that
+//!   sample). The sample is counted **from the end of the path**
 //!   (0 = the goal), so the switch's rewrite, which replaces a path's first samples by
 //!   the connection from the vehicle, leaves the entries of the rest untouched.
 //! - Per stored path (a slot), with the same from-the-end numbering: the flat cell
@@ -20,10 +21,13 @@
 //!   per chunk of [`CHUNK`] samples (nearest-sample and clearance queries visit the
 //!   chunks whose box can beat the best sample so far) and the nearest-to-the-end
 //!   sample lying in a known obstacle cell.
+//! - Per slot, a small record (alive, no stale entries, samples at cell centres,
+//!   position, length) in one array, which is all the entry scans of the switch
+//!   (steps 8-9) read besides the entries.
 //!
-//! Memory: 4 bytes per grid cell plus ~36 bytes per stored sample: 0.16 MB + ~0.15 MB
-//! for 10 paths of 400 cells at 200 x 200, 1.0 MB + ~0.4 MB at 500 x 500, 0.5 MB +
-//! ~0.2 MB at 50^3.
+//! Memory: 4 bytes per grid cell plus ~48 bytes per stored sample: 0.16 MB + ~0.2 MB
+//! for 10 paths of 400 cells at 200 x 200, 1.0 MB + ~0.5 MB at 500 x 500, 0.5 MB +
+//! ~0.25 MB at 50^3.
 //!
 //! A deleted path's slot is only marked dead (its entries are skipped), and a rewrite
 //! does not unlink the entries of the samples it drops: an entry counts only while
