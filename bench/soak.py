@@ -715,8 +715,13 @@ def plot(samples, events, path, s):
     for ev in events:
         for ax in (ax1, ax2):
             ax.axvline(ev["t_s"] / 60, color="grey", ls=":", lw=0.8)
-        ax1.annotate(f"kill {ev['node']}" if not ev.get("died") else f"{ev['node']} died",
+        ax1.annotate(f"kill -9 {ev['node']}" if not ev.get("died") else f"{ev['node']} died",
                      (ev["t_s"] / 60, ax1.get_ylim()[1]), rotation=90, va="top", ha="right", fontsize=7)
+    for c in s["collisions"]["events"]:
+        for ax in (ax1, ax2):
+            ax.axvline(c["t_s"] / 60, color="red", ls="--", lw=0.8)
+        ax1.annotate("collision", (c["t_s"] / 60, ax1.get_ylim()[0]), rotation=90, va="bottom", ha="right",
+                     fontsize=7, color="red")
     ax1.set_ylabel("RSS [MiB]")
     ax2.set_ylabel("CPU [% of one core]")
     ax2.set_xlabel("wall time [min]")
