@@ -736,6 +736,22 @@ def plot(samples, events, path, s):
     plt.close(fig)
 
 
+def table(path):
+    """The RSS / CPU table of a soak.json, as Markdown."""
+    s = json.loads(Path(path).read_text())
+    w = s["window_s"] / 60
+    out = [f"| node | instances | RSS MiB, first {w:.3g} min | RSS MiB, last {w:.3g} min | RSS max | "
+           f"RSS slope over the run, MiB/h | slope per instance, MiB/h | CPU %, first {w:.3g} min | "
+           f"CPU %, last {w:.3g} min | CPU % mean / max |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, d in s["nodes"].items():
+        per = " / ".join(f"{i['rss_slope_mib_per_h']}" for i in d["per_instance"])
+        out.append(f"| {name} | {d['instances']} | {d['rss_mib_first_window']} | {d['rss_mib_last_window']} | "
+                   f"{d['rss_mib_max']} | {d['rss_slope_mib_per_h_run']} | {per} | {d['cpu_pct_first_window']} | "
+                   f"{d['cpu_pct_last_window']} | {d['cpu_pct_mean']} / {d['cpu_pct_max']} |")
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--minutes", type=float, default=30.0)
@@ -754,7 +770,11 @@ def main():
     ap.add_argument("--domain", type=int, default=77)
     ap.add_argument("--write-map", default=None, help="write a generated map here and exit")
     ap.add_argument("--map-seed", type=int, default=12)
+    ap.add_argument("--table", default=None, metavar="SOAK_JSON", help="print the RSS/CPU table of a summary and exit")
     a = ap.parse_args()
+    if a.table:
+        print(table(a.table))
+        return 0
     if a.write_map:
         n = write_map(a.write_map, a.map_seed)
         print(f"{a.write_map}: {n} obstacle cells")
