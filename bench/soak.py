@@ -29,7 +29,8 @@ generated 2D map (bench/soak_2d.yaml, written by ``--write-map``; not paper_2d) 
 Outputs in --out: soak.json (summary: missions started / completed / failed with the
 reason, collisions with time, place and mission, restarts, spawns, RSS and CPU per node:
 first vs last 5 minutes, least-squares RSS slope over the run and per process
-instance), samples.csv, soak.png (RSS and CPU over time per node, the kills marked),
+instance), samples.csv, track.csv (the true and estimated position, phase and mission at
+1 Hz), soak.png (RSS and CPU over time per node, the kills marked),
 and one log per process. Every process it starts is stopped at exit. Must run inside
 launch_scripts/isolated.sh (HGQ_ISOLATED=1).
 """
@@ -43,6 +44,7 @@ import math
 import os
 import platform
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -168,6 +170,7 @@ class Node:
         self.popen = None
         self.instance = 0
         self.prev_ticks = None  # (wall, ticks)
+        self.gone = False
 
     def start(self):
         self.instance += 1
@@ -281,6 +284,10 @@ class Soak:
         mon = [str(sl.bin_dir() / "hgq_monitor"), "--forever", "--timeout-s", "0", "--stall-s", "0",
                "--period-s", "10", "--ros-args", "-p", "use_sim_time:=true"]
         self.nodes["hgq_monitor"] = Node("hgq_monitor", mon, env, self.out)
+        if a.record:
+            rec = [str(sl.bin_dir() / "hgq_record"), "-o", str(self.out / "soak.mcap"), "--ros-args", "-p",
+                   "use_sim_time:=true"]
+            self.nodes["hgq_record"] = Node("hgq_record", rec, env, self.out)
         for n in self.nodes.values():
             n.start()
         self.rclpy = rclpy
@@ -294,6 +301,11 @@ class Soak:
         from rclpy.action import ActionClient
 
         self.NavigateToPose = NavigateToPose
+        from nav_msgs.msg import Odometry
+
+        self.estimate = None
+        self.node.create_subscription(Odometry, "/hgq/estimate", self._on_estimate, sl.qos_reliable(5))
+        self.track = []  # (t, mission, truth x, y, estimate x, y, phase, switches)
         self.client = ActionClient(self.node, NavigateToPose, "/navigate_to_pose")
         all_cells = {tuple(c) for c in self.scn.all_cells()}
         self.free = all_cells - self.scn.static_cells
@@ -307,7 +319,19 @@ class Soak:
         self.banked_collisions = 0  # of auv_sim instances that are gone
         self.seen_collisions = 0  # of the current auv_sim instance
         self.resend_at = None
+        self.next_goal_at = 0.0
         self.t0 = time.monotonic()
+
+    def _on_estimate(self, m):
+        p = m.pose.pose.position
+        self.estimate = (p.x, p.y)
+
+    def track_sample(self):
+        p, e = self.position(), self.estimate
+        ps = self.io.diag("path_selector") or {}
+        self.track.append((round(self.t(), 1), self.mission["id"] if self.mission else None,
+                           *(round(v, 3) for v in (p or (math.nan, math.nan))),
+                           *(round(v, 3) for v in (e or (math.nan, math.nan))), ps.get("phase"), ps.get("switches")))
 
     # -- helpers
     def t(self):
@@ -391,8 +415,12 @@ class Soak:
             m["switches"] = int(ps.get("switches", 0)) - int(m["switches_at_start"] or 0)
         except ValueError:
             m["switches"] = None
+        m["refused_at_once"] = outcome == "failed" and m["duration_s"] < 2.0
         log(f"mission {m['id']}: {outcome} ({reason}) after {m['duration_s']} s, phase {ps.get('phase')}")
         self.mission = None
+        # A goal refused at once (e.g. 208: no way there on the believed map) is not
+        # retried at loop speed: the next goal waits --retry-s.
+        self.next_goal_at = time.monotonic() + (self.a.retry_s if m["refused_at_once"] else 0.0)
 
     def at_goal(self):
         m = self.mission
@@ -404,7 +432,7 @@ class Soak:
 
         m = self.mission
         if m is None:
-            if not self.client.server_is_ready():
+            if not self.client.server_is_ready() or time.monotonic() < self.next_goal_at:
                 return
             goal = self.pick_goal()
             if goal is not None:
@@ -557,7 +585,7 @@ class Soak:
         log(f"suite up in {self.t():.1f} s (phase {self.io.phase()}); soaking {a.minutes} min")
         self.t0 = time.monotonic()  # the run's clock starts once the suite is up
         kills = [(f * total, v) for f, v in zip(KILL_AT, VICTIMS)] if not a.no_kills else []
-        next_sample = 0.0
+        next_sample = next_track = 0.0
         next_spawn = a.spawn_every_s
         while self.t() < total:
             self.ex.spin_once(timeout_sec=0.05)
@@ -566,15 +594,22 @@ class Soak:
             if now >= next_sample:
                 self.sample()
                 next_sample += a.sample_s
+            if now >= next_track:
+                self.track_sample()
+                next_track += 1.0
             if kills and now >= kills[0][0]:
                 self.kill_restart(kills.pop(0)[1])
                 continue
             for name, n in self.nodes.items():
-                if not n.alive():
+                if not n.alive() and not n.gone:
                     rc = n.popen.poll()
                     self.events.append({"t_s": rnd(now, 1), "node": name, "died": True, "rc": rc})
-                    log(f"{name} DIED (rc {rc}); restarting it")
-                    n.start()
+                    if name == "hgq_record":
+                        log(f"hgq_record DIED (rc {rc}); not restarted (it would overwrite the recording)")
+                        n.gone = True
+                    else:
+                        log(f"{name} DIED (rc {rc}); restarting it")
+                        n.start()
             if self.resend_at is not None and time.monotonic() >= self.resend_at:
                 self.resend_spawns()
                 self.resend_at = None
@@ -607,7 +642,7 @@ class Soak:
         ms = [{k: v for k, v in m.items() if not k.startswith("_")} for m in self.missions]
         done = [m for m in ms if m["outcome"] == "completed"]
         failed = [m for m in ms if m["outcome"] == "failed"]
-        reasons = collections.Counter(m["reason"] for m in failed)
+        reasons = collections.Counter(re.sub(r"\[[^\]]*\]", "[x, y, z]", m["reason"]) for m in failed)
         total = self.samples[-1][0] if self.samples else 0.0
         win = min(300.0, total / 3.0)
         per_node = {}
@@ -646,6 +681,8 @@ class Soak:
             "window_s": win, "run_s": total,
             "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "loadavg": os.getloadavg()},
             "missions": {"started": len(ms), "completed": len(done), "failed": len(failed),
+                         "failed_refused_at_once": sum(bool(m.get("refused_at_once")) for m in failed),
+                         "failed_after_start": sum(not m.get("refused_at_once") for m in failed),
                          "in_progress_at_end": sum(m["outcome"] == "in_progress" for m in ms),
                          "failure_reasons": dict(reasons),
                          "duration_s_median": rnd(sorted(m["duration_s"] for m in done)[len(done) // 2]) if done else None,
@@ -679,6 +716,10 @@ class Soak:
             w = csv.writer(f)
             w.writerow(["t_s", "node", "instance", "pid", "rss_mib", "cpu_pct"])
             w.writerows(self.samples)
+        with open(self.out / "track.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["t_s", "mission", "truth_x", "truth_y", "estimate_x", "estimate_y", "phase", "switches"])
+            w.writerows(self.track)
         (self.out / "soak.json").write_text(json.dumps(s, indent=1, default=str) + "\n")
         if self.a.json:
             Path(self.a.json).write_text(json.dumps(s, indent=1, default=str) + "\n")
@@ -766,7 +807,9 @@ def main():
     ap.add_argument("--max-spawns", type=int, default=80)
     ap.add_argument("--min-goal-m", type=float, default=8.0)
     ap.add_argument("--mission-timeout-s", type=float, default=300.0, help="wall seconds")
+    ap.add_argument("--retry-s", type=float, default=5.0, help="wait before the next goal after one refused at once")
     ap.add_argument("--no-kills", action="store_true")
+    ap.add_argument("--record", action="store_true", help="also run hgq_record: every topic into OUT/soak.mcap")
     ap.add_argument("--domain", type=int, default=77)
     ap.add_argument("--write-map", default=None, help="write a generated map here and exit")
     ap.add_argument("--map-seed", type=int, default=12)
