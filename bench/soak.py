@@ -415,7 +415,8 @@ class Soak:
             m["switches"] = int(ps.get("switches", 0)) - int(m["switches_at_start"] or 0)
         except ValueError:
             m["switches"] = None
-        m["refused_at_once"] = outcome == "failed" and m["duration_s"] < 2.0
+        # code 200 is a preemption (hgq/goal changed under the action), not a refusal
+        m["refused_at_once"] = outcome == "failed" and m["duration_s"] < 2.0 and code != 200
         log(f"mission {m['id']}: {outcome} ({reason}) after {m['duration_s']} s, phase {ps.get('phase')}")
         self.mission = None
         # A goal refused at once (e.g. 208: no way there on the believed map) is not
