@@ -30,7 +30,7 @@ use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, seed_param};
-use hgq_node::planners::{self, TimeJumps};
+use hgq_node::planners::{self, GoalStamp, TimeJumps};
 use hgq_node::{
     limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
     Publisher,
@@ -93,6 +93,8 @@ struct Planner {
     frames: Frames,
     /// `/clock` going back.
     jumps: TimeJumps,
+    /// The stamp of the goal held, for `hgq/goal`'s order ([`GoalStamp`]).
+    goal_stamp: GoalStamp,
 }
 
 impl Planner {
@@ -169,6 +171,7 @@ impl Planner {
     fn on_goal(&mut self, m: &PoseStamped) -> bool {
         match inputs::block_planner::goal(&mut self.core, m, &self.frames) {
             Ok(g) => {
+                self.goal_stamp.set(self.node.clock().stamp());
                 self.node
                     .logger()
                     .info(format!("new goal {:?}", coords(&g)));
@@ -193,14 +196,19 @@ impl Planner {
             .check(&self.node, &mut self.poses, &mut self.odom)
         {
             self.core.on_time_jump();
+            self.goal_stamp.reset();
         }
     }
 
     /// The goal held, on `hgq/goal` (latched).
     fn publish_goal(&self) {
+        let stamp = self
+            .goal_stamp
+            .get()
+            .unwrap_or_else(|| self.node.clock().stamp());
         planners::publish_goal(
             &self.out.goal,
-            self.header(),
+            Header::new(&self.frames.global, stamp),
             &self.frames,
             &self.core.goal(),
             &self.latch,
@@ -210,9 +218,17 @@ impl Planner {
     /// A goal path_selector took (`hgq/goal`): the same as one on `goal_pose`,
     /// except that the goal already held is no news (it is usually both).
     fn on_taken_goal(&mut self, m: &PoseStamped) -> bool {
+        if !self.goal_stamp.is_newer(&m.header.stamp) {
+            // This node's own sample, or a goal older than the one held.
+            return false;
+        }
         match inputs::block_planner::taken_goal(&mut self.core, m, &self.frames) {
-            Ok(None) => false,
+            Ok(None) => {
+                self.goal_stamp.set(m.header.stamp);
+                false
+            }
             Ok(Some(g)) => {
+                self.goal_stamp.set(m.header.stamp);
                 self.node.logger().info(format!(
                     "new goal {:?} (taken by path_selector)",
                     coords(&g)
@@ -537,6 +553,7 @@ async fn run() -> Result<(), String> {
         last_error: None,
         frames,
         jumps: TimeJumps::new(),
+        goal_stamp: GoalStamp::default(),
     };
     p.publish_obstacles();
     p.publish_blocks(&[]);

@@ -225,6 +225,8 @@ const SELECTOR_KEYS: &[&str] = &[
     "safety_deceleration_mps2",
     "safety_stop_margin_m",
     "safety_return_radius_m",
+    "safety_lag_guard",
+    "safety_guard_margin_m",
     "tentative_obstacles",
     "tentative_range_m",
     "seed",

@@ -387,13 +387,12 @@ pub fn guard(
     lag_s: f64,
     p: &SafetyParams,
 ) -> (Vector3<f64>, bool) {
-    if !(p.enabled && p.lag_guard)
-        || !position
-            .iter()
-            .chain(v0.iter())
-            .chain(u.iter())
-            .all(|v| v.is_finite())
-    {
+    let finite = position
+        .iter()
+        .chain(v0.iter())
+        .chain(u.iter())
+        .all(|v| v.is_finite());
+    if !(p.enabled && p.lag_guard && finite) {
         return (*u, false);
     }
     let look = p.guard_margin_m + 0.5;

@@ -140,6 +140,7 @@ pub mod selector {
         num(&mut c.safety.deceleration_mps2, "safety_deceleration_mps2")?;
         num(&mut c.safety.stop_margin_m, "safety_stop_margin_m")?;
         num(&mut c.safety.return_radius_m, "safety_return_radius_m")?;
+        num(&mut c.safety.guard_margin_m, "safety_guard_margin_m")?;
         num(&mut c.tentative.range_m, "tentative_range_m")?;
         let switch = |v: &mut bool, name: &str| -> Result<(), String> {
             if let Some(x) = b(name)? {
@@ -150,6 +151,7 @@ pub mod selector {
         c.drift = DriftParams::default();
         switch(&mut c.drift.enabled, "chart_drift")?;
         switch(&mut c.safety.enabled, "safety")?;
+        switch(&mut c.safety.lag_guard, "safety_lag_guard")?;
         switch(&mut c.tentative.enabled, "tentative_obstacles")?;
         c.validate().map_err(|e| format!("parameter {e}"))?;
         Ok(c)

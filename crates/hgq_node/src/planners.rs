@@ -3,6 +3,7 @@
 //! `hgq/goal`, and `/tf_static`.
 
 use hgq_core::world::Point;
+use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::geometry_msgs::{Pose, PoseStamped, Quaternion};
 use hgq_msgs::std_msgs::Header;
 use hgq_msgs::tf2_msgs::TFMessage;
@@ -47,6 +48,45 @@ impl TimeJumps {
         node.logger()
             .warn("the clock went back: time-based state reset, replanning from the next position");
         true
+    }
+}
+
+/// The stamp of the goal a planner holds, and the rule that keeps `hgq/goal`
+/// from echoing: both planners latch the goal they hold there, and each takes
+/// a goal from it only when its stamp is newer than the goal held. A goal keeps
+/// the stamp it was given when it was taken (from `/goal_pose` or the action),
+/// so a planner's own sample and the other planner's copy of it are no news,
+/// and of two goals sent in quick succession both planners end on the later.
+/// Without it, a planner that restarted as a new goal came re-published each
+/// other's goals back and forth (about 1200 samples a second, in the soak).
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct GoalStamp {
+    held: Option<Time>,
+}
+
+impl GoalStamp {
+    /// Whether a goal stamped `stamp` on `hgq/goal` is newer than the goal held
+    /// (any is, when none is held).
+    pub fn is_newer(&self, stamp: &Time) -> bool {
+        match self.held {
+            None => true,
+            Some(h) => (stamp.sec, stamp.nanosec) > (h.sec, h.nanosec),
+        }
+    }
+
+    /// The goal held now carries `stamp`.
+    pub fn set(&mut self, stamp: Time) {
+        self.held = Some(stamp);
+    }
+
+    /// The held goal's stamp, if it has one.
+    pub fn get(&self) -> Option<Time> {
+        self.held
+    }
+
+    /// The clock went back: stamps from before the jump say nothing about order.
+    pub fn reset(&mut self) {
+        self.held = None;
     }
 }
 
@@ -96,5 +136,31 @@ pub fn on_tf_static(
         Err(e) => {
             latch.report("tf_static_read", format!("/tf_static: {e:?}"));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn t(sec: i32, nanosec: u32) -> Time {
+        Time { sec, nanosec }
+    }
+
+    #[test]
+    fn a_goal_is_taken_from_hgq_goal_only_when_newer_than_the_one_held() {
+        let mut g = GoalStamp::default();
+        assert!(g.is_newer(&t(0, 0)), "nothing held: anything is news");
+        g.set(t(10, 500));
+        // The planner's own sample, and the other planner's copy of it: no news.
+        assert!(!g.is_newer(&t(10, 500)));
+        // An older goal (the other planner's, before this one came): no news.
+        assert!(!g.is_newer(&t(10, 499)) && !g.is_newer(&t(9, 999_999_999)));
+        assert!(g.is_newer(&t(10, 501)) && g.is_newer(&t(11, 0)));
+        assert_eq!(g.get(), Some(t(10, 500)));
+        // After a clock jump back, order starts again.
+        g.reset();
+        assert!(g.is_newer(&t(0, 1)));
+        assert_eq!(g.get(), None);
     }
 }

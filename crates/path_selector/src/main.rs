@@ -39,7 +39,7 @@ use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::paths::{overridden_params, seed_param};
-use hgq_node::planners::{self, TimeJumps};
+use hgq_node::planners::{self, GoalStamp, TimeJumps};
 use hgq_node::services::{
     self, CancelHandle, GoalEndStatus, NavEvent, NavHandle, NavigateServer, NewGoalHandle,
 };
@@ -56,7 +56,7 @@ use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 22] = [
+const READ_AT_START: [&str; 24] = [
     "scenario",
     "a",
     "b",
@@ -76,6 +76,8 @@ const READ_AT_START: [&str; 22] = [
     "safety_deceleration_mps2",
     "safety_stop_margin_m",
     "safety_return_radius_m",
+    "safety_lag_guard",
+    "safety_guard_margin_m",
     "tentative_obstacles",
     "tentative_range_m",
     "trusted_publishers",
@@ -136,6 +138,8 @@ struct Selector {
     frames: Frames,
     /// `/clock` going back.
     jumps: TimeJumps,
+    /// The stamp of the goal held, for `hgq/goal`'s order ([`GoalStamp`]).
+    goal_stamp: GoalStamp,
     /// With `trusted_publishers`: the graph and the gates of the two topics
     /// block_planner publishes for this node.
     trust: Option<Trusted>,
@@ -356,6 +360,7 @@ impl Selector {
         let old = self.core.goal();
         match inputs::selector::goal(&mut self.core, m, &self.frames) {
             Ok(used) => {
+                self.goal_stamp.set(self.node.clock().stamp());
                 let g = self.core.goal();
                 self.node.logger().info(format!(
                     "new goal [{:.2}, {:.2}, {:.2}]: waiting for its block route",
@@ -401,9 +406,14 @@ impl Selector {
     /// `hgq/goal` from block_planner: the mission's goal after a restart of this
     /// node (the goal held already is no news).
     fn on_taken_goal(&mut self, m: &PoseStamped) {
+        if !self.goal_stamp.is_newer(&m.header.stamp) {
+            // This node's own sample, or a goal older than the one held.
+            return;
+        }
         match inputs::selector::taken_goal(&mut self.core, m, &self.frames) {
-            Ok(None) => {}
+            Ok(None) => self.goal_stamp.set(m.header.stamp),
             Ok(Some(used)) => {
+                self.goal_stamp.set(m.header.stamp);
                 let g = self.core.goal();
                 self.node.logger().info(format!(
                     "goal [{:.2}, {:.2}, {:.2}] from hgq/goal (the mission's, kept by block_planner)",
@@ -420,9 +430,13 @@ impl Selector {
 
     /// The goal taken, on `hgq/goal` (latched) for block_planner.
     fn publish_goal(&self) {
+        let stamp = self
+            .goal_stamp
+            .get()
+            .unwrap_or_else(|| self.node.clock().stamp());
         planners::publish_goal(
             &self.out.goal,
-            self.header(),
+            Header::new(&self.frames.global, stamp),
             &self.frames,
             &self.core.goal(),
             &self.latch,
@@ -464,6 +478,7 @@ impl Selector {
                     "navigate_to_pose: goal [{:.2}, {:.2}, {:.2}] taken",
                     p.x, p.y, p.z
                 ));
+                self.goal_stamp.set(self.node.clock().stamp());
                 self.publish_goal();
                 self.nav = Some((exec, nav));
             }
@@ -580,6 +595,7 @@ impl Selector {
             .check(&self.node, &mut self.poses, &mut self.odom)
         {
             self.core.on_time_jump();
+            self.goal_stamp.reset();
         }
     }
 
@@ -822,6 +838,8 @@ async fn run() -> Result<(), String> {
         .declare_range("safety_deceleration_mps2", sd.safety.deceleration_mps2, 0.0, 100.0, "Safety layer: the vehicle's deceleration limit [m/s^2]; 0 = its velocity lag only (read at start)")
         .declare_range("safety_stop_margin_m", sd.safety.stop_margin_m, 0.0, 10.0, "Safety layer: distance left between the disc and an obstacle once stopped [m] (read at start)")
         .declare_range("safety_return_radius_m", sd.safety.return_radius_m, 0.0, 10.0, "Safety layer: radius of the obstacle one sonar return stands for [m] (read at start)")
+        .declare("safety_lag_guard", sd.safety.lag_guard, "Safety layer: check the vehicle's predicted track (its velocity lags the command) and slow or push the command away from a predicted contact or the chart's edge (read at start)")
+        .declare_range("safety_guard_margin_m", sd.safety.guard_margin_m, 0.0, 10.0, "Safety layer: clearance the lag guard keeps on the predicted track [m] (read at start)")
         .declare("tentative_obstacles", sd.tentative.enabled, "Take returns near the path in as tentative obstacles before confirmation (read at start)")
         .declare("trusted_publishers", true, "Take hgq/block_route and hgq/obstacles only from the block_planner of this namespace, by the writer's node in the ROS graph (read at start)")
         .declare_range("tentative_range_m", sd.tentative.range_m, 0.0, 100.0, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
@@ -985,6 +1003,7 @@ async fn run() -> Result<(), String> {
         nav: None,
         frames,
         jumps: TimeJumps::new(),
+        goal_stamp: GoalStamp::default(),
         trust: trusted,
     };
     let mut odom = pin!(odom_sub.async_stream());
