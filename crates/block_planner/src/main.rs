@@ -202,15 +202,12 @@ impl Planner {
 
     /// The goal held, on `hgq/goal` (latched).
     fn publish_goal(&self) {
-        let stamp = self
-            .goal_stamp
-            .get()
-            .unwrap_or_else(|| self.node.clock().stamp());
         planners::publish_goal(
             &self.out.goal,
-            Header::new(&self.frames.global, stamp),
+            &self.node,
             &self.frames,
             &self.core.goal(),
+            &self.goal_stamp,
             &self.latch,
         );
     }

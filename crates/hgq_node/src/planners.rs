@@ -91,16 +91,19 @@ impl GoalStamp {
 }
 
 /// Publishes `goal` (chart coordinates) on `hgq/goal` (latched), in the global
-/// frame, stamped with `header`; an error is reported once (`publish_goal`).
+/// frame, stamped with the goal's own stamp ([`GoalStamp`]; now when it has none);
+/// an error is reported once (`publish_goal`).
 pub fn publish_goal(
     publisher: &Publisher<PoseStamped>,
-    header: Header,
+    node: &HgqNode,
     frames: &Frames,
     goal: &Point,
+    stamp: &GoalStamp,
     latch: &ErrorLatch,
 ) {
+    let stamp = stamp.get().unwrap_or_else(|| node.clock().stamp());
     let msg = PoseStamped {
-        header,
+        header: Header::new(&frames.global, stamp),
         pose: Pose {
             position: convert::to_msg_point(&frames.to_global(goal)),
             orientation: Quaternion::IDENTITY,

@@ -430,15 +430,12 @@ impl Selector {
 
     /// The goal taken, on `hgq/goal` (latched) for block_planner.
     fn publish_goal(&self) {
-        let stamp = self
-            .goal_stamp
-            .get()
-            .unwrap_or_else(|| self.node.clock().stamp());
         planners::publish_goal(
             &self.out.goal,
-            Header::new(&self.frames.global, stamp),
+            &self.node,
             &self.frames,
             &self.core.goal(),
+            &self.goal_stamp,
             &self.latch,
         );
     }
