@@ -211,8 +211,10 @@ fn dstar_matches_astar(c: &Case) -> Result<(), TestCaseError> {
 }
 
 #[test]
-fn a_500_by_500_grid_plans_quickly() {
-    // Debug builds are ~10x slower than release; the bound is generous for them.
+fn a_500_by_500_serpentine_expands_each_cell_at_most_once() {
+    // A* with a consistent heuristic never expands a cell twice: on a 500 x 500
+    // serpentine that needs nearly every cell, the expansions stay under the
+    // cell count. (Its time is `hgq bench`'s figure, not a timed test's.)
     let n = 500;
     let grid = Grid::cells2(n, n);
     let mut w = World::new(
@@ -238,6 +240,5 @@ fn a_500_by_500_grid_plans_quickly() {
         dt, p.expanded, p.length
     );
     assert!(p.length > 24.0 * 490.0);
-    let limit = if cfg!(debug_assertions) { 10.0 } else { 0.5 };
-    assert!(dt.as_secs_f64() < limit, "{dt:?}");
+    assert!(p.expanded <= n * n, "{} expanded", p.expanded);
 }

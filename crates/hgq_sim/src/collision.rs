@@ -174,19 +174,26 @@ mod tests {
     }
 
     #[test]
-    fn fast_enough_on_a_200_by_200_map() {
+    fn a_wall_far_off_is_clear_and_a_near_one_is_measured_on_a_200_by_200_map() {
+        // A wall along y = 100 (cells (i, 100)): from y = 50 nothing lies within
+        // 5 m, from y = 97.5 it is 2.5 m away. (The speed of these calls is
+        // `hgq bench`'s business, not a timed test's.)
         let g = Grid::cells2(200, 200);
         let mut w = World::new(g, Point::zeros(), Point::zeros());
         for i in 0..200 {
             w.set_obstacle(Cell::new2(i, 100), true);
         }
-        let t = std::time::Instant::now();
         for i in 0..2000 {
-            let p = Point::new(0.1 * i as f64 % 200.0, 50.0, 0.0);
-            let _ = collides(&w, &p, 0.3);
-            let _ = clearance_within(&w, &p, 5.0);
+            let x = 0.1 * i as f64 % 200.0;
+            let far = Point::new(x, 50.0, 0.0);
+            assert!(!collides(&w, &far, 0.3));
+            assert_eq!(clearance_within(&w, &far, 5.0), 5.0);
+            let near = Point::new(x, 97.5, 0.0);
+            assert!(
+                (clearance_within(&w, &near, 5.0) - 2.5).abs() < 1e-9,
+                "{near:?}"
+            );
+            assert!(collides(&w, &Point::new(x, 99.8, 0.0), 0.3));
         }
-        // Each call looks at a handful of rings only.
-        assert!(t.elapsed().as_secs_f64() < 1.0);
     }
 }
