@@ -36,6 +36,7 @@ block_planner:
     replan_threshold: 0.25   # replan when a block reward moves by this share of the scale
     publish_rate_hz: 2.0     # planning / publishing rate [Hz]
     chart_drift: true        # correct odometry drift with sonar returns of charted cells
+    extent_share: 0.25       # another cell holding this share of a confirmed track's returns is marked too
 
 path_selector:
   ros__parameters:
@@ -44,8 +45,11 @@ path_selector:
     lookahead_m: 2.0         # line-of-sight lookahead [m]
     goal_tolerance_m: 0.5    # goal reached within this distance [m]
     heading_gain: 1.5        # yaw rate per rad of heading error [1/s]
+    aim_heading_mps: 0.15    # the bow turns toward velocity + this x the aim point's direction [m/s]
     max_yaw_rate: 0.8        # largest commanded yaw rate [rad/s]
     vehicle_radius_m: 0.3    # the vehicle's radius [m]
     clearance_margin_m: 0.2  # kept from known obstacles beyond the radius [m]
     desired_clearance_m: 1.0 # the followed line is pushed out to this where water allows [m]
+    arrival_push_m: 0.3      # the line's end moves this far from known obstacles, within the goal tolerance [m]
     chart_drift: true        # correct odometry drift with sonar returns of charted cells
+    confirmed_landmarks: true # ... and of the obstacles block_planner confirmed

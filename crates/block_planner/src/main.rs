@@ -2,7 +2,7 @@
 //! Wiring only: topics <-> `hgq_core::mission::BlockPlannerCore`.
 //!
 //! Parameters: `scenario` (map geometry, blocks, goal, prior chart and the hgq
-//! defaults), `exploration_s`, `replan_threshold`, `a`, `b`, `gamma`, `alpha`
+//! defaults), `exploration_s`, `replan_threshold`, `extent_share`, `a`, `b`, `gamma`, `alpha`
 //! (set from the scenario unless given on the command line; a `ros2 param set`
 //! takes effect at once by replanning), `publish_rate_hz`.
 //!
@@ -63,6 +63,7 @@ fn upper_from_node(node: &HgqNode) -> Result<UpperConfig, NodeError> {
         exploration_s: node.param_f64("exploration_s")?,
         replan_threshold: node.param_f64("replan_threshold")?,
         drift,
+        extent_share: node.param_f64("extent_share")?,
     })
 }
 
@@ -453,6 +454,13 @@ async fn run() -> Result<(), String> {
             0.0,
             10.0,
             "Replan when a block reward moves by more than this fraction of the largest [1]",
+        )
+        .declare_range(
+            "extent_share",
+            cfg.extent_share,
+            0.0,
+            1.0,
+            "A confirmed obstacle's returns in another cell mark that cell too when they are this share of its returns [1]; 0 = off",
         )
         .declare_range("a", d.a, -1000.0, 1000.0, "Weight of h1 (sum of rewards in a block) in r = a*h1 + b*(h2+h3) [1]; default: the scenario's")
         .declare_range("b", d.b, -1000.0, 1000.0, "Weight of h2+h3 (obstacle position variances) in r [1/m^2]; default: the scenario's")

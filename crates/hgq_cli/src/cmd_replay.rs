@@ -199,6 +199,7 @@ const UPPER_KEYS: &[&str] = &[
     "paths",
     "exploration_s",
     "replan_threshold",
+    "extent_share",
     "publish_rate_hz",
     "chart_drift",
     "seed",
@@ -219,7 +220,10 @@ const SELECTOR_KEYS: &[&str] = &[
     "vehicle_radius_m",
     "clearance_margin_m",
     "desired_clearance_m",
+    "arrival_push_m",
     "chart_drift",
+    "confirmed_landmarks",
+    "aim_heading_mps",
     "safety",
     "safety_reaction_s",
     "safety_deceleration_mps2",
@@ -372,6 +376,11 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             enabled: b(&cfg.upper, "chart_drift", true)?,
             ..DriftParams::default()
         },
+        extent_share: f(
+            &cfg.upper,
+            "extent_share",
+            UpperConfig::default().extent_share,
+        )?,
     };
     let mut upper = BlockPlannerCore::new(
         scenario.world(),
@@ -431,7 +440,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         let (yaw, yaw_rate) = odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
         let moving = tick.phase.commands_motion();
         let (linear, rate) = if moving {
-            let c = body_command(&tick.velocity, yaw, yaw_rate, &sel_cfg);
+            let c = body_command(&tick.velocity, &tick.look, yaw, yaw_rate, &sel_cfg);
             (c.linear, c.yaw_rate)
         } else {
             (Vector3::zeros(), 0.0)

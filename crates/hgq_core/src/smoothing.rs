@@ -156,59 +156,113 @@ pub fn keep_clear(world: &World, samples: &[Point], desired: f64, max_shift: f64
     if samples.len() <= 2 || !(desired > 0.0 && max_shift > 0.0) {
         return out;
     }
+    for k in 1..samples.len() - 1 {
+        out[k] = push_clear(
+            world,
+            &out[k - 1],
+            &samples[k - 1],
+            &samples[k],
+            Some(&samples[k + 1]),
+            desired,
+            max_shift,
+        );
+    }
+    out
+}
+
+/// Moves the last sample of `line` (the goal's cell centre) like
+/// [`keep_clear`] moves an interior one: up its clearance's gradient towards
+/// `desired` m, by at most `max_shift` m, never leaving the last segment less
+/// clear than it was nor the sample nearer the map's edge than half a cell.
+/// Returns the moved point (the sample itself when it is clear already, or for
+/// a line of fewer than two samples).
+///
+/// Why: a goal half a cell from an obstacle (paper_2d's goal beside its third
+/// new obstacle, Fig. 2.e) leaves the vehicle `0.5 * resolution - r` of margin
+/// on the whole approach, and the goal counts as reached anywhere within the
+/// guidance's tolerance of it: the vehicle may arrive, and hold station, on the
+/// side that is clear.
+pub fn clear_arrival(world: &World, line: &[Point], desired: f64, max_shift: f64) -> Option<Point> {
+    let n = line.len();
+    if n < 2 {
+        return line.last().copied();
+    }
+    if !(desired > 0.0 && max_shift > 0.0) {
+        return Some(line[n - 1]);
+    }
+    Some(push_clear(
+        world,
+        &line[n - 2],
+        &line[n - 2],
+        &line[n - 1],
+        None,
+        desired,
+        max_shift,
+    ))
+}
+
+/// One sample `origin` of [`keep_clear`] pushed towards `desired` m of clearance
+/// by at most `max_shift` m: steps of a tenth of a cell up the clearance's
+/// gradient, each kept only while it raises the sample's clearance and leaves the
+/// segment from `prev` (the moved neighbour; `prev_in` before it moved) and to
+/// `next` (when there is one) no less clear than the input's were.
+fn push_clear(
+    world: &World,
+    prev: &Point,
+    prev_in: &Point,
+    origin: &Point,
+    next: Option<&Point>,
+    desired: f64,
+    max_shift: f64,
+) -> Point {
     let dims = world.grid.dims;
     let step = (0.1 * world.grid.resolution).min(max_shift);
     let at = |p: &Point| segment_clearance(world, p, p, desired);
-    for k in 1..samples.len() - 1 {
-        let (prev, next) = (out[k - 1], samples[k + 1]);
-        let origin = samples[k];
-        // The segments to the neighbours may not end up less clear than the
-        // input's were (capped at `desired`).
-        let need_prev = segment_clearance(world, &samples[k - 1], &origin, desired);
-        let need_next = segment_clearance(world, &origin, &next, desired);
-        let mut p = origin;
-        let mut c = at(&p);
-        for _ in 0..((max_shift / step).ceil() as usize * 2) {
-            if c >= desired - 1e-9 {
-                break;
-            }
-            // The clearance's gradient by central differences over the map's axes.
-            let mut g = Point::zeros();
-            for i in 0..dims {
-                let (mut a, mut b) = (p, p);
-                a[i] += 0.25 * step;
-                b[i] -= 0.25 * step;
-                g[i] = at(&a) - at(&b);
-            }
-            let n = g.norm();
-            if n < 1e-12 {
-                break;
-            }
-            let mut q = p + g * (step / n);
-            let shift = q - origin;
-            if shift.norm() > max_shift {
-                q = origin + shift * (max_shift / shift.norm());
-            }
-            // Never nearer to the map's edge than half a cell (a cell centre's
-            // distance) or than the sample was: the chart ends there, and a
-            // vehicle beyond it has left the charted water.
-            let edge = (0.5 * world.grid.resolution).min(world.grid.edge_distance(&origin));
-            if !world.grid.contains_point(&q) || world.grid.edge_distance(&q) < edge - 1e-9 {
-                break;
-            }
-            let cq = at(&q);
-            if cq <= c + 1e-9
-                || segment_clearance(world, &prev, &q, desired) < need_prev - 1e-9
-                || segment_clearance(world, &q, &next, desired) < need_next - 1e-9
-            {
-                break;
-            }
-            p = q;
-            c = cq;
+    // The segments to the neighbours may not end up less clear than the
+    // input's were (capped at `desired`).
+    let need_prev = segment_clearance(world, prev_in, origin, desired);
+    let need_next = next.map(|n| segment_clearance(world, origin, n, desired));
+    let mut p = *origin;
+    let mut c = at(&p);
+    for _ in 0..((max_shift / step).ceil() as usize * 2) {
+        if c >= desired - 1e-9 {
+            break;
         }
-        out[k] = p;
+        // The clearance's gradient by central differences over the map's axes.
+        let mut g = Point::zeros();
+        for i in 0..dims {
+            let (mut a, mut b) = (p, p);
+            a[i] += 0.25 * step;
+            b[i] -= 0.25 * step;
+            g[i] = at(&a) - at(&b);
+        }
+        let n = g.norm();
+        if n < 1e-12 {
+            break;
+        }
+        let mut q = p + g * (step / n);
+        let shift = q - origin;
+        if shift.norm() > max_shift {
+            q = origin + shift * (max_shift / shift.norm());
+        }
+        // Never nearer to the map's edge than half a cell (a cell centre's
+        // distance) or than the sample was: the chart ends there, and a
+        // vehicle beyond it has left the charted water.
+        let edge = (0.5 * world.grid.resolution).min(world.grid.edge_distance(origin));
+        if !world.grid.contains_point(&q) || world.grid.edge_distance(&q) < edge - 1e-9 {
+            break;
+        }
+        let cq = at(&q);
+        if cq <= c + 1e-9
+            || segment_clearance(world, prev, &q, desired) < need_prev - 1e-9
+            || matches!((next, need_next), (Some(n), Some(need)) if segment_clearance(world, &q, n, desired) < need - 1e-9)
+        {
+            break;
+        }
+        p = q;
+        c = cq;
     }
-    out
+    p
 }
 
 /// String-pulls `samples` like [`string_pull`] but never lets a shortcut come
@@ -516,6 +570,39 @@ mod tests {
         let o2 = keep_clear(&w2, &s2, 1.0, 0.5);
         assert!(o2[5].y < 1.5 - 0.2, "{:?}", o2[5]);
         assert!(o2.iter().all(|p| w2.grid.edge_distance(p) >= 0.5 - 1e-9));
+    }
+
+    #[test]
+    fn clear_arrival_moves_a_goal_beside_an_obstacle_to_the_clear_side() {
+        // The goal (5.5, 5.5) half a cell above a rock in cell (5, 4) (y in
+        // [4, 5]), reached from the west along y = 5.5: its end moves up, by
+        // no more than it may, and the last segment gets no less clear.
+        let w = world_with(&[(5, 4)]);
+        let line = vec![Point::new(1.5, 5.5, 0.0), Point::new(5.5, 5.5, 0.0)];
+        let end = clear_arrival(&w, &line, 1.0, 0.3).unwrap();
+        let moved = (end - line[1]).norm();
+        assert!((0.25..=0.3 + 1e-9).contains(&moved), "{end:?}");
+        let before = segment_clearance(&w, &line[1], &line[1], 1.0);
+        let after = segment_clearance(&w, &end, &end, 1.0);
+        assert!((before - 0.5).abs() < 1e-9);
+        assert!(after >= 0.75, "{after}");
+        assert!(end.y > 5.7, "{end:?}");
+        assert!(
+            segment_clearance(&w, &line[0], &end, 1.0)
+                >= segment_clearance(&w, &line[0], &line[1], 1.0) - 1e-9
+        );
+        // Off, or with nothing near, the end stays where it was.
+        assert_eq!(clear_arrival(&w, &line, 1.0, 0.0), Some(line[1]));
+        let open = world_with(&[]);
+        assert_eq!(clear_arrival(&open, &line, 1.0, 0.3), Some(line[1]));
+        // Never off the chart: a goal in the corner cell beside a rock stays
+        // half a cell inside the edge.
+        let corner = world_with(&[(9, 8)]);
+        let l2 = vec![Point::new(5.5, 9.5, 0.0), Point::new(9.5, 9.5, 0.0)];
+        let e2 = clear_arrival(&corner, &l2, 1.0, 0.3).unwrap();
+        assert!(corner.grid.edge_distance(&e2) >= 0.5 - 1e-9, "{e2:?}");
+        assert_eq!(clear_arrival(&w, &line[..1], 1.0, 0.3), Some(line[0]));
+        assert_eq!(clear_arrival(&w, &[], 1.0, 0.3), None);
     }
 
     #[test]

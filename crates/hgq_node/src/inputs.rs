@@ -136,6 +136,8 @@ pub mod selector {
         num(&mut c.vehicle_radius_m, "vehicle_radius_m")?;
         num(&mut c.clearance_margin_m, "clearance_margin_m")?;
         num(&mut c.desired_clearance_m, "desired_clearance_m")?;
+        num(&mut c.arrival_push_m, "arrival_push_m")?;
+        num(&mut c.aim_heading_mps, "aim_heading_mps")?;
         num(&mut c.safety.reaction_s, "safety_reaction_s")?;
         num(&mut c.safety.deceleration_mps2, "safety_deceleration_mps2")?;
         num(&mut c.safety.stop_margin_m, "safety_stop_margin_m")?;
@@ -150,6 +152,7 @@ pub mod selector {
         };
         c.drift = DriftParams::default();
         switch(&mut c.drift.enabled, "chart_drift")?;
+        switch(&mut c.confirmed_landmarks, "confirmed_landmarks")?;
         switch(&mut c.safety.enabled, "safety")?;
         switch(&mut c.safety.lag_guard, "safety_lag_guard")?;
         switch(&mut c.tentative.enabled, "tentative_obstacles")?;

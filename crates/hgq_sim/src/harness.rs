@@ -282,7 +282,13 @@ impl<'a> Harness<'a> {
     fn control(&mut self, odo: &Odometry) -> bool {
         self.record(SelectorInput::Tick);
         let tick = self.selector.tick(self.t);
-        let bc = body_command(&tick.velocity, odo.yaw, odo.yaw_rate, &self.cfg.selector);
+        let bc = body_command(
+            &tick.velocity,
+            &tick.look,
+            odo.yaw,
+            odo.yaw_rate,
+            &self.cfg.selector,
+        );
         self.cmd = Twist::new(bc.linear.x, bc.linear.y, bc.linear.z, bc.yaw_rate);
         if tick.path_version != self.seen_version {
             self.seen_version = tick.path_version;

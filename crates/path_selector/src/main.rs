@@ -56,7 +56,7 @@ use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 24] = [
+const READ_AT_START: [&str; 27] = [
     "scenario",
     "a",
     "b",
@@ -70,7 +70,10 @@ const READ_AT_START: [&str; 24] = [
     "vehicle_radius_m",
     "clearance_margin_m",
     "desired_clearance_m",
+    "arrival_push_m",
     "chart_drift",
+    "confirmed_landmarks",
+    "aim_heading_mps",
     "safety",
     "safety_reaction_s",
     "safety_deceleration_mps2",
@@ -603,7 +606,7 @@ impl Selector {
         let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
         // Following: along the path; reached: station keeping at the goal.
         let (linear, rate) = if tick.phase.commands_motion() {
-            let c = body_command(&tick.velocity, yaw, yaw_rate, &self.cmd_cfg);
+            let c = body_command(&tick.velocity, &tick.look, yaw, yaw_rate, &self.cmd_cfg);
             (c.linear, c.yaw_rate)
         } else {
             (Vector3::zeros(), 0.0)
@@ -824,12 +827,15 @@ async fn run() -> Result<(), String> {
         .declare_range("max_speed", gd.max_speed, 0.01, 10.0, "Largest commanded speed [m/s] (read at start)")
         .declare_range("lookahead_m", gd.lookahead_m, 0.1, 100.0, "Line-of-sight lookahead [m] (read at start)")
         .declare_range("goal_tolerance_m", gd.goal_tolerance_m, 0.01, 100.0, "Goal reached within this distance [m] (read at start)")
-        .declare_range("heading_gain", SelectorConfig::default().heading_gain, 0.0, 100.0, "Yaw rate per rad of heading error towards the velocity [1/s]")
+        .declare_range("heading_gain", SelectorConfig::default().heading_gain, 0.0, 100.0, "Yaw rate per rad of heading error towards the aim point (or the velocity) [1/s]")
+        .declare_range("aim_heading_mps", sd.aim_heading_mps, 0.0, 10.0, "The bow turns toward the velocity plus this speed towards the aim point on the line: the aim's direction when the vehicle crawls [m/s]; 0 = the velocity only (read at start)")
         .declare_range("max_yaw_rate", SelectorConfig::default().max_yaw_rate, 0.01, 10.0, "Largest commanded yaw rate [rad/s]")
         .declare_range("vehicle_radius_m", sd.vehicle_radius_m, 0.0, 10.0, "The vehicle's radius [m] (read at start)")
         .declare_range("clearance_margin_m", sd.clearance_margin_m, 0.0, 10.0, "Clearance kept from known obstacles beyond the radius [m] (read at start)")
         .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns; read at start)")
+        .declare("confirmed_landmarks", sd.confirmed_landmarks, "The drift correction also uses returns of the obstacles block_planner confirmed (read at start)")
         .declare_range("desired_clearance_m", sd.desired_clearance_m, 0.0, 100.0, "The followed line is pushed out to this clearance where open water allows [m]; 0 = off (read at start)")
+        .declare_range("arrival_push_m", sd.arrival_push_m, 0.0, 10.0, "The line's end (the goal's cell centre) moves up to this far away from known obstacles, at most 0.6 goal_tolerance_m; the vehicle arrives and holds station there [m]; 0 = off (read at start)")
         .declare("safety", sd.safety.enabled, "Reactive safety layer: limit the speed so the vehicle stops short of what the sonar and the map show (read at start)")
         .declare_range("safety_reaction_s", sd.safety.reaction_s, 0.0, 10.0, "Safety layer: time from an obstacle's first return to a changed command [s] (read at start)")
         .declare_range("safety_deceleration_mps2", sd.safety.deceleration_mps2, 0.0, 100.0, "Safety layer: the vehicle's deceleration limit [m/s^2]; 0 = its velocity lag only (read at start)")

@@ -12,11 +12,12 @@ use crate::frames::body_to_map;
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
 use crate::upper::{block_stats, plan_block_route, BlockRoute, BlockStats, PlanError};
-use crate::world::{Point, World};
+use crate::world::{Cell, Point, World};
 use nalgebra::Matrix3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Settings of the upper level's node that are not the method's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -33,6 +34,12 @@ pub struct UpperConfig {
     /// placed with the corrected pose.
     #[serde(default)]
     pub drift: DriftParams,
+    /// A confirmed track whose returns fell in several cells reports, besides
+    /// its mean, the centre of every other cell that holds at least this share of
+    /// its returns (and `confirm_hits` of them): an obstacle of two cells whose
+    /// returns merged into one track is marked whole, not only in the cell of the
+    /// mean. Default 0.25; 0 turns it off.
+    pub extent_share: f64,
 }
 
 impl Default for UpperConfig {
@@ -41,6 +48,7 @@ impl Default for UpperConfig {
             exploration_s: 0.0,
             replan_threshold: 0.25,
             drift: DriftParams::default(),
+            extent_share: 0.25,
         }
     }
 }
@@ -73,6 +81,8 @@ pub struct BlockPlannerCore {
     rng: ChaCha8Rng,
     routes_planned: u64,
     drift: ChartDrift,
+    /// Returns per cell of each track, by track id ([`UpperConfig::extent_share`]).
+    track_cells: BTreeMap<u64, Vec<(Cell, u32)>>,
     /// False until a goal is given to a core made without one.
     has_goal: bool,
 }
@@ -106,6 +116,7 @@ impl BlockPlannerCore {
             route_goal: None,
             routes_planned: 0,
             drift,
+            track_cells: BTreeMap::new(),
             has_goal: true,
         })
     }
@@ -296,7 +307,11 @@ impl BlockPlannerCore {
             if !self.map.grid.contains_point(&p) {
                 continue; // beyond the map: nothing to plan around
             }
-            if let Ok(BeliefEvent::Confirmed { id }) = self.belief.observe(p, cov) {
+            let event = self.belief.observe(p, cov);
+            if let (Ok(e), Some(c)) = (&event, self.map.grid.cell_of(&p)) {
+                count_cell(self.track_cells.entry(e.id()).or_default(), c);
+            }
+            if let Ok(BeliefEvent::Confirmed { id }) = event {
                 let charted = self
                     .belief
                     .track(id)
@@ -306,18 +321,41 @@ impl BlockPlannerCore {
                 }
             }
         }
-        self.belief.end_scan();
+        for id in self.belief.end_scan() {
+            self.track_cells.remove(&id);
+        }
         (confirmed, error)
     }
 
     /// Confirmed obstacles of the belief that the prior chart does not already
     /// hold (a detection of a charted rock is no news to the planners).
+    ///
+    /// Each confirmed track is its mean; with [`UpperConfig::extent_share`], a
+    /// track whose returns fell in several cells also gives the centre of each
+    /// other cell that holds that share of them ([`extent_cells`]).
     pub fn obstacles(&self) -> Vec<ObstacleEstimate> {
-        self.belief
-            .confirmed()
-            .into_iter()
-            .filter(|o| charted_cell(&self.map, &o.mean).is_none())
-            .collect()
+        let mut out = Vec::new();
+        for t in self.belief.tracks().iter().filter(|t| t.confirmed) {
+            let est = t.estimate();
+            if charted_cell(&self.map, &est.mean).is_none() {
+                out.push(est);
+            }
+            let Some(cells) = self.track_cells.get(&t.id) else {
+                continue;
+            };
+            let own = self.map.grid.cell_of(&est.mean);
+            let min_hits = self.params.confirm_hits.max(1);
+            for (c, hits) in extent_cells(cells, t.hits, self.cfg.extent_share, min_hits) {
+                if Some(c) != own && !self.map.is_obstacle(c) {
+                    out.push(ObstacleEstimate {
+                        mean: self.map.grid.center(c),
+                        var: est.var,
+                        hits,
+                    });
+                }
+            }
+        }
+        out
     }
 
     /// Every obstacle the upper level weighs: the chart's cells and the belief's.
@@ -395,6 +433,34 @@ impl BlockPlannerCore {
 }
 
 /// Whether any block reward moved by more than `threshold` of the scale.
+/// One more return of a track in cell `c`.
+fn count_cell(cells: &mut Vec<(Cell, u32)>, c: Cell) {
+    match cells.iter_mut().find(|(k, _)| *k == c) {
+        Some((_, n)) => *n = n.saturating_add(1),
+        None => cells.push((c, 1)),
+    }
+}
+
+/// The cells of a track of `hits` returns (counted per cell in `cells`) that
+/// hold at least `share` of them and `min_hits`: the cells an obstacle of more
+/// than one cell covers, when its returns merged into one track (the track's
+/// mean then lies between them, in one of them or on their border). A single
+/// cell's returns spill into a neighbour only by their noise, a few per cent
+/// of them at hgq_sim's 0.1-0.26 m, well under a share of 0.25. None when
+/// `share` is not in (0, 1].
+pub fn extent_cells(
+    cells: &[(Cell, u32)],
+    hits: u32,
+    share: f64,
+    min_hits: u32,
+) -> impl Iterator<Item = (Cell, u32)> + '_ {
+    let on = share > 0.0 && share <= 1.0;
+    cells
+        .iter()
+        .copied()
+        .filter(move |&(_, n)| on && n >= min_hits && n as f64 >= share * hits as f64)
+}
+
 fn stats_changed(old: &[BlockStats], new: &[BlockStats], threshold: f64, p: &HgqParams) -> bool {
     if old.len() != new.len() {
         return true;

@@ -18,24 +18,30 @@ pub struct BodyCommand {
 
 /// The map-frame velocity of a control [`Tick`] as the body-frame command the
 /// vehicle takes: the linear part with [`velocity_to_body`]'s turning
-/// compensation, and a yaw rate that turns the bow toward the velocity
-/// (`heading_gain * heading error`, clamped to `max_yaw_rate`; 0 below 5 cm/s).
-/// `yaw` and `yaw_rate` are the vehicle's (odometry). The `path_selector` node and
-/// `hgq sim` both call this.
+/// compensation, and a yaw rate that turns the bow toward `look` (the tick's
+/// [`Tick::look`]: the aim point's direction or the velocity;
+/// `heading_gain * heading error`, clamped to `max_yaw_rate`; 0 when `look` is
+/// under 5 cm long). `yaw` and `yaw_rate` are the vehicle's (odometry). The
+/// `path_selector` node and `hgq sim` both call this.
 pub fn body_command(
     v_map: &Vector3<f64>,
+    look: &Vector3<f64>,
     yaw: f64,
     yaw_rate: f64,
     cfg: &SelectorConfig,
 ) -> BodyCommand {
-    if !(yaw.is_finite() && yaw_rate.is_finite() && v_map.iter().all(|v| v.is_finite())) {
+    if !(yaw.is_finite()
+        && yaw_rate.is_finite()
+        && v_map.iter().all(|v| v.is_finite())
+        && look.iter().all(|v| v.is_finite()))
+    {
         return BodyCommand {
             linear: Vector3::zeros(),
             yaw_rate: 0.0,
         };
     }
     let linear = velocity_to_body(yaw, yaw_rate, cfg.guidance.vehicle_lag_s, v_map);
-    let rate = heading_rate(yaw, v_map, cfg.heading_gain, cfg.max_yaw_rate, 0.05);
+    let rate = heading_rate(yaw, look, cfg.heading_gain, cfg.max_yaw_rate, 0.05);
     BodyCommand {
         linear,
         yaw_rate: rate,
@@ -78,5 +84,21 @@ mod tests {
         assert!(r > 0.0 && r < 0.3, "{r}");
         assert_eq!(heading_rate(0.0, &Vector3::zeros(), 1.0, 1.0, 0.01), 0.0);
         assert_eq!(heading_rate(f64::NAN, &Vector3::x(), 1.0, 1.0, 0.01), 0.0);
+    }
+
+    #[test]
+    fn the_bow_turns_toward_where_the_tick_looks_not_where_it_moves() {
+        // Creeping east at 3 cm/s with the line turning north: the velocity
+        // gives no heading (under 5 cm/s), the aim point does.
+        let cfg = SelectorConfig::default();
+        let v = Vector3::new(0.03, 0.0, 0.0);
+        assert_eq!(body_command(&v, &v, 0.0, 0.0, &cfg).yaw_rate, 0.0);
+        let aim = Vector3::new(0.3, 1.9, 0.0);
+        let c = body_command(&v, &aim, 0.0, 0.0, &cfg);
+        assert_eq!(c.yaw_rate, cfg.max_yaw_rate, "{c:?}");
+        // The linear part is the velocity's, whatever the look.
+        assert_eq!(c.linear, body_command(&v, &v, 0.0, 0.0, &cfg).linear);
+        let bad = Vector3::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(body_command(&v, &bad, 0.0, 0.0, &cfg).yaw_rate, 0.0);
     }
 }

@@ -71,6 +71,58 @@ fn returns_from_a_charted_cell_are_not_reported_as_new_obstacles() {
 }
 
 #[test]
+fn an_obstacle_of_two_cells_whose_returns_merge_into_one_track_is_marked_whole() {
+    // A new obstacle in cells (3, 9) and (4, 9) (north of the chart's wall): the
+    // first returns of the two cells land 0.4 m apart and merge into one track,
+    // and from then on both cells' returns (0.35 m either side of the cells'
+    // border, where its mean stays) fall into it. Each cell holds half its returns, so both
+    // are reported; with `extent_share` 0 only the cell of the mean is.
+    let pos = Point::new(1.5, 9.5, 0.0);
+    let a = det(3.8 - pos.x, 0.0); // (3, 9)
+    let b = det(4.2 - pos.x, 0.0); // (4, 9)
+    let (ca, cb) = (det(3.65 - pos.x, 0.0), det(4.35 - pos.x, 0.0));
+    for share in [0.25, 0.0] {
+        let mut u = upper(UpperConfig {
+            drift: DriftParams {
+                enabled: false,
+                ..DriftParams::default()
+            },
+            extent_share: share,
+            ..UpperConfig::default()
+        });
+        scans(&mut u, pos, 0.0, &[a, b], 1);
+        scans(&mut u, pos, 0.0, &[ca, cb], 10);
+        assert_eq!(u.belief().tracks().len(), 1, "{:?}", u.belief().tracks());
+        let cells: Vec<Cell> = u
+            .obstacles()
+            .iter()
+            .filter_map(|o| u.map().grid.cell_of(&o.mean))
+            .collect();
+        if share > 0.0 {
+            assert!(cells.contains(&Cell::new(3, 9, 0)), "{cells:?}");
+            assert!(cells.contains(&Cell::new(4, 9, 0)), "{cells:?}");
+            assert_eq!(cells.len(), 2, "{cells:?}");
+        } else {
+            assert_eq!(cells.len(), 1, "{cells:?}");
+        }
+    }
+    // One cell whose returns spill into a neighbour now and then (1 in 12)
+    // marks that cell only.
+    let mut u = upper(UpperConfig::default());
+    let (centre, spill) = (det(3.5 - pos.x, 0.0), det(4.05 - pos.x, 0.0));
+    for k in 0..24 {
+        let d = if k % 12 == 5 { spill } else { centre };
+        scans(&mut u, pos, 0.0, &[d], 1);
+    }
+    let cells: Vec<Cell> = u
+        .obstacles()
+        .iter()
+        .filter_map(|o| u.map().grid.cell_of(&o.mean))
+        .collect();
+    assert_eq!(cells, vec![Cell::new(3, 9, 0)]);
+}
+
+#[test]
 fn detections_in_base_link_land_in_map_for_a_rotated_vehicle() {
     let mut u = upper(UpperConfig::default());
     // Facing +y (yaw 90 deg): 2 m ahead and 1 m to the left is (-1, +2) in map.
@@ -533,6 +585,105 @@ fn drifted_odometry_is_corrected_by_returns_of_the_charted_wall() {
     assert_eq!(off.on_scan(0.0, &odom, 0.0, 0.0, &returns).drift_matched, 0);
     let (est, _, _) = off.estimate().unwrap();
     assert!((est - odom).norm() < 1e-9);
+}
+
+#[test]
+fn returns_of_a_confirmed_obstacle_correct_the_drift_where_no_charted_cell_is_seen() {
+    // The odometry reads 0.3 m east and 0.2 m north of the truth, in the north
+    // of the map where the chart has nothing. A new obstacle in cell (5, 9),
+    // confirmed by the upper level, is a landmark once confirmed: its returns
+    // correct the drift. Before that (and with `confirmed_landmarks` off) they
+    // are only unexplained returns.
+    let drift = Point::new(0.3, 0.2, 0.0);
+    let truth = Point::new(3.5, 9.5, 0.0);
+    let odom = truth + drift;
+    let returns = [det(5.5 - truth.x, 9.5 - truth.y)];
+    let confirmed = [ObstacleEstimate {
+        mean: Point::new(5.5, 9.5, 0.0),
+        var: 0.01,
+        hits: 3,
+    }];
+    for landmarks in [true, false] {
+        let mut s = PathSelectorCore::new(
+            map(),
+            &[2, 2],
+            HgqParams::default(),
+            SelectorConfig {
+                confirmed_landmarks: landmarks,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        s.on_odometry(0.0, odom, Matrix3::identity() * COV).unwrap();
+        assert_eq!(s.on_scan(0.1, &odom, 0.0, 0.0, &returns).drift_matched, 0);
+        s.on_obstacles(&confirmed);
+        let mut matched = 0;
+        for k in 1..=200 {
+            matched += s
+                .on_scan(0.1 + k as f64 * 0.2, &odom, 0.0, 0.0, &returns)
+                .drift_matched;
+        }
+        if landmarks {
+            assert_eq!(matched, 200);
+            assert!(
+                (s.drift().bias() - drift).norm() < 0.02,
+                "{:?}",
+                s.drift().bias()
+            );
+        } else {
+            assert_eq!(matched, 0);
+            assert_eq!(s.drift().bias(), Vector3::zeros());
+        }
+    }
+}
+
+#[test]
+fn a_goal_beside_an_obstacle_is_reached_on_its_clear_side() {
+    // The goal (10.5, 10.5) half a cell above a rock in cell (10, 9): the line
+    // ends 0.3 m from the goal, on the side away from the rock, and the vehicle
+    // arrives and holds station there, within the goal tolerance of the goal.
+    for push in [0.3, 0.0] {
+        let mut w = map();
+        w.set_obstacle(Cell::new(10, 9, 0), true);
+        let mut s = PathSelectorCore::new(
+            w.clone(),
+            &[2, 2],
+            HgqParams::default(),
+            SelectorConfig {
+                arrival_push_m: push,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let mut p = Point::new(0.5, 0.5, 0.0);
+        s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+        s.on_route(route()).unwrap();
+        let goal = Point::new(10.5, 10.5, 0.0);
+        let end = *s.followed_line().last().unwrap();
+        let rock = |q: &Point| segment_clearance(&w, q, q, 5.0);
+        assert!(((end - goal).norm() - push).abs() < 0.05, "{push}: {end:?}");
+        assert!(rock(&end) >= 0.5 + push - 0.05, "{push}: {end:?}");
+        let mut t = 0.0;
+        let last = drive(&mut s, &mut p, &mut t, 600);
+        assert_eq!(last.phase, Phase::Reached, "{push}: at {p:?}");
+        assert!((p - goal).norm() <= 0.5 + 1e-9, "{push}: {p:?}");
+        for k in 0..300 {
+            let tk = t + 0.1 * (k + 1) as f64;
+            p += s.tick(tk).velocity * 0.1;
+            s.on_odometry(tk, p, Matrix3::identity() * COV).unwrap();
+        }
+        assert_eq!(s.phase(), &Phase::Reached);
+        assert!(
+            (p - end).norm() <= 0.15,
+            "{push}: held at {p:?}, end {end:?}"
+        );
+        assert!((p - goal).norm() <= 0.5, "{push}: held at {p:?}");
+        assert!(
+            rock(&p) >= 0.4 + push,
+            "{push}: {} m from the rock",
+            rock(&p)
+        );
+    }
 }
 
 #[test]

@@ -53,6 +53,12 @@ pub struct SelectorConfig {
     /// Farthest a path sample is pushed by `desired_clearance_m`, m. Default 0.5
     /// (half a 1 m cell: the pushed line stays in the path's cells or on their edges).
     pub max_push_m: f64,
+    /// Farthest the followed line's end (the goal's cell centre) is moved the same
+    /// way, away from known obstacles ([`crate::smoothing::clear_arrival`]), m.
+    /// The vehicle arrives there and holds station there; the goal still counts as
+    /// reached within `guidance.goal_tolerance_m` of the goal or of its cell
+    /// centre. Default 0.3 (well inside the 0.5 m tolerance); 0 turns it off.
+    pub arrival_push_m: f64,
     /// Plan on the chart with its one-cell passages closed
     /// ([`crate::smoothing::close_narrow_passages`]) when the goal stays reachable
     /// (a 0.6 m vehicle in a 1 m gap has 0.2 m a side). Default true.
@@ -74,6 +80,14 @@ pub struct SelectorConfig {
     /// Yaw rate per radian of heading error toward the velocity command, 1/s, so a
     /// forward-looking sonar looks where the vehicle goes. Default 1.5.
     pub heading_gain: f64,
+    /// The bow turns toward the velocity over ground plus this speed towards the
+    /// guidance's aim point (on the line, a lookahead ahead), m/s. At cruise the
+    /// heading is the velocity's (a bow turned early on a turn drags the lagged
+    /// velocity round with it); when the vehicle crawls, and the velocity gives no
+    /// heading (under 5 cm/s), it is the aim point's, so the sonar looks along the
+    /// path the vehicle is about to take: round the end of a new obstacle, say.
+    /// Default 0.15; 0 = the velocity only.
+    pub aim_heading_mps: f64,
     /// Largest commanded yaw rate, rad/s. Default 0.8.
     pub max_yaw_rate: f64,
     /// Largest vertical speed the vehicle can make, m/s (3D). A command that asks
@@ -91,6 +105,9 @@ pub struct SelectorConfig {
     /// Odometry drift seen against the chart ([`crate::drift`]): odometry is
     /// corrected by it before the Kalman filter.
     pub drift: DriftParams,
+    /// The upper level's confirmed obstacles are landmarks of the drift observer
+    /// too, besides the chart's cells. Default true.
+    pub confirmed_landmarks: bool,
     /// Recovery from a stall (as Nav2's recoveries): when the length left on the
     /// followed line has not shrunk by `stall_progress_m` for this long while
     /// following, s, the lower level replans on the route from where the vehicle
@@ -118,17 +135,20 @@ impl Default for SelectorConfig {
             shortcut_margin_m: 0.0,
             desired_clearance_m: 1.0,
             max_push_m: 0.5,
+            arrival_push_m: 0.3,
             proximity_slowdown_m: 0.0,
             close_narrow_passages: true,
             current_observer_s: 3.0,
             max_current_mps: 0.5,
             heading_gain: 1.5,
+            aim_heading_mps: 0.15,
             max_yaw_rate: 0.8,
             max_vertical_speed: 0.5,
             station_gain: 0.5,
             station_max_speed: 0.3,
             station_deadband_m: 0.1,
             drift: DriftParams::default(),
+            confirmed_landmarks: true,
             planner: PeerPlanner::Hgq,
             stall_timeout_s: 20.0,
             stall_progress_m: 0.5,
@@ -150,6 +170,8 @@ impl SelectorConfig {
             ("vehicle_radius_m", self.vehicle_radius_m),
             ("clearance_margin_m", self.clearance_margin_m),
             ("desired_clearance_m", self.desired_clearance_m),
+            ("arrival_push_m", self.arrival_push_m),
+            ("aim_heading_mps", self.aim_heading_mps),
             ("guidance.max_speed", self.guidance.max_speed),
             ("guidance.lookahead_m", self.guidance.lookahead_m),
             ("guidance.goal_tolerance_m", self.guidance.goal_tolerance_m),

@@ -6,7 +6,8 @@ use super::*;
 use crate::guidance::GuidanceCommand;
 use crate::safety::{line_ahead, Surroundings, Zone};
 use crate::smoothing::{
-    keep_clear, segment_clearance, segment_is_clear, string_pull, string_pull_keeping,
+    clear_arrival, keep_clear, segment_clearance, segment_is_clear, string_pull,
+    string_pull_keeping,
 };
 
 impl PathSelectorCore {
@@ -38,7 +39,11 @@ impl PathSelectorCore {
                         }
                     }
                     if want > c && self.cfg.max_push_m > 0.0 {
-                        let pushed = keep_clear(world, &samples, want, self.cfg.max_push_m);
+                        let mut pushed = keep_clear(world, &samples, want, self.cfg.max_push_m);
+                        let reach = self.arrival_push();
+                        if let Some(end) = clear_arrival(world, &pushed, want, reach) {
+                            *pushed.last_mut().expect("a line of two samples or more") = end;
+                        }
                         string_pull_keeping(world, &pushed, want, c)
                     } else {
                         string_pull(world, &samples, c)
@@ -48,6 +53,37 @@ impl PathSelectorCore {
             };
         }
         &self.followed
+    }
+
+    /// How far the line's end may move from the goal's cell centre
+    /// ([`SelectorConfig::arrival_push_m`]), m: at most 0.6 of the goal tolerance,
+    /// so the vehicle that reaches the moved end is within the tolerance of the
+    /// cell centre.
+    fn arrival_push(&self) -> f64 {
+        self.cfg
+            .arrival_push_m
+            .min(0.6 * self.cfg.guidance.goal_tolerance_m)
+            .max(0.0)
+    }
+
+    /// Whether the vehicle at `pos` has arrived: within the goal tolerance of the
+    /// goal or of the path's end (the goal's cell centre). `done` is the
+    /// guidance's own verdict on `line`, which counts when the line ends at the
+    /// path's end; a line whose end was moved clear ([`clear_arrival`]) is done
+    /// only at the cell centre's tolerance, and pulled towards its end until then.
+    fn arrived(&self, pos: &Point, line: &[Point], done: bool) -> bool {
+        let tol = self.cfg.guidance.goal_tolerance_m;
+        if (pos - self.goal).norm() <= tol {
+            return true;
+        }
+        let end = self
+            .planner
+            .current()
+            .and_then(|p| p.samples.last().copied());
+        match (end, line.last()) {
+            (Some(e), Some(l)) if (e - l).norm() > 1e-9 => (pos - e).norm() <= tol,
+            _ => done,
+        }
     }
 
     /// The current observer's step over `dt` s (before this tick's command).
@@ -88,6 +124,11 @@ impl PathSelectorCore {
     /// estimate fed forward; zero inside `station_deadband_m` when there is no
     /// current to hold against.
     fn station_keeping(&self, pos: &Point, at: &Point) -> Vector3<f64> {
+        self.pull(pos, at) - self.current
+    }
+
+    /// The station keeping's pull over ground from `pos` towards `at`.
+    fn pull(&self, pos: &Point, at: &Point) -> Vector3<f64> {
         let mut e = at - pos;
         if self.map.grid.dims == 2 {
             e.z = 0.0;
@@ -101,7 +142,7 @@ impl PathSelectorCore {
         if n > self.cfg.station_max_speed {
             v *= self.cfg.station_max_speed / n;
         }
-        v - self.current
+        v
     }
 
     /// Replans on the route from where the vehicle is when it has made no
@@ -253,6 +294,7 @@ impl PathSelectorCore {
         self.last_tick = Some(t);
         self.observe_current(dt);
         let mut velocity = Vector3::zeros();
+        let mut look = None;
         let mut safety = SafetyLimit::clear(self.cfg.safety.range_m);
         if let (Phase::Following, Some(pos)) =
             (&self.phase, self.kalman.as_ref().map(|k| k.position()))
@@ -260,19 +302,31 @@ impl PathSelectorCore {
             if self.planner.current().is_some() {
                 let line = self.followed_line().to_vec();
                 let cmd = self.steer(&line, pos, dt);
-                if cmd.done || (pos - self.goal).norm() <= self.cfg.guidance.goal_tolerance_m {
+                if self.arrived(&pos, &line, cmd.done) {
                     self.phase = Phase::Reached;
+                    self.hold = line.last().copied();
                 } else {
-                    let ground = cmd.velocity * self.proximity_scale(&pos, &cmd.target);
+                    let ground = match (cmd.done, line.last()) {
+                        (true, Some(end)) => self.pull(&pos, end),
+                        _ => cmd.velocity * self.proximity_scale(&pos, &cmd.target),
+                    };
                     let (ground, lim) = self.limit_speed(t, &pos, ground, &line);
                     safety = lim;
+                    let aim = cmd.target - pos;
+                    let w = self.cfg.aim_heading_mps;
+                    if w > 0.0 && !cmd.done && aim.norm() > 1e-6 {
+                        look = Some(ground + aim * (w / aim.norm()));
+                    }
                     velocity = self.water_command(ground);
                 }
             }
         }
         if let Some(pos) = self.kalman.as_ref().map(|k| k.position()) {
             match self.phase {
-                Phase::Reached => velocity = self.station_keeping(&pos, &self.goal.clone()),
+                Phase::Reached => {
+                    let at = self.hold.unwrap_or(self.goal);
+                    velocity = self.station_keeping(&pos, &at);
+                }
                 Phase::Stopped => {
                     let at = *self.hold.get_or_insert(pos);
                     velocity = self.station_keeping(&pos, &at);
@@ -286,8 +340,13 @@ impl PathSelectorCore {
         }
         self.watch_stall(t);
         self.safety = safety;
+        let mut look = look.unwrap_or(velocity);
+        if self.map.grid.dims == 2 {
+            look.z = 0.0;
+        }
         Tick {
             velocity,
+            look,
             phase: self.phase.clone(),
             path_version: self.path_version,
             safety,

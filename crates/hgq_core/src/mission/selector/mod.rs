@@ -75,6 +75,10 @@ impl Phase {
 pub struct Tick {
     /// Velocity command in `map`, m/s.
     pub velocity: Vector3<f64>,
+    /// Where the bow (and a forward-looking sonar) should point, in `map`: the
+    /// velocity over ground plus [`SelectorConfig::aim_heading_mps`] towards the
+    /// guidance's aim point while following, the velocity otherwise.
+    pub look: Vector3<f64>,
     pub phase: Phase,
     /// Increases every time the followed path changes (plan, switch, relearn).
     pub path_version: u64,
@@ -151,6 +155,9 @@ pub struct PathSelectorCore {
     other_route: Option<Vec<Block>>,
     tried_route: Option<(Vec<Block>, Point)>,
     known: Vec<ObstacleEstimate>,
+    /// The chart with the cells of the upper level's confirmed obstacles: the
+    /// landmarks of the drift observer ([`SelectorConfig::confirmed_landmarks`]).
+    landmarks: World,
     gate_m: f64,
     phase: Phase,
     last_t: Option<f64>,
@@ -184,7 +191,8 @@ pub struct PathSelectorCore {
     /// `stall_since` (path version, s).
     stall_best: f64,
     stall_since: Option<(u64, f64)>,
-    /// Where the vehicle holds station in [`Phase::Stopped`].
+    /// Where the vehicle holds station in [`Phase::Stopped`], and in
+    /// [`Phase::Reached`] the end of the line it arrived on (the goal when none).
     hold: Option<Point>,
 }
 
@@ -209,6 +217,7 @@ impl PathSelectorCore {
         planner.set_close_new_passages(cfg.close_narrow_passages);
         let goal = map.goal;
         check_goal(&map, &goal)?;
+        let landmarks = map.clone();
         Ok(PathSelectorCore {
             guidance: LosGuidance::new(cfg.guidance),
             drift: ChartDrift::new(cfg.drift),
@@ -221,6 +230,7 @@ impl PathSelectorCore {
             other_route: None,
             tried_route: None,
             known: Vec::new(),
+            landmarks,
             gate_m,
             phase: Phase::WaitingForOdometry,
             last_t: None,

@@ -32,7 +32,9 @@ impl PathSelectorCore {
         detections: &[Detection],
     ) -> ScanOutcome {
         let mut out = ScanOutcome {
-            drift_matched: self.drift.observe(&self.map, position, yaw, detections),
+            drift_matched: self
+                .drift
+                .observe(&self.landmarks, position, yaw, detections),
             ..ScanOutcome::default()
         };
         if !(t.is_finite() && yaw.is_finite() && position.iter().all(|v| v.is_finite())) {
@@ -232,12 +234,35 @@ impl PathSelectorCore {
         Ok(())
     }
 
+    /// The drift observer's landmarks: the chart's cells and, with
+    /// [`SelectorConfig::confirmed_landmarks`], the cell of each obstacle in the
+    /// upper level's (complete) list of confirmed ones. A confirmed obstacle was
+    /// placed with the estimate of its time, half a cell's error at most or it
+    /// would have been marked in another cell; its returns then hold the estimate
+    /// to that error instead of letting it drift on where no charted cell is in
+    /// view (paper_2d's goal approach, beside its third new obstacle).
+    fn update_landmarks(&mut self, obstacles: &[ObstacleEstimate]) {
+        if !self.cfg.confirmed_landmarks {
+            return;
+        }
+        let mut w = self.map.clone();
+        for o in obstacles.iter().filter(|o| o.is_valid()) {
+            if let Some(c) = w.grid.cell_of(&o.mean) {
+                w.set_obstacle(c, true);
+            }
+        }
+        if w.occupancy() != self.landmarks.occupancy() {
+            self.landmarks = w;
+        }
+    }
+
     /// The upper level's obstacle list: those not yet known are new obstacles
     /// (steps 8-11) and may switch the followed path. An obstacle is known when
     /// one taken in before (confirmed or tentative) lies within the merge gate in
     /// the same cell; a tentative one there becomes certain. Returns what each new
     /// one did.
     pub fn on_obstacles(&mut self, obstacles: &[ObstacleEstimate]) -> Vec<SwitchOutcome> {
+        self.update_landmarks(obstacles);
         let mut out = Vec::new();
         for o in obstacles {
             if !o.is_valid() {
