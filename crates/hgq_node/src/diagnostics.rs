@@ -5,10 +5,9 @@
 
 use hgq_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use hgq_msgs::std_msgs::Header;
-use ros2_client::Publisher;
 
 use crate::logging::ErrorLatch;
-use crate::node::{Clock, HgqNode, NodeError};
+use crate::node::{Clock, HgqNode, NodeError, Publisher};
 
 /// Diagnostic level (`DiagnosticStatus.level`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]

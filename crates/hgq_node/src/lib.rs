@@ -60,12 +60,11 @@ pub use env::{DiscoveryRange, RosEnv};
 pub use limits::{FixedLimits, Limits};
 pub use logging::{ErrorLatch, LogOnce, Logger};
 pub use node::{
-    parse_type_name, BoundedSubscription, Clock, HgqNode, HgqNodeBuilder, IntoParameterValue,
-    NodeError, ParamSpec, Params,
+    parse_type_name, BoundedSubscription, Clock, HgqNode, HgqNodeBuilder, IntoParameterValue, Kept,
+    NodeError, ParamSpec, Params, Publisher,
 };
 pub use pose_buffer::PoseBuffer;
 pub use ros2_client::{
-    ros2::LogLevel, MessageInfo, ParameterValue, Publisher, QosProfile, ROSTime, ReadResult,
-    Subscription,
+    ros2::LogLevel, MessageInfo, ParameterValue, QosProfile, ROSTime, ReadResult, Subscription,
 };
 pub use shutdown::Shutdown;

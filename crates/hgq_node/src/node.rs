@@ -9,8 +9,8 @@ use futures::StreamExt;
 use hgq_msgs::rosgraph_msgs::Clock as ClockMsg;
 use hgq_msgs::RosType;
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
-    QosProfile, ROSTime, Subscription,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, QosProfile,
+    ROSTime, Subscription,
 };
 use rustdds::{DomainParticipantBuilder, QosPolicies, QosPolicyBuilder};
 use serde::de::DeserializeOwned;
@@ -386,10 +386,14 @@ impl HgqNodeBuilder {
         }));
 
         let node_name = NodeName::new(&namespace, &name).map_err(dds)?;
-        // Kept until every reader/writer is gone, so the participant is
-        // dropped last (no "Cannot remove Reader" errors) and says goodbye.
-        let context_keep = context.clone();
+        // RustDDS readers and writers hold only a weak reference to their
+        // participant: one dropped after the participant's event loop has
+        // stopped logs "Cannot remove Reader/Writer ... Disconnected". So every
+        // endpoint made here holds this (see [`Keep`]), and the participant goes
+        // only after the last of them.
+        let keep = Keep::new(context.clone());
         let mut node = context.new_node(node_name, opts).map_err(dds)?;
+        drop(context);
         let spinner = node.spinner().map_err(dds)?;
         let spinner_task = rt.spawn(async move {
             if let Err(e) = spinner.spin().await {
@@ -406,17 +410,20 @@ impl HgqNodeBuilder {
                 &crate::qos::clock(),
             )
             .map_err(dds)?;
-        let clock_sub: Subscription<ClockMsg> = node
-            .create_subscription(&clock_topic, Some(crate::qos::clock()))
-            .map_err(dds)?;
+        let clock_sub = BoundedSubscription::<ClockMsg> {
+            sub: node
+                .create_subscription(&clock_topic, Some(crate::qos::clock()))
+                .map_err(dds)?,
+            seed: Bounded::new(crate::limits::CLOCK),
+            _keep: keep.clone(),
+        };
 
         logger.attach_rosout(node.logging_handle());
         let node = Arc::new(Mutex::new(node));
         let mut tasks = Vec::new();
         let c = clock.clone();
         tasks.push(rt.spawn(async move {
-            let seed = Bounded::<ClockMsg>::new(crate::limits::CLOCK);
-            let mut s = std::pin::pin!(clock_sub.async_stream_seed(seed));
+            let mut s = std::pin::pin!(clock_sub.async_stream());
             while let Some(m) = s.next().await {
                 if let Ok((m, _)) = m {
                     c.set_sim_now(ROSTime::from_nanos(m.clock.as_nanos()));
@@ -458,7 +465,7 @@ impl HgqNodeBuilder {
         params_rx.mark_unchanged();
         Ok(HgqNode {
             node: Some(node),
-            context: Some(context_keep),
+            keep: Some(keep),
             name,
             namespace,
             fqn,
@@ -482,7 +489,7 @@ impl HgqNodeBuilder {
 /// same and waits (bounded) until the participant has said goodbye.
 pub struct HgqNode {
     node: Option<Arc<Mutex<Node>>>,
-    context: Option<Context>,
+    keep: Option<Keep>,
     name: String,
     namespace: String,
     fqn: String,
@@ -498,13 +505,81 @@ pub struct HgqNode {
     spinner_task: Option<JoinHandle<()>>,
 }
 
+/// What keeps a node's DDS participant alive: a share of its ros2-client
+/// [`Context`].
+///
+/// A RustDDS reader or writer refers to its participant weakly and, when
+/// dropped, asks the participant's event loop to remove it; once the last
+/// `Context` is gone that loop has stopped, and the drop logs
+/// `Cannot remove Reader ... TrySendError::Disconnected` (rustdds
+/// `dds/pubsub.rs`, `remove_reader` / `remove_writer`). Every endpoint
+/// [`HgqNode`] hands out holds a `Keep` *after* its DDS entity (struct fields
+/// drop in order), so whatever the order they are dropped in, the participant
+/// outlives them. [`HgqNode::close`] warns if any is still open when it runs:
+/// the participant then leaves only when the last one is dropped.
+#[derive(Clone)]
+pub(crate) struct Keep(Arc<Context>);
+
+impl Keep {
+    fn new(context: Context) -> Keep {
+        Keep(Arc::new(context))
+    }
+
+    fn context(&self) -> &Context {
+        &self.0
+    }
+
+    /// How many endpoints (and tasks) besides the node share it.
+    fn others(&self) -> usize {
+        Arc::strong_count(&self.0) - 1
+    }
+}
+
 /// A subscription whose samples are decoded within [`Limits`]
 /// ([`crate::limits::Bounded`]): a sample over them is an `Err` of the stream
 /// (`ReadError::Deserialization`, its reason starting with
-/// [`crate::limits::REFUSED`]) and is never decoded.
+/// [`crate::limits::REFUSED`]) and is never decoded. It keeps the node's DDS
+/// participant alive until it is dropped (see [`HgqNode::close`]).
 pub struct BoundedSubscription<T> {
     sub: Subscription<T>,
     seed: Bounded<T>,
+    // After `sub`: the reader is removed while the participant still runs.
+    _keep: Keep,
+}
+
+/// A publisher ([`ros2_client::Publisher`], which it dereferences to) that
+/// keeps the node's DDS participant alive until it is dropped, so its writer is
+/// always removed cleanly (see [`HgqNode::close`]).
+pub struct Publisher<T: Serialize> {
+    inner: ros2_client::Publisher<T>,
+    // After `inner`: the writer is removed while the participant still runs.
+    _keep: Keep,
+}
+
+impl<T: Serialize> std::ops::Deref for Publisher<T> {
+    type Target = ros2_client::Publisher<T>;
+
+    fn deref(&self) -> &Self::Target {
+        &self.inner
+    }
+}
+
+/// A ros2-client endpoint (service server, action server...) made with
+/// [`HgqNode::with_ros2_node`], holding the node's DDS participant alive like
+/// [`Publisher`] and [`BoundedSubscription`] do; it dereferences to the
+/// endpoint. Make one with [`HgqNode::kept`].
+pub struct Kept<E> {
+    inner: E,
+    // After `inner`: its readers and writers go while the participant runs.
+    _keep: Keep,
+}
+
+impl<E> std::ops::Deref for Kept<E> {
+    type Target = E;
+
+    fn deref(&self) -> &E {
+        &self.inner
+    }
 }
 
 impl<T: DeserializeOwned + 'static> BoundedSubscription<T> {
@@ -727,8 +802,13 @@ impl HgqNode {
         qos: QosProfile,
     ) -> Result<Publisher<T>, NodeError> {
         let t = self.topic(topic, type_name, &qos)?;
-        self.with_node(|n| n.create_publisher(&t, Some(qos)))?
-            .map_err(dds)
+        let inner = self
+            .with_node(|n| n.create_publisher(&t, Some(qos)))?
+            .map_err(dds)?;
+        Ok(Publisher {
+            inner,
+            _keep: self.keep()?,
+        })
     }
 
     /// A subscription to `topic` (remapped) carrying `type_name`, with `qos`,
@@ -787,6 +867,7 @@ impl HgqNode {
         Ok(BoundedSubscription {
             sub,
             seed: Bounded::new(limits),
+            _keep: self.keep()?,
         })
     }
 
@@ -802,22 +883,46 @@ impl HgqNode {
         self.topic(topic, type_name, qos)
     }
 
-    /// The node's DDS participant.
-    pub fn domain_participant(&self) -> Result<rustdds::DomainParticipant, NodeError> {
-        self.context
-            .as_ref()
-            .map(|c| c.domain_participant())
+    fn keep(&self) -> Result<Keep, NodeError> {
+        self.keep
+            .clone()
             .ok_or_else(|| NodeError::Dds("node closed".into()))
     }
 
+    /// The node's DDS participant. Readers and writers made on it directly do
+    /// not keep it alive: drop them before [`HgqNode::close`].
+    pub fn domain_participant(&self) -> Result<rustdds::DomainParticipant, NodeError> {
+        Ok(self.keep()?.context().domain_participant())
+    }
+
     /// Run `f` with the underlying ros2-client node (services, actions...).
-    /// Names passed to ros2-client directly are NOT remapped.
+    /// Names passed to ros2-client directly are NOT remapped. What `f` makes
+    /// does not keep the participant alive: wrap it with [`HgqNode::kept`] or
+    /// drop it before [`HgqNode::close`].
     pub fn with_ros2_node<R>(&self, f: impl FnOnce(&mut Node) -> R) -> Result<R, NodeError> {
         self.with_node(f)
     }
 
+    /// `endpoint` (made with [`HgqNode::with_ros2_node`]) holding the node's
+    /// DDS participant alive until it is dropped.
+    pub fn kept<E>(&self, endpoint: E) -> Result<Kept<E>, NodeError> {
+        Ok(Kept {
+            inner: endpoint,
+            _keep: self.keep()?,
+        })
+    }
+
     /// Stop tasks, drop the DDS node and participant and wait (at most 2 s)
     /// for the spinner to finish, so the leaving is announced before exit.
+    ///
+    /// The order of a clean stop (no "Cannot remove Reader" from RustDDS):
+    /// the caller's endpoints first (drop every publisher, subscription,
+    /// service and action server before calling this), then the node's own
+    /// tasks (the `/clock` reader), then the ros2-client node, whose spinner
+    /// drops its parameter services and `ros_discovery_info` reader as it
+    /// ends, and last the participant, whose event loop is thus still running
+    /// when each reader and writer is removed. An endpoint still open here
+    /// is warned about and keeps the participant until it is dropped.
     pub async fn close(mut self) {
         let tasks: Vec<_> = self.tasks.drain(..).collect();
         for t in &tasks {
@@ -832,7 +937,14 @@ impl HgqNode {
             let _ = tokio::time::timeout(Duration::from_secs(2), h).await;
         }
         // Now the participant goes, announcing its leaving.
-        self.context.take();
+        if let Some(keep) = self.keep.take() {
+            let open = keep.others();
+            if open > 0 {
+                self.logger.warn(format!(
+                    "{open} DDS endpoint(s) still open at close: the participant leaves when they are dropped"
+                ));
+            }
+        }
         // Give the DDS threads a moment to send the goodbye.
         tokio::time::sleep(Duration::from_millis(50)).await;
     }

@@ -7,7 +7,9 @@ use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::geometry_msgs::{Pose, PoseStamped, Quaternion};
 use hgq_msgs::std_msgs::Header;
 use hgq_msgs::tf2_msgs::TFMessage;
-use ros2_client::{MessageInfo, Publisher, ReadResult};
+use ros2_client::{MessageInfo, ReadResult};
+
+use crate::node::Publisher;
 
 use crate::convert::{self, OdomState};
 use crate::frames::Frames;

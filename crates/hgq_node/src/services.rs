@@ -5,7 +5,7 @@
 //! remapping). What a goal or a request means is decided by the cores
 //! (`hgq_core::mission::navigate`, [`crate::inputs`]); this file only moves it.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use hgq_msgs::nav2_msgs::{
@@ -16,7 +16,7 @@ pub use ros2_client::action::{CancelHandle, GoalEndStatus, NewGoalHandle};
 use ros2_client::qos::{Durability, History};
 use ros2_client::{ActionTypeName, Message, Name, Server, ServiceMapping, ServiceTypeName};
 
-use crate::node::{HgqNode, NodeError};
+use crate::node::{HgqNode, Kept, NodeError};
 use crate::qos;
 
 /// rclcpp / rclpy's service QoS (`rmw_qos_profile_services_default`): reliable,
@@ -49,29 +49,32 @@ fn resolved_name(node: &HgqNode, name: &str) -> Result<Name, NodeError> {
 }
 
 /// A service server for `Req` / `Resp` of ROS type `package/srv/name` on `name`
-/// (resolved in the node's namespace, remapped).
+/// (resolved in the node's namespace, remapped). It keeps the node's DDS
+/// participant alive until it is dropped ([`Kept`]).
 pub fn service_server<Req, Resp>(
     node: &HgqNode,
     name: &str,
     package: &str,
     type_name: &str,
-) -> Result<Server<Req, Resp>, NodeError>
+) -> Result<Kept<Server<Req, Resp>>, NodeError>
 where
     Req: Message + Clone + 'static,
     Resp: Message + 'static,
 {
     let n = resolved_name(node, name)?;
     let t = ServiceTypeName::new(package, type_name);
-    node.with_ros2_node(|r| {
-        r.create_server::<Req, Resp>(
-            ServiceMapping::Enhanced,
-            &n,
-            &t,
-            service_qos(),
-            service_qos(),
-        )
-    })?
-    .map_err(dds)
+    let server = node
+        .with_ros2_node(|r| {
+            r.create_server::<Req, Resp>(
+                ServiceMapping::Enhanced,
+                &n,
+                &t,
+                service_qos(),
+                service_qos(),
+            )
+        })?
+        .map_err(dds)?;
+    node.kept(server)
 }
 
 type NavServer =
@@ -95,9 +98,11 @@ const RESULT_WAIT: Duration = Duration::from_secs(30);
 /// one the core refuses ends at once as aborted with its error code and message
 /// (a client sees the reason, which a rejection cannot carry). The results go out
 /// on tasks of their own, since ros2-client answers a result only once the client
-/// has asked for it.
+/// has asked for it. Close it with [`NavigateServer::close`] before the node:
+/// that ends those tasks, so no reader of the action outlives the participant.
 pub struct NavigateServer {
-    server: Arc<NavServer>,
+    server: Arc<Kept<NavServer>>,
+    results: Mutex<tokio::task::JoinSet<()>>,
 }
 
 impl NavigateServer {
@@ -117,8 +122,19 @@ impl NavigateServer {
             })?
             .map_err(dds)?;
         Ok(NavigateServer {
-            server: Arc::new(AsyncActionServer::new(server)),
+            server: Arc::new(node.kept(AsyncActionServer::new(server))?),
+            results: Mutex::new(tokio::task::JoinSet::new()),
         })
+    }
+
+    /// Ends the result tasks still waiting for their client (their goals have
+    /// ended; a client asking later gets no answer) and drops the server.
+    pub async fn close(self) {
+        let mut tasks = self
+            .results
+            .into_inner()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        tasks.shutdown().await;
     }
 
     /// The next goal or cancel request. Cancel-safe: a request is taken from DDS
@@ -170,7 +186,13 @@ impl NavigateServer {
     /// (at most 30 s) for the client's result request.
     pub fn finish(&self, h: NavHandle, status: GoalEndStatus, result: NavigateToPoseResult) {
         let server = Arc::clone(&self.server);
-        tokio::spawn(async move {
+        let mut tasks = self
+            .results
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        // Forget the ones done.
+        while tasks.try_join_next().is_some() {}
+        tasks.spawn(async move {
             let _ =
                 tokio::time::timeout(RESULT_WAIT, server.send_result_response(h, status, result))
                     .await;
