@@ -555,56 +555,68 @@ async fn run() -> Result<(), String> {
     p.publish_obstacles();
     p.publish_blocks(&[]);
 
-    let mut odom = pin!(odom_sub.async_stream());
-    let mut dets = pin!(det_sub.async_stream());
-    let mut goals = pin!(goal_sub.async_stream());
-    let mut taken_goals = pin!(taken_goal_sub.async_stream());
-    let mut tf_static = pin!(tf_static_sub.async_stream());
-    let mut maps = hgq_node::chart::updates(map_sub.as_ref());
-    let why = loop {
-        tokio::select! {
-            why = p.node.shutdown().wait() => break why,
-            r = params_rx.changed() => {
-                if r.is_err() { break "parameter channel closed"; }
-                let v = params_rx.borrow_and_update().clone();
-                if let Ok(hz) = v.f64("publish_rate_hz") {
-                    tick = p.node.clock().rate(rate(hz));
+    // The streams borrow the subscriptions: they end with this block.
+    let why = {
+        let mut odom = pin!(odom_sub.async_stream());
+        let mut dets = pin!(det_sub.async_stream());
+        let mut goals = pin!(goal_sub.async_stream());
+        let mut taken_goals = pin!(taken_goal_sub.async_stream());
+        let mut tf_static = pin!(tf_static_sub.async_stream());
+        let mut maps = hgq_node::chart::updates(map_sub.as_ref());
+        loop {
+            tokio::select! {
+                why = p.node.shutdown().wait() => break why,
+                r = params_rx.changed() => {
+                    if r.is_err() { break "parameter channel closed"; }
+                    let v = params_rx.borrow_and_update().clone();
+                    if let Ok(hz) = v.f64("publish_rate_hz") {
+                        tick = p.node.clock().rate(rate(hz));
+                    }
+                    p.params_dirty = true;
+                    p.update();
                 }
-                p.params_dirty = true;
-                p.update();
-            }
-            Some(m) = odom.next() => match m {
-                Ok((m, _)) => {
-                    let first = p.odom.is_none();
-                    p.on_odometry(&m);
-                    if first && p.odom.is_some() { p.update(); }
+                Some(m) = odom.next() => match m {
+                    Ok((m, _)) => {
+                        let first = p.odom.is_none();
+                        p.on_odometry(&m);
+                        if first && p.odom.is_some() { p.update(); }
+                    }
+                    Err(e) => { p.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
+                },
+                Some(m) = dets.next() => match m {
+                    Ok((m, _)) => p.on_detections(&m),
+                    Err(e) => { p.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
+                },
+                Some(m) = goals.next() => match m {
+                    Ok((m, _)) => { if p.on_goal(&m) { p.update(); } }
+                    Err(e) => { p.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
+                },
+                Some(m) = taken_goals.next() => match m {
+                    Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
+                    Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
+                },
+                Some(m) = tf_static.next() => planners::on_tf_static(&mut p.frames, m, &p.latch),
+                Some(m) = maps.next() => match m {
+                    Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }
+                    Err(e) => { p.latch.report("map_read", format!("map: {e:?}")); }
+                },
+                _ = tick.tick() => {
+                    p.update();
+                    p.publish_diagnostics();
                 }
-                Err(e) => { p.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
-            },
-            Some(m) = dets.next() => match m {
-                Ok((m, _)) => p.on_detections(&m),
-                Err(e) => { p.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
-            },
-            Some(m) = goals.next() => match m {
-                Ok((m, _)) => { if p.on_goal(&m) { p.update(); } }
-                Err(e) => { p.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
-            },
-            Some(m) = taken_goals.next() => match m {
-                Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
-                Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
-            },
-            Some(m) = tf_static.next() => planners::on_tf_static(&mut p.frames, m, &p.latch),
-            Some(m) = maps.next() => match m {
-                Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }
-                Err(e) => { p.latch.report("map_read", format!("map: {e:?}")); }
-            },
-            _ = tick.tick() => {
-                p.update();
-                p.publish_diagnostics();
             }
         }
     };
     log.info(format!("{why}: shutting down"));
+    // Every endpoint before the node ([`HgqNode::close`]).
+    drop((
+        odom_sub,
+        det_sub,
+        goal_sub,
+        taken_goal_sub,
+        tf_static_sub,
+        map_sub,
+    ));
     let Planner { node, out, .. } = p;
     drop(out);
     node.close().await;

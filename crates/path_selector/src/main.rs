@@ -1003,105 +1003,119 @@ async fn run() -> Result<(), String> {
         goal_stamp: GoalStamp::default(),
         trust: trusted,
     };
-    let mut odom = pin!(odom_sub.async_stream());
-    let mut obstacles = pin!(obstacles_sub.async_stream());
-    let mut routes = pin!(route_sub.async_stream());
-    let mut goals = pin!(goal_sub.async_stream());
-    let mut dets = pin!(det_sub.async_stream());
-    let mut tf_static = pin!(tf_static_sub.async_stream());
-    let mut taken_goals = pin!(taken_goal_sub.async_stream());
-    let mut graph: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &graph_sub
-    {
-        Some(sub) => Box::pin(sub.async_stream()),
-        None => Box::pin(futures::stream::pending()),
-    };
-    let mut maps = hgq_node::chart::updates(map_sub.as_ref());
-    let why = loop {
-        tokio::select! {
-            why = s.node.shutdown().wait() => break why,
-            r = params_rx.changed() => {
-                if r.is_err() { break "parameter channel closed"; }
-                let v = params_rx.borrow_and_update().clone();
-                if let Ok(hz) = v.f64("control_rate_hz") {
-                    control = s.node.clock().rate(rate(hz));
-                }
-                for (name, was) in &read_at_start {
-                    let now = v.get(name).map(|x| format!("{x:?}")).unwrap_or_default();
-                    let note = format!("{name}={now}");
-                    if &now != was && !restart_noted.contains(&note) {
-                        s.node.logger().warn(format!(
-                            "parameter {name} changed to {now}: path_selector reads it at start; restart to apply"
-                        ));
-                        restart_noted.push(note);
+    // The streams borrow the subscriptions: they end with this block.
+    let why = {
+        let mut odom = pin!(odom_sub.async_stream());
+        let mut obstacles = pin!(obstacles_sub.async_stream());
+        let mut routes = pin!(route_sub.async_stream());
+        let mut goals = pin!(goal_sub.async_stream());
+        let mut dets = pin!(det_sub.async_stream());
+        let mut tf_static = pin!(tf_static_sub.async_stream());
+        let mut taken_goals = pin!(taken_goal_sub.async_stream());
+        let mut graph: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> =
+            match &graph_sub {
+                Some(sub) => Box::pin(sub.async_stream()),
+                None => Box::pin(futures::stream::pending()),
+            };
+        let mut maps = hgq_node::chart::updates(map_sub.as_ref());
+        loop {
+            tokio::select! {
+                why = s.node.shutdown().wait() => break why,
+                r = params_rx.changed() => {
+                    if r.is_err() { break "parameter channel closed"; }
+                    let v = params_rx.borrow_and_update().clone();
+                    if let Ok(hz) = v.f64("control_rate_hz") {
+                        control = s.node.clock().rate(rate(hz));
                     }
-                }
-                if let Ok(g) = v.f64("heading_gain") { s.cmd_cfg.heading_gain = g; }
-                if let Ok(m) = v.f64("max_yaw_rate") { s.cmd_cfg.max_yaw_rate = m; }
-            }
-            Some(m) = odom.next() => match m {
-                Ok((m, _)) => s.on_odometry(&m),
-                Err(e) => { s.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
-            },
-            Some(m) = obstacles.next() => match m {
-                Ok((m, info)) => s.obstacles_sample(m, &info),
-                Err(e) => { s.latch.report(&limits::read_key("obstacles", &e), format!("/hgq/obstacles: {}", limits::read_reason(&e))); }
-            },
-            Some(m) = routes.next() => match m {
-                Ok((m, info)) => s.route_sample(m, &info),
-                Err(e) => { s.latch.report(&limits::read_key("route", &e), format!("/hgq/block_route: {}", limits::read_reason(&e))); }
-            },
-            Some(m) = goals.next() => match m {
-                Ok((m, _)) => s.on_goal(&m),
-                Err(e) => { s.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
-            },
-            Some(m) = dets.next() => match m {
-                Ok((m, _)) => s.on_detections(&m),
-                Err(e) => { s.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
-            },
-            ev = s.navigate.next() => match ev {
-                Ok(NavEvent::Goal(h, g)) => s.on_navigate_goal(h, g).await,
-                Ok(NavEvent::Cancel(c)) => s.on_navigate_cancel(c).await,
-                Err(e) => { s.latch.report("navigate", format!("navigate_to_pose: {e}")); }
-            },
-            r = plan_server.async_receive_request() => match r {
-                Ok((id, req)) => {
-                    let resp = s.get_plan(&req);
-                    if let Err(e) = plan_server.async_send_response(id, resp).await {
-                        s.latch.report("get_plan", format!("hgq/get_plan reply: {e:?}"));
+                    for (name, was) in &read_at_start {
+                        let now = v.get(name).map(|x| format!("{x:?}")).unwrap_or_default();
+                        let note = format!("{name}={now}");
+                        if &now != was && !restart_noted.contains(&note) {
+                            s.node.logger().warn(format!(
+                                "parameter {name} changed to {now}: path_selector reads it at start; restart to apply"
+                            ));
+                            restart_noted.push(note);
+                        }
                     }
+                    if let Ok(g) = v.f64("heading_gain") { s.cmd_cfg.heading_gain = g; }
+                    if let Ok(m) = v.f64("max_yaw_rate") { s.cmd_cfg.max_yaw_rate = m; }
                 }
-                Err(e) => { s.latch.report("get_plan", format!("hgq/get_plan: {e:?}")); }
-            },
-            Some(m) = taken_goals.next() => match m {
-                Ok((m, _)) => s.on_taken_goal(&m),
-                Err(e) => { s.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
-            },
-            Some(m) = tf_static.next() => planners::on_tf_static(&mut s.frames, m, &s.latch),
-            Some(m) = maps.next() => match m {
-                Ok((m, _)) => s.on_map(&m, &chart_rules),
-                Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
-            },
-            _ = control.tick() => s.control(),
-            Some(m) = graph.next() => s.on_graph(Some(m)),
-            _ = diag_tick.tick() => {
-                s.on_graph(None);
-                s.navigate_progress().await;
-                s.publish_map_to_odom();
-                s.publish_diagnostics();
+                Some(m) = odom.next() => match m {
+                    Ok((m, _)) => s.on_odometry(&m),
+                    Err(e) => { s.latch.report(&limits::read_key("odometry", &e), format!("/auv/odom: {}", limits::read_reason(&e))); }
+                },
+                Some(m) = obstacles.next() => match m {
+                    Ok((m, info)) => s.obstacles_sample(m, &info),
+                    Err(e) => { s.latch.report(&limits::read_key("obstacles", &e), format!("/hgq/obstacles: {}", limits::read_reason(&e))); }
+                },
+                Some(m) = routes.next() => match m {
+                    Ok((m, info)) => s.route_sample(m, &info),
+                    Err(e) => { s.latch.report(&limits::read_key("route", &e), format!("/hgq/block_route: {}", limits::read_reason(&e))); }
+                },
+                Some(m) = goals.next() => match m {
+                    Ok((m, _)) => s.on_goal(&m),
+                    Err(e) => { s.latch.report(&limits::read_key("goal", &e), format!("/goal_pose: {}", limits::read_reason(&e))); }
+                },
+                Some(m) = dets.next() => match m {
+                    Ok((m, _)) => s.on_detections(&m),
+                    Err(e) => { s.latch.report(&limits::read_key("detections", &e), format!("/sonar/detections: {}", limits::read_reason(&e))); }
+                },
+                ev = s.navigate.next() => match ev {
+                    Ok(NavEvent::Goal(h, g)) => s.on_navigate_goal(h, g).await,
+                    Ok(NavEvent::Cancel(c)) => s.on_navigate_cancel(c).await,
+                    Err(e) => { s.latch.report("navigate", format!("navigate_to_pose: {e}")); }
+                },
+                r = plan_server.async_receive_request() => match r {
+                    Ok((id, req)) => {
+                        let resp = s.get_plan(&req);
+                        if let Err(e) = plan_server.async_send_response(id, resp).await {
+                            s.latch.report("get_plan", format!("hgq/get_plan reply: {e:?}"));
+                        }
+                    }
+                    Err(e) => { s.latch.report("get_plan", format!("hgq/get_plan: {e:?}")); }
+                },
+                Some(m) = taken_goals.next() => match m {
+                    Ok((m, _)) => s.on_taken_goal(&m),
+                    Err(e) => { s.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
+                },
+                Some(m) = tf_static.next() => planners::on_tf_static(&mut s.frames, m, &s.latch),
+                Some(m) = maps.next() => match m {
+                    Ok((m, _)) => s.on_map(&m, &chart_rules),
+                    Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }
+                },
+                _ = control.tick() => s.control(),
+                Some(m) = graph.next() => s.on_graph(Some(m)),
+                _ = diag_tick.tick() => {
+                    s.on_graph(None);
+                    s.navigate_progress().await;
+                    s.publish_map_to_odom();
+                    s.publish_diagnostics();
+                }
             }
         }
     };
     log.info(format!("{why}: shutting down"));
     // Leave the vehicle stopped.
     let _ = s.out.cmd.publish(Twist::default());
-    // Endpoints go before the node, so the participant leaves cleanly.
+    // Every endpoint before the node ([`HgqNode::close`]).
+    drop((
+        odom_sub,
+        obstacles_sub,
+        route_sub,
+        goal_sub,
+        det_sub,
+        tf_static_sub,
+        taken_goal_sub,
+        graph_sub,
+        map_sub,
+    ));
     let Selector {
         node,
         out,
         navigate,
         ..
     } = s;
-    drop(navigate);
+    navigate.close().await;
     drop(plan_server);
     drop(out);
     node.close().await;
