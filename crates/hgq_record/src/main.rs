@@ -195,6 +195,9 @@ async fn run() -> Result<(), String> {
             .map_err(|e| format!("{}: reader: {e:?}", t.name))?;
         readers.push((t.name, r));
     }
+    // The node keeps the participant; a clone of it here would outlive
+    // `node.close()` and delay the participant's leaving until `run` returns.
+    drop(participant);
     type Item = (&'static str, Result<(RawMsg, Option<Timestamp>), String>);
     let streams: Vec<Pin<Box<dyn Stream<Item = Item> + '_>>> = readers
         .iter()
@@ -263,6 +266,8 @@ async fn run() -> Result<(), String> {
     for (topic, n) in &counts {
         println!("  {topic:<22} {n}");
     }
+    // The readers and their subscriber go before the node ([`HgqNode::close`]):
+    // made on the participant directly, they do not keep it alive.
     drop(readers);
     drop(subscriber);
     node.close().await;
