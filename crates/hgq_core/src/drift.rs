@@ -15,6 +15,13 @@
 //! what both levels use. With a 1 m grid and a gate under half a cell, a return
 //! can match at most one charted centre; returns of uncharted (new) obstacles and
 //! false positives fall outside every gate unless they lie by a charted cell.
+//!
+//! Both planners run this observer on the same returns. A planner that starts
+//! again (a restart mid-mission) starts from zero while the odometry has
+//! drifted, and with a drift near a cell a return of one charted cell lands by
+//! its neighbour: re-learning from zero can take minutes. So each planner
+//! publishes its estimate (`hgq/odom_drift`) and a fresh one takes its peer's
+//! ([`ChartDrift::take_peer`], the rule of when).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -61,7 +68,86 @@ pub struct ChartDrift {
     params: DriftParams,
     bias: Vector3<f64>,
     matched: u64,
+    /// Per-axis variance of the bias estimate, m^2 (see [`ChartDrift::variance`]).
+    variance: f64,
+    /// A peer's estimate was taken since the start.
+    seeded: bool,
 }
+
+/// A peer planner's drift estimate, as `hgq/odom_drift` carries it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeerDrift {
+    /// The peer's bias (odometry = truth + bias), m, chart axes.
+    pub bias: Vector3<f64>,
+    /// Its per-axis variance, m^2.
+    pub variance: f64,
+    /// The message's stamp, s on the node's clock.
+    pub stamp: f64,
+}
+
+/// What [`ChartDrift::take_peer`] did with a well-formed peer estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PeerUse {
+    /// Taken: the own estimate is the peer's now.
+    Taken,
+    /// Not taken; the own estimate is kept (no news, nothing to log).
+    Kept(KeptBecause),
+}
+
+/// Why a well-formed peer estimate was not taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeptBecause {
+    /// The drift observer is off.
+    Disabled,
+    /// Stamped after now: sent before the clock went back (a restarted
+    /// simulator), on a timeline that no longer holds.
+    FromTheFuture,
+    /// Stamped before the last clock jump back: the drift of an odometry that
+    /// has started again since.
+    BeforeTimeJump,
+    /// A peer's estimate was taken already since the start (or the jump).
+    Seeded,
+    /// The own estimate has enough fixes of its own ([`ChartDrift::is_fresh`]).
+    Settled,
+    /// The peer's estimate is no more certain than the own (a peer that
+    /// started again too, or one that seeded from this node).
+    NotBetter,
+}
+
+/// Why a peer estimate was refused as malformed (logged once by the node).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PeerRefusal {
+    /// A bias, variance or stamp that is not a finite number.
+    #[error("drift estimate not finite: bias {bias:?}, variance {variance}, stamp {stamp}")]
+    NotFinite {
+        /// The bias given.
+        bias: [f64; 3],
+        /// The variance given.
+        variance: f64,
+        /// The stamp given, s.
+        stamp: f64,
+    },
+    /// A negative variance.
+    #[error("drift estimate with negative variance {0}")]
+    NegativeVariance(f64),
+    /// A bias beyond the bound this observer keeps its own within.
+    #[error("drift estimate of {norm:.3} m beyond the bound of {max:.3} m")]
+    TooLarge {
+        /// The bias's norm, m.
+        norm: f64,
+        /// [`DriftParams::max_bias_m`].
+        max: f64,
+    },
+}
+
+/// A peer message stamped up to this far after now is taken as of now (the
+/// clocks of two nodes read the same `/clock` a moment apart), s.
+pub const FUTURE_TOLERANCE_S: f64 = 1.0;
+
+/// A fresh estimate has fewer matched returns than this many over the gain:
+/// with 3 / gain returns, the share `(1 - gain)^n` of the starting error left
+/// is under 5 %.
+const SETTLED_TIME_CONSTANTS: f64 = 3.0;
 
 impl ChartDrift {
     /// An observer with zero bias.
@@ -70,7 +156,83 @@ impl ChartDrift {
             params,
             bias: Vector3::zeros(),
             matched: 0,
+            variance: prior_variance(&params),
+            seeded: false,
         }
+    }
+
+    /// Per-axis variance of the bias estimate, m^2: from the prior (the drift
+    /// lies within `max_bias_m`, taken as two standard deviations), each matched
+    /// return of standard deviation `sigma` moves it to
+    /// `(1 - gain)^2 var + gain^2 sigma^2`, the variance of this running
+    /// average for a constant drift. It does not grow with time (the drift's
+    /// own walk is not modelled): it orders two estimates, it is no bound.
+    pub fn variance(&self) -> f64 {
+        self.variance
+    }
+
+    /// Whether the estimate is still fresh: fewer than 3 / gain returns matched
+    /// since the start (or the last clock jump) and no peer's estimate taken.
+    pub fn is_fresh(&self) -> bool {
+        !self.seeded && (self.matched as f64) * self.params.gain < SETTLED_TIME_CONSTANTS
+    }
+
+    /// A peer planner's estimate (`hgq/odom_drift`) at time `now` on the
+    /// node's clock; `jumped_at`: when the node last saw its clock go back, if
+    /// it did. A fresh own estimate ([`ChartDrift::is_fresh`]) becomes the
+    /// peer's when the peer's is more certain, once: a restarted planner starts
+    /// from the other's drift instead of zero. Refused (`Err`, for one logged
+    /// error) when malformed: not finite, a negative variance, a bias beyond
+    /// `max_bias_m`. Ignored (`Ok(Kept)`) when stamped after now (sent before a
+    /// clock jump back) or before the last jump, so a jump's reset to zero is not
+    /// undone by a stale sample.
+    pub fn take_peer(
+        &mut self,
+        peer: &PeerDrift,
+        now: f64,
+        jumped_at: Option<f64>,
+    ) -> Result<PeerUse, PeerRefusal> {
+        let b = peer.bias;
+        if !(b.iter().all(|v| v.is_finite()) && peer.variance.is_finite() && peer.stamp.is_finite())
+        {
+            return Err(PeerRefusal::NotFinite {
+                bias: [b.x, b.y, b.z],
+                variance: peer.variance,
+                stamp: peer.stamp,
+            });
+        }
+        if peer.variance < 0.0 {
+            return Err(PeerRefusal::NegativeVariance(peer.variance));
+        }
+        let max = self.params.max_bias_m;
+        if b.norm() > max {
+            return Err(PeerRefusal::TooLarge {
+                norm: b.norm(),
+                max,
+            });
+        }
+        let kept = if !self.params.enabled {
+            Some(KeptBecause::Disabled)
+        } else if now.is_finite() && peer.stamp > now + FUTURE_TOLERANCE_S {
+            Some(KeptBecause::FromTheFuture)
+        } else if jumped_at.is_some_and(|t| peer.stamp < t) {
+            Some(KeptBecause::BeforeTimeJump)
+        } else if self.seeded {
+            Some(KeptBecause::Seeded)
+        } else if !self.is_fresh() {
+            Some(KeptBecause::Settled)
+        } else if peer.variance >= self.variance {
+            Some(KeptBecause::NotBetter)
+        } else {
+            None
+        };
+        if let Some(k) = kept {
+            return Ok(PeerUse::Kept(k));
+        }
+        self.bias = b;
+        self.variance = peer.variance;
+        self.seeded = true;
+        Ok(PeerUse::Taken)
     }
 
     /// The estimated drift of the odometry position (odometry = truth + bias), m.
@@ -128,6 +290,7 @@ impl ChartDrift {
                 continue;
             }
             self.bias += e * p.gain;
+            self.variance = (1.0 - p.gain).powi(2) * self.variance + (p.gain * d.sigma).powi(2);
             n += 1;
         }
         let norm = self.bias.norm();
@@ -137,6 +300,12 @@ impl ChartDrift {
         self.matched += n as u64;
         n
     }
+}
+
+/// The variance of the drift before any return: `max_bias_m` taken as two
+/// standard deviations.
+fn prior_variance(p: &DriftParams) -> f64 {
+    (0.5 * p.max_bias_m).powi(2)
 }
 
 /// The charted cell a map point falls in, if it is an obstacle of `chart`.
@@ -270,5 +439,157 @@ mod tests {
         }];
         assert_eq!(obs.observe(&w, &at, 0.0, &d), 1);
         assert!((obs.bias().norm() - 0.1).abs() < 1e-12);
+    }
+
+    fn peer(bias: [f64; 3], variance: f64, stamp: f64) -> PeerDrift {
+        PeerDrift {
+            bias: Vector3::new(bias[0], bias[1], bias[2]),
+            variance,
+            stamp,
+        }
+    }
+
+    /// An observer that has matched `n` returns of 0.15 m at the true pose.
+    fn observed(n: usize) -> ChartDrift {
+        let w = chart();
+        let mut obs = ChartDrift::new(DriftParams::default());
+        let at = Point::new(9.5, 8.5, 0.0);
+        let d = Detection {
+            point: map_to_body(&at, 0.0, &Point::new(5.5, 5.5, 0.0)),
+            sigma: 0.15,
+        };
+        for _ in 0..n {
+            assert_eq!(obs.observe(&w, &at, 0.0, &[d]), 1);
+        }
+        obs
+    }
+
+    #[test]
+    fn a_fresh_observer_takes_a_settled_peers_estimate_once() {
+        let settled = observed(400);
+        assert!(!settled.is_fresh());
+        assert!(settled.variance() < 1e-3, "{}", settled.variance());
+        let mut fresh = ChartDrift::new(DriftParams::default());
+        assert!(fresh.is_fresh());
+        assert_eq!(fresh.variance(), 1.0, "max_bias_m 2 as two sigma");
+        let p = peer([0.8, -0.6, 0.0], settled.variance(), 100.0);
+        assert_eq!(fresh.take_peer(&p, 100.2, None), Ok(PeerUse::Taken));
+        assert_eq!(fresh.bias(), Vector3::new(0.8, -0.6, 0.0));
+        assert_eq!(fresh.variance(), settled.variance());
+        assert!(!fresh.is_fresh());
+        // Once: a later, different estimate is not taken over the own.
+        let later = peer([0.1, 0.1, 0.0], 0.0, 101.0);
+        assert_eq!(
+            fresh.take_peer(&later, 101.0, None),
+            Ok(PeerUse::Kept(KeptBecause::Seeded))
+        );
+        assert_eq!(fresh.bias(), Vector3::new(0.8, -0.6, 0.0));
+        // A stamp a moment ahead of this node's clock is of now.
+        let mut other = ChartDrift::new(DriftParams::default());
+        let ahead = peer([0.3, 0.0, 0.0], 1e-4, 100.0 + 0.9 * FUTURE_TOLERANCE_S);
+        assert_eq!(other.take_peer(&ahead, 100.0, None), Ok(PeerUse::Taken));
+    }
+
+    #[test]
+    fn a_settled_or_more_certain_observer_keeps_its_own() {
+        // With 3 / gain = 150 returns of its own an estimate is settled.
+        let mut own = observed(149);
+        assert!(own.is_fresh());
+        let mut settled = observed(150);
+        assert!(!settled.is_fresh());
+        let p = peer([0.5, 0.0, 0.0], 1e-6, 10.0);
+        assert_eq!(
+            settled.take_peer(&p, 10.0, None),
+            Ok(PeerUse::Kept(KeptBecause::Settled))
+        );
+        assert_eq!(settled.bias(), observed(150).bias());
+        // A peer no more certain than this node (one that started again too).
+        let unsure = peer([0.5, 0.0, 0.0], own.variance(), 10.0);
+        assert_eq!(
+            own.take_peer(&unsure, 10.0, None),
+            Ok(PeerUse::Kept(KeptBecause::NotBetter))
+        );
+        let restarted = peer([0.0, 0.0, 0.0], 1.0, 10.0);
+        let mut fresh = ChartDrift::new(DriftParams::default());
+        assert_eq!(
+            fresh.take_peer(&restarted, 10.0, None),
+            Ok(PeerUse::Kept(KeptBecause::NotBetter))
+        );
+        // Off: nothing is taken.
+        let mut off = ChartDrift::new(DriftParams {
+            enabled: false,
+            ..Default::default()
+        });
+        assert_eq!(
+            off.take_peer(&p, 10.0, None),
+            Ok(PeerUse::Kept(KeptBecause::Disabled))
+        );
+        assert_eq!(off.bias(), Vector3::zeros());
+    }
+
+    #[test]
+    fn a_stale_estimate_does_not_undo_a_clock_jumps_reset() {
+        let mut obs = ChartDrift::new(DriftParams::default());
+        // The clock went back from 500 s to 0 at 0.0 (seen at 0.05): the peer's
+        // latched sample of 499 s is of the old timeline.
+        let old = peer([0.9, 0.0, 0.0], 1e-4, 499.0);
+        assert_eq!(
+            obs.take_peer(&old, 0.05, Some(0.0)),
+            Ok(PeerUse::Kept(KeptBecause::FromTheFuture))
+        );
+        // The clock went back from 5 s to 0 s at 3.0 s: a sample of 2.5 s is
+        // from before the jump, though not after now.
+        let before = peer([0.9, 0.0, 0.0], 1e-4, 2.5);
+        assert_eq!(
+            obs.take_peer(&before, 3.5, Some(3.0)),
+            Ok(PeerUse::Kept(KeptBecause::BeforeTimeJump))
+        );
+        assert_eq!(obs.bias(), Vector3::zeros());
+        assert!(obs.is_fresh());
+        // One sent after the jump is taken.
+        let after = peer([0.2, 0.0, 0.0], 1e-4, 3.2);
+        assert_eq!(obs.take_peer(&after, 3.5, Some(3.0)), Ok(PeerUse::Taken));
+    }
+
+    #[test]
+    fn malformed_estimates_are_refused() {
+        let mut obs = ChartDrift::new(DriftParams::default());
+        for p in [
+            peer([f64::NAN, 0.0, 0.0], 1e-4, 1.0),
+            peer([0.0, f64::INFINITY, 0.0], 1e-4, 1.0),
+            peer([0.1, 0.0, 0.0], f64::NAN, 1.0),
+            peer([0.1, 0.0, 0.0], 1e-4, f64::NAN),
+        ] {
+            assert!(
+                matches!(
+                    obs.take_peer(&p, 1.0, None),
+                    Err(PeerRefusal::NotFinite { .. })
+                ),
+                "{p:?}"
+            );
+        }
+        assert_eq!(
+            obs.take_peer(&peer([0.1, 0.0, 0.0], -1e-4, 1.0), 1.0, None),
+            Err(PeerRefusal::NegativeVariance(-1e-4))
+        );
+        // Beyond max_bias_m (2 m): no odometry this observer believes drifts so far.
+        assert!(matches!(
+            obs.take_peer(&peer([1.5, 1.5, 0.0], 1e-4, 1.0), 1.0, None),
+            Err(PeerRefusal::TooLarge { .. })
+        ));
+        assert_eq!(obs.bias(), Vector3::zeros());
+        assert!(obs.is_fresh());
+    }
+
+    #[test]
+    fn the_variance_follows_the_running_average() {
+        let obs = observed(1);
+        let g = 0.02;
+        let want = (1.0 - g) * (1.0 - g) * 1.0 + (g * 0.15) * (g * 0.15);
+        assert!((obs.variance() - want).abs() < 1e-12);
+        // Many returns: near the steady state g sigma^2 / (2 - g).
+        let obs = observed(2000);
+        let steady = g * 0.15 * 0.15 / (2.0 - g);
+        assert!((obs.variance() - steady).abs() < 1e-6, "{}", obs.variance());
     }
 }

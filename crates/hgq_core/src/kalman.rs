@@ -293,6 +293,19 @@ impl KalmanFilter {
     }
 
     /// In 2D, forces the z position/velocity and their covariance rows/columns to 0.
+    /// Moves the position estimate by `delta` (velocity and covariance kept):
+    /// the measurements it was built from were corrected by a drift estimate
+    /// that was replaced, and the same measurements corrected anew lie `delta`
+    /// away. Non-finite `delta` is ignored.
+    pub fn shift(&mut self, delta: &Vector3<f64>) {
+        if !all_finite(delta.iter()) {
+            return;
+        }
+        let mut pos = self.x.fixed_rows_mut::<3>(0);
+        pos += delta;
+        self.pin();
+    }
+
     fn pin(&mut self) {
         if self.dims == 2 {
             for i in [2usize, 5] {

@@ -7,7 +7,7 @@ use super::MissionError;
 use crate::belief::{BeliefEvent, ObstacleBelief};
 use crate::blocks::BlockGrid;
 use crate::detection::Detection;
-use crate::drift::{charted_cell, ChartDrift, DriftParams};
+use crate::drift::{charted_cell, ChartDrift, DriftParams, PeerDrift, PeerRefusal, PeerUse};
 use crate::frames::body_to_map;
 use crate::obstacle::ObstacleEstimate;
 use crate::params::HgqParams;
@@ -222,6 +222,19 @@ impl BlockPlannerCore {
     /// The odometry drift observed so far (odometry = truth + drift).
     pub fn drift(&self) -> &ChartDrift {
         &self.drift
+    }
+
+    /// path_selector's drift estimate (`hgq/odom_drift`) at time `now`, the
+    /// clock last gone back at `jumped_at`: a fresh estimate (this node started
+    /// again) becomes path_selector's ([`ChartDrift::take_peer`]). The position
+    /// held is corrected anew at the next odometry.
+    pub fn take_peer_drift(
+        &mut self,
+        peer: &PeerDrift,
+        now: f64,
+        jumped_at: Option<f64>,
+    ) -> Result<PeerUse, PeerRefusal> {
+        self.drift.take_peer(peer, now, jumped_at)
     }
 
     /// The vehicle's position from odometry (corrected by the observed drift).

@@ -959,3 +959,59 @@ fn a_clock_jump_back_forgets_the_odometry_drift_both_levels_had_observed() {
     s.on_time_jump();
     assert_eq!(s.drift().bias(), nalgebra::Vector3::zeros());
 }
+
+#[test]
+fn a_restarted_level_starts_from_the_other_levels_drift() {
+    use crate::drift::{PeerDrift, PeerUse};
+    // The upper level has seen the wall cell (6, 4) 0.2 m nearer than the
+    // odometry puts it for a while: a settled estimate of the drift (the
+    // odometry lies 0.2 m short of the truth in x).
+    let pos = Point::new(3.5, 4.5, 0.0);
+    let mut u = upper(UpperConfig::default());
+    scans(&mut u, pos, 0.0, &[det(2.8, 0.0)], 200);
+    let drift = u.drift().bias();
+    assert!(
+        (drift - Vector3::new(-0.2, 0.0, 0.0)).norm() < 0.01,
+        "{drift:?}"
+    );
+    assert!(!u.drift().is_fresh());
+    let published = PeerDrift {
+        bias: drift,
+        variance: u.drift().variance(),
+        stamp: 60.0,
+    };
+    // A restarted lower level whose filter started on the uncorrected odometry.
+    let mut s = selector();
+    s.on_odometry(60.5, pos, Matrix3::identity() * COV).unwrap();
+    let (before, _, _) = s.estimate().unwrap();
+    assert!((before - pos).norm() < 1e-9);
+    assert_eq!(
+        s.take_peer_drift(&published, 60.6, None),
+        Ok(PeerUse::Taken)
+    );
+    assert_eq!(s.drift().bias(), drift);
+    // The filter moved with the correction: the vehicle is where the drift says.
+    let (after, _, _) = s.estimate().unwrap();
+    assert!((after - (pos - drift)).norm() < 1e-9, "{after:?}");
+    // And the other way round: a restarted upper level takes the lower's.
+    let mut u2 = upper(UpperConfig::default());
+    let from_lower = PeerDrift {
+        bias: drift,
+        variance: u.drift().variance(),
+        stamp: 61.0,
+    };
+    assert_eq!(
+        u2.take_peer_drift(&from_lower, 61.0, None),
+        Ok(PeerUse::Taken)
+    );
+    u2.on_position(61.0, pos).unwrap();
+    assert_eq!(u2.drift().bias(), drift);
+    // A clock jump back resets both, and the pre-jump sample stays out.
+    s.on_time_jump();
+    assert_eq!(s.drift().bias(), Vector3::zeros());
+    assert!(matches!(
+        s.take_peer_drift(&published, 0.1, Some(0.0)),
+        Ok(PeerUse::Kept(_))
+    ));
+    assert_eq!(s.drift().bias(), Vector3::zeros());
+}

@@ -19,7 +19,7 @@ pub use config::{PeerPlanner, SelectorConfig};
 use super::messages::{check_goal, goal_in_map, odometry_covariance};
 use super::MissionError;
 use crate::blocks::Block;
-use crate::drift::ChartDrift;
+use crate::drift::{ChartDrift, PeerDrift, PeerRefusal, PeerUse};
 use crate::guidance::LosGuidance;
 use crate::kalman::KalmanFilter;
 use crate::obstacle::ObstacleEstimate;
@@ -309,6 +309,25 @@ impl PathSelectorCore {
     /// The odometry drift observed so far (odometry = truth + drift).
     pub fn drift(&self) -> &ChartDrift {
         &self.drift
+    }
+
+    /// block_planner's drift estimate (`hgq/odom_drift`) at time `now`, the
+    /// clock last gone back at `jumped_at`: a fresh estimate (this node started
+    /// again) becomes block_planner's ([`ChartDrift::take_peer`]), and the
+    /// filter's position moves with the correction, as if its odometry had been
+    /// corrected by the new estimate all along.
+    pub fn take_peer_drift(
+        &mut self,
+        peer: &PeerDrift,
+        now: f64,
+        jumped_at: Option<f64>,
+    ) -> Result<PeerUse, PeerRefusal> {
+        let before = self.drift.bias();
+        let used = self.drift.take_peer(peer, now, jumped_at)?;
+        if let (PeerUse::Taken, Some(k)) = (used, self.kalman.as_mut()) {
+            k.shift(&(before - self.drift.bias()));
+        }
+        Ok(used)
     }
 
     /// Odometry (paper step 12): position with covariance at time `t`, corrected
