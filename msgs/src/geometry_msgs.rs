@@ -161,6 +161,15 @@ impl Default for PoseWithCovariance {
     }
 }
 
+/// `geometry_msgs/PoseWithCovarianceStamped`: a pose with covariance and a header.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
+pub struct PoseWithCovarianceStamped {
+    /// `std_msgs/Header header`.
+    pub header: Header,
+    /// `PoseWithCovariance pose`.
+    pub pose: PoseWithCovariance,
+}
+
 /// `geometry_msgs/TwistWithCovariance`: a twist with a 6x6 row-major covariance.
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct TwistWithCovariance {
@@ -210,6 +219,7 @@ crate::ros_type!("geometry_msgs":
     PointStamped => "PointStamped",
     Twist => "Twist",
     PoseWithCovariance => "PoseWithCovariance",
+    PoseWithCovarianceStamped => "PoseWithCovarianceStamped",
     TwistWithCovariance => "TwistWithCovariance",
     Transform => "Transform",
     TransformStamped => "TransformStamped",

@@ -81,6 +81,9 @@ impl Limits {
 pub const POSE_STAMPED: Limits = Limits::fixed(1, 8 + 7 * 8);
 /// `geometry_msgs/PointStamped` (a spawn request): header + 3 doubles.
 pub const POINT_STAMPED: Limits = Limits::fixed(1, 8 + 3 * 8);
+/// `geometry_msgs/PoseWithCovarianceStamped` (`hgq/odom_drift`): header, 7
+/// doubles of pose and 36 of covariance.
+pub const POSE_WITH_COVARIANCE_STAMPED: Limits = Limits::fixed(1, 8 + (7 + 36) * 8);
 /// `geometry_msgs/Twist` (a command): 6 doubles.
 pub const TWIST: Limits = Limits::fixed(0, 6 * 8);
 /// `nav_msgs/Odometry`: header, child frame, pose and twist with their 6 x 6
@@ -115,6 +118,7 @@ macro_rules! fixed_limits {
 fixed_limits!(
     hgq_msgs::geometry_msgs::PoseStamped => POSE_STAMPED,
     hgq_msgs::geometry_msgs::PointStamped => POINT_STAMPED,
+    hgq_msgs::geometry_msgs::PoseWithCovarianceStamped => POSE_WITH_COVARIANCE_STAMPED,
     hgq_msgs::geometry_msgs::Twist => TWIST,
     hgq_msgs::nav_msgs::Odometry => ODOMETRY,
     hgq_msgs::rosgraph_msgs::Clock => CLOCK,
@@ -707,6 +711,24 @@ mod tests {
         assert_eq!(
             decode_cdr::<PoseStamped>(&cdr(&g), true, POSE_STAMPED).unwrap(),
             g
+        );
+        let d = hgq_msgs::geometry_msgs::PoseWithCovarianceStamped {
+            header: Header::new("f".repeat(FRAME_ID_MAX), Time::default()),
+            ..Default::default()
+        };
+        assert_eq!(
+            decode_cdr(&cdr(&d), true, POSE_WITH_COVARIANCE_STAMPED).ok(),
+            Some(d.clone())
+        );
+        let mut long = d;
+        long.header.frame_id.push('f');
+        assert!(
+            decode_cdr::<hgq_msgs::geometry_msgs::PoseWithCovarianceStamped>(
+                &cdr(&long),
+                true,
+                POSE_WITH_COVARIANCE_STAMPED
+            )
+            .is_err()
         );
     }
 
