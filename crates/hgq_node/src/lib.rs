@@ -44,6 +44,7 @@ pub mod logging;
 pub mod memory;
 pub mod names;
 mod node;
+pub mod odom_drift;
 pub mod params;
 pub mod paths;
 pub mod planners;

@@ -21,12 +21,19 @@ use crate::{qos, ErrorLatch};
 #[derive(Debug, Default)]
 pub struct TimeJumps {
     seen: u64,
+    at: Option<f64>,
 }
 
 impl TimeJumps {
     /// No jump seen yet.
     pub fn new() -> TimeJumps {
         TimeJumps::default()
+    }
+
+    /// When the last jump back was seen, s on the node's clock (after the
+    /// jump): samples stamped before it are of the old timeline.
+    pub fn at(&self) -> Option<f64> {
+        self.at
     }
 
     /// Whether the clock went back since the last call. On a jump the pose
@@ -43,6 +50,7 @@ impl TimeJumps {
             return false;
         }
         self.seen = jumps;
+        self.at = Some(node.clock().now_secs());
         poses.clear();
         *odom = None;
         node.logger()

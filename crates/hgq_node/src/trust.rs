@@ -74,9 +74,13 @@ pub fn subscribe_graph(
 
 /// The writer of a sample.
 pub fn writer_of(info: &MessageInfo) -> Gid {
+    gid_bytes(&info.publisher_gid())
+}
+
+/// A ros2-client gid as the 16 bytes the graph names.
+pub fn gid_bytes(gid: &ros2_client::Gid) -> Gid {
     let mut g = [0u8; 16];
-    let b = info.publisher_gid();
-    let b = b.as_bytes();
+    let b = gid.as_bytes();
     let n = b.len().min(16);
     g[..n].copy_from_slice(&b[..n]);
     g
