@@ -6,10 +6,13 @@
 //! (set from the scenario unless given on the command line; a `ros2 param set`
 //! takes effect at once by replanning), `publish_rate_hz`.
 //!
-//! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map) and
-//! hgq/goal (the goals path_selector took, latched).
-//! Publishes /hgq/obstacles, /hgq/block_route, /hgq/blocks (all latched) and
-//! /diagnostics (status `block_planner`: phase, known_obstacles, routes, reason).
+//! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map),
+//! hgq/goal (the goals path_selector took, latched) and hgq/odom_drift
+//! (path_selector's drift estimate: a restarted node starts from it; only
+//! path_selector's with `trusted_publishers`).
+//! Publishes /hgq/obstacles, /hgq/block_route, /hgq/blocks, hgq/odom_drift (all
+//! latched) and /diagnostics (status `block_planner`: phase, known_obstacles,
+//! routes, reason).
 
 use std::pin::pin;
 use std::time::Duration;
@@ -17,11 +20,12 @@ use std::time::Duration;
 use futures::StreamExt;
 use hgq_core::blocks::Block;
 use hgq_core::drift::DriftParams;
+use hgq_core::mission::trust::{fully_qualified, Gid, TrustGate};
 use hgq_core::mission::{BlockPlannerCore, UpperConfig, UpperPhase};
 use hgq_core::params::HgqParams;
 use hgq_core::viz;
 use hgq_core::world::Point;
-use hgq_msgs::geometry_msgs::PoseStamped;
+use hgq_msgs::geometry_msgs::{PoseStamped, PoseWithCovarianceStamped};
 use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::{ColorRGBA, Header};
@@ -29,11 +33,13 @@ use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
+use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
 use hgq_node::planners::{self, GoalStamp, TimeJumps};
+use hgq_node::trust::{ParticipantEntitiesInfo, Trust};
 use hgq_node::{
-    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
-    Publisher,
+    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, MessageInfo, NodeError,
+    PoseBuffer, Publisher, ReadResult,
 };
 
 /// Poses kept for placing detections at their scan's stamp: 10 s at 20 Hz.
@@ -74,7 +80,16 @@ struct Outputs {
     /// path_selector gets the mission's goal back from here (and this node from
     /// path_selector's).
     goal: Publisher<PoseStamped>,
+    /// The drift estimate, latched on `hgq/odom_drift` for path_selector.
+    drift: DriftPublisher,
     diagnostics: Diagnostics,
+}
+
+/// With `trusted_publishers`: `hgq/odom_drift` is taken only from the
+/// namespace's path_selector ([`hgq_core::mission::trust`]).
+struct Trusted {
+    trust: Trust,
+    drift: TrustGate<PoseWithCovarianceStamped>,
 }
 
 struct Planner {
@@ -95,6 +110,11 @@ struct Planner {
     jumps: TimeJumps,
     /// The stamp of the goal held, for `hgq/goal`'s order ([`GoalStamp`]).
     goal_stamp: GoalStamp,
+    /// The graph and the gate of `hgq/odom_drift`, with `trusted_publishers`.
+    trust: Option<Trusted>,
+    /// This node's own `hgq/odom_drift` writer: its samples come back on the
+    /// reader and are skipped.
+    own_drift: Gid,
 }
 
 impl Planner {
@@ -198,6 +218,64 @@ impl Planner {
             self.core.on_time_jump();
             self.goal_stamp.reset();
         }
+    }
+
+    /// A `hgq/odom_drift` sample: not this node's own, through the trust gate
+    /// when it is on.
+    fn drift_sample(&mut self, m: PoseWithCovarianceStamped, info: &MessageInfo) {
+        if hgq_node::trust::writer_of(info) == self.own_drift {
+            return;
+        }
+        let m = match self.trust.as_mut() {
+            None => Some(m),
+            Some(t) => t.trust.admit(&mut t.drift, odom_drift::TOPIC, info, m),
+        };
+        if let Some(m) = m {
+            self.on_peer_drift(&m);
+        }
+    }
+
+    /// A `ros_discovery_info` sample (or the tick, `None`): the held
+    /// `hgq/odom_drift` sample the graph now decides.
+    fn on_graph(&mut self, sample: Option<ReadResult<(ParticipantEntitiesInfo, MessageInfo)>>) {
+        let Some(t) = self.trust.as_mut() else {
+            return;
+        };
+        if let Some(sample) = sample {
+            t.trust.on_graph(sample, &self.latch);
+        }
+        if let Some(m) = t.trust.release(&mut t.drift, odom_drift::TOPIC) {
+            self.on_peer_drift(&m);
+        }
+    }
+
+    /// path_selector's drift estimate: a fresh own estimate (this node just
+    /// started, or the clock went back) becomes it
+    /// ([`BlockPlannerCore::take_peer_drift`]).
+    fn on_peer_drift(&mut self, m: &PoseWithCovarianceStamped) {
+        self.watch_time_jumps();
+        let now = self.node.clock().now_secs();
+        let jumped_at = self.jumps.at();
+        let core = &mut self.core;
+        let taken = odom_drift::on_peer_sample(
+            m,
+            &self.frames,
+            "path_selector",
+            self.node.logger(),
+            &self.latch,
+            |p| core.take_peer_drift(p, now, jumped_at),
+        );
+        if taken.is_some() {
+            self.publish_drift();
+        }
+    }
+
+    /// The drift estimate on `hgq/odom_drift` (paced by [`DriftPublisher`]),
+    /// after any clock jump is taken in.
+    fn publish_drift(&mut self) {
+        self.watch_time_jumps();
+        let h = self.header();
+        self.out.drift.publish(h, self.core.drift(), &self.latch);
     }
 
     /// The goal held, on `hgq/goal` (latched).
@@ -403,6 +481,11 @@ impl Planner {
             ("route", route),
             ("goal", format!("{:?}", coords(&self.core.goal()))),
             ("exploration_remaining_s", format!("{remaining:.1}")),
+            ("odom_drift_m", odom_drift::fmt_bias(self.core.drift())),
+            (
+                "odom_drift_sd_m",
+                format!("{:.3}", self.core.drift().variance().sqrt()),
+            ),
             ("reason", reason.clone()),
         ];
         let message = if reason.is_empty() { phase } else { &reason };
@@ -460,6 +543,7 @@ async fn run() -> Result<(), String> {
         .declare_range("alpha", d.alpha, 0.001, 1.0, "Learning rate (paper: 0.7); default: the scenario's")
         .declare_range("publish_rate_hz", 2.0, 0.1, 100.0, "Planning / publishing rate [Hz]")
         .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns)")
+        .declare("trusted_publishers", true, "Take hgq/odom_drift only from the path_selector of this namespace, by the writer's node in the ROS graph (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
@@ -501,6 +585,10 @@ async fn run() -> Result<(), String> {
         goal: node
             .publisher("hgq/goal", qos::latched())
             .map_err(|e| e.to_string())?,
+        drift: DriftPublisher::new(
+            node.publisher(odom_drift::TOPIC, qos::latched())
+                .map_err(|e| e.to_string())?,
+        ),
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };
     let odom_sub = node
@@ -519,6 +607,29 @@ async fn run() -> Result<(), String> {
         .subscription::<PoseStamped>("goal_pose", qos::reliable(1)) // the latest goal wins; RustDDS keeps 1 sample
         .map_err(|e| e.to_string())?;
     let tf_static_sub = planners::subscribe_tf_static(&node).map_err(|e| e.to_string())?;
+    // path_selector's drift estimate, latched: a restarted node starts from it.
+    // Depth 4: this node's own samples come on the same topic.
+    let drift_sub = node
+        .subscription::<PoseWithCovarianceStamped>(odom_drift::TOPIC, qos::latched_depth(4))
+        .map_err(|e| e.to_string())?;
+    let trusted_publishers = node
+        .param_bool("trusted_publishers")
+        .map_err(|e| e.to_string())?;
+    let graph_sub = if trusted_publishers {
+        Some(hgq_node::trust::subscribe_graph(&node).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    let trusted = trusted_publishers.then(|| {
+        let expected = fully_qualified(node.namespace(), "path_selector");
+        log.info(format!(
+            "hgq/odom_drift is taken only from {expected} (trusted_publishers)"
+        ));
+        Trusted {
+            trust: Trust::new(log.clone()),
+            drift: TrustGate::new(expected, hgq_node::trust::HOLD_S),
+        }
+    });
 
     log.info(format!(
         "{} on scenario {} ({}D, blocks {:?}, goal {:?})",
@@ -537,7 +648,10 @@ async fn run() -> Result<(), String> {
         .clock()
         .rate(rate(node.param_f64("publish_rate_hz").unwrap_or(2.0)));
 
+    let own_drift = out.drift.gid();
     let mut p = Planner {
+        trust: trusted,
+        own_drift,
         node,
         site: scenario,
         core,
@@ -560,6 +674,12 @@ async fn run() -> Result<(), String> {
     let mut goals = pin!(goal_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
     let mut tf_static = pin!(tf_static_sub.async_stream());
+    let mut drifts = pin!(drift_sub.async_stream());
+    let mut graph: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &graph_sub
+    {
+        Some(sub) => Box::pin(sub.async_stream()),
+        None => Box::pin(futures::stream::pending()),
+    };
     let mut maps = hgq_node::chart::updates(map_sub.as_ref());
     let why = loop {
         tokio::select! {
@@ -594,12 +714,19 @@ async fn run() -> Result<(), String> {
                 Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
             },
             Some(m) = tf_static.next() => planners::on_tf_static(&mut p.frames, m, &p.latch),
+            Some(m) = drifts.next() => match m {
+                Ok((m, info)) => p.drift_sample(m, &info),
+                Err(e) => { p.latch.report(&limits::read_key("odom_drift", &e), format!("hgq/odom_drift: {}", limits::read_reason(&e))); }
+            },
+            Some(m) = graph.next() => p.on_graph(Some(m)),
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }
                 Err(e) => { p.latch.report("map_read", format!("map: {e:?}")); }
             },
             _ = tick.tick() => {
                 p.update();
+                p.on_graph(None);
+                p.publish_drift();
                 p.publish_diagnostics();
             }
         }

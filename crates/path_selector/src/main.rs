@@ -9,10 +9,13 @@
 //! rest are read at start).
 //!
 //! Subscribes /auv/odom, /hgq/obstacles, /hgq/block_route, /goal_pose, and
-//! /sonar/detections (returns of charted cells correct the odometry's drift).
+//! /sonar/detections (returns of charted cells correct the odometry's drift),
+//! and hgq/odom_drift (block_planner's drift estimate: a restarted node starts
+//! from it).
 //! Publishes /auv/cmd_vel (body frame), /hgq/path, /hgq/candidates,
-//! /hgq/q_field (latched), /hgq/estimate and /diagnostics (status
-//! `path_selector`: phase, switches, distance_to_goal_m, reason).
+//! /hgq/q_field (latched), /hgq/estimate, hgq/odom_drift (latched), map -> odom
+//! on /tf and /diagnostics (status `path_selector`: phase, switches,
+//! distance_to_goal_m, reason).
 
 use std::pin::pin;
 use std::time::Duration;
@@ -28,7 +31,9 @@ use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::safety::Zone;
 use hgq_core::viz;
-use hgq_msgs::geometry_msgs::{Pose, PoseStamped, Quaternion, Transform, TransformStamped, Twist};
+use hgq_msgs::geometry_msgs::{
+    Pose, PoseStamped, PoseWithCovarianceStamped, Quaternion, Transform, TransformStamped, Twist,
+};
 use hgq_msgs::nav2_msgs::NavigateToPoseGoal;
 use hgq_msgs::nav_msgs::{GetPlanRequest, GetPlanResponse, OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
@@ -38,6 +43,7 @@ use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
+use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
 use hgq_node::planners::{self, GoalStamp, TimeJumps};
 use hgq_node::services::{
@@ -112,6 +118,8 @@ struct Outputs {
     goal: Publisher<PoseStamped>,
     /// `global_frame -> odom_frame`.
     tf: Publisher<TFMessage>,
+    /// The drift estimate, latched on `hgq/odom_drift` for block_planner.
+    drift: DriftPublisher,
     diagnostics: Diagnostics,
 }
 
@@ -140,9 +148,12 @@ struct Selector {
     jumps: TimeJumps,
     /// The stamp of the goal held, for `hgq/goal`'s order ([`GoalStamp`]).
     goal_stamp: GoalStamp,
-    /// With `trusted_publishers`: the graph and the gates of the two topics
+    /// With `trusted_publishers`: the graph and the gates of the topics
     /// block_planner publishes for this node.
     trust: Option<Trusted>,
+    /// This node's own `hgq/odom_drift` writer: its samples come back on the
+    /// reader and are skipped.
+    own_drift: hgq_core::mission::trust::Gid,
 }
 
 /// `m` of `topic` through its gate when the trust check is on, else as it is.
@@ -158,12 +169,13 @@ fn admit<T>(
     }
 }
 
-/// `hgq/block_route` and `hgq/obstacles` are taken only from the namespace's
-/// block_planner ([`hgq_core::mission::trust`]).
+/// `hgq/block_route`, `hgq/obstacles` and `hgq/odom_drift` are taken only from
+/// the namespace's block_planner ([`hgq_core::mission::trust`]).
 struct Trusted {
     trust: Trust,
     routes: TrustGate<Path>,
     obstacles: TrustGate<PointCloud2>,
+    drift: TrustGate<PoseWithCovarianceStamped>,
 }
 
 impl Selector {
@@ -272,6 +284,48 @@ impl Selector {
         }
     }
 
+    /// A `hgq/odom_drift` sample: not this node's own, through the trust gate
+    /// when it is on.
+    fn drift_sample(&mut self, m: PoseWithCovarianceStamped, info: &MessageInfo) {
+        if hgq_node::trust::writer_of(info) == self.own_drift {
+            return;
+        }
+        let gate = self.trust.as_mut().map(|t| (&t.trust, &mut t.drift));
+        if let Some(m) = admit(gate, odom_drift::TOPIC, info, m) {
+            self.on_peer_drift(&m);
+        }
+    }
+
+    /// block_planner's drift estimate: a fresh own estimate (this node just
+    /// started, or the clock went back) becomes it
+    /// ([`PathSelectorCore::take_peer_drift`]).
+    fn on_peer_drift(&mut self, m: &PoseWithCovarianceStamped) {
+        self.watch_time_jumps();
+        let now = self.node.clock().now_secs();
+        let jumped_at = self.jumps.at();
+        let core = &mut self.core;
+        let taken = odom_drift::on_peer_sample(
+            m,
+            &self.frames,
+            "block_planner",
+            self.node.logger(),
+            &self.latch,
+            |p| core.take_peer_drift(p, now, jumped_at),
+        );
+        if taken.is_some() {
+            self.publish_map_to_odom();
+            self.publish_drift();
+        }
+    }
+
+    /// The drift estimate on `hgq/odom_drift` (paced by [`DriftPublisher`]),
+    /// after any clock jump is taken in.
+    fn publish_drift(&mut self) {
+        self.watch_time_jumps();
+        let h = self.header();
+        self.out.drift.publish(h, self.core.drift(), &self.latch);
+    }
+
     /// A `ros_discovery_info` sample (or the hold timer, `None`): the held
     /// samples the graph now decides.
     fn on_graph(&mut self, sample: Option<ReadResult<(ParticipantEntitiesInfo, MessageInfo)>>) {
@@ -283,11 +337,15 @@ impl Selector {
         }
         let route = t.trust.release(&mut t.routes, "hgq/block_route");
         let obstacles = t.trust.release(&mut t.obstacles, "hgq/obstacles");
+        let drift = t.trust.release(&mut t.drift, odom_drift::TOPIC);
         if let Some(m) = route {
             self.on_route_msg(&m);
         }
         if let Some(m) = obstacles {
             self.on_obstacles(&m);
+        }
+        if let Some(m) = drift {
+            self.on_peer_drift(&m);
         }
     }
 
@@ -783,6 +841,11 @@ impl Selector {
                 self.core.known_obstacles().len().to_string(),
             ),
             ("goal", format!("[{:.2}, {:.2}, {:.2}]", g.x, g.y, g.z)),
+            ("odom_drift_m", odom_drift::fmt_bias(self.core.drift())),
+            (
+                "odom_drift_sd_m",
+                format!("{:.3}", self.core.drift().variance().sqrt()),
+            ),
             ("reason", reason.clone()),
         ];
         let message = if reason.is_empty() {
@@ -838,7 +901,7 @@ async fn run() -> Result<(), String> {
         .declare("safety_lag_guard", sd.safety.lag_guard, "Safety layer: check the vehicle's predicted track (its velocity lags the command) and slow or push the command away from a predicted contact or the chart's edge (read at start)")
         .declare_range("safety_guard_margin_m", sd.safety.guard_margin_m, 0.0, 10.0, "Safety layer: clearance the lag guard keeps on the predicted track [m] (read at start)")
         .declare("tentative_obstacles", sd.tentative.enabled, "Take returns near the path in as tentative obstacles before confirmation (read at start)")
-        .declare("trusted_publishers", true, "Take hgq/block_route and hgq/obstacles only from the block_planner of this namespace, by the writer's node in the ROS graph (read at start)")
+        .declare("trusted_publishers", true, "Take hgq/block_route, hgq/obstacles and hgq/odom_drift only from the block_planner of this namespace, by the writer's node in the ROS graph (read at start)")
         .declare_range("tentative_range_m", sd.tentative.range_m, 0.0, 100.0, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
@@ -893,6 +956,10 @@ async fn run() -> Result<(), String> {
         tf: node
             .publisher("/tf", qos::reliable(100))
             .map_err(|e| e.to_string())?,
+        drift: DriftPublisher::new(
+            node.publisher(odom_drift::TOPIC, qos::latched())
+                .map_err(|e| e.to_string())?,
+        ),
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
     };
     let odom_sub = node
@@ -924,6 +991,11 @@ async fn run() -> Result<(), String> {
     let taken_goal_sub = node
         .subscription::<PoseStamped>("hgq/goal", qos::latched_depth(4))
         .map_err(|e| e.to_string())?;
+    // block_planner's drift estimate, latched: a restarted node starts from it.
+    // Depth 4: this node's own samples come on the same topic.
+    let drift_sub = node
+        .subscription::<PoseWithCovarianceStamped>(odom_drift::TOPIC, qos::latched_depth(4))
+        .map_err(|e| e.to_string())?;
     // The graph first, so block_planner's announcement is there when its
     // latched samples come (they are held until it is, see hgq_node::trust).
     let trusted_publishers = node
@@ -937,12 +1009,13 @@ async fn run() -> Result<(), String> {
     let trusted = trusted_publishers.then(|| {
         let expected = fully_qualified(node.namespace(), "block_planner");
         log.info(format!(
-            "hgq/block_route and hgq/obstacles are taken only from {expected} (trusted_publishers)"
+            "hgq/block_route, hgq/obstacles and hgq/odom_drift are taken only from {expected} (trusted_publishers)"
         ));
         Trusted {
             trust: Trust::new(log.clone()),
             routes: TrustGate::new(expected.clone(), hgq_node::trust::HOLD_S),
-            obstacles: TrustGate::new(expected, hgq_node::trust::HOLD_S),
+            obstacles: TrustGate::new(expected.clone(), hgq_node::trust::HOLD_S),
+            drift: TrustGate::new(expected, hgq_node::trust::HOLD_S),
         }
     });
     let navigate = NavigateServer::new(&node, "navigate_to_pose").map_err(|e| e.to_string())?;
@@ -983,7 +1056,9 @@ async fn run() -> Result<(), String> {
         .collect();
     let mut restart_noted: Vec<String> = Vec::new();
 
+    let own_drift = out.drift.gid();
     let mut s = Selector {
+        own_drift,
         cmd_cfg: cfg,
         node,
         core,
@@ -1010,6 +1085,7 @@ async fn run() -> Result<(), String> {
     let mut dets = pin!(det_sub.async_stream());
     let mut tf_static = pin!(tf_static_sub.async_stream());
     let mut taken_goals = pin!(taken_goal_sub.async_stream());
+    let mut drifts = pin!(drift_sub.async_stream());
     let mut graph: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> = match &graph_sub
     {
         Some(sub) => Box::pin(sub.async_stream()),
@@ -1076,6 +1152,10 @@ async fn run() -> Result<(), String> {
                 Ok((m, _)) => s.on_taken_goal(&m),
                 Err(e) => { s.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
             },
+            Some(m) = drifts.next() => match m {
+                Ok((m, info)) => s.drift_sample(m, &info),
+                Err(e) => { s.latch.report(&limits::read_key("odom_drift", &e), format!("hgq/odom_drift: {}", limits::read_reason(&e))); }
+            },
             Some(m) = tf_static.next() => planners::on_tf_static(&mut s.frames, m, &s.latch),
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => s.on_map(&m, &chart_rules),
@@ -1087,6 +1167,7 @@ async fn run() -> Result<(), String> {
                 s.on_graph(None);
                 s.navigate_progress().await;
                 s.publish_map_to_odom();
+                s.publish_drift();
                 s.publish_diagnostics();
             }
         }
