@@ -560,6 +560,10 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 }
                 false
             }
+            // The planners' drift estimates for each other: here both cores run
+            // from the recording's start in one process, so neither starts
+            // fresh mid-mission and the hand-over has nothing to do.
+            "/hgq/odom_drift" => false,
             _ => false,
         };
         if counted {

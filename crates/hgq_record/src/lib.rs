@@ -93,6 +93,11 @@ pub const TOPICS: &[TopicSpec] = &[
         q(true, false, 10),
     ),
     t("/hgq/goal", "geometry_msgs/msg/PoseStamped", LATCHED),
+    t(
+        "/hgq/odom_drift",
+        "geometry_msgs/msg/PoseWithCovarianceStamped",
+        LATCHED,
+    ),
     t("/hgq/obstacles", "sensor_msgs/msg/PointCloud2", LATCHED),
     t("/hgq/block_route", "nav_msgs/msg/Path", LATCHED),
     t("/hgq/blocks", "visualization_msgs/msg/MarkerArray", LATCHED),
