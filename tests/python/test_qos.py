@@ -23,6 +23,7 @@ DEFAULT_QOS = {
     "/tf": ("tf2_msgs.msg", "TFMessage"),
     "/sim/obstacles": ("visualization_msgs.msg", "MarkerArray"),
     "/hgq/goal": ("geometry_msgs.msg", "PoseStamped"),
+    "/hgq/odom_drift": ("geometry_msgs.msg", "PoseWithCovarianceStamped"),
     "/hgq/obstacles": ("sensor_msgs.msg", "PointCloud2"),
     "/hgq/block_route": ("nav_msgs.msg", "Path"),
     "/hgq/blocks": ("visualization_msgs.msg", "MarkerArray"),

@@ -89,3 +89,61 @@ def test_a_simulator_restart_is_a_time_jump_and_the_mission_goes_on(launch, bina
     first_after = sl.path_points(io.paths[n_paths][2], 2)
     assert math.dist(first_after[0], (1.5, 1.5)) <= 1.5, first_after[:2]
     assert io.max_collisions == 0, io.diag("auv_sim")
+
+
+SMALL_2D_DRIFT = sl.TEST_SCENARIOS / "small_2d_drift.yaml"  # small_2d, odometry drifting 0.1 m/sqrt(s)
+
+
+def _vec(s):
+    """A diagnostics value `[x, y, z]`."""
+    return [float(v) for v in s.strip("[]").split(",")]
+
+
+def test_a_restarted_path_selector_starts_from_block_planners_drift(launch, binary, rclpy_node):
+    """path_selector killed once the odometry has drifted by some 0.4 m: the
+    restarted node's map -> odom on /tf is block_planner's drift estimate
+    (hgq/odom_drift) within 3 s of its first transform, not zero. With a drift
+    near half a cell, an estimate learned again from zero takes the returns of
+    the wall's cells for their neighbours' and stays off for minutes (README,
+    Known limitations, before the hand-over)."""
+    from tf2_msgs.msg import TFMessage
+
+    argv = dict(sl.suite_commands(SMALL_2D_DRIFT, rtf=2.0, bins=binary("auv_sim").parent))
+    procs = {name: launch(a, name=name) for name, a in argv.items()}
+    io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
+    tf = []  # (wall, (x, y)) of map -> odom
+
+    def on_tf(m):
+        for t in m.transforms:
+            if t.child_frame_id.endswith("odom"):
+                tf.append((time.monotonic(), (t.transform.translation.x, t.transform.translation.y)))
+
+    rclpy_node.node.create_subscription(TFMessage, "/tf", on_tf, sl.qos_reliable(100))
+
+    def upper_drift():
+        d = io.diag("block_planner")
+        return _vec(d["odom_drift_m"])[:2] if d and "odom_drift_m" in d else None
+
+    assert io.spin_until(lambda: upper_drift() and math.hypot(*upper_drift()) > 0.4, 90.0), (
+        upper_drift(), io.sim_time, outputs(procs))
+    alive(procs)
+    os.kill(procs["path_selector"].pid, signal.SIGKILL)
+    procs["path_selector"].wait(timeout=10)
+    rclpy_node.spin_for(1.0)
+    before = upper_drift()
+    killed_at = time.monotonic()
+    procs["path_selector"] = launch(argv["path_selector"], name="path_selector-restarted")
+    assert io.spin_until(lambda: tf and tf[-1][0] > killed_at, 20.0), outputs(procs)
+    first = next(x for x in tf if x[0] > killed_at)
+    rclpy_node.spin_for(3.0)
+    alive(procs)
+    upper = upper_drift()
+    # map -> odom is -drift; the latest of the restarted node against block_planner's now.
+    last = tf[-1][1]
+    gap = math.dist(last, (-upper[0], -upper[1]))
+    print(f"block_planner's drift {before} at the restart, {upper} 3 s after path_selector's first /tf; "
+          f"path_selector's map->odom first {first[1]}, then {last} (off by {gap:.3f} m)")
+    log = procs["path_selector"].output()
+    assert "taken from block_planner" in log, log[-3000:]
+    assert gap < 0.1, (gap, last, upper)
+    assert math.hypot(*last) > 0.3, last
