@@ -220,10 +220,12 @@ mod tests {
         let mut m = m;
         m.pose.pose.position.x = -0.4;
         m.pose.pose.position.y = 0.25;
+        m.pose.covariance[0] = 1e-3;
         m.pose.covariance[7] = 2e-3;
+        m.pose.covariance[14] = 1e-3;
         let p = from_msg(&m, &frames()).unwrap();
         assert_eq!(p.bias, Vector3::new(0.4, -0.25, 0.0));
-        assert_eq!(p.variance, 2e-3);
+        assert_eq!(p.variance, 2e-3, "the largest of x, y, z");
         assert_eq!(p.stamp, 12.5);
         m.header.frame_id = "/map".into();
         assert!(from_msg(&m, &frames()).is_ok());

@@ -19,6 +19,7 @@ TYPES = [
     "diagnostic_msgs/msg/DiagnosticArray",
     "geometry_msgs/msg/PointStamped",
     "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/PoseWithCovarianceStamped",
     "geometry_msgs/msg/Twist",
     "nav_msgs/msg/OccupancyGrid",
     "nav_msgs/msg/Odometry",
