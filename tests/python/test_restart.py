@@ -102,48 +102,58 @@ def _vec(s):
 def test_a_restarted_path_selector_starts_from_block_planners_drift(launch, binary, rclpy_node):
     """path_selector killed once the odometry has drifted by some 0.4 m: the
     restarted node's map -> odom on /tf is block_planner's drift estimate
-    (hgq/odom_drift) within 3 s of its first transform, not zero. With a drift
-    near half a cell, an estimate learned again from zero takes the returns of
-    the wall's cells for their neighbours' and stays off for minutes (README,
-    Known limitations, before the hand-over)."""
+    (hgq/odom_drift) over the 3 s from its first transform, not zero. With a
+    drift near half a cell, an estimate learned again from zero takes the
+    returns of the wall's cells for their neighbours' and stays off (0.5 m off
+    after 3 s when the hand-over is cut out)."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from tf2_msgs.msg import TFMessage
 
     argv = dict(sl.suite_commands(SMALL_2D_DRIFT, rtf=2.0, bins=binary("auv_sim").parent))
     procs = {name: launch(a, name=name) for name, a in argv.items()}
     io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
-    tf = []  # (wall, (x, y)) of map -> odom
+    tf = []  # (wall, (x, y)) of map -> odom (path_selector's -drift)
+    upper = []  # (wall, (x, y)) of block_planner's drift, from its diagnostics
 
     def on_tf(m):
         for t in m.transforms:
             if t.child_frame_id.endswith("odom"):
                 tf.append((time.monotonic(), (t.transform.translation.x, t.transform.translation.y)))
 
+    def on_diag(m):
+        for st in m.status:
+            vals = {kv.key: kv.value for kv in st.values}
+            if st.name == "block_planner" and "odom_drift_m" in vals:
+                upper.append((time.monotonic(), tuple(_vec(vals["odom_drift_m"])[:2])))
+
     rclpy_node.node.create_subscription(TFMessage, "/tf", on_tf, sl.qos_reliable(100))
+    rclpy_node.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, sl.qos_reliable(50))
 
-    def upper_drift():
-        d = io.diag("block_planner")
-        return _vec(d["odom_drift_m"])[:2] if d and "odom_drift_m" in d else None
-
-    assert io.spin_until(lambda: upper_drift() and math.hypot(*upper_drift()) > 0.4, 90.0), (
-        upper_drift(), io.sim_time, outputs(procs))
+    assert io.spin_until(lambda: upper and math.hypot(*upper[-1][1]) > 0.4, 90.0), (
+        upper[-1:], io.sim_time, outputs(procs))
     alive(procs)
     os.kill(procs["path_selector"].pid, signal.SIGKILL)
     procs["path_selector"].wait(timeout=10)
     rclpy_node.spin_for(1.0)
-    before = upper_drift()
+    before = upper[-1][1]
     killed_at = time.monotonic()
     procs["path_selector"] = launch(argv["path_selector"], name="path_selector-restarted")
     assert io.spin_until(lambda: tf and tf[-1][0] > killed_at, 20.0), outputs(procs)
     first = next(x for x in tf if x[0] > killed_at)
-    rclpy_node.spin_for(3.0)
+    rclpy_node.spin_for(3.5)
     alive(procs)
-    upper = upper_drift()
-    # map -> odom is -drift; the latest of the restarted node against block_planner's now.
-    last = tf[-1][1]
-    gap = math.dist(last, (-upper[0], -upper[1]))
-    print(f"block_planner's drift {before} at the restart, {upper} 3 s after path_selector's first /tf; "
-          f"path_selector's map->odom first {first[1]}, then {last} (off by {gap:.3f} m)")
+
+    def upper_at(t):
+        return min(upper, key=lambda u: abs(u[0] - t))[1]
+
+    # Each transform of the restarted node against block_planner's drift nearest in time.
+    after = [x for x in tf if first[0] <= x[0] <= first[0] + 3.0]
+    gaps = [math.dist(p, (-upper_at(t)[0], -upper_at(t)[1])) for t, p in after]
+    print(f"block_planner's drift {before} at the restart, {upper_at(after[-1][0])} 3 s after "
+          f"path_selector's first /tf; path_selector's map->odom first {first[1]}, after 3 s "
+          f"{after[-1][1]}; off by at most {max(gaps):.3f} m over {len(gaps)} transforms")
     log = procs["path_selector"].output()
     assert "taken from block_planner" in log, log[-3000:]
-    assert gap < 0.1, (gap, last, upper)
-    assert math.hypot(*last) > 0.3, last
+    assert len(gaps) >= 4, after
+    assert max(gaps) < 0.15, (gaps, after)
+    assert math.hypot(*after[-1][1]) > 0.3, after[-1]
