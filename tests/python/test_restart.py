@@ -89,3 +89,71 @@ def test_a_simulator_restart_is_a_time_jump_and_the_mission_goes_on(launch, bina
     first_after = sl.path_points(io.paths[n_paths][2], 2)
     assert math.dist(first_after[0], (1.5, 1.5)) <= 1.5, first_after[:2]
     assert io.max_collisions == 0, io.diag("auv_sim")
+
+
+SMALL_2D_DRIFT = sl.TEST_SCENARIOS / "small_2d_drift.yaml"  # small_2d, odometry drifting 0.1 m/sqrt(s)
+
+
+def _vec(s):
+    """A diagnostics value `[x, y, z]`."""
+    return [float(v) for v in s.strip("[]").split(",")]
+
+
+def test_a_restarted_path_selector_starts_from_block_planners_drift(launch, binary, rclpy_node):
+    """path_selector killed once the odometry has drifted by some 0.4 m: the
+    restarted node's map -> odom on /tf is block_planner's drift estimate
+    (hgq/odom_drift) over the 3 s from its first transform, not zero. With a
+    drift near half a cell, an estimate learned again from zero takes the
+    returns of the wall's cells for their neighbours' and stays off (0.5 m off
+    after 3 s when the hand-over is cut out)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from tf2_msgs.msg import TFMessage
+
+    argv = dict(sl.suite_commands(SMALL_2D_DRIFT, rtf=2.0, bins=binary("auv_sim").parent))
+    procs = {name: launch(a, name=name) for name, a in argv.items()}
+    io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
+    tf = []  # (wall, (x, y)) of map -> odom (path_selector's -drift)
+    upper = []  # (wall, (x, y)) of block_planner's drift, from its diagnostics
+
+    def on_tf(m):
+        for t in m.transforms:
+            if t.child_frame_id.endswith("odom"):
+                tf.append((time.monotonic(), (t.transform.translation.x, t.transform.translation.y)))
+
+    def on_diag(m):
+        for st in m.status:
+            vals = {kv.key: kv.value for kv in st.values}
+            if st.name == "block_planner" and "odom_drift_m" in vals:
+                upper.append((time.monotonic(), tuple(_vec(vals["odom_drift_m"])[:2])))
+
+    rclpy_node.node.create_subscription(TFMessage, "/tf", on_tf, sl.qos_reliable(100))
+    rclpy_node.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, sl.qos_reliable(50))
+
+    assert io.spin_until(lambda: upper and math.hypot(*upper[-1][1]) > 0.4, 90.0), (
+        upper[-1:], io.sim_time, outputs(procs))
+    alive(procs)
+    os.kill(procs["path_selector"].pid, signal.SIGKILL)
+    procs["path_selector"].wait(timeout=10)
+    rclpy_node.spin_for(1.0)
+    before = upper[-1][1]
+    killed_at = time.monotonic()
+    procs["path_selector"] = launch(argv["path_selector"], name="path_selector-restarted")
+    assert io.spin_until(lambda: tf and tf[-1][0] > killed_at, 20.0), outputs(procs)
+    first = next(x for x in tf if x[0] > killed_at)
+    rclpy_node.spin_for(3.5)
+    alive(procs)
+
+    def upper_at(t):
+        return min(upper, key=lambda u: abs(u[0] - t))[1]
+
+    # Each transform of the restarted node against block_planner's drift nearest in time.
+    after = [x for x in tf if first[0] <= x[0] <= first[0] + 3.0]
+    gaps = [math.dist(p, (-upper_at(t)[0], -upper_at(t)[1])) for t, p in after]
+    print(f"block_planner's drift {before} at the restart, {upper_at(after[-1][0])} 3 s after "
+          f"path_selector's first /tf; path_selector's map->odom first {first[1]}, after 3 s "
+          f"{after[-1][1]}; off by at most {max(gaps):.3f} m over {len(gaps)} transforms")
+    log = procs["path_selector"].output()
+    assert "taken from block_planner" in log, log[-3000:]
+    assert len(gaps) >= 4, after
+    assert max(gaps) < 0.15, (gaps, after)
+    assert math.hypot(*after[-1][1]) > 0.3, after[-1]
