@@ -32,14 +32,14 @@ use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
-use hgq_node::inputs;
+use hgq_node::inputs::{self, InputError};
 use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
 use hgq_node::planners::{self, GoalStamp, TimeJumps};
 use hgq_node::trust::{ParticipantEntitiesInfo, Trust};
 use hgq_node::{
-    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, MessageInfo, NodeError,
-    PoseBuffer, Publisher, ReadResult,
+    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, LogOnce, MessageInfo,
+    NodeError, PoseBuffer, Publisher, ReadResult,
 };
 
 /// Poses kept for placing detections at their scan's stamp: 10 s at 20 Hz.
@@ -99,6 +99,8 @@ struct Planner {
     core: BlockPlannerCore,
     out: Outputs,
     latch: ErrorLatch,
+    /// What start-up order explains (a scan before the first odometry): info, once.
+    startup: LogOnce,
     odom: Option<OdomState>,
     /// Recent poses by stamp: detections are placed with the pose of their scan.
     poses: PoseBuffer,
@@ -167,6 +169,13 @@ impl Planner {
         let (confirmed, skipped) =
             match inputs::block_planner::scan(&mut self.core, m, &self.poses, &self.frames) {
                 Ok(v) => v,
+                Err(e @ InputError::NoPose) => {
+                    self.startup.report(
+                        "detections_before_odometry",
+                        format!("sonar detections ignored: {e}"),
+                    );
+                    return;
+                }
                 Err(e) => {
                     self.latch.report(
                         &format!("detections_{}", e.key()),
@@ -648,6 +657,7 @@ async fn run() -> Result<(), String> {
         coords(&scenario.goal)
     ));
     let latch = ErrorLatch::new(log.clone()).with_level(LogLevel::Error);
+    let startup = LogOnce::new(log.clone()).with_level(LogLevel::Info);
     let mut params_rx = node.params();
     params_rx.borrow_and_update();
     let rate = |hz: f64| Duration::from_secs_f64(1.0 / hz.clamp(0.1, 100.0));
@@ -665,6 +675,7 @@ async fn run() -> Result<(), String> {
         core,
         out,
         latch,
+        startup,
         odom: None,
         poses: PoseBuffer::new(POSE_HISTORY),
         published_obstacles: None,

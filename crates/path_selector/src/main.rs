@@ -42,7 +42,7 @@ use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
-use hgq_node::inputs;
+use hgq_node::inputs::{self, InputError};
 use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
 use hgq_node::planners::{self, GoalStamp, TimeJumps};
@@ -51,8 +51,8 @@ use hgq_node::services::{
 };
 use hgq_node::trust::{ParticipantEntitiesInfo, Trust};
 use hgq_node::{
-    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, NodeError, PoseBuffer,
-    Publisher,
+    limits, qos, DiagLevel, Diagnostics, ErrorLatch, HgqNode, LogLevel, LogOnce, NodeError,
+    PoseBuffer, Publisher,
 };
 use hgq_node::{MessageInfo, ReadResult};
 
@@ -133,6 +133,8 @@ struct Selector {
     latch: ErrorLatch,
     /// Warnings logged once per cause (a route for another goal).
     notes: ErrorLatch,
+    /// What start-up order explains (a scan before the first odometry): info, once.
+    startup: LogOnce,
     odom: Option<OdomState>,
     /// Recent raw odometry poses by stamp: a sonar scan is matched to the chart
     /// with the pose it was taken at.
@@ -231,6 +233,13 @@ impl Selector {
         let t = self.node.clock().now_secs();
         let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses, &self.frames) {
             Ok(scan) => scan,
+            Err(e @ InputError::NoPose) => {
+                self.startup.report(
+                    "detections_before_odometry",
+                    format!("sonar detections ignored: {e}"),
+                );
+                return;
+            }
             Err(e) => {
                 self.latch.report(
                     &format!("detections_{}", e.key()),
@@ -1071,6 +1080,7 @@ async fn run() -> Result<(), String> {
         out,
         latch: ErrorLatch::new(log.clone()).with_level(LogLevel::Error),
         notes: ErrorLatch::new(log.clone()),
+        startup: LogOnce::new(log.clone()).with_level(LogLevel::Info),
         odom: None,
         poses: PoseBuffer::new(POSE_HISTORY),
         // Version 0 is "nothing planned yet": no empty path before the first plan.
