@@ -14,6 +14,11 @@
    /hgq/path arrives with no pose within 0.5 m of the spawned cell's centre. The suite
    is restarted when the vehicle nears the goal, the mission ends or a spawn leaves
    no reply. p50/p95 over the spawns that got a reply; misses are counted.
+4. first-return latency (issue 8, item 4): for the same spawns, from the first
+   /sonar/detections scan (arrival wall time; header stamp in sim time) with a return
+   inside the spawned cell (points placed in the map with the true pose at the scan's
+   stamp and base_link -> sonar_link from /tf_static) to that new /hgq/path (arrival;
+   header stamp).
 
 Everything is bounded by --budget-s wall seconds; every process started is killed.
 Must run inside launch_scripts/isolated.sh (HGQ_ISOLATED=1).
@@ -99,6 +104,7 @@ class Run:
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.io = sl.SuiteIO(self.node, self.ex, dims=self.scn.dims)
+        self.sonar = SonarLog(self.node)
         self.procs = {}
         self.t0 = time.monotonic()
         for name, argv in sl.suite_commands(scenario, rtf=rtf):
@@ -120,6 +126,62 @@ class Run:
             self.ex.shutdown(timeout_sec=1.0)
         finally:
             self.rclpy.shutdown(context=self.ctx)
+
+
+class SonarLog:
+    """The sonar's scans with the vehicle's true pose at each, to find the first scan
+    that holds a return of a spawned obstacle (issue 8, item 4: the reaction latency is
+    timed from there). Scans: (wall arrival, header stamp s, points in the map)."""
+
+    def __init__(self, node):
+        from nav_msgs.msg import Odometry
+        from sensor_msgs.msg import PointCloud2
+        from tf2_msgs.msg import TFMessage
+
+        self.mount = None
+        self.poses = []  # (stamp, x, y, yaw), true
+        self.raw = []  # (wall, stamp, msg) until a pose and the mount are known
+        self.scans = []  # (wall, stamp, [(x, y)] in the map)
+        node.create_subscription(PointCloud2, "/sonar/detections", self._on_scan, sl.qos_best_effort(5))
+        node.create_subscription(Odometry, "/auv/ground_truth", self._on_truth, sl.qos_best_effort(20))
+        node.create_subscription(TFMessage, "/tf_static", self._on_tf, sl.qos_latched())
+
+    @staticmethod
+    def stamp(h):
+        return h.stamp.sec + h.stamp.nanosec * 1e-9
+
+    def _on_tf(self, m):
+        for t in m.transforms:
+            if t.header.frame_id == "base_link" and t.child_frame_id == "sonar_link":
+                self.mount = (t.transform.translation.x, t.transform.translation.y)
+
+    def _on_truth(self, m):
+        p, q = m.pose.pose.position, m.pose.pose.orientation
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        self.poses.append((self.stamp(m.header), p.x, p.y, yaw))
+        del self.poses[:-400]
+
+    def _on_scan(self, m):
+        self.raw.append((time.monotonic(), self.stamp(m.header), sl.cloud_xyz(m)))
+        self.settle()
+
+    def settle(self):
+        """Places the scans whose stamp the true poses cover."""
+        while self.raw and self.mount is not None and self.poses and self.poses[-1][0] >= self.raw[0][1]:
+            w, t, pts = self.raw.pop(0)
+            pose = min(self.poses, key=lambda p: abs(p[0] - t))
+            if abs(pose[0] - t) > 0.2:
+                continue  # no pose near the scan's time (a gap in the best-effort truth)
+            self.scans.append((w, t, sl.sonar_to_map(pts, self.mount, pose[1:])))
+            del self.scans[:-200]
+
+    def first_return(self, centre, res, since_wall):
+        """The first scan received after `since_wall` with a return in the cell at `centre`."""
+        self.settle()
+        for w, t, pts in self.scans:
+            if w >= since_wall and any(sl.in_cell(p, centre, res) for p in pts):
+                return w, t
+        return None
 
 
 # ---------------------------------------------------------------------------
@@ -210,6 +272,7 @@ def resources(args, logdir):
 
 def spawns(args, logdir, deadline):
     lat_wall, lat_sim, misses, runs = [], [], 0, 0
+    ret_wall, ret_sim = [], []  # first sonar return of the spawn -> new path
     while len(lat_wall) < args.spawns and time.monotonic() < deadline:
         runs += 1
         run = Run(args.scenario, args.rtf, logdir, f"spawn{runs}")
@@ -242,15 +305,22 @@ def spawns(args, logdir, deadline):
                 def avoiding():
                     for w, s, m in io.paths[n:]:
                         if sl.clear_of(sl.path_points(m, scn.dims), centre, 0.5):
-                            return (w, s)
+                            return (w, s, SonarLog.stamp(m.header))
                     return run.dead() or io.phase() in ("reached", "unreachable")
 
                 got = io.spin_until(avoiding, timeout=args.reply_timeout_s, step=0.01)
                 if isinstance(got, tuple):
                     lat_wall.append(got[0] - w0)
                     lat_sim.append(got[1] - s0 if got[1] is not None and s0 is not None else float("nan"))
+                    first = run.sonar.first_return(centre, scn.res, w0)
+                    if first is not None and first[0] <= got[0]:
+                        ret_wall.append(got[0] - first[0])
+                        ret_sim.append(got[2] - first[1])
+                        seen = f"; first return to path {ret_wall[-1]:.3f} wall s, {ret_sim[-1]:.3f} sim s"
+                    else:
+                        seen = "; no return of it seen before the path"
                     log(f"spawn {len(lat_wall)}/{args.spawns} at {centre}: {lat_wall[-1]:.3f} wall s, "
-                        f"{lat_sim[-1]:.3f} sim s")
+                        f"{lat_sim[-1]:.3f} sim s{seen}")
                     io.spin_until(lambda: False, timeout=args.gap_s)
                 else:
                     misses += 1
@@ -258,7 +328,7 @@ def spawns(args, logdir, deadline):
                     break
         finally:
             run.close()
-    return lat_wall, lat_sim, misses, runs
+    return lat_wall, lat_sim, misses, runs, ret_wall, ret_sim
 
 
 def pct(xs, q):
@@ -301,7 +371,7 @@ def main():
 
     fp = first_path(args, logdir)
     res = resources(args, logdir)
-    lw, ls, misses, runs = spawns(args, logdir, time.monotonic() + args.budget_s)
+    lw, ls, misses, runs, rw, rs = spawns(args, logdir, time.monotonic() + args.budget_s)
     kill_all()
 
     result = {
@@ -315,6 +385,11 @@ def main():
                           "sim_s": {"p50": r3(pct([x for x in ls if not math.isnan(x)], 50)),
                                     "p95": r3(pct([x for x in ls if not math.isnan(x)], 95)),
                                     "samples": [r3(x) for x in ls]}},
+        "first_return_latency": {"n": len(rw),
+                                 "wall_s": {"p50": r3(pct(rw, 50)), "p95": r3(pct(rw, 95)),
+                                            "max": r3(max(rw) if rw else None), "samples": [r3(x) for x in rw]},
+                                 "sim_s": {"p50": r3(pct(rs, 50)), "p95": r3(pct(rs, 95)),
+                                           "samples": [r3(x) for x in rs]}},
         "total_wall_s": round(time.monotonic() - started, 1),
         "command": "bench/run_node_bench.sh " + " ".join(sys.argv[1:]),
     }
@@ -327,6 +402,7 @@ def main():
 def markdown(r):
     f = lambda x, unit="": "n/a" if x is None else f"{x}{unit}"
     sl_ = r["spawn_latency"]
+    fr = r["first_return_latency"]
     lines = [
         f"Scenario `{r['scenario']}`, real_time_factor {r['rtf']} "
         f"(RSS/CPU at {r['resources']['rtf'] if r['resources'] else 'n/a'}).",
@@ -338,6 +414,10 @@ def markdown(r):
         f"| spawn to new /hgq/path, p50 ({sl_['n']} spawns, {sl_['misses']} without reply, "
         f"{sl_['suite_runs']} suite runs) | {f(sl_['wall_s']['p50'], ' s')} wall / {f(sl_['sim_s']['p50'], ' s')} sim |",
         f"| spawn to new /hgq/path, p95 | {f(sl_['wall_s']['p95'], ' s')} wall / {f(sl_['sim_s']['p95'], ' s')} sim |",
+        f"| first sonar return of the spawn to new /hgq/path, p50 ({fr['n']} spawns) | "
+        f"{f(fr['wall_s']['p50'], ' s')} wall / {f(fr['sim_s']['p50'], ' s')} sim |",
+        f"| first sonar return of the spawn to new /hgq/path, p95 | "
+        f"{f(fr['wall_s']['p95'], ' s')} wall / {f(fr['sim_s']['p95'], ' s')} sim |",
         "",
     ]
     if r["resources"]:

@@ -265,6 +265,41 @@ class SuiteIO:
         self.spawn_pub.publish(m)
 
 
+def cloud_xyz(msg):
+    """The x y z of every point of a PointCloud2 (float32 fields named x, y, z, either
+    endianness), as tuples in the cloud's frame."""
+    import struct
+
+    off = {f.name: f.offset for f in msg.fields if f.name in ("x", "y", "z") and f.datatype == 7}
+    if set(off) != {"x", "y", "z"}:
+        return []
+    fmt = (">" if msg.is_bigendian else "<") + "f"
+    data, step = bytes(msg.data), msg.point_step
+    n = msg.width * msg.height
+    if step <= 0 or len(data) < n * step:
+        return []
+    return [tuple(struct.unpack_from(fmt, data, i * step + off[k])[0] for k in ("x", "y", "z"))
+            for i in range(n)]
+
+
+def sonar_to_map(points, mount, pose):
+    """Sonar-frame points to the map, 2D: `mount` is base_link -> sonar frame (x, y,
+    no rotation, as obstacle_sensor publishes on /tf_static), `pose` the vehicle's
+    (x, y, yaw) in the map."""
+    x0, y0, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = []
+    for px, py, _ in points:
+        bx, by = px + mount[0], py + mount[1]
+        out.append((x0 + c * bx - s * by, y0 + s * bx + c * by))
+    return out
+
+
+def in_cell(p, centre, res=1.0):
+    """Whether the 2D point `p` lies in the cell of side `res` centred at `centre`."""
+    return abs(p[0] - centre[0]) <= 0.5 * res and abs(p[1] - centre[1]) <= 0.5 * res
+
+
 def nearest_index(points, p):
     return min(range(len(points)), key=lambda i: math.dist(points[i], p))
 
