@@ -173,7 +173,7 @@ class SonarLog:
             if abs(pose[0] - t) > 0.2:
                 continue  # no pose near the scan's time (a gap in the best-effort truth)
             self.scans.append((w, t, sl.sonar_to_map(pts, self.mount, pose[1:])))
-            del self.scans[:-200]
+            del self.scans[:-2000]
 
     def first_return(self, centre, res, since_wall):
         """The first scan received after `since_wall` with a return in the cell at `centre`."""
