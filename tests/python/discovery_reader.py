@@ -2,7 +2,8 @@
 """One rclpy participant for test_discovery.py: subscribes to the suite's topics, each
 with the QoS a user's tool would use (best effort for sensor data and /clock, transient
 local for the latched topics, reliable otherwise), and prints one JSON line when every topic has delivered a sample or when
---timeout-s has passed: {"counts": {topic: n}, "first_s": {topic: s}, "nodes": [...]}.
+--timeout-s has passed: {"counts": {topic: n}, "first_s": {topic: s}, "nodes": [...],
+"action_s": seconds until the navigate_to_pose server was ready, or null}.
 
     discovery_reader.py --timeout-s 40        (ROS_DOMAIN_ID from the environment)
 
@@ -61,12 +62,21 @@ def main():
 
     for topic, (mod, name, qos) in TOPICS.items():
         node.create_subscription(getattr(importlib.import_module(mod), name), topic, cb(topic), QOS[qos]())
+    # The action path_selector serves: an rclpy client sees it only when all five of
+    # its endpoints (three services, two topics) are matched.
+    from nav2_msgs.action import NavigateToPose
+    from rclpy.action import ActionClient
+
+    action = ActionClient(node, NavigateToPose, "navigate_to_pose")
+    action_s = None
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    while time.monotonic() - t0 < args.timeout_s and not all(counts.values()):
+    while time.monotonic() - t0 < args.timeout_s and not (all(counts.values()) and action_s is not None):
         ex.spin_once(timeout_sec=0.05)
+        if action_s is None and action.server_is_ready():
+            action_s = round(time.monotonic() - t0, 3)
     nodes = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces())
-    print(json.dumps({"counts": counts, "first_s": first, "nodes": nodes,
+    print(json.dumps({"counts": counts, "first_s": first, "nodes": nodes, "action_s": action_s,
                       "elapsed_s": round(time.monotonic() - t0, 3)}), flush=True)
     # No rclpy.shutdown(): under this crowd Fast DDS's participant teardown was seen to
     # hang for over 30 s after the result was out; the result is all this process owes.

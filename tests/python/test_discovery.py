@@ -1,6 +1,7 @@
 """Discovery under a crowd (issue 12, item 4): the whole suite and five rclpy (Fast DDS)
 readers started at the same moment, ten times; every reader must receive every topic it
-subscribed to, best-effort ones included, within its time limit. A reader that never
+subscribed to, best-effort ones included, and see path_selector's navigate_to_pose
+action server ready, within its time limit. A reader that never
 matches a writer (the lost best-effort match seen in 2 of 38 launches) fails the test
 with the topics it missed and the nodes its graph saw.
 Run inside launch_scripts/isolated.sh.
@@ -44,6 +45,9 @@ def test_five_readers_started_with_the_suite_receive_every_topic(launch, binary,
                 missing = [t for t, n in res["counts"].items() if n == 0]
                 if missing:
                     failures.append(f"round {r} reader {i}: nothing on {missing}; its graph: {res['nodes']}")
+                if res["action_s"] is None:
+                    failures.append(f"round {r} reader {i}: navigate_to_pose server never ready; "
+                                    f"its graph: {res['nodes']}")
         finally:
             for p in readers:
                 if p.poll() is None:
