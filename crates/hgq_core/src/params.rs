@@ -151,6 +151,20 @@ pub struct HgqParams {
     /// plus the spread of its sub-goal values), so gamma^steps = 0.5^400 ~ 1e-120
     /// stays far from f64 underflow (0.5^1075 = 0).
     pub leg_max_cells: usize,
+    /// Whether consecutive (sub-)blocks of the route are learned as one leg while
+    /// their summed sides stay within `2 * leg_max_cells` (the span one leg of two
+    /// sub-blocks has anyway), so the path is not forced through a hand-over cell
+    /// (sub-goal) at every block border. Beyond the paper, which learns one block at a
+    /// time (section 4); see `planner` ("Joined legs") for why. `None` (default):
+    /// joined when the world's actions include diagonals (the route's order of
+    /// blocks then changes the length: 3D's paper10, 2D `eight`) or a route block is
+    /// wider than `blocks::DEFAULT_MAX_SIDE_2D` (16) cells; so the paper's 4-connected
+    /// paper_2d (7-cell blocks) learns block by block as before.
+    pub join_legs: Option<bool>,
+    /// Corridor, in cells, around the blocks of a joined leg (`corridor_cells` when
+    /// legs are not joined). Default 4: in 3D a corridor of 2 cells costs 3 % of
+    /// length, of 4 under 1 % (docs/bench.md, "Where the excess over A* came from").
+    pub joined_corridor_cells: usize,
     /// Applications of eq. 8 per visit of a (state, action) in a lower-level sweep.
     /// Actions are deterministic (eq. 4), so every application uses the same
     /// transition and `m` of them have the closed form
@@ -207,6 +221,8 @@ impl Default for HgqParams {
             seed: 1,
             gaussian_cutoff_sigmas: 3.0,
             leg_max_cells: 100,
+            join_legs: None,
+            joined_corridor_cells: 4,
             lower_repeats: 12,
             draw_tolerance: 1e-6,
         }

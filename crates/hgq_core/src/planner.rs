@@ -150,12 +150,16 @@ pub struct PlannerStats {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum LegKey {
-    /// From route block `from` (fine block index) into `to`.
-    Portal { from: usize, to: usize, wide: bool },
-    /// Inside block `block` toward the goal; `block == usize::MAX` is the whole-map
-    /// fallback.
-    Goal { block: usize },
+    /// From the route blocks of group `group` (an index into
+    /// `HgqPlanner::group_table`) into block `to` (fine block index).
+    Portal { group: u32, to: usize, wide: bool },
+    /// Inside the blocks of group `group` toward the goal; `group == WHOLE_MAP` is
+    /// the whole-map fallback.
+    Goal { group: u32 },
 }
+
+/// [`LegKey::Goal`]'s group of the whole-map fallback leg.
+const WHOLE_MAP: u32 = u32::MAX;
 
 #[derive(Debug, Clone)]
 struct Leg {
@@ -191,6 +195,12 @@ pub struct HgqPlanner {
     route: Option<BlockRoute>,
     /// Lower-level route (fine block indices).
     legs_route: Vec<usize>,
+    /// The legs of `legs_route`: ranges of its positions learned as one leg each
+    /// (one block each unless legs are joined, [`join_legs`]).
+    leg_groups: Vec<std::ops::Range<usize>>,
+    /// The block lists of every leg group learned since the goal was set; a leg's
+    /// key names its group by index here.
+    group_table: Vec<Vec<usize>>,
     legs: Vec<Leg>,
     world_gen: u64,
     learn_gen: u64,
@@ -263,6 +273,8 @@ impl HgqPlanner {
             goal: None,
             route: None,
             legs_route: Vec::new(),
+            leg_groups: Vec::new(),
+            group_table: Vec::new(),
             legs: Vec::new(),
             world_gen: 1,
             close_new_passages: false,
@@ -475,6 +487,7 @@ impl HgqPlanner {
         let gc = self.check_point("goal", &goal)?;
         if self.goal.map(|(_, c)| c) != Some(gc) {
             self.legs.clear();
+            self.group_table.clear();
         }
         self.goal = Some((goal, gc));
         self.world.start = start;
@@ -484,6 +497,7 @@ impl HgqPlanner {
         self.current = None;
         self.route = None;
         self.legs_route.clear();
+        self.leg_groups.clear();
         self.display.iter_mut().for_each(|v| *v = f64::NAN);
         if !reachable(&self.world, sc, gc) {
             return Ok(PlanOutcome::Unreachable {
@@ -616,8 +630,72 @@ impl HgqPlanner {
             self.stats.block_steps += fr.steps;
             self.legs_route = fr.blocks.iter().map(|b| self.fine.index(*b)).collect();
         }
+        self.leg_groups = if self.joins_legs() {
+            let fine = &self.fine;
+            join_legs(
+                &self.legs_route,
+                |b| {
+                    let (lo, hi) = fine.cell_range(fine.block(b));
+                    ((hi.x - lo.x).max(hi.y - lo.y).max(hi.z - lo.z) + 1) as usize
+                },
+                2 * self.params.leg_max_cells,
+            )
+        } else {
+            (0..self.legs_route.len()).map(|j| j..j + 1).collect()
+        };
         self.route = Some(route);
         Ok(())
+    }
+
+    /// Whether this plan joins consecutive route blocks into legs
+    /// ([`HgqParams::join_legs`]; its `None` decided here).
+    fn joins_legs(&self) -> bool {
+        self.params.join_legs.unwrap_or_else(|| {
+            let diagonal = self
+                .world
+                .connectivity
+                .offsets()
+                .iter()
+                .any(|o| o.iter().filter(|v| **v != 0).count() > 1);
+            let wide = (0..self.world.grid.dims).any(|ax| {
+                self.world.grid.shape[ax].div_ceil(self.fine.counts[ax])
+                    > crate::blocks::DEFAULT_MAX_SIDE_2D
+            });
+            diagonal || wide
+        })
+    }
+
+    /// The corridor around a leg's blocks: `joined_corridor_cells` when legs are
+    /// joined, `corridor_cells` otherwise.
+    fn corridor(&self) -> i32 {
+        if self.joins_legs() {
+            self.params.joined_corridor_cells as i32
+        } else {
+            self.params.corridor_cells as i32
+        }
+    }
+
+    /// The id of the leg group of route positions `r` in `group_table`.
+    fn group_id(&mut self, r: std::ops::Range<usize>) -> u32 {
+        let blocks = &self.legs_route[r];
+        if let Some(i) = self.group_table.iter().position(|g| g == blocks) {
+            return i as u32;
+        }
+        self.group_table.push(blocks.to_vec());
+        (self.group_table.len() - 1) as u32
+    }
+
+    /// The leg key of leg group `gi` of the current route (`wide`: on the whole map).
+    fn group_key(&mut self, gi: usize, wide: bool) -> LegKey {
+        let group = self.group_id(self.leg_groups[gi].clone());
+        match self.leg_groups.get(gi + 1) {
+            Some(next) => LegKey::Portal {
+                group,
+                to: self.legs_route[next.start],
+                wide,
+            },
+            None => LegKey::Goal { group },
+        }
     }
 
     fn leg_index(&mut self, key: LegKey) -> usize {
@@ -626,7 +704,7 @@ impl HgqPlanner {
         }
         let grid = &self.world.grid;
         let (_, gc) = self.goal.expect("goal set before legs");
-        let m = self.params.corridor_cells as i32;
+        let m = self.corridor();
         let grow = |b: Block| {
             let (lo, hi) = self.fine.cell_range(b);
             let mz = if grid.dims == 3 { m } else { 0 };
@@ -636,13 +714,17 @@ impl HgqPlanner {
             )
         };
         let (region, targets) = match key {
-            LegKey::Portal { from, to, wide } => {
-                let fb = self.fine.block(from);
+            LegKey::Portal { group, to, wide } => {
                 let tb = self.fine.block(to);
                 let region = if wide {
                     Region::whole(grid)
                 } else {
-                    Region::from_boxes(grid, &[grow(fb), self.fine.cell_range(tb)])
+                    let mut boxes: Vec<(Cell, Cell)> = self.group_table[group as usize]
+                        .iter()
+                        .map(|b| grow(self.fine.block(*b)))
+                        .collect();
+                    boxes.push(self.fine.cell_range(tb));
+                    Region::from_boxes(grid, &boxes)
                 };
                 let conn = self.world.connectivity;
                 let h: Vec<(Cell, f64)> = self
@@ -663,11 +745,15 @@ impl HgqPlanner {
                     .collect();
                 (region, targets)
             }
-            LegKey::Goal { block } => {
-                let region = if block == usize::MAX {
+            LegKey::Goal { group } => {
+                let region = if group == WHOLE_MAP {
                     Region::whole(grid)
                 } else {
-                    Region::from_boxes(grid, &[grow(self.fine.block(block))])
+                    let boxes: Vec<(Cell, Cell)> = self.group_table[group as usize]
+                        .iter()
+                        .map(|b| grow(self.fine.block(*b)))
+                        .collect();
+                    Region::from_boxes(grid, &boxes)
                 };
                 (region, vec![(gc, 0.0)])
             }
@@ -718,26 +804,19 @@ impl HgqPlanner {
             .position(|b| *b == self.fine.index(self.fine.block_of(cur)));
         let mut done = cur == gc;
         if let Some(k0) = start_pos {
-            let route = self.legs_route.clone();
-            for j in k0..route.len() {
+            let g0 = self
+                .leg_groups
+                .iter()
+                .position(|r| r.contains(&k0))
+                .unwrap_or(self.leg_groups.len());
+            for gi in g0..self.leg_groups.len() {
                 if done {
                     break;
                 }
-                let keys: Vec<LegKey> = if j + 1 < route.len() {
-                    vec![
-                        LegKey::Portal {
-                            from: route[j],
-                            to: route[j + 1],
-                            wide: false,
-                        },
-                        LegKey::Portal {
-                            from: route[j],
-                            to: route[j + 1],
-                            wide: true,
-                        },
-                    ]
+                let keys: Vec<LegKey> = if gi + 1 < self.leg_groups.len() {
+                    vec![self.group_key(gi, false), self.group_key(gi, true)]
                 } else {
-                    vec![LegKey::Goal { block: route[j] }]
+                    vec![self.group_key(gi, false)]
                 };
                 let mut seg = None;
                 for (n, key) in keys.into_iter().enumerate() {
@@ -760,7 +839,7 @@ impl HgqPlanner {
             }
         }
         if !done {
-            let li = self.leg_index(LegKey::Goal { block: usize::MAX });
+            let li = self.leg_index(LegKey::Goal { group: WHOLE_MAP });
             self.ensure_learned(li, pen);
             let seg = self.legs[li].q.extract(&grid, cur)?;
             self.stats.fallbacks += 1;
@@ -771,27 +850,20 @@ impl HgqPlanner {
 
     fn fill_display(&mut self) {
         self.display.iter_mut().for_each(|v| *v = f64::NAN);
-        let route = self.legs_route.clone();
-        for (j, b) in route.iter().enumerate() {
-            let key = if j + 1 < route.len() {
-                LegKey::Portal {
-                    from: *b,
-                    to: route[j + 1],
-                    wide: false,
-                }
-            } else {
-                LegKey::Goal { block: *b }
-            };
+        for gi in 0..self.leg_groups.len() {
+            let key = self.group_key(gi, false);
             let Some(leg) = self.legs.iter().find(|l| l.key == key) else {
                 continue;
             };
             if !leg.q.is_learned() {
                 continue;
             }
-            for c in self.fine.cells_of(self.fine.block(*b)) {
-                let i = self.world.grid.index(c);
-                if let Some(v) = leg.q.value(i) {
-                    self.display[i] = v;
+            for b in &self.legs_route[self.leg_groups[gi].clone()] {
+                for c in self.fine.cells_of(self.fine.block(*b)) {
+                    let i = self.world.grid.index(c);
+                    if let Some(v) = leg.q.value(i) {
+                        self.display[i] = v;
+                    }
                 }
             }
         }
@@ -800,6 +872,19 @@ impl HgqPlanner {
     /// The upper level's block route of the last plan.
     pub fn route(&self) -> Option<&BlockRoute> {
         self.route.as_ref()
+    }
+    /// The lower level's route of the last plan: the route's blocks refined into
+    /// sub-blocks of at most `leg_max_cells` cells per side, one sub-goal leg each,
+    /// and the block grid they are blocks of (the upper level's when no block was
+    /// split). For diagnostics (`crates/hgq_cli/tests/quality_diag.rs`).
+    pub fn leg_blocks(&self) -> (&BlockGrid, Vec<Block>) {
+        (
+            &self.fine,
+            self.legs_route
+                .iter()
+                .map(|i| self.fine.block(*i))
+                .collect(),
+        )
     }
     /// The stored paths.
     pub fn path_set(&self) -> &PathSet {
@@ -1325,6 +1410,40 @@ impl HgqPlanner {
         }
         Ok((id, added))
     }
+}
+
+/// Joined legs (beyond the paper; [`HgqParams::join_legs`]): the route positions
+/// `0..route.len()` cut into runs of consecutive blocks, each learned as one leg.
+/// A run grows while the summed `side` of its blocks stays within `budget` cells (a
+/// block wider than `budget` is a run of its own), so each leg's values span about
+/// as many steps as the paper's per-block leg over two sub-blocks (section 4, "the
+/// robot calculates the lower level ... inside the block. Then it moves to next
+/// block"). Why: measured on `hgq bench`'s maps, a hand-over at every block border
+/// (the leg ends on the first cell of the next block that looks closest to the
+/// goal in open space) cost 6-13 % in 3D and 3-5 % on 2D maps at 30 % obstacles;
+/// learning the route's blocks as one region removes it ("Where the excess over A*
+/// came from", docs/bench.md).
+pub(crate) fn join_legs(
+    route: &[usize],
+    side: impl Fn(usize) -> usize,
+    budget: usize,
+) -> Vec<std::ops::Range<usize>> {
+    let mut out: Vec<std::ops::Range<usize>> = Vec::new();
+    let mut sum = 0usize;
+    for (j, b) in route.iter().enumerate() {
+        let s = side(*b);
+        match out.last_mut() {
+            Some(r) if sum + s <= budget => {
+                r.end = j + 1;
+                sum += s;
+            }
+            _ => {
+                out.push(j..j + 1);
+                sum = s;
+            }
+        }
+    }
+    out
 }
 
 /// `n` values, on the stack when there are at most `N` (the K stored paths).
