@@ -196,6 +196,14 @@ fn backward_values(w: &World, l: &Legs) -> Vec<Vec<f64>> {
 }
 
 fn best_ratio(w: &World, blocks: &[usize], p: HgqParams, opt: f64) -> Option<(HgqPlanner, f64)> {
+    // HGQ_DIAG_JCC: the planner's joined_corridor_cells.
+    let p = match std::env::var("HGQ_DIAG_JCC") {
+        Ok(v) => HgqParams {
+            joined_corridor_cells: v.parse().unwrap(),
+            ..p
+        },
+        Err(_) => p,
+    };
     let mut pl = HgqPlanner::new(w.clone(), blocks, p).ok()?;
     pl.plan(w.start, w.goal).ok()?;
     let b = pl.path_set().best()?.length / opt;

@@ -651,27 +651,43 @@ impl HgqPlanner {
     /// ([`HgqParams::join_legs`]; its `None` decided here).
     fn joins_legs(&self) -> bool {
         self.params.join_legs.unwrap_or_else(|| {
-            let diagonal = self
-                .world
-                .connectivity
-                .offsets()
-                .iter()
-                .any(|o| o.iter().filter(|v| **v != 0).count() > 1);
-            let wide = (0..self.world.grid.dims).any(|ax| {
-                self.world.grid.shape[ax].div_ceil(self.fine.counts[ax])
-                    > crate::blocks::DEFAULT_MAX_SIDE_2D
-            });
-            diagonal || wide
+            self.diagonal_actions() || self.leg_block_side() > crate::blocks::DEFAULT_MAX_SIDE_2D
         })
     }
 
-    /// The corridor around a leg's blocks: `joined_corridor_cells` when legs are
-    /// joined, `corridor_cells` otherwise.
+    /// Whether the world's actions include diagonal moves.
+    fn diagonal_actions(&self) -> bool {
+        self.world
+            .connectivity
+            .offsets()
+            .iter()
+            .any(|o| o.iter().filter(|v| **v != 0).count() > 1)
+    }
+
+    /// The largest side, in cells, of the lower level's (sub-)blocks.
+    fn leg_block_side(&self) -> usize {
+        (0..self.world.grid.dims)
+            .map(|ax| self.world.grid.shape[ax].div_ceil(self.fine.counts[ax]))
+            .max()
+            .unwrap_or(1)
+    }
+
+    /// The corridor around a leg's blocks (beyond the paper): `corridor_cells` when
+    /// legs are not joined; when they are, `joined_corridor_cells`, and with
+    /// diagonal actions at least half a block side: where the route turns, the
+    /// shortest way with diagonals cuts the corner by up to half a block, which the
+    /// route's blocks alone do not hold (measured on 50^3, 17-cell blocks: a
+    /// corridor of 2 cells costs 4-6 % of length, of 4 cells 3-4 %, of 8 cells under
+    /// 1 %; docs/bench.md, "Where the excess over A* came from").
     fn corridor(&self) -> i32 {
-        if self.joins_legs() {
-            self.params.joined_corridor_cells as i32
+        if !self.joins_legs() {
+            return self.params.corridor_cells as i32;
+        }
+        let j = self.params.joined_corridor_cells;
+        if self.diagonal_actions() {
+            j.max(self.leg_block_side().div_ceil(2)) as i32
         } else {
-            self.params.corridor_cells as i32
+            j as i32
         }
     }
 
@@ -1925,6 +1941,127 @@ mod tests {
         }
     }
 
+    #[test]
+    fn join_legs_cuts_the_route_into_greedy_runs_within_the_budget() {
+        let side = |b: usize| [5, 5, 5, 12, 3, 3, 20, 1][b];
+        let route: Vec<usize> = (0..8).collect();
+        let runs = join_legs(&route, side, 10);
+        // 5+5 | 5 | 12 (alone: wider than the budget) | 3+3 | 20 | 1
+        assert_eq!(runs, vec![0..2, 2..3, 3..4, 4..6, 6..7, 7..8]);
+        assert_eq!(join_legs(&route, side, 1000), vec![0..8]);
+        assert_eq!(join_legs(&route, side, 0).len(), 8);
+        assert!(join_legs(&[], side, 10).is_empty());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+        #[test]
+        fn join_legs_runs_partition_the_route_and_are_maximal(
+            sides in proptest::collection::vec(1usize..30, 0..20), budget in 0usize..80,
+        ) {
+            let route: Vec<usize> = (0..sides.len()).collect();
+            let runs = join_legs(&route, |b| sides[b], budget);
+            let flat: Vec<usize> = runs.iter().flat_map(|r| r.clone()).collect();
+            prop_assert_eq!(flat, route.clone());
+            for (k, r) in runs.iter().enumerate() {
+                let sum: usize = sides[r.clone()].iter().sum();
+                prop_assert!(r.len() == 1 || sum <= budget);
+                if let Some(next) = runs.get(k + 1) {
+                    prop_assert!(sum + sides[next.start] > budget);
+                }
+            }
+        }
+    }
+
+    /// The auto rule of `join_legs`: not on the paper's 4-connected 20 x 20 map
+    /// (7-cell blocks: paper_2d learns block by block as before), on in 3D (paper10)
+    /// and on 2D maps whose blocks are wider than 16 cells.
+    #[test]
+    fn legs_are_joined_in_3d_and_on_wide_blocks_only() {
+        let pl = HgqPlanner::new(paper_map(), &[3, 3], HgqParams::default()).unwrap();
+        assert!(!pl.joins_legs());
+        assert_eq!(pl.corridor(), 2);
+        let w3 = World::new(
+            Grid::cells3(20, 20, 20),
+            Point::new(1.5, 1.5, 1.5),
+            Point::new(18.5, 18.5, 18.5),
+        );
+        let pl = HgqPlanner::new(w3, &[3, 3, 3], HgqParams::default()).unwrap();
+        assert!(pl.joins_legs());
+        assert_eq!(pl.corridor(), 4);
+        let w50 = World::new(Grid::cells2(50, 50), p2(1.5, 1.5), p2(48.5, 48.5));
+        let pl = HgqPlanner::new(w50.clone(), &[3, 3], HgqParams::default()).unwrap();
+        assert!(pl.joins_legs());
+        let off = HgqParams {
+            join_legs: Some(false),
+            ..Default::default()
+        };
+        assert!(!HgqPlanner::new(w50, &[3, 3], off).unwrap().joins_legs());
+    }
+
+    /// Issue 13 item 4: in 3D with the paper's 10 actions a block route whose
+    /// blocks are learned one at a time forces the path through a hand-over cell at
+    /// every block border and through the blocks in the route's order (e.g. both x
+    /// blocks before the y ones, where the optimum runs diagonally); measured 9-17 %
+    /// over the optimum on 20^3 maps. Joined legs come within a few percent on
+    /// every seed here, and never do worse than block-by-block legs by more than noise.
+    #[test]
+    fn joined_legs_come_near_the_optimum_in_3d() {
+        use rand::Rng;
+        let mut worse = 0;
+        let (mut sum_joined, mut sum_single) = (0.0, 0.0);
+        let mut n = 0;
+        for seed in 0..6u64 {
+            let mut w = World::new(
+                Grid::cells3(20, 20, 20),
+                Point::new(1.5, 1.5, 1.5),
+                Point::new(18.5, 18.5, 18.5),
+            );
+            let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+            for c in w.grid.cells().collect::<Vec<_>>() {
+                if rng.gen::<f64>() < 0.2 {
+                    w.set_obstacle(c, true);
+                }
+            }
+            w.set_obstacle(w.start_cell(), false);
+            w.set_obstacle(w.goal_cell(), false);
+            if !reachable(&w, w.start_cell(), w.goal_cell()) {
+                continue;
+            }
+            let opt = dijkstra(&w, w.start_cell(), w.goal_cell()).unwrap();
+            let best = |join: bool| {
+                let p = HgqParams {
+                    join_legs: Some(join),
+                    clearance_penalty: 0.0,
+                    paths: 3,
+                    ..Default::default()
+                };
+                let mut pl = HgqPlanner::new(w.clone(), &[3, 3, 3], p).unwrap();
+                pl.plan(w.start, w.goal).unwrap();
+                for c in pl.path_set().paths() {
+                    check_path(&w, c, w.start_cell(), w.goal_cell());
+                }
+                pl.path_set().best().unwrap().length / opt
+            };
+            let (j, s) = (best(true), best(false));
+            assert!(j <= 1.05, "seed {seed}: joined {j}");
+            if j > s + 1e-9 {
+                worse += 1;
+            }
+            sum_joined += j;
+            sum_single += s;
+            n += 1;
+        }
+        assert!(n >= 4);
+        assert!(worse <= 1, "joined legs worse on {worse} of {n} seeds");
+        assert!(
+            sum_joined / (n as f64) < sum_single / (n as f64) - 0.03,
+            "mean joined {} vs single {}",
+            sum_joined / n as f64,
+            sum_single / n as f64
+        );
+    }
+
     fn random_world(n: usize, m: usize, density: f64, seed: u64, eight: bool) -> World {
         use rand::Rng;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -1947,6 +2084,7 @@ mod tests {
             n in 6usize..25, m in 6usize..25, density in 0.0f64..0.4, seed in 0u64..10_000,
             bx in 1usize..4, by in 1usize..4, eight in any::<bool>(),
             sx in 0.0f64..1.0, sy in 0.0f64..1.0, gx in 0.0f64..1.0, gy in 0.0f64..1.0,
+            join in proptest::option::of(any::<bool>()), leg_max in 2usize..12,
         ) {
             let mut w = random_world(n, m, density, seed, eight);
             let cell = |fx: f64, fy: f64| Cell::new2(((fx * n as f64) as i32).min(n as i32 - 1), ((fy * m as f64) as i32).min(m as i32 - 1));
@@ -1955,9 +2093,12 @@ mod tests {
             w.set_obstacle(gc, false);
             let bx = bx.min(n / 2);
             let by = by.min(m / 2);
-            let p = HgqParams { paths: 4, ..Default::default() };
+            let p = HgqParams { paths: 4, join_legs: join, leg_max_cells: leg_max, ..Default::default() };
             let mut pl = HgqPlanner::new(w.clone(), &[bx, by], p).unwrap();
             let out = pl.plan(w.grid.center(sc), w.grid.center(gc)).unwrap();
+            // The legs cover the lower level's route in order, once each.
+            let covered: Vec<usize> = pl.leg_groups.iter().flat_map(|r| r.clone()).collect();
+            prop_assert_eq!(covered, (0..pl.legs_route.len()).collect::<Vec<_>>());
             let reach = reachable(&w, sc, gc);
             prop_assert_eq!(matches!(out, PlanOutcome::Reachable { .. }), reach);
             if reach {
@@ -2001,7 +2142,12 @@ mod tests {
             .ok()
             .and_then(|v| v.parse().ok())
             .unwrap_or(7);
-        let base = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        let join = std::env::var("HGQ_JOIN").ok().map(|v| v == "1");
+        let params = HgqParams {
+            join_legs: join,
+            ..Default::default()
+        };
+        let base = HgqPlanner::new(w.clone(), &[3, 3], params).unwrap();
         let mut plans = Vec::new();
         let mut pl = base.clone();
         for _ in 0..reps {
