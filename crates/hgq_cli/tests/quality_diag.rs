@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Where the best HGQ path's excess over A* comes from (issue 13, item 4), on the
 //! maps of `hgq bench`. Not a check: run by hand,
 //!
