@@ -150,12 +150,16 @@ pub struct PlannerStats {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum LegKey {
-    /// From route block `from` (fine block index) into `to`.
-    Portal { from: usize, to: usize, wide: bool },
-    /// Inside block `block` toward the goal; `block == usize::MAX` is the whole-map
-    /// fallback.
-    Goal { block: usize },
+    /// From the route blocks of group `group` (an index into
+    /// `HgqPlanner::group_table`) into block `to` (fine block index).
+    Portal { group: u32, to: usize, wide: bool },
+    /// Inside the blocks of group `group` toward the goal; `group == WHOLE_MAP` is
+    /// the whole-map fallback.
+    Goal { group: u32 },
 }
+
+/// [`LegKey::Goal`]'s group of the whole-map fallback leg.
+const WHOLE_MAP: u32 = u32::MAX;
 
 #[derive(Debug, Clone)]
 struct Leg {
@@ -191,6 +195,12 @@ pub struct HgqPlanner {
     route: Option<BlockRoute>,
     /// Lower-level route (fine block indices).
     legs_route: Vec<usize>,
+    /// The legs of `legs_route`: ranges of its positions learned as one leg each
+    /// (one block each unless legs are joined, [`join_legs`]).
+    leg_groups: Vec<std::ops::Range<usize>>,
+    /// The block lists of every leg group learned since the goal was set; a leg's
+    /// key names its group by index here.
+    group_table: Vec<Vec<usize>>,
     legs: Vec<Leg>,
     world_gen: u64,
     learn_gen: u64,
@@ -263,6 +273,8 @@ impl HgqPlanner {
             goal: None,
             route: None,
             legs_route: Vec::new(),
+            leg_groups: Vec::new(),
+            group_table: Vec::new(),
             legs: Vec::new(),
             world_gen: 1,
             close_new_passages: false,
@@ -475,6 +487,7 @@ impl HgqPlanner {
         let gc = self.check_point("goal", &goal)?;
         if self.goal.map(|(_, c)| c) != Some(gc) {
             self.legs.clear();
+            self.group_table.clear();
         }
         self.goal = Some((goal, gc));
         self.world.start = start;
@@ -484,6 +497,7 @@ impl HgqPlanner {
         self.current = None;
         self.route = None;
         self.legs_route.clear();
+        self.leg_groups.clear();
         self.display.iter_mut().for_each(|v| *v = f64::NAN);
         if !reachable(&self.world, sc, gc) {
             return Ok(PlanOutcome::Unreachable {
@@ -616,8 +630,88 @@ impl HgqPlanner {
             self.stats.block_steps += fr.steps;
             self.legs_route = fr.blocks.iter().map(|b| self.fine.index(*b)).collect();
         }
+        self.leg_groups = if self.joins_legs() {
+            let fine = &self.fine;
+            join_legs(
+                &self.legs_route,
+                |b| {
+                    let (lo, hi) = fine.cell_range(fine.block(b));
+                    ((hi.x - lo.x).max(hi.y - lo.y).max(hi.z - lo.z) + 1) as usize
+                },
+                2 * self.params.leg_max_cells,
+            )
+        } else {
+            (0..self.legs_route.len()).map(|j| j..j + 1).collect()
+        };
         self.route = Some(route);
         Ok(())
+    }
+
+    /// Whether this plan joins consecutive route blocks into legs
+    /// ([`HgqParams::join_legs`]; its `None` decided here).
+    fn joins_legs(&self) -> bool {
+        self.params.join_legs.unwrap_or_else(|| {
+            self.diagonal_actions() || self.leg_block_side() > crate::blocks::DEFAULT_MAX_SIDE_2D
+        })
+    }
+
+    /// Whether the world's actions include diagonal moves.
+    fn diagonal_actions(&self) -> bool {
+        self.world
+            .connectivity
+            .offsets()
+            .iter()
+            .any(|o| o.iter().filter(|v| **v != 0).count() > 1)
+    }
+
+    /// The largest side, in cells, of the lower level's (sub-)blocks.
+    fn leg_block_side(&self) -> usize {
+        (0..self.world.grid.dims)
+            .map(|ax| self.world.grid.shape[ax].div_ceil(self.fine.counts[ax]))
+            .max()
+            .unwrap_or(1)
+    }
+
+    /// The corridor around a leg's blocks (beyond the paper): `corridor_cells` when
+    /// legs are not joined; when they are, `joined_corridor_cells`, and with
+    /// diagonal actions at least half a block side: where the route turns, the
+    /// shortest way with diagonals cuts the corner by up to half a block, which the
+    /// route's blocks alone do not hold (measured on 50^3, 17-cell blocks: a
+    /// corridor of 2 cells costs 4-6 % of length, of 4 cells 3-4 %, of 8 cells under
+    /// 1 %; docs/bench.md, "Where the excess over A* came from").
+    fn corridor(&self) -> i32 {
+        if !self.joins_legs() {
+            return self.params.corridor_cells as i32;
+        }
+        let j = self.params.joined_corridor_cells;
+        if self.diagonal_actions() {
+            j.max(self.leg_block_side().div_ceil(2)) as i32
+        } else {
+            j as i32
+        }
+    }
+
+    /// The id of the leg group of route positions `r` in `group_table`.
+    fn group_id(&mut self, r: std::ops::Range<usize>) -> u32 {
+        let blocks = &self.legs_route[r];
+        if let Some(i) = self.group_table.iter().position(|g| g == blocks) {
+            return i as u32;
+        }
+        self.group_table.push(blocks.to_vec());
+        (self.group_table.len() - 1) as u32
+    }
+
+    /// The leg key of leg group `gi` of the current route (`wide`: on the whole map).
+    fn group_key(&mut self, gi: usize, wide: bool) -> LegKey {
+        let group = self.group_id(self.leg_groups[gi].clone());
+        match self.leg_groups.get(gi + 1) {
+            Some(next) => LegKey::Portal {
+                group,
+                to: self.legs_route[next.start],
+                wide,
+            },
+            None => LegKey::Goal { group },
+        }
     }
 
     fn leg_index(&mut self, key: LegKey) -> usize {
@@ -626,7 +720,7 @@ impl HgqPlanner {
         }
         let grid = &self.world.grid;
         let (_, gc) = self.goal.expect("goal set before legs");
-        let m = self.params.corridor_cells as i32;
+        let m = self.corridor();
         let grow = |b: Block| {
             let (lo, hi) = self.fine.cell_range(b);
             let mz = if grid.dims == 3 { m } else { 0 };
@@ -636,13 +730,17 @@ impl HgqPlanner {
             )
         };
         let (region, targets) = match key {
-            LegKey::Portal { from, to, wide } => {
-                let fb = self.fine.block(from);
+            LegKey::Portal { group, to, wide } => {
                 let tb = self.fine.block(to);
                 let region = if wide {
                     Region::whole(grid)
                 } else {
-                    Region::from_boxes(grid, &[grow(fb), self.fine.cell_range(tb)])
+                    let mut boxes: Vec<(Cell, Cell)> = self.group_table[group as usize]
+                        .iter()
+                        .map(|b| grow(self.fine.block(*b)))
+                        .collect();
+                    boxes.push(self.fine.cell_range(tb));
+                    Region::from_boxes(grid, &boxes)
                 };
                 let conn = self.world.connectivity;
                 let h: Vec<(Cell, f64)> = self
@@ -663,11 +761,15 @@ impl HgqPlanner {
                     .collect();
                 (region, targets)
             }
-            LegKey::Goal { block } => {
-                let region = if block == usize::MAX {
+            LegKey::Goal { group } => {
+                let region = if group == WHOLE_MAP {
                     Region::whole(grid)
                 } else {
-                    Region::from_boxes(grid, &[grow(self.fine.block(block))])
+                    let boxes: Vec<(Cell, Cell)> = self.group_table[group as usize]
+                        .iter()
+                        .map(|b| grow(self.fine.block(*b)))
+                        .collect();
+                    Region::from_boxes(grid, &boxes)
                 };
                 (region, vec![(gc, 0.0)])
             }
@@ -718,26 +820,19 @@ impl HgqPlanner {
             .position(|b| *b == self.fine.index(self.fine.block_of(cur)));
         let mut done = cur == gc;
         if let Some(k0) = start_pos {
-            let route = self.legs_route.clone();
-            for j in k0..route.len() {
+            let g0 = self
+                .leg_groups
+                .iter()
+                .position(|r| r.contains(&k0))
+                .unwrap_or(self.leg_groups.len());
+            for gi in g0..self.leg_groups.len() {
                 if done {
                     break;
                 }
-                let keys: Vec<LegKey> = if j + 1 < route.len() {
-                    vec![
-                        LegKey::Portal {
-                            from: route[j],
-                            to: route[j + 1],
-                            wide: false,
-                        },
-                        LegKey::Portal {
-                            from: route[j],
-                            to: route[j + 1],
-                            wide: true,
-                        },
-                    ]
+                let keys: Vec<LegKey> = if gi + 1 < self.leg_groups.len() {
+                    vec![self.group_key(gi, false), self.group_key(gi, true)]
                 } else {
-                    vec![LegKey::Goal { block: route[j] }]
+                    vec![self.group_key(gi, false)]
                 };
                 let mut seg = None;
                 for (n, key) in keys.into_iter().enumerate() {
@@ -760,7 +855,7 @@ impl HgqPlanner {
             }
         }
         if !done {
-            let li = self.leg_index(LegKey::Goal { block: usize::MAX });
+            let li = self.leg_index(LegKey::Goal { group: WHOLE_MAP });
             self.ensure_learned(li, pen);
             let seg = self.legs[li].q.extract(&grid, cur)?;
             self.stats.fallbacks += 1;
@@ -771,27 +866,20 @@ impl HgqPlanner {
 
     fn fill_display(&mut self) {
         self.display.iter_mut().for_each(|v| *v = f64::NAN);
-        let route = self.legs_route.clone();
-        for (j, b) in route.iter().enumerate() {
-            let key = if j + 1 < route.len() {
-                LegKey::Portal {
-                    from: *b,
-                    to: route[j + 1],
-                    wide: false,
-                }
-            } else {
-                LegKey::Goal { block: *b }
-            };
+        for gi in 0..self.leg_groups.len() {
+            let key = self.group_key(gi, false);
             let Some(leg) = self.legs.iter().find(|l| l.key == key) else {
                 continue;
             };
             if !leg.q.is_learned() {
                 continue;
             }
-            for c in self.fine.cells_of(self.fine.block(*b)) {
-                let i = self.world.grid.index(c);
-                if let Some(v) = leg.q.value(i) {
-                    self.display[i] = v;
+            for b in &self.legs_route[self.leg_groups[gi].clone()] {
+                for c in self.fine.cells_of(self.fine.block(*b)) {
+                    let i = self.world.grid.index(c);
+                    if let Some(v) = leg.q.value(i) {
+                        self.display[i] = v;
+                    }
                 }
             }
         }
@@ -800,6 +888,19 @@ impl HgqPlanner {
     /// The upper level's block route of the last plan.
     pub fn route(&self) -> Option<&BlockRoute> {
         self.route.as_ref()
+    }
+    /// The lower level's route of the last plan: the route's blocks refined into
+    /// sub-blocks of at most `leg_max_cells` cells per side, one sub-goal leg each,
+    /// and the block grid they are blocks of (the upper level's when no block was
+    /// split). For diagnostics (`crates/hgq_cli/tests/quality_diag.rs`).
+    pub fn leg_blocks(&self) -> (&BlockGrid, Vec<Block>) {
+        (
+            &self.fine,
+            self.legs_route
+                .iter()
+                .map(|i| self.fine.block(*i))
+                .collect(),
+        )
     }
     /// The stored paths.
     pub fn path_set(&self) -> &PathSet {
@@ -1327,6 +1428,40 @@ impl HgqPlanner {
     }
 }
 
+/// Joined legs (beyond the paper; [`HgqParams::join_legs`]): the route positions
+/// `0..route.len()` cut into runs of consecutive blocks, each learned as one leg.
+/// A run grows while the summed `side` of its blocks stays within `budget` cells (a
+/// block wider than `budget` is a run of its own), so each leg's values span about
+/// as many steps as the paper's per-block leg over two sub-blocks (section 4, "the
+/// robot calculates the lower level ... inside the block. Then it moves to next
+/// block"). Why: measured on `hgq bench`'s maps, a hand-over at every block border
+/// (the leg ends on the first cell of the next block that looks closest to the
+/// goal in open space) cost 6-13 % in 3D and 3-5 % on 2D maps at 30 % obstacles;
+/// learning the route's blocks as one region removes it ("Where the excess over A*
+/// came from", docs/bench.md).
+pub(crate) fn join_legs(
+    route: &[usize],
+    side: impl Fn(usize) -> usize,
+    budget: usize,
+) -> Vec<std::ops::Range<usize>> {
+    let mut out: Vec<std::ops::Range<usize>> = Vec::new();
+    let mut sum = 0usize;
+    for (j, b) in route.iter().enumerate() {
+        let s = side(*b);
+        match out.last_mut() {
+            Some(r) if sum + s <= budget => {
+                r.end = j + 1;
+                sum += s;
+            }
+            _ => {
+                out.push(j..j + 1);
+                sum = s;
+            }
+        }
+    }
+    out
+}
+
 /// `n` values, on the stack when there are at most `N` (the K stored paths).
 struct Buf<T: Copy, const N: usize> {
     arr: [T; N],
@@ -1806,6 +1941,127 @@ mod tests {
         }
     }
 
+    #[test]
+    fn join_legs_cuts_the_route_into_greedy_runs_within_the_budget() {
+        let side = |b: usize| [5, 5, 5, 12, 3, 3, 20, 1][b];
+        let route: Vec<usize> = (0..8).collect();
+        let runs = join_legs(&route, side, 10);
+        // 5+5 | 5 | 12 (alone: wider than the budget) | 3+3 | 20 | 1
+        assert_eq!(runs, vec![0..2, 2..3, 3..4, 4..6, 6..7, 7..8]);
+        assert_eq!(join_legs(&route, side, 1000), vec![0..8]);
+        assert_eq!(join_legs(&route, side, 0).len(), 8);
+        assert!(join_legs(&[], side, 10).is_empty());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+        #[test]
+        fn join_legs_runs_partition_the_route_and_are_maximal(
+            sides in proptest::collection::vec(1usize..30, 0..20), budget in 0usize..80,
+        ) {
+            let route: Vec<usize> = (0..sides.len()).collect();
+            let runs = join_legs(&route, |b| sides[b], budget);
+            let flat: Vec<usize> = runs.iter().flat_map(|r| r.clone()).collect();
+            prop_assert_eq!(flat, route.clone());
+            for (k, r) in runs.iter().enumerate() {
+                let sum: usize = sides[r.clone()].iter().sum();
+                prop_assert!(r.len() == 1 || sum <= budget);
+                if let Some(next) = runs.get(k + 1) {
+                    prop_assert!(sum + sides[next.start] > budget);
+                }
+            }
+        }
+    }
+
+    /// The auto rule of `join_legs`: not on the paper's 4-connected 20 x 20 map
+    /// (7-cell blocks: paper_2d learns block by block as before), on in 3D (paper10)
+    /// and on 2D maps whose blocks are wider than 16 cells.
+    #[test]
+    fn legs_are_joined_in_3d_and_on_wide_blocks_only() {
+        let pl = HgqPlanner::new(paper_map(), &[3, 3], HgqParams::default()).unwrap();
+        assert!(!pl.joins_legs());
+        assert_eq!(pl.corridor(), 2);
+        let w3 = World::new(
+            Grid::cells3(20, 20, 20),
+            Point::new(1.5, 1.5, 1.5),
+            Point::new(18.5, 18.5, 18.5),
+        );
+        let pl = HgqPlanner::new(w3, &[3, 3, 3], HgqParams::default()).unwrap();
+        assert!(pl.joins_legs());
+        assert_eq!(pl.corridor(), 4);
+        let w50 = World::new(Grid::cells2(50, 50), p2(1.5, 1.5), p2(48.5, 48.5));
+        let pl = HgqPlanner::new(w50.clone(), &[3, 3], HgqParams::default()).unwrap();
+        assert!(pl.joins_legs());
+        let off = HgqParams {
+            join_legs: Some(false),
+            ..Default::default()
+        };
+        assert!(!HgqPlanner::new(w50, &[3, 3], off).unwrap().joins_legs());
+    }
+
+    /// Issue 13 item 4: in 3D with the paper's 10 actions a block route whose
+    /// blocks are learned one at a time forces the path through a hand-over cell at
+    /// every block border and through the blocks in the route's order (e.g. both x
+    /// blocks before the y ones, where the optimum runs diagonally); measured 9-17 %
+    /// over the optimum on 20^3 maps. Joined legs come within a few percent on
+    /// every seed here, and never do worse than block-by-block legs by more than noise.
+    #[test]
+    fn joined_legs_come_near_the_optimum_in_3d() {
+        use rand::Rng;
+        let mut worse = 0;
+        let (mut sum_joined, mut sum_single) = (0.0, 0.0);
+        let mut n = 0;
+        for seed in 0..6u64 {
+            let mut w = World::new(
+                Grid::cells3(20, 20, 20),
+                Point::new(1.5, 1.5, 1.5),
+                Point::new(18.5, 18.5, 18.5),
+            );
+            let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+            for c in w.grid.cells().collect::<Vec<_>>() {
+                if rng.gen::<f64>() < 0.2 {
+                    w.set_obstacle(c, true);
+                }
+            }
+            w.set_obstacle(w.start_cell(), false);
+            w.set_obstacle(w.goal_cell(), false);
+            if !reachable(&w, w.start_cell(), w.goal_cell()) {
+                continue;
+            }
+            let opt = dijkstra(&w, w.start_cell(), w.goal_cell()).unwrap();
+            let best = |join: bool| {
+                let p = HgqParams {
+                    join_legs: Some(join),
+                    clearance_penalty: 0.0,
+                    paths: 3,
+                    ..Default::default()
+                };
+                let mut pl = HgqPlanner::new(w.clone(), &[3, 3, 3], p).unwrap();
+                pl.plan(w.start, w.goal).unwrap();
+                for c in pl.path_set().paths() {
+                    check_path(&w, c, w.start_cell(), w.goal_cell());
+                }
+                pl.path_set().best().unwrap().length / opt
+            };
+            let (j, s) = (best(true), best(false));
+            assert!(j <= 1.05, "seed {seed}: joined {j}");
+            if j > s + 1e-9 {
+                worse += 1;
+            }
+            sum_joined += j;
+            sum_single += s;
+            n += 1;
+        }
+        assert!(n >= 4);
+        assert!(worse <= 1, "joined legs worse on {worse} of {n} seeds");
+        assert!(
+            sum_joined / (n as f64) < sum_single / (n as f64) - 0.03,
+            "mean joined {} vs single {}",
+            sum_joined / n as f64,
+            sum_single / n as f64
+        );
+    }
+
     fn random_world(n: usize, m: usize, density: f64, seed: u64, eight: bool) -> World {
         use rand::Rng;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -1828,6 +2084,7 @@ mod tests {
             n in 6usize..25, m in 6usize..25, density in 0.0f64..0.4, seed in 0u64..10_000,
             bx in 1usize..4, by in 1usize..4, eight in any::<bool>(),
             sx in 0.0f64..1.0, sy in 0.0f64..1.0, gx in 0.0f64..1.0, gy in 0.0f64..1.0,
+            join in proptest::option::of(any::<bool>()), leg_max in 2usize..12,
         ) {
             let mut w = random_world(n, m, density, seed, eight);
             let cell = |fx: f64, fy: f64| Cell::new2(((fx * n as f64) as i32).min(n as i32 - 1), ((fy * m as f64) as i32).min(m as i32 - 1));
@@ -1836,9 +2093,12 @@ mod tests {
             w.set_obstacle(gc, false);
             let bx = bx.min(n / 2);
             let by = by.min(m / 2);
-            let p = HgqParams { paths: 4, ..Default::default() };
+            let p = HgqParams { paths: 4, join_legs: join, leg_max_cells: leg_max, ..Default::default() };
             let mut pl = HgqPlanner::new(w.clone(), &[bx, by], p).unwrap();
             let out = pl.plan(w.grid.center(sc), w.grid.center(gc)).unwrap();
+            // The legs cover the lower level's route in order, once each.
+            let covered: Vec<usize> = pl.leg_groups.iter().flat_map(|r| r.clone()).collect();
+            prop_assert_eq!(covered, (0..pl.legs_route.len()).collect::<Vec<_>>());
             let reach = reachable(&w, sc, gc);
             prop_assert_eq!(matches!(out, PlanOutcome::Reachable { .. }), reach);
             if reach {
@@ -1882,7 +2142,12 @@ mod tests {
             .ok()
             .and_then(|v| v.parse().ok())
             .unwrap_or(7);
-        let base = HgqPlanner::new(w.clone(), &[3, 3], HgqParams::default()).unwrap();
+        let join = std::env::var("HGQ_JOIN").ok().map(|v| v == "1");
+        let params = HgqParams {
+            join_legs: join,
+            ..Default::default()
+        };
+        let base = HgqPlanner::new(w.clone(), &[3, 3], params).unwrap();
         let mut plans = Vec::new();
         let mut pl = base.clone();
         for _ in 0..reps {
