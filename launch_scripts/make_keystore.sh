@@ -31,9 +31,15 @@
 # /hgq_monitor (a node's default enclave is its fully qualified name) and /operator
 # (goals, spawned obstacles, a /map, service and action calls: tests, tools, rclpy).
 #
-# Governance (sros2's default): unauthenticated participants refused, join access
-# control on, discovery and liveliness encrypted, RTPS messages signed, every topic
-# read- and write-access controlled, data and metadata encrypted; domains 0-232.
+# Governance: unauthenticated participants refused, join access control on, every
+# RTPS message between participants encrypted and authenticated (rtps_protection_kind
+# ENCRYPT: AES-GCM with per-participant keys from the authentication handshake),
+# every topic read- and write-access controlled by the permissions; domains 0-232.
+# Not sros2's default, which also protects each topic's data and metadata: RustDDS
+# 0.15.1 fails there (a participant's writer cannot encode for its own reader,
+# e.g. ros_discovery_info, and readers keep reporting "Could not find decode key
+# materials" with six participants), so discovery, liveliness, metadata and data
+# protection are NONE and the RTPS message protection carries the confidentiality.
 #
 # Permissions: every enclave may subscribe to every topic; it may publish only its own
 # topics (the README's topic table) plus rosout, ros_discovery_info,
@@ -114,18 +120,18 @@ cat >"$dir/enclaves/governance.xml" <<'EOF'
       </domains>
       <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
       <enable_join_access_control>true</enable_join_access_control>
-      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
-      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
-      <rtps_protection_kind>SIGN</rtps_protection_kind>
+      <discovery_protection_kind>NONE</discovery_protection_kind>
+      <liveliness_protection_kind>NONE</liveliness_protection_kind>
+      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
       <topic_access_rules>
         <topic_rule>
           <topic_expression>*</topic_expression>
-          <enable_discovery_protection>true</enable_discovery_protection>
-          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_discovery_protection>false</enable_discovery_protection>
+          <enable_liveliness_protection>false</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>ENCRYPT</data_protection_kind>
+          <metadata_protection_kind>NONE</metadata_protection_kind>
+          <data_protection_kind>NONE</data_protection_kind>
         </topic_rule>
       </topic_access_rules>
     </domain_rule>

@@ -3,7 +3,7 @@
 #
 #   launch_scripts/sim.sh [--scenario FILE] [--rtf X] [--isolated] [--no-sim]
 #                         [--forever] [--timeout S] [--record DIR]
-#                         [--namespace NS] [--no-clock]
+#                         [--namespace NS] [--no-clock] [--secure] [--keystore DIR]
 #
 #   --scenario FILE  scenario YAML (default launch_scripts/scenarios/paper_2d.yaml;
 #                    relative to the working directory, else to the repository)
@@ -19,6 +19,9 @@
 #                    action and service; /clock, /tf, /diagnostics stay global
 #   --no-clock       auv_sim publishes no /clock and follows the one already
 #                    published (a second vehicle: `--namespace /auv2 --no-clock`)
+#   --secure         DDS Security: the secure build (launch_scripts/build_secure.sh),
+#                    every node in its enclave of the keystore (made if missing)
+#   --keystore DIR   the keystore for --secure (default ./keystore; README "Secure mode")
 #
 # Builds the release binaries first (`cargo build --release --bins`) unless
 # HGQ_PREBUILT=1; binaries come from $HGQ_TARGET_DIR, $CARGO_TARGET_DIR or ./target.
@@ -38,7 +41,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/.." && pwd)"
 ORIG_ARGS=("$@")
 
-usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "sim.sh: $*" >&2; exit 1; }
 
 scenario="launch_scripts/scenarios/paper_2d.yaml"
@@ -50,6 +53,8 @@ timeout_s="600"
 record_dir=""
 namespace=""
 no_clock=0
+secure=0
+keystore=""
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --scenario) [[ $# -ge 2 ]] || die "--scenario needs a file"; scenario="$2"; shift 2 ;;
@@ -58,6 +63,8 @@ while [[ $# -gt 0 ]]; do
         --record) [[ $# -ge 2 ]] || die "--record needs a directory"; record_dir="$2"; shift 2 ;;
         --namespace) [[ $# -ge 2 ]] || die "--namespace needs a name"; namespace="$2"; shift 2 ;;
         --no-clock) no_clock=1; shift ;;
+        --secure) secure=1; shift ;;
+        --keystore) [[ $# -ge 2 ]] || die "--keystore needs a directory"; keystore="$2"; shift 2 ;;
         --isolated) isolated=1; shift ;;
         --no-sim) no_sim=1; shift ;;
         --forever) forever=1; shift ;;
@@ -91,8 +98,33 @@ bin="$target/release"
 if [[ "${HGQ_PREBUILT:-}" != "1" ]]; then
     echo "sim.sh: building release binaries (HGQ_PREBUILT=1 skips this)"
     (cd "$ROOT" && CARGO_TARGET_DIR="$target" cargo build --release --bins) || die "build failed"
+    if [[ "$secure" == 1 ]]; then
+        HGQ_TARGET_DIR="$target" HGQ_CARGO_LOCKED=0 "$ROOT/launch_scripts/build_secure.sh" ||
+            die "secure build failed"
+    fi
 fi
+[[ "$secure" == 1 ]] && bin="$target/release/secure"
 [[ -x "$bin/hgq_monitor" ]] || die "hgq_monitor not built in $bin"
+
+if [[ "$secure" == 1 ]]; then
+    [[ -n "$keystore" ]] || keystore="$ROOT/keystore"
+    if [[ ! -d "$keystore/enclaves" ]]; then
+        echo "sim.sh: making the keystore $keystore"
+        ks_args=()
+        [[ -n "$namespace" ]] && ks_args=(--namespace "$namespace")
+        "$ROOT/launch_scripts/make_keystore.sh" "${ks_args[@]}" "$keystore" || die "keystore failed"
+    fi
+    keystore="$(cd "$keystore" && pwd)"
+    for n in auv_sim obstacle_sensor block_planner path_selector hgq_monitor; do
+        [[ -d "$keystore/enclaves${namespace}/$n" ]] ||
+            die "keystore $keystore has no enclave ${namespace}/$n (make_keystore.sh --namespace ${namespace:-/} makes one)"
+    done
+    export ROS_SECURITY_ENABLE=true ROS_SECURITY_KEYSTORE="$keystore" ROS_SECURITY_STRATEGY=Enforce
+    unset ROS_SECURITY_ENCLAVE_OVERRIDE
+    echo "sim.sh: secure mode, keystore $keystore"
+elif [[ -n "$keystore" ]]; then
+    die "--keystore needs --secure"
+fi
 
 logdir="${HGQ_LOG_DIR:-$ROOT/log/sim-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$logdir"
@@ -142,6 +174,7 @@ if [[ -n "$record_dir" ]]; then
     [[ -x "$bin/hgq_record" ]] || die "hgq_record not built in $bin"
     mkdir -p "$record_dir" || die "cannot create $record_dir"
     recording="$(cd "$record_dir" && pwd)/hgq-$(date +%Y%m%d-%H%M%S).mcap"
+    [[ "$secure" == 0 || -d "$keystore/enclaves/hgq_record" ]] || die "keystore has no enclave /hgq_record"
     start hgq_record "$bin/hgq_record" -o "$recording" --ros-args -p "use_sim_time:=$sim_time"
     echo "sim.sh: recording to $recording"
     # Let its readers be discovered before the first message goes out.

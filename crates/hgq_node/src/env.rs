@@ -7,6 +7,7 @@
 //! | `ROS_AUTOMATIC_DISCOVERY_RANGE` | unset/empty/`SYSTEM_DEFAULT` → `SUBNET`; `SUBNET`, `LOCALHOST`, `OFF` | see [`DiscoveryRange`] |
 //! | `ROS_LOCALHOST_ONLY` (deprecated) | `1` → `LOCALHOST` (wins over the range variable, as in Jazzy) | |
 //! | `ROS_STATIC_PEERS` | not supported by RustDDS: a warning is returned when set | |
+//! | `ROS_SECURITY_ENABLE`, `ROS_SECURITY_KEYSTORE`, `ROS_SECURITY_ENCLAVE_OVERRIDE`, `ROS_SECURITY_STRATEGY` | see [`crate::security`] | secure mode |
 //!
 //! Bad values are errors naming the variable, never silently a default.
 
@@ -50,6 +51,8 @@ pub struct RosEnv {
     pub discovery_range: DiscoveryRange,
     /// Non-fatal remarks (deprecated or unsupported variables) to log.
     pub warnings: Vec<String>,
+    /// Secure mode (`ROS_SECURITY_*`, [`crate::security`]), `None` when off.
+    pub security: Option<crate::security::SecurityEnv>,
 }
 
 /// A bad ROS environment variable.
@@ -66,6 +69,9 @@ pub enum EnvError {
     /// `ROS_LOCALHOST_ONLY` is neither 0 nor 1.
     #[error("ROS_LOCALHOST_ONLY={0:?} is neither 0 nor 1")]
     LocalhostOnly(String),
+    /// A bad `ROS_SECURITY_*` variable.
+    #[error(transparent)]
+    Security(#[from] crate::security::SecurityError),
 }
 
 impl RosEnv {
@@ -122,10 +128,13 @@ impl RosEnv {
                 .push("ROS_STATIC_PEERS is not supported by RustDDS and is ignored".to_string());
         }
 
+        let security = crate::security::from_lookup(&lookup)?;
+
         Ok(RosEnv {
             domain_id,
             discovery_range,
             warnings,
+            security,
         })
     }
 }

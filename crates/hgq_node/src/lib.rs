@@ -50,6 +50,7 @@ pub mod paths;
 pub mod planners;
 pub mod pose_buffer;
 pub mod qos;
+pub mod security;
 pub mod services;
 pub mod shutdown;
 pub mod trust;

@@ -64,6 +64,9 @@ pub enum NodeError {
     /// DDS / ros2-client failure.
     #[error("DDS: {0}")]
     Dds(String),
+    /// Secure mode that cannot start.
+    #[error(transparent)]
+    Security(#[from] crate::security::SecurityError),
     /// Signal handler installation failed.
     #[error("signal handlers: {0}")]
     Signal(#[from] std::io::Error),
@@ -71,6 +74,25 @@ pub enum NodeError {
 
 fn dds<E: std::fmt::Display>(e: E) -> NodeError {
     NodeError::Dds(e.to_string())
+}
+
+/// The participant builder with the enclave's DDS Security plugins.
+#[cfg(feature = "secure")]
+fn secure_participant(
+    dpb: DomainParticipantBuilder,
+    dir: &std::path::Path,
+) -> Result<DomainParticipantBuilder, NodeError> {
+    Ok(crate::security::configure(dpb, dir))
+}
+
+/// Without the `secure` feature there is no DDS Security: refused, never
+/// unsecured (not reached: `build` refuses first).
+#[cfg(not(feature = "secure"))]
+fn secure_participant(
+    _dpb: DomainParticipantBuilder,
+    _dir: &std::path::Path,
+) -> Result<DomainParticipantBuilder, NodeError> {
+    Err(crate::security::SecurityError::NotBuilt.into())
 }
 
 /// Values convertible into a parameter value (for [`HgqNodeBuilder::declare`]).
@@ -345,7 +367,25 @@ impl HgqNodeBuilder {
         if env.discovery_range == DiscoveryRange::Off {
             dpb = dpb.same_host_loopback(false);
         }
-        let participant = dpb.build().map_err(dds)?;
+        if let Some(sec) = &env.security {
+            if !crate::security::AVAILABLE {
+                return Err(crate::security::SecurityError::NotBuilt.into());
+            }
+            let enclave = sec.enclave(ros.enclave.as_deref(), &fqn);
+            let dir = sec.enclave_dir(&enclave)?;
+            dpb = secure_participant(dpb, &dir)?;
+            logger.info(format!(
+                "secure mode: DDS Security with enclave {enclave} ({})",
+                dir.display()
+            ));
+        }
+        let participant = dpb.build().map_err(|e| match &env.security {
+            Some(sec) => NodeError::Dds(format!(
+                "secure mode: the participant was refused with keystore {}: {e}",
+                sec.keystore.display()
+            )),
+            None => dds(e),
+        })?;
         let context = Context::from_domain_participant(participant).map_err(dds)?;
 
         let mut snapshot = Params {
