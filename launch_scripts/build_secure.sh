@@ -9,8 +9,9 @@
 # It builds in the same target directory as the default build (the dependencies
 # without OpenSSL are shared), so cargo first writes the secure binaries over
 # target/release/<bin>; they are copied to release/secure/ and the default ones put
-# back (a no-op rebuild that relinks the cached default binaries; builds them when
-# they were never built). Needs libssl-dev and pkg-config: installed with apt-get
+# back (`cargo build --release $HGQ_RESTORE_ARGS`, default `--workspace --bins
+# --examples` as tests/run.sh builds: a no-op that relinks the cached default
+# binaries, or builds them when they were never built). Needs libssl-dev and pkg-config: installed with apt-get
 # when missing and running as root, else a clear error.
 set -euo pipefail
 
@@ -40,6 +41,8 @@ for b in "${bins[@]}"; do
     cp -f "$target/release/$b" "$target/release/secure/$b"
 done
 cp -f "$target/release/examples/forger" "$target/release/secure/forger"
-# The default binaries back in release/ (cached: only relinked).
-CARGO_TARGET_DIR="$target" cargo build --release "${locked[@]}" "${pkgs[@]}" --bins --example forger
+# The default binaries back in release/, with the caller's own build command (the
+# same packages and targets, so cargo only relinks what it has cached).
+read -r -a restore <<<"${HGQ_RESTORE_ARGS:---workspace --bins --examples}"
+CARGO_TARGET_DIR="$target" cargo build --release "${locked[@]}" "${restore[@]}"
 echo "build_secure.sh: secure binaries in $target/release/secure"

@@ -99,7 +99,8 @@ if [[ "${HGQ_PREBUILT:-}" != "1" ]]; then
     echo "sim.sh: building release binaries (HGQ_PREBUILT=1 skips this)"
     (cd "$ROOT" && CARGO_TARGET_DIR="$target" cargo build --release --bins) || die "build failed"
     if [[ "$secure" == 1 ]]; then
-        HGQ_TARGET_DIR="$target" HGQ_CARGO_LOCKED=0 "$ROOT/launch_scripts/build_secure.sh" ||
+        HGQ_TARGET_DIR="$target" HGQ_CARGO_LOCKED=0 HGQ_RESTORE_ARGS="--bins" \
+            "$ROOT/launch_scripts/build_secure.sh" ||
             die "secure build failed"
     fi
 fi

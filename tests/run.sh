@@ -26,6 +26,8 @@ if [ "$want_rust" = 1 ]; then
   cargo fmt --all -- --check
   step "cargo clippy -D warnings"
   cargo clippy --workspace --all-targets --locked -- -D warnings
+  step "cargo clippy -D warnings, secure mode (hgq_node --features secure)"
+  cargo clippy -p hgq_node --all-targets --locked --features secure -- -D warnings
   # Release: the Python half needs release binaries anyway, so the dependencies are
   # built once (at the cost of debug assertions in the tests).
   step "cargo test --release (inside isolated.sh)"
@@ -35,6 +37,8 @@ fi
 if [ "$want_python" = 1 ]; then
   step "release binaries for the Python tests"
   cargo build --release --locked --workspace --bins --examples
+  step "secure binaries (feature secure) for test_secure.py: launch_scripts/build_secure.sh"
+  HGQ_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}" launch_scripts/build_secure.sh
   step "Python environment (tests/.venv, pinned in tests/requirements.txt)"
   tests/setup_venv.sh
   step "pytest with real rclpy (inside isolated.sh)"

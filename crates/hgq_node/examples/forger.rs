@@ -103,9 +103,19 @@ fn pose(frame: &str, x: f64, y: f64) -> PoseStamped {
 async fn run(o: Opts) -> Result<(), NodeError> {
     let node = HgqNode::builder("forger").build()?;
     let log = node.logger().clone();
-    let goal_pub = node.publisher::<PoseStamped>("goal_pose", qos::reliable(10))?;
-    let obs_pub = node.publisher::<PointCloud2>("hgq/obstacles", qos::latched())?;
-    let route_pub = node.publisher::<Path>("hgq/block_route", qos::latched())?;
+    // Only the writers it needs (an enclave may publish only its permitted topics).
+    let goal_pub = match o.goal {
+        Some(_) => Some(node.publisher::<PoseStamped>("goal_pose", qos::reliable(10))?),
+        None => None,
+    };
+    let obs_pub = match o.obstacles.is_empty() {
+        false => Some(node.publisher::<PointCloud2>("hgq/obstacles", qos::latched())?),
+        true => None,
+    };
+    let route_pub = match o.route.is_empty() {
+        false => Some(node.publisher::<Path>("hgq/block_route", qos::latched())?),
+        true => None,
+    };
     let topics = [
         node.resolve_topic("goal_pose")?,
         node.resolve_topic("hgq/obstacles")?,
@@ -133,12 +143,12 @@ async fn run(o: Opts) -> Result<(), NodeError> {
             break;
         }
         let header = Header::new("map", node.clock().stamp());
-        if let Some((x, y)) = o.goal {
+        if let (Some((x, y)), Some(p)) = (o.goal, &goal_pub) {
             let mut g = pose("map", x, y);
             g.header = header.clone();
-            let _ = goal_pub.publish(g);
+            let _ = p.publish(g);
         }
-        if !o.obstacles.is_empty() {
+        if let Some(p) = &obs_pub {
             let obs: Vec<ObstacleEstimate> = o
                 .obstacles
                 .iter()
@@ -148,15 +158,15 @@ async fn run(o: Opts) -> Result<(), NodeError> {
                     hits: 5,
                 })
                 .collect();
-            let _ = obs_pub.publish(convert::obstacles_to_cloud(header.clone(), &obs));
+            let _ = p.publish(convert::obstacles_to_cloud(header.clone(), &obs));
         }
-        if !o.route.is_empty() {
+        if let Some(p) = &route_pub {
             let pts: Vec<Point> = o
                 .route
                 .iter()
                 .map(|&(x, y)| Point::new(x, y, 0.0))
                 .collect();
-            let _ = route_pub.publish(convert::path_to_msg(header.clone(), &pts));
+            let _ = p.publish(convert::path_to_msg(header.clone(), &pts));
         }
         sent += 1;
         if last_report.elapsed() >= Duration::from_secs(1) {

@@ -181,6 +181,48 @@ impl Logger {
 struct Bridge {
     node: RwLock<Option<Logger>>,
     external: AtomicU8,
+    repeats: Mutex<Repeats>,
+}
+
+/// Library messages printed per kind (target and the message's first words):
+/// the first [`Repeats::FREE`], then one per [`Repeats::EVERY`] with the count
+/// of those left out, so a peer that makes RustDDS log at message rate (an
+/// unauthenticated participant sending to a secure one: one error per datagram)
+/// cannot flood the node's log.
+#[derive(Default)]
+struct Repeats {
+    kinds: BTreeMap<String, (u64, std::time::Instant, u64)>,
+}
+
+impl Repeats {
+    const FREE: u64 = 3;
+    const EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+    const MAX_KINDS: usize = 512;
+
+    /// Whether to print this one, and how many of its kind were left out since.
+    fn admit(&mut self, target: &str, msg: &str) -> Option<u64> {
+        let head: String = msg
+            .chars()
+            .filter(|c| !c.is_ascii_hexdigit())
+            .take(48)
+            .collect();
+        let key = format!("{target} {head}");
+        let now = std::time::Instant::now();
+        if self.kinds.len() >= Self::MAX_KINDS && !self.kinds.contains_key(&key) {
+            self.kinds.clear();
+        }
+        let e = self.kinds.entry(key).or_insert((0, now, 0));
+        e.0 += 1;
+        if e.0 <= Self::FREE || now.duration_since(e.1) >= Self::EVERY {
+            e.1 = now;
+            let left_out = e.2;
+            e.2 = 0;
+            Some(left_out)
+        } else {
+            e.2 += 1;
+            None
+        }
+    }
 }
 
 static BRIDGE: OnceLock<Bridge> = OnceLock::new();
@@ -196,6 +238,18 @@ fn is_noise(target: &str, msg: &std::fmt::Arguments) -> bool {
         || target.starts_with("rustdds::network::udp_sender")
     {
         return true;
+    }
+    if target.starts_with("rustdds::rtps::dp_event_loop") {
+        // Secure mode: a participant's own builtin endpoints seen as a remote.
+        let m = msg.to_string();
+        if m.contains("have incompatible security, ignoring the remote") {
+            let prefixes: Vec<&str> = m
+                .split("GUID {")
+                .skip(1)
+                .filter_map(|p| p.split_whitespace().next())
+                .collect();
+            return prefixes.len() == 2 && prefixes[0] == prefixes[1];
+        }
     }
     if target.starts_with("rustdds::discovery") {
         let m = msg.to_string();
@@ -235,16 +289,26 @@ impl log::Log for Bridge {
         if external {
             // Library chatter: stdout only, own threshold (default warn).
             if level as u8 >= self.external.load(Ordering::Relaxed) {
+                let msg = r.args().to_string();
+                let admitted = match self.repeats.lock() {
+                    Ok(mut g) => g.admit(target, &msg),
+                    Err(_) => Some(0),
+                };
+                let Some(left_out) = admitted else { return };
                 let name = node
                     .as_ref()
                     .map(|n| n.name().to_string())
                     .unwrap_or_default();
+                let more = if left_out > 0 {
+                    format!(" ({left_out} more like this not shown)")
+                } else {
+                    String::new()
+                };
                 let mut out = std::io::stdout().lock();
                 let _ = writeln!(
                     out,
-                    "[{}] [{name}] [{target}]: {}",
+                    "[{}] [{name}] [{target}]: {msg}{more}",
                     level_str(level),
-                    r.args()
                 );
             }
             return;
@@ -279,6 +343,7 @@ pub fn install_log_bridge(logger: &Logger, external_level: LogLevel) {
     let bridge = BRIDGE.get_or_init(|| Bridge {
         node: RwLock::new(None),
         external: AtomicU8::new(LogLevel::Warn as u8),
+        repeats: Mutex::new(Repeats::default()),
     });
     if let Ok(mut g) = bridge.node.write() {
         *g = Some(logger.clone());
@@ -405,6 +470,37 @@ impl ErrorLatch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn library_repeats_are_limited() {
+        let mut r = Repeats::default();
+        let t = "rustdds::rtps::message_receiver";
+        let m = |g: &str| format!("Received an unprotected message for GUID {g}");
+        let shown: Vec<Option<u64>> = (0..100)
+            .map(|i| r.admit(t, &m(&format!("{i:x}"))))
+            .collect();
+        assert_eq!(shown.iter().filter(|s| s.is_some()).count(), 3);
+        assert_eq!(&shown[..3], &[Some(0), Some(0), Some(0)]);
+        // Another kind is counted apart.
+        assert_eq!(r.admit(t, "Could not find decode key materials"), Some(0));
+        // After EVERY the next one is shown with the count left out.
+        r.kinds.values_mut().for_each(|e| e.1 -= Repeats::EVERY);
+        assert_eq!(r.admit(t, &m("ff")), Some(97));
+    }
+
+    #[test]
+    fn own_builtin_endpoints_are_noise() {
+        let own = format_args!("Local reader GUID {{c7d6 EntityId::SPDP}} and remote writer GUID {{c7d6 EntityId::SPDP}} have incompatible security, ignoring the remote.").to_string();
+        let other = format_args!("Local reader GUID {{c7d6 EntityId::SPDP}} and remote writer GUID {{ab12 EntityId::SPDP}} have incompatible security, ignoring the remote.").to_string();
+        assert!(is_noise(
+            "rustdds::rtps::dp_event_loop",
+            &format_args!("{own}")
+        ));
+        assert!(!is_noise(
+            "rustdds::rtps::dp_event_loop",
+            &format_args!("{other}")
+        ));
+    }
 
     #[test]
     fn names() {
