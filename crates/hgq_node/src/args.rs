@@ -9,7 +9,8 @@
 //! | `-p`/`--param name:=value` | parameter override, YAML typed |
 //! | `--params-file FILE` | parameter file (see [`crate::params`]) |
 //! | `--log-level LEVEL` or `--log-level logger:=LEVEL` | debug, info, warn, error, fatal (any case) |
-//! | `-e`/`--enclave E`, `--log-config-file F` | accepted, recorded, otherwise ignored |
+//! | `-e`/`--enclave E` | the secure-mode enclave ([`crate::security`]); ignored without `ROS_SECURITY_ENABLE=true` |
+//! | `--log-config-file F` | accepted, recorded, otherwise ignored |
 //! | `--enable-/--disable-rosout-logs`, `-stdout-logs`, `-external-lib-logs` | output switches |
 //!
 //! Everything outside the sections (including `argv[0]` and a `--` that is
