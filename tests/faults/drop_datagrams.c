@@ -5,10 +5,15 @@
  *   cc -shared -fPIC -O2 -o drop_datagrams.so drop_datagrams.c -ldl
  *   HGQ_DROP_RATE=0.3 HGQ_DROP_SEED=7 LD_PRELOAD=./drop_datagrams.so target/release/auv_sim ...
  *
- * sendto(), sendmsg() and sendmmsg() on datagram sockets report success for a
- * dropped datagram without sending it (as a lossy network would). Stream sockets
- * and every other call pass through. The count of sent and dropped datagrams is
- * written to stderr at exit.
+ * sendto(), sendmsg() and sendmmsg() on UDP sockets (AF_INET / AF_INET6,
+ * SOCK_DGRAM) report success for a dropped datagram without sending it (as a lossy
+ * network would). Every other socket passes through untouched: TCP, Unix datagram
+ * sockets and, above all, netlink (AF_NETLINK is SOCK_DGRAM too). RustDDS lists the
+ * host's interfaces over netlink (the netdev crate) when it creates a participant
+ * and every endpoint; a dropped netlink request makes netdev wait 2 s and then
+ * return no interface, so the endpoint is announced without a locator. No network
+ * loses a process's requests to its own kernel, so those are not part of the fault.
+ * The count of sent and dropped UDP datagrams is written to stderr at exit.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -50,10 +55,14 @@ static int drop_one(void) {
     return d;
 }
 
+/* A UDP socket: an IPv4 or IPv6 datagram socket (not netlink, not Unix). */
 static int is_datagram(int fd) {
-    int type = 0;
+    int type = 0, domain = 0;
     socklen_t len = sizeof type;
-    return getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) == 0 && type == SOCK_DGRAM;
+    if (getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) != 0 || type != SOCK_DGRAM) return 0;
+    len = sizeof domain;
+    if (getsockopt(fd, SOL_SOCKET, SO_DOMAIN, &domain, &len) != 0) return 0;
+    return domain == AF_INET || domain == AF_INET6;
 }
 
 ssize_t sendto(int fd, const void *buf, size_t n, int flags, const struct sockaddr *to,
