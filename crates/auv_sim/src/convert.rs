@@ -10,7 +10,7 @@ use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::std_msgs::Header;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_sim::vehicle::rotate_z;
-use hgq_sim::{CollisionMonitor, Odometry, Twist, VehicleState};
+use hgq_sim::{CollisionMonitor, CommandHold, Odometry, Twist, VehicleState};
 
 /// Frame names (REP-105; our odom frame coincides with map).
 pub const MAP: &str = "map";
@@ -103,6 +103,7 @@ pub fn diagnostics(
     pending: usize,
     spawned: u64,
     bad_commands: u64,
+    hold: &CommandHold,
     stamp: Time,
 ) -> DiagnosticArray {
     let n = monitor.collisions();
@@ -131,6 +132,8 @@ pub fn diagnostics(
                 KeyValue::new("pending_obstacles", pending.to_string()),
                 KeyValue::new("spawned_obstacles", spawned.to_string()),
                 KeyValue::new("bad_commands", bad_commands.to_string()),
+                KeyValue::new("cmd_timeouts", hold.timeouts().to_string()),
+                KeyValue::new("max_cmd_gap_s", format!("{:.3}", hold.max_gap_s())),
             ],
         }],
     }
@@ -200,7 +203,16 @@ mod tests {
         w.set_obstacle(Cell::new2(5, 5), true);
         let mut mon = CollisionMonitor::new(0.3);
         mon.update(&w, &Point::new(2.0, 5.5, 0.0));
-        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 0, Time::default());
+        let d = diagnostics(
+            "/auv_sim",
+            &mon,
+            3.0,
+            2,
+            0,
+            0,
+            &CommandHold::new(0.5),
+            Time::default(),
+        );
         let s = &d.status[0];
         assert_eq!(s.name, "auv_sim");
         assert_eq!(s.level, DiagnosticStatus::OK);
@@ -213,7 +225,16 @@ mod tests {
         assert_eq!(get("collisions").as_deref(), Some("0"));
         assert_eq!(get("min_clearance_m").as_deref(), Some("3.000"));
         mon.update(&w, &Point::new(5.5, 5.5, 0.0));
-        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 1, Time::default());
+        let d = diagnostics(
+            "/auv_sim",
+            &mon,
+            3.0,
+            2,
+            0,
+            1,
+            &CommandHold::new(0.5),
+            Time::default(),
+        );
         assert_eq!(d.status[0].level, DiagnosticStatus::ERROR);
         assert_eq!(d.status[0].values[0].value, "1");
     }

@@ -6,13 +6,13 @@
 //!
 //! | topic | type | QoS | |
 //! |---|---|---|---|
-//! | `/auv/cmd_vel` (in) | geometry_msgs/Twist | reliable, depth 1 | zeroed after `cmd_timeout_s` |
+//! | `/auv/cmd_vel` (in) | geometry_msgs/Twist | read best effort, depth 1 (newest wins) | zeroed after `cmd_timeout_s` |
 //! | `/sim/spawn_obstacle` (in) | geometry_msgs/PointStamped | reliable | added to the true world |
 //! | `/auv/odom` | nav_msgs/Odometry | reliable, 5 | noisy, odom -> base_link |
 //! | `/auv/ground_truth` | nav_msgs/Odometry | best effort, 5 | truth, map -> base_link |
 //! | `/tf` | tf2_msgs/TFMessage | reliable | map -> odom (identity), odom -> base_link |
 //! | `/clock` | rosgraph_msgs/Clock | best effort, 1 | when `publish_clock` |
-//! | `/diagnostics` | diagnostic_msgs/DiagnosticArray | reliable | status `auv_sim`: `collisions`, `min_clearance_m` |
+//! | `/diagnostics` | diagnostic_msgs/DiagnosticArray | reliable | status `auv_sim`: `collisions`, `min_clearance_m`, `cmd_timeouts` and `max_cmd_gap_s` (silences of `/auv/cmd_vel`) |
 //!
 //! Stamps are sim time when `publish_clock` is true; otherwise the node's clock at
 //! start plus sim time. Collisions are checked every step against the scenario's true
@@ -135,7 +135,12 @@ async fn run() -> Result<(), BoxError> {
         None
     };
     let diag_pub = node.publisher::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
-    let cmd_sub = node.subscription::<TwistMsg>("auv/cmd_vel", qos::reliable(1))?;
+    // Best effort, newest wins, as a thruster driver wants its set-points: a
+    // reliable reader withholds every newer command until a lost one is repaired,
+    // which under 30 % datagram loss left the vehicle without a command for more
+    // than cmd_timeout_s 30 times in a paper_2d mission (longest 1.5 s). It
+    // matches path_selector's reliable writer (and any other).
+    let cmd_sub = node.subscription::<TwistMsg>("auv/cmd_vel", qos::best_effort(1))?;
     let spawn_sub = node.subscription::<PointStamped>("sim/spawn_obstacle", qos::reliable(10))?;
     let mut cmds = Box::pin(cmd_sub.async_stream());
     let mut spawns = Box::pin(spawn_sub.async_stream());
@@ -162,23 +167,25 @@ async fn run() -> Result<(), BoxError> {
     let mut step = step_interval(dt, rtf);
     let mut diag_tick = interval(Duration::from_secs(1));
     let (mut spawned, mut bad_commands) = (0u64, 0u64);
-    let publish_diag = |monitor: &CollisionMonitor, t: f64, pending, spawned, bad| {
-        let msg = convert::diagnostics(
-            node.fully_qualified_name(),
-            monitor,
-            t,
-            pending,
-            spawned,
-            bad,
-            stamp(t),
-        );
-        if let Err(e) = diag_pub.publish(msg) {
-            latch.report(
-                "publish_diagnostics",
-                format!("publishing /diagnostics failed: {e:?}"),
+    let publish_diag =
+        |monitor: &CollisionMonitor, hold: &CommandHold, t: f64, pending, spawned, bad| {
+            let msg = convert::diagnostics(
+                node.fully_qualified_name(),
+                monitor,
+                t,
+                pending,
+                spawned,
+                bad,
+                hold,
+                stamp(t),
             );
-        }
-    };
+            if let Err(e) = diag_pub.publish(msg) {
+                latch.report(
+                    "publish_diagnostics",
+                    format!("publishing /diagnostics failed: {e:?}"),
+                );
+            }
+        };
 
     let why = loop {
         tokio::select! {
@@ -224,7 +231,7 @@ async fn run() -> Result<(), BoxError> {
                 Err(e) => { latch.report(&limits::read_key("spawn", &e), format!("reading /sim/spawn_obstacle: {}", limits::read_reason(&e))); }
             },
             _ = diag_tick.tick() => {
-                publish_diag(&monitor, auv.time(), truth_world.pending(), spawned, bad_commands);
+                publish_diag(&monitor, &hold, auv.time(), truth_world.pending(), spawned, bad_commands);
             }
             _ = step.tick() => {
               let n = if follow_clock {
@@ -248,7 +255,7 @@ async fn run() -> Result<(), BoxError> {
                         "t={t:.2}s: COLLISION #{} at ({:.2}, {:.2}, {:.2})",
                         monitor.collisions(), truth.position.x, truth.position.y, truth.position.z
                     ));
-                    publish_diag(&monitor, t, truth_world.pending(), spawned, bad_commands);
+                    publish_diag(&monitor, &hold, t, truth_world.pending(), spawned, bad_commands);
                 }
                 if odom_every.due(t) {
                     let odom = auv.odometry();
@@ -270,10 +277,12 @@ async fn run() -> Result<(), BoxError> {
         }
     };
     log.info(format!(
-        "{why}: stopping at sim time {:.2}s ({} collision(s), min clearance {:.2} m)",
+        "{why}: stopping at sim time {:.2}s ({} collision(s), min clearance {:.2} m; /auv/cmd_vel silent past the timeout {} time(s), longest {:.2} s)",
         auv.time(),
         monitor.collisions(),
-        monitor.min_clearance()
+        monitor.min_clearance(),
+        hold.timeouts(),
+        hold.max_gap_s()
     ));
     drop((odom_pub, truth_pub, tf_pub, clock_pub, diag_pub));
     drop(cmds);

@@ -268,11 +268,16 @@ impl CollisionMonitor {
 
 /// The last valid velocity command and when it came (sim time); zero once it is
 /// older than the timeout, so a vehicle stops when its commander goes quiet.
+/// It also keeps how quiet the commander was: the longest silence between two
+/// valid commands and how many of them outlasted the timeout (a lossy link shows
+/// there, see `auv_sim`'s diagnostics).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CommandHold {
     timeout_s: f64,
     cmd: Twist,
     at: Option<f64>,
+    max_gap_s: f64,
+    timeouts: u64,
 }
 
 impl CommandHold {
@@ -282,7 +287,26 @@ impl CommandHold {
             timeout_s,
             cmd: Twist::default(),
             at: None,
+            max_gap_s: 0.0,
+            timeouts: 0,
         }
+    }
+
+    /// Whether a silence of `gap` s zeroes the command.
+    fn expired(&self, gap: f64) -> bool {
+        self.timeout_s.is_finite() && self.timeout_s > 0.0 && gap > self.timeout_s
+    }
+
+    /// The longest silence between two valid commands so far, sim s (0 before
+    /// the second one).
+    pub fn max_gap_s(&self) -> f64 {
+        self.max_gap_s
+    }
+
+    /// How many silences between two valid commands outlasted the timeout (each
+    /// zeroed the command until the next one came).
+    pub fn timeouts(&self) -> u64 {
+        self.timeouts
     }
 
     /// Changes the timeout.
@@ -295,6 +319,13 @@ impl CommandHold {
     pub fn set(&mut self, cmd: Twist, now: f64) -> bool {
         let finite = cmd.linear.iter().all(|v| v.is_finite()) && cmd.angular_z.is_finite();
         if finite {
+            // A gap back in time (a restarted clock) is no silence.
+            if let Some(gap) = self.at.map(|at| now - at).filter(|g| *g >= 0.0) {
+                self.max_gap_s = self.max_gap_s.max(gap);
+                if self.expired(gap) {
+                    self.timeouts += 1;
+                }
+            }
             self.cmd = cmd;
             self.at = Some(now);
         }
@@ -306,8 +337,7 @@ impl CommandHold {
         match self.at {
             None => Twist::default(),
             Some(at) => {
-                let expires = self.timeout_s.is_finite() && self.timeout_s > 0.0;
-                if expires && now - at > self.timeout_s {
+                if self.expired(now - at) {
                     Twist::default()
                 } else {
                     self.cmd
@@ -644,6 +674,41 @@ dynamic_obstacles:
         let mut never = CommandHold::new(0.0);
         never.set(fwd, 0.0);
         assert_eq!(never.current(1e6), fwd);
+    }
+
+    #[test]
+    fn command_hold_counts_the_silences_past_the_timeout() {
+        let mut h = CommandHold::new(0.5);
+        let fwd = Twist::new(0.5, 0.0, 0.0, 0.1);
+        assert!(h.set(fwd, 1.0));
+        assert_eq!(
+            (h.max_gap_s(), h.timeouts()),
+            (0.0, 0),
+            "one command, no gap"
+        );
+        assert!(h.set(fwd, 1.5));
+        assert_eq!(
+            (h.max_gap_s(), h.timeouts()),
+            (0.5, 0),
+            "at the timeout: held"
+        );
+        assert!(h.set(fwd, 2.25));
+        assert_eq!(h.timeouts(), 1);
+        assert!((h.max_gap_s() - 0.75).abs() < 1e-12);
+        // A refused command is no command: the silence goes on.
+        assert!(!h.set(Twist::new(f64::NAN, 0.0, 0.0, 0.0), 2.5));
+        assert!(h.set(fwd, 3.0));
+        assert_eq!(h.timeouts(), 2);
+        // A clock that went back is no silence.
+        assert!(h.set(fwd, 0.1));
+        assert!(h.set(fwd, 0.2));
+        assert_eq!(h.timeouts(), 2);
+        assert!((h.max_gap_s() - 0.75).abs() < 1e-12);
+        // Without a timeout nothing times out; the gap is still measured.
+        let mut never = CommandHold::new(0.0);
+        never.set(fwd, 0.0);
+        never.set(fwd, 9.0);
+        assert_eq!((never.max_gap_s(), never.timeouts()), (9.0, 0));
     }
 
     #[test]
