@@ -94,7 +94,8 @@ pub fn command(m: &TwistMsg) -> Twist {
 
 /// The auv_sim status: level ERROR once a collision happened, key-values
 /// `collisions`, `min_clearance_m`, `colliding`, `sim_time_s`, `pending_obstacles`,
-/// `spawned_obstacles`, `bad_commands`; the hardware id is the node's fully
+/// `spawned_obstacles`, `bad_commands` (refused by `hold`), `cmd_timeouts` and
+/// `max_cmd_gap_s` (the silences of `/auv/cmd_vel`, [`CommandHold`]); the hardware id is the node's fully
 /// qualified name (`node`), which tells vehicles in one domain apart.
 pub fn diagnostics(
     node: &str,
@@ -102,11 +103,11 @@ pub fn diagnostics(
     sim_time: f64,
     pending: usize,
     spawned: u64,
-    bad_commands: u64,
     hold: &CommandHold,
     stamp: Time,
 ) -> DiagnosticArray {
     let n = monitor.collisions();
+    let bad_commands = hold.refused();
     let (level, message) = if n > 0 {
         (DiagnosticStatus::ERROR, format!("{n} collision(s)"))
     } else if bad_commands > 0 {
@@ -209,7 +210,6 @@ mod tests {
             3.0,
             2,
             0,
-            0,
             &CommandHold::new(0.5),
             Time::default(),
         );
@@ -224,17 +224,29 @@ mod tests {
         };
         assert_eq!(get("collisions").as_deref(), Some("0"));
         assert_eq!(get("min_clearance_m").as_deref(), Some("3.000"));
+        assert_eq!(get("cmd_timeouts").as_deref(), Some("0"));
+        assert_eq!(get("max_cmd_gap_s").as_deref(), Some("0.000"));
+        // A refused command is a warning; two silences past the timeout are counted.
+        let mut hold = CommandHold::new(0.5);
+        let fwd = Twist::new(0.5, 0.0, 0.0, 0.0);
+        hold.set(fwd, 0.0);
+        hold.set(fwd, 0.8);
+        hold.set(Twist::new(f64::NAN, 0.0, 0.0, 0.0), 0.9);
+        hold.set(fwd, 2.0);
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, &hold, Time::default());
+        let s = &d.status[0];
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        let get = |k: &str| {
+            s.values
+                .iter()
+                .find(|v| v.key == k)
+                .map(|v| v.value.clone())
+        };
+        assert_eq!(get("bad_commands").as_deref(), Some("1"));
+        assert_eq!(get("cmd_timeouts").as_deref(), Some("2"));
+        assert_eq!(get("max_cmd_gap_s").as_deref(), Some("1.200"));
         mon.update(&w, &Point::new(5.5, 5.5, 0.0));
-        let d = diagnostics(
-            "/auv_sim",
-            &mon,
-            3.0,
-            2,
-            0,
-            1,
-            &CommandHold::new(0.5),
-            Time::default(),
-        );
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, &hold, Time::default());
         assert_eq!(d.status[0].level, DiagnosticStatus::ERROR);
         assert_eq!(d.status[0].values[0].value, "1");
     }

@@ -166,16 +166,15 @@ async fn run() -> Result<(), BoxError> {
     let mut pacer = Pacer::new(rtf, wall(), auv.time(), MAX_CATCH_UP_STEPS);
     let mut step = step_interval(dt, rtf);
     let mut diag_tick = interval(Duration::from_secs(1));
-    let (mut spawned, mut bad_commands) = (0u64, 0u64);
+    let mut spawned = 0u64;
     let publish_diag =
-        |monitor: &CollisionMonitor, hold: &CommandHold, t: f64, pending, spawned, bad| {
+        |monitor: &CollisionMonitor, hold: &CommandHold, t: f64, pending, spawned| {
             let msg = convert::diagnostics(
                 node.fully_qualified_name(),
                 monitor,
                 t,
                 pending,
                 spawned,
-                bad,
                 hold,
                 stamp(t),
             );
@@ -211,7 +210,6 @@ async fn run() -> Result<(), BoxError> {
                     if hold.set(convert::command(&m), auv.time()) {
                         latch.clear("cmd_vel");
                     } else {
-                        bad_commands += 1;
                         latch.report("cmd_vel", format!("ignoring /auv/cmd_vel with a non-finite component: {m:?}"));
                     }
                 }
@@ -231,7 +229,7 @@ async fn run() -> Result<(), BoxError> {
                 Err(e) => { latch.report(&limits::read_key("spawn", &e), format!("reading /sim/spawn_obstacle: {}", limits::read_reason(&e))); }
             },
             _ = diag_tick.tick() => {
-                publish_diag(&monitor, &hold, auv.time(), truth_world.pending(), spawned, bad_commands);
+                publish_diag(&monitor, &hold, auv.time(), truth_world.pending(), spawned);
             }
             _ = step.tick() => {
               let n = if follow_clock {
@@ -255,7 +253,7 @@ async fn run() -> Result<(), BoxError> {
                         "t={t:.2}s: COLLISION #{} at ({:.2}, {:.2}, {:.2})",
                         monitor.collisions(), truth.position.x, truth.position.y, truth.position.z
                     ));
-                    publish_diag(&monitor, &hold, t, truth_world.pending(), spawned, bad_commands);
+                    publish_diag(&monitor, &hold, t, truth_world.pending(), spawned);
                 }
                 if odom_every.due(t) {
                     let odom = auv.odometry();

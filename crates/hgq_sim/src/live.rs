@@ -278,6 +278,7 @@ pub struct CommandHold {
     at: Option<f64>,
     max_gap_s: f64,
     timeouts: u64,
+    refused: u64,
 }
 
 impl CommandHold {
@@ -289,6 +290,7 @@ impl CommandHold {
             at: None,
             max_gap_s: 0.0,
             timeouts: 0,
+            refused: 0,
         }
     }
 
@@ -307,6 +309,11 @@ impl CommandHold {
     /// zeroed the command until the next one came).
     pub fn timeouts(&self) -> u64 {
         self.timeouts
+    }
+
+    /// How many commands were refused (a NaN or infinite component).
+    pub fn refused(&self) -> u64 {
+        self.refused
     }
 
     /// Changes the timeout.
@@ -328,6 +335,8 @@ impl CommandHold {
             }
             self.cmd = cmd;
             self.at = Some(now);
+        } else {
+            self.refused += 1;
         }
         finite
     }
@@ -697,6 +706,7 @@ dynamic_obstacles:
         assert!((h.max_gap_s() - 0.75).abs() < 1e-12);
         // A refused command is no command: the silence goes on.
         assert!(!h.set(Twist::new(f64::NAN, 0.0, 0.0, 0.0), 2.5));
+        assert_eq!(h.refused(), 1);
         assert!(h.set(fwd, 3.0));
         assert_eq!(h.timeouts(), 2);
         // A clock that went back is no silence.
