@@ -117,12 +117,14 @@ def test_the_goal_is_reached_with_datagrams_lost(rate, shim, launch, binary, ros
     assert auv is not None, "no auv_sim diagnostics"
     assert int(auv["collisions"]) == 0, auv
     assert io.max_collisions == 0, auv
-    # auv_sim reads /auv/cmd_vel best effort (newest wins): measured 1-7 silences past
-    # its 0.5 s cmd_timeout_s per mission at 30 % loss; a reliable reader, which
-    # withholds newer commands until a lost one is repaired, had 29-30 (up to 1.6 s).
+    # auv_sim reads /auv/cmd_vel best effort (newest wins): measured 0-7 silences past
+    # its 0.5 s cmd_timeout_s per mission at 0-30 % loss; a reliable reader, which
+    # withholds newer commands until a lost one is repaired, had 29-30 at 30 % (up to
+    # 1.6 s). A starved machine adds some at any rate (auv_sim catches up to 1 s of sim
+    # time in one wake-up, with no command read in between): 7 at 10 % at load 7.
     print(f"rate {rate}: cmd_vel silences past the timeout {auv['cmd_timeouts']}, "
           f"longest {auv['max_cmd_gap_s']} s")
-    assert int(auv["cmd_timeouts"]) <= 15, auv
+    assert int(auv["cmd_timeouts"]) <= 20, auv
     assert not watch.inside, watch.inside[:5]
     assert math.dist(io.position(), scn.goal) <= sl.GOAL_TOLERANCE + 0.3, io.position()
     # The shim really dropped about that share (counted at exit).
