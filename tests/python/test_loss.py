@@ -20,7 +20,6 @@ import math
 import os
 import re
 import shutil
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -117,8 +116,8 @@ def test_the_goal_is_reached_with_datagrams_lost(rate, shim, launch, binary, ros
     assert auv is not None, "no auv_sim diagnostics"
     assert int(auv["collisions"]) == 0, auv
     assert io.max_collisions == 0, auv
-    # auv_sim reads /auv/cmd_vel best effort (newest wins): measured 0-7 silences past
-    # its 0.5 s cmd_timeout_s per mission at 0-30 % loss; a reliable reader, which
+    # auv_sim reads /auv/cmd_vel best effort (newest wins): measured 1-8 silences past
+    # its 0.5 s cmd_timeout_s per mission at 30 % loss (15 runs); a reliable reader, which
     # withholds newer commands until a lost one is repaired, had 29-30 at 30 % (up to
     # 1.6 s). A starved machine adds some at any rate (auv_sim catches up to 1 s of sim
     # time in one wake-up, with no command read in between): 7 at 10 % at load 7.
