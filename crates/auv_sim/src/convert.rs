@@ -10,7 +10,7 @@ use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::std_msgs::Header;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_sim::vehicle::rotate_z;
-use hgq_sim::{CollisionMonitor, Odometry, Twist, VehicleState};
+use hgq_sim::{CollisionMonitor, CommandHold, Odometry, Twist, VehicleState};
 
 /// Frame names (REP-105; our odom frame coincides with map).
 pub const MAP: &str = "map";
@@ -94,7 +94,8 @@ pub fn command(m: &TwistMsg) -> Twist {
 
 /// The auv_sim status: level ERROR once a collision happened, key-values
 /// `collisions`, `min_clearance_m`, `colliding`, `sim_time_s`, `pending_obstacles`,
-/// `spawned_obstacles`, `bad_commands`; the hardware id is the node's fully
+/// `spawned_obstacles`, `bad_commands` (refused by `hold`), `cmd_timeouts` and
+/// `max_cmd_gap_s` (the silences of `/auv/cmd_vel`, [`CommandHold`]); the hardware id is the node's fully
 /// qualified name (`node`), which tells vehicles in one domain apart.
 pub fn diagnostics(
     node: &str,
@@ -102,10 +103,11 @@ pub fn diagnostics(
     sim_time: f64,
     pending: usize,
     spawned: u64,
-    bad_commands: u64,
+    hold: &CommandHold,
     stamp: Time,
 ) -> DiagnosticArray {
     let n = monitor.collisions();
+    let bad_commands = hold.refused();
     let (level, message) = if n > 0 {
         (DiagnosticStatus::ERROR, format!("{n} collision(s)"))
     } else if bad_commands > 0 {
@@ -131,6 +133,8 @@ pub fn diagnostics(
                 KeyValue::new("pending_obstacles", pending.to_string()),
                 KeyValue::new("spawned_obstacles", spawned.to_string()),
                 KeyValue::new("bad_commands", bad_commands.to_string()),
+                KeyValue::new("cmd_timeouts", hold.timeouts().to_string()),
+                KeyValue::new("max_cmd_gap_s", format!("{:.3}", hold.max_gap_s())),
             ],
         }],
     }
@@ -200,7 +204,15 @@ mod tests {
         w.set_obstacle(Cell::new2(5, 5), true);
         let mut mon = CollisionMonitor::new(0.3);
         mon.update(&w, &Point::new(2.0, 5.5, 0.0));
-        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 0, Time::default());
+        let d = diagnostics(
+            "/auv_sim",
+            &mon,
+            3.0,
+            2,
+            0,
+            &CommandHold::new(0.5),
+            Time::default(),
+        );
         let s = &d.status[0];
         assert_eq!(s.name, "auv_sim");
         assert_eq!(s.level, DiagnosticStatus::OK);
@@ -212,8 +224,29 @@ mod tests {
         };
         assert_eq!(get("collisions").as_deref(), Some("0"));
         assert_eq!(get("min_clearance_m").as_deref(), Some("3.000"));
+        assert_eq!(get("cmd_timeouts").as_deref(), Some("0"));
+        assert_eq!(get("max_cmd_gap_s").as_deref(), Some("0.000"));
+        // A refused command is a warning; two silences past the timeout are counted.
+        let mut hold = CommandHold::new(0.5);
+        let fwd = Twist::new(0.5, 0.0, 0.0, 0.0);
+        hold.set(fwd, 0.0);
+        hold.set(fwd, 0.8);
+        hold.set(Twist::new(f64::NAN, 0.0, 0.0, 0.0), 0.9);
+        hold.set(fwd, 2.0);
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, &hold, Time::default());
+        let s = &d.status[0];
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        let get = |k: &str| {
+            s.values
+                .iter()
+                .find(|v| v.key == k)
+                .map(|v| v.value.clone())
+        };
+        assert_eq!(get("bad_commands").as_deref(), Some("1"));
+        assert_eq!(get("cmd_timeouts").as_deref(), Some("2"));
+        assert_eq!(get("max_cmd_gap_s").as_deref(), Some("1.200"));
         mon.update(&w, &Point::new(5.5, 5.5, 0.0));
-        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, 1, Time::default());
+        let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, &hold, Time::default());
         assert_eq!(d.status[0].level, DiagnosticStatus::ERROR);
         assert_eq!(d.status[0].values[0].value, "1");
     }
