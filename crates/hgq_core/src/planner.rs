@@ -435,22 +435,27 @@ impl HgqPlanner {
     }
 
     /// [`HgqPlanner::mark_cells`] without listing the changed cells (the switch,
-    /// step 8, allocates nothing for them).
+    /// step 8, allocates nothing for them). Never the goal's cell either.
     fn mark_cells_only(&mut self, cells: &[Cell], keep_free: Option<Cell>) {
+        let gc = self.goal.map(|g| g.1);
         for c in cells {
-            if Some(*c) != keep_free && self.world.set_obstacle(*c, true) {
+            if Some(*c) != keep_free && Some(*c) != gc && self.world.set_obstacle(*c, true) {
                 self.world_gen += 1;
             }
         }
     }
 
     /// Marks `cells` as obstacles on the known map, but never `keep_free` (the
-    /// vehicle's cell); each change moves the map's generation. Returns the cells
-    /// that changed.
+    /// vehicle's cell) nor the goal's cell (as [`HgqPlanner::rebuild_knowledge`]
+    /// keeps it free: a charted obstacle's return placed there by the position's
+    /// drift would make the goal unreachable on the known map; paper_3d_300 seed
+    /// 9173); each change moves the map's generation. Returns the cells that
+    /// changed.
     fn mark_cells(&mut self, cells: &[Cell], keep_free: Option<Cell>) -> Vec<Cell> {
+        let gc = self.goal.map(|g| g.1);
         let mut changed = Vec::new();
         for c in cells {
-            if Some(*c) != keep_free && self.world.set_obstacle(*c, true) {
+            if Some(*c) != keep_free && Some(*c) != gc && self.world.set_obstacle(*c, true) {
                 self.world_gen += 1;
                 changed.push(*c);
             }
@@ -1054,6 +1059,16 @@ impl HgqPlanner {
             return choice;
         }
         let grid = self.world.grid.clone();
+        // An obstacle placed in the goal's cell (a return drifted there; the goal's
+        // cell is free by construction and the vehicle must go there) is not taken
+        // in: marked, it made the goal unreachable on the known map, and its
+        // negative Gaussian on the goal turned the learned values away from it
+        // (paper_3d_300 seed 9173).
+        if let Some((_, gc)) = self.goal {
+            if grid.cell_of(&obs.mean) == Some(gc) {
+                return choice;
+            }
+        }
         let vc = grid.cell_of(position);
         // The index's obstacle samples describe the known map before this obstacle.
         self.set.sync_obstacles(&self.world, self.world_gen);
@@ -1082,9 +1097,12 @@ impl HgqPlanner {
         } else {
             own
         };
-        // Every cell of `ocs` but the vehicle's is an obstacle now.
+        // Every cell of `ocs` but the vehicle's and the goal's is an obstacle now.
+        let gc = self.goal.map(|g| g.1);
         self.set.mark_obstacles(
-            ocs.iter().copied().filter(|c| Some(*c) != vc),
+            ocs.iter()
+                .copied()
+                .filter(|c| Some(*c) != vc && Some(*c) != gc),
             self.world_gen,
         );
         self.new_obstacles.push(*obs);
@@ -1845,6 +1863,37 @@ mod tests {
         // Planning again says so too.
         let out = pl.plan(w.start, w.goal).unwrap();
         assert!(matches!(out, PlanOutcome::Unreachable { .. }));
+    }
+
+    #[test]
+    fn an_obstacle_in_the_goal_cell_is_not_taken_in() {
+        // paper_3d_300 seed 9173: a return drifted into the goal's cell was marked,
+        // so the relearn found the goal unreachable on the known map (the goal's
+        // cell is free by construction; the vehicle must go there).
+        let w = World::new(
+            Grid::cells3(6, 6, 6),
+            Point::new(0.5, 0.5, 0.5),
+            Point::new(5.5, 5.5, 5.5),
+        );
+        let mut pl = HgqPlanner::new(w.clone(), &[2, 2, 2], HgqParams::default()).unwrap();
+        pl.plan(w.start, w.goal).unwrap();
+        let g = w.goal_cell();
+        let near = Point::new(5.4, 5.6, 5.45);
+        let out = pl.new_obstacle(ObstacleEstimate::exact(near), w.start);
+        assert!(
+            matches!(out, SwitchOutcome::Unaffected { deleted: 0 }),
+            "{out:?}"
+        );
+        assert!(!pl.world().is_obstacle(g));
+        let (id, _) = pl.relearn(&w.start).unwrap();
+        let p = pl.path_set().paths().iter().find(|p| p.id == id).unwrap();
+        check_path(pl.world(), p, w.start_cell(), g);
+        // A neighbour of the goal is still taken in and avoided.
+        let c = g.offset([-1, 0, 0]);
+        pl.new_obstacle(ObstacleEstimate::exact(w.grid.center(c)), w.start);
+        assert!(pl.world().is_obstacle(c));
+        let cur = pl.current().unwrap();
+        check_path(pl.world(), cur, w.start_cell(), g);
     }
 
     #[test]
