@@ -1265,10 +1265,14 @@ impl HgqPlanner {
             return choice;
         }
         let grid = self.world.grid.clone();
+        let gc = self.goal.map(|g| g.1);
+        if gc.is_some() && grid.cell_of(&obs.mean) == gc {
+            return choice;
+        }
         let vc = grid.cell_of(position);
         let mut ocs = obs.cells(&grid, self.params.mark_radius_m);
         for oc in &ocs {
-            if Some(*oc) != vc && self.world.set_obstacle(*oc, true) {
+            if Some(*oc) != vc && Some(*oc) != gc && self.world.set_obstacle(*oc, true) {
                 self.world_gen += 1;
             }
         }
