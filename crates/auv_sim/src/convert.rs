@@ -145,6 +145,14 @@ mod tests {
     use super::*;
     use hgq_core::{Cell, Grid, Point, World};
 
+    /// The value of `key` in a diagnostics status, if it is there.
+    fn value_of(s: &DiagnosticStatus, key: &str) -> Option<String> {
+        s.values
+            .iter()
+            .find(|v| v.key == key)
+            .map(|v| v.value.clone())
+    }
+
     fn odo() -> Odometry {
         let mut cov = [0.0; 36];
         cov[0] = 0.1;
@@ -216,12 +224,7 @@ mod tests {
         let s = &d.status[0];
         assert_eq!(s.name, "auv_sim");
         assert_eq!(s.level, DiagnosticStatus::OK);
-        let get = |k: &str| {
-            s.values
-                .iter()
-                .find(|v| v.key == k)
-                .map(|v| v.value.clone())
-        };
+        let get = |k: &str| value_of(s, k);
         assert_eq!(get("collisions").as_deref(), Some("0"));
         assert_eq!(get("min_clearance_m").as_deref(), Some("3.000"));
         assert_eq!(get("cmd_timeouts").as_deref(), Some("0"));
@@ -236,12 +239,7 @@ mod tests {
         let d = diagnostics("/auv_sim", &mon, 3.0, 2, 0, &hold, Time::default());
         let s = &d.status[0];
         assert_eq!(s.level, DiagnosticStatus::WARN);
-        let get = |k: &str| {
-            s.values
-                .iter()
-                .find(|v| v.key == k)
-                .map(|v| v.value.clone())
-        };
+        let get = |k: &str| value_of(s, k);
         assert_eq!(get("bad_commands").as_deref(), Some("1"));
         assert_eq!(get("cmd_timeouts").as_deref(), Some("2"));
         assert_eq!(get("max_cmd_gap_s").as_deref(), Some("1.200"));

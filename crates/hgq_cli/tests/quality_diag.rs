@@ -26,7 +26,9 @@ use std::collections::BinaryHeap;
 use hgq_cli::bench::random_world;
 use hgq_core::astar::astar;
 use hgq_core::grid_search::{open_distance, reachable};
-use hgq_core::{planner_counts, Block, BlockGrid, Cell, HgqParams, HgqPlanner, World};
+use hgq_core::{
+    planner_counts, Block, BlockGrid, Cell, Connectivity, HgqParams, HgqPlanner, World,
+};
 
 /// Multi-source Dijkstra: `init` cells start with their cost; moves only between
 /// `allowed` cells; cells in `stop` are not expanded (terminal). Distances per cell.
@@ -169,6 +171,20 @@ fn chain(w: &World, l: &Legs, value: &dyn Fn(usize, Cell) -> f64) -> Option<f64>
     (cur == w.goal_cell()).then_some(total)
 }
 
+/// [`chain`] with the open-space hand-over every leg but the last is judged by (the
+/// distance to the goal with no obstacles); NaN when a leg cannot reach its targets.
+fn open_chain(w: &World, l: &Legs, conn: Connectivity, gc: Cell) -> f64 {
+    let nl = l.regions.len();
+    chain(w, l, &|j, c| {
+        if j + 1 == nl {
+            0.0
+        } else {
+            open_distance(conn, 1.0, c, gc)
+        }
+    })
+    .unwrap_or(f64::NAN)
+}
+
 /// The next leg's exact cost-to-go, legs chained backwards: `ctg[j][cell]`.
 fn backward_values(w: &World, l: &Legs) -> Vec<Vec<f64>> {
     let g = &w.grid;
@@ -298,16 +314,7 @@ fn decompose_the_excess_over_astar() {
                 let corr = d[w.grid.index(gc)] / opt;
                 let mut out = vec![corr];
                 if with_chain {
-                    let nl = l.regions.len();
-                    let ch = chain(&w, &l, &|j, c| {
-                        if j + 1 == nl {
-                            0.0
-                        } else {
-                            open_distance(conn, 1.0, c, gc)
-                        }
-                    })
-                    .map_or(f64::NAN, |x| x / opt);
-                    out.push(ch);
+                    out.push(open_chain(&w, &l, conn, gc) / opt);
                 }
                 let bv = backward_values(&w, &l);
                 let chs = chain(&w, &l, &|j, c| {
@@ -325,16 +332,7 @@ fn decompose_the_excess_over_astar() {
             }
             for mm in [m, 4] {
                 let l = legs_grouped(&w, fine, &route, mm, 2 * pl.params().leg_max_cells as i32);
-                let nl = l.regions.len();
-                let ch = chain(&w, &l, &|j, c| {
-                    if j + 1 == nl {
-                        0.0
-                    } else {
-                        open_distance(conn, 1.0, c, gc)
-                    }
-                })
-                .map_or(f64::NAN, |x| x / opt);
-                row.push(ch);
+                row.push(open_chain(&w, &l, conn, gc) / opt);
             }
             rows.push(row);
         }
