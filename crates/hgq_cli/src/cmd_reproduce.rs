@@ -390,7 +390,10 @@ fn three_d(
                 .iter()
                 .map(|c| g.center(*c))
                 .collect(),
-            path: path.as_ref().filter(|_| reached).map(|p| p.samples.clone()),
+            path: path
+                .as_ref()
+                .filter(|_| reached)
+                .map(|p| p.samples.to_vec()),
             start: sc.site.start,
             goal: sc.site.goal,
         });

@@ -13,6 +13,8 @@
 //! - [`params`]: every tunable, with the paper's defaults.
 //! - [`astar`]: A*, the optimum on a known map (baseline: lower bound of path lengths).
 //! - [`dstar_lite`]: D* Lite, incremental replanning (baseline for path switching).
+//! - [`front_vec`]: the storage of a stored path's cells and samples (the switch
+//!   replaces a path's first part without moving the rest).
 //! - [`frames`]: frame transforms of the vehicle's pose (`base_link` <-> `map`).
 //! - [`detection`]: one sonar return in `base_link`, the planners' sensor input.
 //! - [`kalman`]: Kalman filter tracking the vehicle (paper step 12).
@@ -41,6 +43,7 @@ pub mod dstar_lite;
 pub mod flat_q;
 pub mod frame_tree;
 pub mod frames;
+pub mod front_vec;
 pub mod gaussian;
 pub mod grid_search;
 pub mod guidance;

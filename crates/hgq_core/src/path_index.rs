@@ -40,6 +40,7 @@
 //! on the same floating-point values, the same tie-breaking); the chunk boxes only
 //! skip chunks that provably cannot change the result.
 
+use crate::front_vec::FrontVec;
 use crate::world::{Cell, Grid, Point, World};
 
 const NONE: u32 = u32::MAX;
@@ -55,22 +56,6 @@ const EXACT_SUM: f64 = 8_589_934_592.0;
 /// Whether `v` is a multiple of [`DYADIC`] below 2^20 m.
 fn dyadic(v: f64) -> bool {
     (0.0..1_048_576.0).contains(&v) && (v / DYADIC).fract() == 0.0
-}
-
-/// Replaces `v[..=upto]` by `new(0) .. new(h - 1)` with one move of the rest.
-fn replace_prefix<T: Copy>(v: &mut Vec<T>, upto: usize, h: usize, new: impl Fn(usize) -> T) {
-    let old = upto + 1;
-    if h <= old {
-        v.copy_within(old.., h);
-        v.truncate(v.len() - (old - h));
-    } else {
-        let n = v.len();
-        v.resize(n + (h - old), new(0));
-        v.copy_within(old..n, h);
-    }
-    for (k, x) in v[..h].iter_mut().enumerate() {
-        *x = new(k);
-    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -137,8 +122,8 @@ struct Slot {
 
 /// The stored path a join rewrites in place: its cells, samples and length.
 pub(crate) struct JoinedPath<'a> {
-    pub cells: &'a mut Vec<Cell>,
-    pub samples: &'a mut Vec<Point>,
+    pub cells: &'a mut FrontVec<Cell>,
+    pub samples: &'a mut FrontVec<Point>,
     pub length: &'a mut f64,
 }
 
@@ -785,8 +770,8 @@ impl PathIndex {
             }
         }
         sl.obstacle = obstacle;
-        replace_prefix(cells, i, head.len(), |k| head[k]);
-        replace_prefix(samples, i, head.len(), |k| grid.center(head[k]));
+        cells.replace_prefix(i, head.len(), |k| head[k]);
+        samples.replace_prefix(i, head.len(), |k| grid.center(head[k]));
         // `length` is the polyline's length summed from the start (as
         // `polyline_length` sums it). When every segment is a multiple of 2^-20 m
         // and the total is below 2^33 m, every partial sum is exact, so the sum is

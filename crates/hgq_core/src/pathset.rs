@@ -30,6 +30,7 @@
 //! a sample to the nearest sample of `P`, in metres; the diversity of the set is the
 //! mean over all pairs (0 with fewer than two paths).
 
+use crate::front_vec::FrontVec;
 use crate::params::HgqParams;
 use crate::path_index::{JoinedPath, PathIndex};
 use crate::world::{polyline_length, Cell, Grid, Point, World};
@@ -41,9 +42,9 @@ pub struct CandidatePath {
     /// Unique within its set, never reused.
     pub id: usize,
     /// Cells from the start (or the point it was joined from) to the goal.
-    pub cells: Vec<Cell>,
+    pub cells: FrontVec<Cell>,
     /// The cells' centres, m.
-    pub samples: Vec<Point>,
+    pub samples: FrontVec<Point>,
     /// Length of the polyline through the samples, m.
     pub length: f64,
 }
@@ -55,8 +56,8 @@ impl CandidatePath {
         let length = polyline_length(&samples);
         CandidatePath {
             id,
-            cells,
-            samples,
+            cells: cells.into(),
+            samples: samples.into(),
             length,
         }
     }
@@ -173,7 +174,7 @@ impl PathSet {
     }
     /// Whether a stored path has exactly these cells.
     pub fn contains_cells(&self, cells: &[Cell]) -> bool {
-        self.paths.iter().any(|p| p.cells == cells)
+        self.paths.iter().any(|p| p.cells.as_slice() == cells)
     }
     /// Builds the index for `grid` when it does not describe the stored paths
     /// (first use, another grid, or after deserialisation).
@@ -341,7 +342,7 @@ pub fn draw_paths(
                 continue;
             }
         }
-        set.push(grid, cand.cells);
+        set.push(grid, cand.cells.into());
     }
     st
 }

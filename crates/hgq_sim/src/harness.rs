@@ -319,7 +319,7 @@ impl<'a> Harness<'a> {
                 .path_set()
                 .paths()
                 .iter()
-                .map(|p| p.samples.clone())
+                .map(|p| p.samples.to_vec())
                 .collect();
         }
     }

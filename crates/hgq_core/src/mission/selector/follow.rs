@@ -30,7 +30,7 @@ impl PathSelectorCore {
                     // when it was made; the line starts at the vehicle, so that
                     // cell centre (half a cell from a rock, say) can be pushed
                     // clear like any other sample.
-                    let mut samples = p.samples.clone();
+                    let mut samples = p.samples.to_vec();
                     let near = world.grid.resolution * 1.5;
                     if let (Some(h), Some(first)) = (here, samples.first()) {
                         let d = (h - first).norm();
@@ -49,7 +49,7 @@ impl PathSelectorCore {
                         string_pull(world, &samples, c)
                     }
                 }
-                Some(p) => p.samples.clone(),
+                Some(p) => p.samples.to_vec(),
             };
         }
         &self.followed

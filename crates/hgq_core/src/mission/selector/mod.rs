@@ -303,7 +303,7 @@ impl PathSelectorCore {
 
     /// The samples of the followed path.
     pub fn current_path(&self) -> Option<Vec<Point>> {
-        self.planner.current().map(|p| p.samples.clone())
+        self.planner.current().map(|p| p.samples.to_vec())
     }
 
     /// Counters of the reaction to new obstacles.

@@ -83,7 +83,7 @@ impl PathSelectorCore {
         match planner.plan(start, goal)? {
             PlanOutcome::Reachable { .. } => Ok(planner
                 .current()
-                .map(|p| p.samples.clone())
+                .map(|p| p.samples.to_vec())
                 .unwrap_or_default()),
             PlanOutcome::Unreachable { reason } => Err(MissionError::Unreachable(reason)),
         }
