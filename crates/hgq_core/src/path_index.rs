@@ -741,12 +741,18 @@ impl PathIndex {
         let tail_exact = keep <= sl.run;
         sl.run = sl.run.min(keep);
         // The head's segments in the path's (forward) order, summed that way.
+        // Each segment's length is computed once: pushed from the end first, then
+        // summed in the forward order.
+        let seg0 = sl.seg.len();
+        for k in (0..h - 1).rev() {
+            let d = (grid.center(head[k + 1]) - grid.center(head[k])).norm();
+            sl.seg.push(d);
+        }
         let mut head_sum = 0.0;
         let mut head_exact = true;
-        for k in 0..h - 1 {
-            let d = (grid.center(head[k + 1]) - grid.center(head[k])).norm();
-            head_sum += d;
-            head_exact &= dyadic(d);
+        for d in sl.seg[seg0..].iter().rev() {
+            head_sum += *d;
+            head_exact &= dyadic(*d);
         }
         for k in (0..h - 1).rev() {
             let e = sl.cells.len();
@@ -758,8 +764,7 @@ impl PathIndex {
             }
             sl.cells.push(f);
             sl.rest.push(r);
-            let d = (grid.center(head[k + 1]) - grid.center(head[k])).norm();
-            sl.seg.push(d);
+            let d = sl.seg[e - 1];
             let t = sl.seg_sum[e - 1] + d;
             sl.seg_sum.push(t);
             if sl.run == e - 1 && dyadic(d) {

@@ -186,9 +186,9 @@ pub struct HgqPlanner {
     bg: BlockGrid,
     fine: BlockGrid,
     estimates: Vec<ObstacleEstimate>,
-    new_obstacles: Vec<ObstacleEstimate>,
+    new_obstacles: Roomy<ObstacleEstimate>,
     /// New obstacles whose Gaussians are not yet in the field.
-    pending: Vec<ObstacleEstimate>,
+    pending: Roomy<ObstacleEstimate>,
     field: RewardField,
     field_valid: bool,
     goal: Option<(Point, Cell)>,
@@ -266,8 +266,8 @@ impl HgqPlanner {
             bg,
             fine,
             estimates: Vec::new(),
-            new_obstacles: Vec::new(),
-            pending: Vec::new(),
+            new_obstacles: Roomy(Vec::new()),
+            pending: Roomy(Vec::new()),
             field,
             field_valid: false,
             goal: None,
@@ -1064,8 +1064,9 @@ impl HgqPlanner {
         // in: marked, it made the goal unreachable on the known map, and its
         // negative Gaussian on the goal turned the learned values away from it
         // (paper_3d_300 seed 9173).
+        let obs_cell = grid.cell_of(&obs.mean);
         if let Some((_, gc)) = self.goal {
-            if grid.cell_of(&obs.mean) == Some(gc) {
+            if obs_cell == Some(gc) {
                 return choice;
             }
         }
@@ -1077,7 +1078,7 @@ impl HgqPlanner {
         let heap: Vec<Cell>;
         let mut one = [Cell::new(0, 0, 0)];
         let own: &[Cell] = if self.params.mark_radius_m <= 0.0 {
-            match grid.cell_of(&obs.mean) {
+            match obs_cell {
                 Some(c) => {
                     one[0] = c;
                     &one
@@ -1416,7 +1417,7 @@ impl HgqPlanner {
             self.rebuild_knowledge(&[vc, gc]);
         } else if !self.pending.is_empty() {
             let grid = self.world.grid.clone();
-            for o in std::mem::take(&mut self.pending) {
+            for o in std::mem::take(&mut self.pending.0) {
                 if let Some(og) = obstacle_gaussian(&grid, &o, &self.params) {
                     self.field.add(&grid, &og);
                 }
@@ -1505,6 +1506,35 @@ impl<T: Copy, const N: usize> Buf<T, N> {
         } else {
             &mut self.arr[..self.n]
         }
+    }
+}
+
+/// A vector whose clone keeps room for [`ROOMY`] more elements, so that the first
+/// switch on a copy of the planner (step 8 records the new obstacle twice) does not
+/// reallocate, as a long-lived planner's amortised pushes do not.
+#[derive(Debug, PartialEq)]
+struct Roomy<T>(Vec<T>);
+
+const ROOMY: usize = 16;
+
+impl<T: Clone> Clone for Roomy<T> {
+    fn clone(&self) -> Self {
+        let mut v = Vec::with_capacity(self.0.len() + ROOMY);
+        v.extend_from_slice(&self.0);
+        Roomy(v)
+    }
+}
+
+impl<T> std::ops::Deref for Roomy<T> {
+    type Target = Vec<T>;
+    fn deref(&self) -> &Vec<T> {
+        &self.0
+    }
+}
+
+impl<T> std::ops::DerefMut for Roomy<T> {
+    fn deref_mut(&mut self) -> &mut Vec<T> {
+        &mut self.0
     }
 }
 
