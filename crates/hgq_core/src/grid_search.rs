@@ -139,8 +139,10 @@ pub(crate) struct LocalBfs {
     /// its room).
     reached: Vec<(u32, u32)>,
     n_reached: usize,
-    /// The cell of each reached window index (empty for the reference search).
-    cell_at: Vec<Cell>,
+    /// Per window index, its offset from `lo` (for windows of side `coords_side`;
+    /// computed when the window's shape changes, not per search).
+    coords: Vec<[u16; 3]>,
+    coords_side: [i32; 3],
 }
 
 impl LocalBfs {
@@ -148,15 +150,34 @@ impl LocalBfs {
     pub(crate) fn sized(grid: &Grid, rad: i32) -> LocalBfs {
         let pz = if grid.dims == 3 { 2 * rad + 3 } else { 1 };
         let n = ((2 * rad + 3) * (2 * rad + 3) * pz) as usize;
-        LocalBfs {
+        let mut b = LocalBfs {
             lo: Cell::new(0, 0, 0),
             side: [0; 3],
             dist: vec![BLOCKED; n],
             parent: vec![u32::MAX; n],
             reached: vec![(0, 0); n + 1],
             n_reached: 0,
-            cell_at: vec![Cell::new(0, 0, 0); n],
+            coords: Vec::new(),
+            coords_side: [0; 3],
+        };
+        b.fill_coords([2 * rad + 3, 2 * rad + 3, pz]);
+        b
+    }
+
+    /// Fills `coords` for a window of shape `side`, unless it already is.
+    fn fill_coords(&mut self, side: [i32; 3]) {
+        if self.coords_side == side || side.iter().any(|v| *v > i32::from(u16::MAX)) {
+            return;
         }
+        self.coords.clear();
+        for z in 0..side[2] {
+            for y in 0..side[1] {
+                for x in 0..side[0] {
+                    self.coords.push([x as u16, y as u16, z as u16]);
+                }
+            }
+        }
+        self.coords_side = side;
     }
 }
 
@@ -195,7 +216,7 @@ impl LocalBfs {
         b.parent.clear();
         b.parent.resize(n, u32::MAX);
         b.reached.resize((n + 1).max(b.reached.len()), (0, 0));
-        b.cell_at.resize(n.max(b.cell_at.len()), from);
+        b.fill_coords(side);
         let occ = world.occupancy();
         let [gx, gy, gz] = grid.shape.map(|v| v as i32);
         let (xa, xb) = ((-lo.x).max(1), (gx - lo.x).min(side[0] - 1));
@@ -245,7 +266,6 @@ impl LocalBfs {
         let s_blocked = world.is_obstacle(from);
         b.dist[s] = 0;
         b.reached[0] = (s as u32, grid.index(from) as u32);
-        b.cell_at[s] = from;
         let len = if moves.iter().all(|m| m.n_corners == 0) {
             b.expand::<false>(moves, s, s_blocked)
         } else {
@@ -269,7 +289,6 @@ impl LocalBfs {
             let (ci, gi) = self.reached[head];
             head += 1;
             let dc = self.dist[ci as usize] + 1;
-            let cc = self.cell_at[ci as usize];
             for m in moves {
                 let ni = (ci as i32 + m.w) as usize;
                 if self.dist[ni] != UNREACHED {
@@ -285,7 +304,6 @@ impl LocalBfs {
                 }
                 self.dist[ni] = dc;
                 self.parent[ni] = ci;
-                self.cell_at[ni] = cc.offset(m.o);
                 self.reached[len] = (ni as u32, (gi as i64 + m.g) as u32);
                 len += 1;
             }
@@ -310,10 +328,13 @@ impl LocalBfs {
 
     /// The cell of window index `i`, reached by the search.
     pub(crate) fn reached_cell(&self, i: usize) -> Cell {
-        if self.cell_at.is_empty() {
-            self.cell(i)
-        } else {
-            self.cell_at[i]
+        match self.coords.get(i) {
+            Some(o) if self.coords_side == self.side => Cell::new(
+                self.lo.x + i32::from(o[0]),
+                self.lo.y + i32::from(o[1]),
+                self.lo.z + i32::from(o[2]),
+            ),
+            _ => self.cell(i),
         }
     }
 
@@ -332,7 +353,8 @@ impl LocalBfs {
             parent: vec![u32::MAX; n],
             reached: Vec::new(),
             n_reached: 0,
-            cell_at: Vec::new(),
+            coords: Vec::new(),
+            coords_side: [0; 3],
         };
         let Some(s) = b.idx(from) else { return b };
         b.dist[s] = 0;
