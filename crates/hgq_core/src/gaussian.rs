@@ -69,6 +69,31 @@ pub const RESORT_EVERY: usize = 4;
 /// "No state": a move out of the region or into a forbidden cell.
 pub const NO_STATE: u32 = u32::MAX;
 
+/// The factor on `HgqParams::clearance_penalty` in 3D (see [`clearance_scale`]).
+pub const CLEARANCE_SCALE_3D: f64 = 0.35;
+
+/// The factor on `HgqParams::clearance_penalty` in a world of `dims` dimensions
+/// (beyond the paper; the penalty weighs against the step cost of eq. 8's
+/// discount): 1 in 2D, [`CLEARANCE_SCALE_3D`] = 0.35 in 3D. The penalty acts like
+/// a reward field around each known obstacle (eq. 3): every cell of the
+/// obstacle's ring (Chebyshev distance 1) is charged `mu` per metre. The ring has
+/// 8 cells in 2D but 26 in 3D, and at obstacle density `rho` a metre of path pays
+/// `mu (1 - (1 - rho)^ring)` on average: at 10 % obstacles 93.5 % of the 3D cells
+/// are near (57 % in 2D), the penalty is nearly a uniform factor 2 on the step
+/// cost, and the penalised best path detoured to the few clear cells, 7 % longer
+/// than A* on 50^3. The same mass per obstacle as in 2D gives 8 / 26 = 0.31; 0.35
+/// is the measured value near it that keeps paper_3d_300's missions at or below
+/// their contacts with 1.0 (the contacts there swing with the one map's planned
+/// path: 13-36 runs in 300 for factors 0.25-0.5; docs/bench.md, "Where the excess
+/// over A* came from"). 2D is unchanged (the factor is exactly 1).
+pub fn clearance_scale(dims: usize) -> f64 {
+    if dims == 3 {
+        CLEARANCE_SCALE_3D
+    } else {
+        1.0
+    }
+}
+
 /// Sorts `states` by `value[state]` descending (ties by state ascending), through
 /// packed integer keys (the value's order-preserving bit pattern, truncated, above
 /// the state's index) in `keys`: a direct integer sort instead of an indirect
@@ -407,8 +432,10 @@ pub struct GaussianQ {
     r: Vec<f64>,
     pen: Vec<u16>,
     /// Whether a local state's cell touches a known obstacle (Chebyshev distance 1):
-    /// moves into it cost `1 + clearance_penalty` times their length.
+    /// moves into it cost `1 + clearance_penalty * near_scale` times their length.
     near: Vec<bool>,
+    /// [`clearance_scale`] of the world's dimension.
+    near_scale: f64,
     obstacle_reward: f64,
     /// Whether [`GaussianQ::learn`] ran at least once.
     learned: bool,
@@ -485,6 +512,7 @@ impl GaussianQ {
             r: vec![0.0; n],
             pen: vec![0; n],
             near: vec![false; n],
+            near_scale: clearance_scale(world.grid.dims),
             obstacle_reward: p.obstacle_reward,
             learned: false,
             skip: vec![false; n],
@@ -636,14 +664,15 @@ impl GaussianQ {
         }
         // disc[(class * (maxk + 1) + k) * 2 + near] =
         //     gamma^(len * (1 + lambda * k + mu * near)), lambda the diversity penalty,
-        //     mu the clearance penalty.
+        //     mu the clearance penalty per cell of the ring (`clearance_scale`).
         let kk = maxk + 1;
         let mut disc = vec![0.0; self.class_len.len() * kk * 2];
         for (ci, l) in self.class_len.iter().enumerate() {
             for k in 0..kk {
                 for near in 0..2 {
-                    let cost =
-                        1.0 + p.diversity_penalty * k as f64 + p.clearance_penalty * near as f64;
+                    let cost = 1.0
+                        + p.diversity_penalty * k as f64
+                        + p.clearance_penalty * self.near_scale * near as f64;
                     disc[(ci * kk + k) * 2 + near] = p.gamma.powf(l * cost);
                 }
             }
@@ -1190,6 +1219,54 @@ mod tests {
             &p
         )
         .is_none());
+    }
+
+    /// A corridor along a wall, goal at its right end, in 2D (`n x 2`) and 3D
+    /// (`n x 2 x 1`): every free cell touches the wall, so each move costs
+    /// `1 + clearance_penalty * clearance_scale(dims)` and Q(d cells from the
+    /// goal, right) = 100 * gamma^((d - 1) * that cost).
+    #[test]
+    fn clearance_penalty_is_scaled_by_the_ring_in_3d() {
+        assert_eq!(clearance_scale(2), 1.0);
+        assert_eq!(clearance_scale(3), 0.35);
+        let n = 8;
+        for dims in [2usize, 3] {
+            let size: Vec<f64> = if dims == 2 {
+                vec![n as f64, 2.0]
+            } else {
+                vec![n as f64, 2.0, 1.0]
+            };
+            let mut w = World::new(
+                Grid::new(dims, &size, 1.0).unwrap(),
+                Point::new(0.5, 0.5, 0.5 * (dims - 2) as f64),
+                Point::new(n as f64 - 0.5, 0.5, 0.5 * (dims - 2) as f64),
+            );
+            for x in 0..n as i32 {
+                w.set_obstacle(Cell::new(x, 1, 0), true);
+            }
+            let p = HgqParams {
+                clearance_penalty: 1.5,
+                ..Default::default()
+            };
+            let goal = Cell::new(n as i32 - 1, 0, 0);
+            let mut f = RewardField::new(&w.grid, p.gaussian_cutoff_sigmas);
+            f.add(
+                &w.grid,
+                &goal_gaussian(&w.grid, &w.grid.center(goal), &p).unwrap(),
+            );
+            let mut q = GaussianQ::new(&w, Region::whole(&w.grid), &[(goal, 0.0)], &p);
+            assert!(q.learn(&f, &[], &p).converged);
+            let cost = if dims == 2 { 2.5 } else { 1.0 + 1.5 * 0.35 };
+            for x in 0..n as i32 - 1 {
+                let d = (n as i32 - 1 - x) as f64;
+                let want = 100.0 * 0.5f64.powf((d - 1.0) * cost);
+                let got = q.value(w.grid.index(Cell::new(x, 0, 0))).unwrap();
+                assert!(
+                    (got - want).abs() <= 1e-7 * want,
+                    "{dims}D x={x}: {got} vs {want}"
+                );
+            }
+        }
     }
 
     /// 1D corridor of `n` cells, goal at the right end: the fixed point of eq. 8 is

@@ -98,7 +98,9 @@ pub struct HgqParams {
     /// clearance where that costs little and still squeeze through narrow passages.
     /// Default 1.0: a vehicle of 0.3 m radius following a path along an obstacle's
     /// edge has only 0.2 m for cross-track error and odometry drift. 0 gives the
-    /// shortest paths (A*'s lengths).
+    /// shortest paths (A*'s lengths). In 3D it is scaled by 0.35
+    /// (`gaussian::clearance_scale`): a cell there has 26 neighbours that can make it
+    /// near, against 8 in 2D, so the same weight cost 3D paths far more length.
     pub clearance_penalty: f64,
     /// Paths longer than this factor times the best path are dropped from the set.
     /// Default 1.5.
