@@ -1229,7 +1229,7 @@ mod tests {
     fn clearance_penalty_is_scaled_by_the_ring_in_3d() {
         assert_eq!(clearance_scale(2), 1.0);
         assert_eq!(clearance_scale(3), 0.35);
-        let n = 8;
+        let n: usize = 8;
         for dims in [2usize, 3] {
             let size: Vec<f64> = if dims == 2 {
                 vec![n as f64, 2.0]
