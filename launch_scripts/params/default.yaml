@@ -53,3 +53,4 @@ path_selector:
     arrival_push_m: 0.3      # the line's end moves this far from known obstacles, within the goal tolerance [m]
     chart_drift: true        # correct odometry drift with sonar returns of charted cells
     confirmed_landmarks: true # ... and of the obstacles block_planner confirmed
+    landmark_look: true      # 3D: turn the bow towards charted cells after 1 s without one (needs sway)

@@ -232,6 +232,7 @@ const SELECTOR_KEYS: &[&str] = &[
     "safety_lag_guard",
     "safety_guard_margin_m",
     "tentative_obstacles",
+    "landmark_look",
     "tentative_range_m",
     "seed",
 ];

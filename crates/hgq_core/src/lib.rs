@@ -45,6 +45,7 @@ pub mod gaussian;
 pub mod grid_search;
 pub mod guidance;
 pub mod kalman;
+pub mod look;
 pub mod mission;
 pub mod obstacle;
 pub mod params;

@@ -4,6 +4,7 @@
 //! that drive a core through them run exactly the node's input path.
 
 use hgq_core::drift::DriftParams;
+use hgq_core::look::LookMode;
 use hgq_core::mission::navigate;
 use hgq_core::mission::{
     BlockPlannerCore, MissionError, NavFailure, Navigation, PathSelectorCore, RouteUse,
@@ -156,6 +157,11 @@ pub mod selector {
         switch(&mut c.safety.enabled, "safety")?;
         switch(&mut c.safety.lag_guard, "safety_lag_guard")?;
         switch(&mut c.tentative.enabled, "tentative_obstacles")?;
+        let mut look = c.look.mode != LookMode::Off;
+        switch(&mut look, "landmark_look")?;
+        if !look {
+            c.look.mode = LookMode::Off;
+        }
         c.validate().map_err(|e| format!("parameter {e}"))?;
         Ok(c)
     }

@@ -62,7 +62,7 @@ use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 27] = [
+const READ_AT_START: [&str; 28] = [
     "scenario",
     "a",
     "b",
@@ -88,6 +88,7 @@ const READ_AT_START: [&str; 27] = [
     "safety_lag_guard",
     "safety_guard_margin_m",
     "tentative_obstacles",
+    "landmark_look",
     "tentative_range_m",
     "trusted_publishers",
 ];
@@ -916,6 +917,7 @@ async fn run() -> Result<(), String> {
         .declare("safety_lag_guard", sd.safety.lag_guard, "Safety layer: check the vehicle's predicted track (its velocity lags the command) and slow or push the command away from a predicted contact or the chart's edge (read at start)")
         .declare_range("safety_guard_margin_m", sd.safety.guard_margin_m, 0.0, 10.0, "Safety layer: clearance the lag guard keeps on the predicted track [m] (read at start)")
         .declare("tentative_obstacles", sd.tentative.enabled, "Take returns near the path in as tentative obstacles before confirmation (read at start)")
+        .declare("landmark_look", sd.look.mode != hgq_core::look::LookMode::Off, "On 3D maps, turn the bow (within 40 degrees of the way ahead) towards charted cells when the drift correction has seen none for 1 s; needs a vehicle that sways (read at start)")
         .declare("trusted_publishers", true, "Take hgq/block_route, hgq/obstacles and hgq/odom_drift only from the block_planner of this namespace, by the writer's node in the ROS graph (read at start)")
         .declare_range("tentative_range_m", sd.tentative.range_m, 0.0, 100.0, "Tentative obstacles are taken in within this distance of the vehicle [m] (read at start)")
         .build()

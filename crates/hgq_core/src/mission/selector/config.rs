@@ -5,6 +5,7 @@
 use crate::drift::DriftParams;
 use crate::guidance::GuidanceParams;
 use crate::kalman::KalmanParams;
+use crate::look::LookParams;
 use crate::safety::SafetyParams;
 use crate::tentative::TentativeParams;
 use serde::{Deserialize, Serialize};
@@ -122,6 +123,10 @@ pub struct SelectorConfig {
     pub safety: SafetyParams,
     /// Tentative obstacles ([`crate::tentative`]): the reaction on first sight.
     pub tentative: TentativeParams,
+    /// The landmark look ([`crate::look`]): the bow turns (within reach of the
+    /// way ahead) towards charted cells when the drift observer has gone
+    /// without a return of one.
+    pub look: LookParams,
 }
 
 impl Default for SelectorConfig {
@@ -154,6 +159,7 @@ impl Default for SelectorConfig {
             stall_progress_m: 0.5,
             safety: SafetyParams::default(),
             tentative: TentativeParams::default(),
+            look: LookParams::default(),
         }
     }
 }
@@ -183,6 +189,7 @@ impl SelectorConfig {
             }
         }
         self.safety.validate()?;
+        self.look.validate()?;
         self.tentative.validate()
     }
 }

@@ -4,6 +4,10 @@
 
 use super::*;
 use crate::guidance::GuidanceCommand;
+
+/// Below this horizontal speed a look gives no heading (as
+/// [`crate::mission::command::body_command`]'s heading loop), m/s.
+const LOOK_MIN_MPS: f64 = 0.05;
 use crate::safety::{line_ahead, Surroundings, Zone};
 use crate::smoothing::{
     clear_arrival, keep_clear, segment_clearance, segment_is_clear, string_pull,
@@ -283,6 +287,39 @@ impl PathSelectorCore {
         velocity
     }
 
+    /// The landmark look ([`crate::look`]): while following, once the drift
+    /// observer has matched no return for `look.after_s`, the bow turns (within
+    /// `look.max_offset_deg` of where it would look; any heading when that is
+    /// vertical) to the heading that sees the most charted cells, so the
+    /// odometry's drift stays observed (step 12's estimate keeps to the chart).
+    /// Only `look`'s horizontal direction changes: the velocity command is the
+    /// same.
+    fn look_for_landmarks(&mut self, t: f64, look: &mut Vector3<f64>) {
+        let p = self.cfg.look;
+        let seen = *self.landmark_seen_t.get_or_insert(t);
+        let pos = self.kalman.as_ref().map(|k| k.position());
+        let acts = p.acts(self.map.grid.dims);
+        let (Phase::Following, Some(pos), true) = (&self.phase, pos, acts) else {
+            self.look_yaw = None;
+            return;
+        };
+        if t - seen < p.after_s {
+            self.look_yaw = None;
+            return;
+        }
+        let h = look.x.hypot(look.y);
+        let travel = (h >= LOOK_MIN_MPS).then(|| look.y.atan2(look.x));
+        match crate::look::landmark_heading(&self.landmarks, &pos, travel, self.look_yaw, &p) {
+            Some(yaw) => {
+                let m = h.max(2.0 * LOOK_MIN_MPS);
+                look.x = m * yaw.cos();
+                look.y = m * yaw.sin();
+                self.look_yaw = Some(yaw);
+            }
+            None => self.look_yaw = travel,
+        }
+    }
+
     /// One control tick at time `t`: the velocity command in `map` along the
     /// followed path (line-of-sight guidance) while following, station keeping at
     /// the goal once reached, zero otherwise.
@@ -344,6 +381,7 @@ impl PathSelectorCore {
         if self.map.grid.dims == 2 {
             look.z = 0.0;
         }
+        self.look_for_landmarks(t, &mut look);
         Tick {
             velocity,
             look,

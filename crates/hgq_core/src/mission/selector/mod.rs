@@ -194,6 +194,11 @@ pub struct PathSelectorCore {
     /// Where the vehicle holds station in [`Phase::Stopped`], and in
     /// [`Phase::Reached`] the end of the line it arrived on (the goal when none).
     hold: Option<Point>,
+    /// Landmark look ([`crate::look`]): when the drift observer last matched a
+    /// return (or the first tick, before any), s; the heading the bow was last
+    /// turned to for landmarks.
+    landmark_seen_t: Option<f64>,
+    look_yaw: Option<f64>,
 }
 
 impl PathSelectorCore {
@@ -254,6 +259,8 @@ impl PathSelectorCore {
             dstar: None,
             peer_expanded: 0,
             hold: None,
+            landmark_seen_t: None,
+            look_yaw: None,
             cfg,
         })
     }
@@ -516,6 +523,8 @@ impl PathSelectorCore {
         self.drift = ChartDrift::new(self.cfg.drift);
         self.last_t = None;
         self.last_tick = None;
+        self.landmark_seen_t = None;
+        self.look_yaw = None;
         self.stall_since = None;
         self.stall_best = f64::INFINITY;
         self.returns.clear();

@@ -40,6 +40,9 @@ impl PathSelectorCore {
         if !(t.is_finite() && yaw.is_finite() && position.iter().all(|v| v.is_finite())) {
             return out;
         }
+        if out.drift_matched > 0 {
+            self.landmark_seen_t = Some(t);
+        }
         let pv = if position_var.is_finite() && position_var >= 0.0 {
             position_var
         } else {
