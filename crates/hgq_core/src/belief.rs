@@ -263,6 +263,50 @@ impl ObstacleBelief {
         }
     }
 
+    /// Takes in an obstacle confirmed elsewhere (a planner's own confirmations,
+    /// handed back after a restart) as a confirmed track: its mean, an isotropic
+    /// covariance of its `var` (in 2D, `planar`, the z axis is left at the
+    /// observations' 1e-9 m^2) and its hits, at least `confirm_hits` (it was
+    /// confirmed). Later detections merge into it as into any track. Not taken
+    /// (`None`) when it is not valid ([`ObstacleEstimate::is_valid`]) or a
+    /// confirmed track lies within the gate already (it is known); tentative
+    /// tracks within the gate are dropped (their returns are this obstacle's).
+    /// Returns the new track's id.
+    pub fn adopt(&mut self, est: &ObstacleEstimate, planar: bool) -> Option<u64> {
+        if !est.is_valid() {
+            return None;
+        }
+        let mut mean = est.mean;
+        if planar {
+            mean.z = 0.0;
+        }
+        let gate = self.gate_m;
+        if self
+            .tracks
+            .iter()
+            .any(|t| t.confirmed && (t.mean - mean).norm() <= gate)
+        {
+            return None;
+        }
+        self.tracks
+            .retain(|t| t.confirmed || (t.mean - mean).norm() > gate);
+        let mut cov = Matrix3::identity() * est.var.max(1e-9);
+        if planar {
+            cov[(2, 2)] = 1e-9;
+        }
+        let id = self.next_id;
+        self.next_id += 1;
+        self.tracks.push(Track {
+            id,
+            mean,
+            cov,
+            hits: est.hits.max(self.confirm_hits),
+            confirmed: true,
+            last_seen: self.round,
+        });
+        Some(id)
+    }
+
     /// Closes the current observation round (one sonar sweep) and drops every
     /// tentative track that has now gone `tentative_ttl` closed rounds in a row
     /// without a detection (a track seen in round `r` survives the closing of

@@ -2,6 +2,7 @@
 //! the obstacle belief from sonar detections, the exploration phase, block
 //! statistics and the block route, replanned when the statistics or the goal change.
 
+use super::held::{self, HeldObstacles, HeldRefusal, HeldUse};
 use super::messages::{check_goal, clamp_into, goal_in_map};
 use super::MissionError;
 use crate::belief::{BeliefEvent, ObstacleBelief};
@@ -85,6 +86,9 @@ pub struct BlockPlannerCore {
     track_cells: BTreeMap<u64, Vec<(Cell, u32)>>,
     /// False until a goal is given to a core made without one.
     has_goal: bool,
+    /// path_selector's held obstacles were taken (or the chart changed since
+    /// they were placed): [`BlockPlannerCore::take_held_obstacles`].
+    held_taken: bool,
 }
 
 impl BlockPlannerCore {
@@ -118,6 +122,7 @@ impl BlockPlannerCore {
             drift,
             track_cells: BTreeMap::new(),
             has_goal: true,
+            held_taken: false,
         })
     }
 
@@ -165,7 +170,8 @@ impl BlockPlannerCore {
     /// The clock went back (a restarted simulator): the exploration clock and
     /// the vehicle's position and the drift estimate start again, and the route is
     /// planned anew at the next [`BlockPlannerCore::update`] after a position. The
-    /// belief is kept.
+    /// belief is kept: the obstacles are of the sea, not of the clock (see
+    /// [`crate::mission::held`]).
     pub fn on_time_jump(&mut self) {
         self.t_first = None;
         // A clock that starts again is a simulator (or an INS) that started again:
@@ -194,6 +200,8 @@ impl BlockPlannerCore {
         }
         next.position = self.position;
         next.t_first = self.t_first;
+        // path_selector's held set was placed against the old chart.
+        next.held_taken = true;
         Ok(next)
     }
 
@@ -227,6 +235,7 @@ impl BlockPlannerCore {
         next.position = self.position;
         next.t_first = self.t_first;
         next.routes_planned = self.routes_planned;
+        next.held_taken = self.held_taken;
         Ok(next)
     }
 
@@ -246,6 +255,50 @@ impl BlockPlannerCore {
         jumped_at: Option<f64>,
     ) -> Result<PeerUse, PeerRefusal> {
         self.drift.take_peer(peer, now, jumped_at)
+    }
+
+    /// The obstacles path_selector holds (`hgq/held_obstacles`: every one this
+    /// level published before, [`crate::mission::held`]) at time `now`, the clock
+    /// last gone back at `jumped_at`: a restarted upper level gets back what it
+    /// had confirmed instead of confirming it again from zero (issue 12, item 3;
+    /// paper step 2's belief). Taken once per core, the first non-empty set of
+    /// this clock's run: each obstacle becomes a confirmed track as it was
+    /// published ([`ObstacleBelief::adopt`]: its variance and hits), unless it
+    /// lies in a charted cell or within the gate of a confirmed track (the
+    /// obstacles this core confirmed itself before the set came are kept). Not
+    /// "only while nothing is confirmed": a restarted planner in view of a rock
+    /// confirms it within a few scans, before the latched set has passed the
+    /// trust gate. Refused whole (`Err`) when malformed: a non-finite number, a
+    /// negative variance, an obstacle outside the map. The route is planned
+    /// again when the block statistics moved ([`BlockPlannerCore::update`]).
+    pub fn take_held_obstacles(
+        &mut self,
+        set: &HeldObstacles,
+        now: f64,
+        jumped_at: Option<f64>,
+    ) -> Result<HeldUse, HeldRefusal> {
+        let grid = &self.map.grid;
+        held::check(set, |o| grid.contains_point(&o.mean))?;
+        if let Some(k) = held::kept(set, now, jumped_at, self.held_taken) {
+            return Ok(HeldUse::Kept(k));
+        }
+        let planar = self.map.grid.dims == 2;
+        let (mut added, mut known) = (0, 0);
+        for o in &set.obstacles {
+            let mut o = *o;
+            if planar {
+                o.mean.z = 0.0;
+            }
+            if charted_cell(&self.map, &o.mean).is_some() {
+                known += 1;
+            } else if self.belief.adopt(&o, planar).is_some() {
+                added += 1;
+            } else {
+                known += 1;
+            }
+        }
+        self.held_taken = true;
+        Ok(HeldUse::Taken { added, known })
     }
 
     /// The vehicle's position from odometry (corrected by the observed drift).

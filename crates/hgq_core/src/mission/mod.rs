@@ -18,6 +18,7 @@
 
 pub mod block_planner;
 pub mod command;
+pub mod held;
 pub mod messages;
 pub mod navigate;
 pub mod selector;

@@ -1166,3 +1166,175 @@ fn a_restarted_level_starts_from_the_other_levels_drift() {
     ));
     assert_eq!(s.drift().bias(), Vector3::zeros());
 }
+
+/// An upper level that confirmed two new obstacles, (4.5, 3.5) and (4.5, 9.5),
+/// from 8 scans each (drift off: the returns are where the odometry says).
+fn upper_with_two_obstacles() -> BlockPlannerCore {
+    let mut u = upper(UpperConfig {
+        drift: DriftParams {
+            enabled: false,
+            ..DriftParams::default()
+        },
+        ..UpperConfig::default()
+    });
+    scans(&mut u, Point::new(2.5, 3.5, 0.0), 0.0, &[det(2.0, 0.0)], 8);
+    scans(&mut u, Point::new(2.5, 9.5, 0.0), 0.0, &[det(2.0, 0.0)], 8);
+    assert_eq!(u.obstacles().len(), 2, "{:?}", u.obstacles());
+    u
+}
+
+#[test]
+fn a_restarted_upper_level_takes_back_the_obstacles_it_had_published() {
+    use crate::mission::held::{HeldKept, HeldObstacles, HeldUse};
+    let before = upper_with_two_obstacles();
+    let published = before.obstacles();
+    let set = HeldObstacles {
+        obstacles: published.clone(),
+        stamp: 40.0,
+    };
+    // The restarted level: nothing known, then path_selector's set.
+    let mut u = upper(UpperConfig::default());
+    assert!(u.obstacles().is_empty());
+    assert_eq!(
+        u.take_held_obstacles(&set, 40.3, None),
+        Ok(HeldUse::Taken { added: 2, known: 0 })
+    );
+    // The same obstacles, means, variances and hits, as it had published.
+    let after = u.obstacles();
+    assert_eq!(after.len(), 2);
+    for (a, b) in after.iter().zip(&published) {
+        assert!((a.mean - b.mean).norm() < 1e-12, "{a:?} {b:?}");
+        assert!((a.var - b.var).abs() < 1e-15, "{a:?} {b:?}");
+        assert_eq!(a.hits, b.hits);
+        assert!(a.hits >= HgqParams::default().confirm_hits);
+    }
+    // Once: a second set is no news.
+    assert_eq!(
+        u.take_held_obstacles(&set, 41.0, None),
+        Ok(HeldUse::Kept(HeldKept::Taken))
+    );
+    // Its returns merge into the adopted tracks: no second track, no
+    // re-confirmation.
+    let (confirmed, _) = u.on_detections(&Point::new(2.5, 3.5, 0.0), 0.0, 0.0, &[det(2.0, 0.0)]);
+    assert!(confirmed.is_empty());
+    assert_eq!(u.obstacles().len(), 2);
+    assert_eq!(u.obstacles()[0].hits, published[0].hits + 1);
+    // The block statistics are those of before: the same route from the same
+    // place to the same goal (both levels' random choices seeded alike).
+    let mut b2 = upper(UpperConfig::default());
+    b2.take_held_obstacles(&set, 40.0, None).unwrap();
+    let mut fresh_before = before
+        .with_params(HgqParams::default(), UpperConfig::default())
+        .unwrap();
+    for c in [&mut b2, &mut fresh_before] {
+        c.on_position(50.0, Point::new(1.5, 1.5, 0.0)).unwrap();
+    }
+    let r1 = b2.update(50.0).unwrap().cloned();
+    let r2 = fresh_before.update(50.0).unwrap().cloned();
+    assert!(r1.is_some());
+    assert_eq!(r1.map(|r| r.blocks), r2.map(|r| r.blocks));
+}
+
+#[test]
+fn own_confirmations_stay_and_a_held_set_is_merged_into_them_once() {
+    use crate::mission::held::{HeldKept, HeldObstacles, HeldUse};
+    let published = upper_with_two_obstacles().obstacles();
+    // The restarted level confirmed (4.5, 3.5) itself before the set came, and
+    // holds a tentative track near (4.5, 9.5).
+    let mut u = upper(UpperConfig {
+        drift: DriftParams {
+            enabled: false,
+            ..DriftParams::default()
+        },
+        ..UpperConfig::default()
+    });
+    scans(&mut u, Point::new(2.5, 3.5, 0.0), 0.0, &[det(2.0, 0.0)], 3);
+    u.on_detections(&Point::new(2.5, 9.5, 0.0), 0.0, 0.0, &[det(2.1, 0.0)]);
+    assert_eq!(u.obstacles().len(), 1);
+    assert_eq!(u.belief().len(), 2);
+    // A charted cell's estimate in the set is no news either.
+    let mut obstacles = published.clone();
+    obstacles.push(ObstacleEstimate {
+        mean: Point::new(6.5, 4.5, 0.0),
+        var: 0.01,
+        hits: 5,
+    });
+    let set = HeldObstacles {
+        obstacles,
+        stamp: 10.0,
+    };
+    assert_eq!(
+        u.take_held_obstacles(&set, 10.0, None),
+        Ok(HeldUse::Taken { added: 1, known: 2 })
+    );
+    // Two obstacles, the tentative track absorbed by the adopted one.
+    assert_eq!(u.obstacles().len(), 2);
+    assert_eq!(u.belief().len(), 2);
+    assert!((u.obstacles()[1].mean - published[1].mean).norm() < 1e-12);
+    assert_eq!(
+        u.take_held_obstacles(&set, 10.0, None),
+        Ok(HeldUse::Kept(HeldKept::Taken))
+    );
+}
+
+#[test]
+fn held_sets_that_are_empty_stale_or_malformed_are_not_taken() {
+    use crate::mission::held::{HeldKept, HeldObstacles, HeldRefusal, HeldUse};
+    let published = upper_with_two_obstacles().obstacles();
+    let mut u = upper(UpperConfig::default());
+    let set = |obstacles: Vec<ObstacleEstimate>, stamp: f64| HeldObstacles { obstacles, stamp };
+    // Nothing held yet: no news, and the one take is not spent on it.
+    assert_eq!(
+        u.take_held_obstacles(&set(vec![], 5.0), 5.0, None),
+        Ok(HeldUse::Kept(HeldKept::Empty))
+    );
+    // Sent before the clock went back (a restarted simulator): stamped after
+    // now, or before the jump this node saw. path_selector re-sends it.
+    assert_eq!(
+        u.take_held_obstacles(&set(published.clone(), 300.0), 4.0, None),
+        Ok(HeldUse::Kept(HeldKept::FromTheFuture))
+    );
+    assert_eq!(
+        u.take_held_obstacles(&set(published.clone(), 2.0), 4.0, Some(3.0)),
+        Ok(HeldUse::Kept(HeldKept::BeforeTimeJump))
+    );
+    // Malformed: refused whole, nothing taken.
+    let mut bad = published.clone();
+    bad[1].var = -1.0;
+    assert!(matches!(
+        u.take_held_obstacles(&set(bad, 5.0), 5.0, None),
+        Err(HeldRefusal::NotValid { index: 1, .. })
+    ));
+    let mut bad = published.clone();
+    bad[0].mean.x = f64::NAN;
+    assert!(matches!(
+        u.take_held_obstacles(&set(bad, 5.0), 5.0, None),
+        Err(HeldRefusal::NotValid { index: 0, .. })
+    ));
+    let mut bad = published.clone();
+    bad[1].mean.y = 40.0;
+    assert!(matches!(
+        u.take_held_obstacles(&set(bad, 5.0), 5.0, None),
+        Err(HeldRefusal::OutsideMap { index: 1, .. })
+    ));
+    assert!(matches!(
+        u.take_held_obstacles(&set(published.clone(), f64::INFINITY), 5.0, None),
+        Err(HeldRefusal::Stamp(_))
+    ));
+    assert!(u.obstacles().is_empty());
+    // The re-sent set, stamped after the jump, is taken; a time jump keeps it.
+    assert_eq!(
+        u.take_held_obstacles(&set(published.clone(), 3.5), 4.0, Some(3.0)),
+        Ok(HeldUse::Taken { added: 2, known: 0 })
+    );
+    u.on_time_jump();
+    assert_eq!(u.obstacles().len(), 2);
+    // A new chart starts the belief again and takes no set placed on the old.
+    let next = u.on_new_chart(map(), &[2, 2]).unwrap();
+    let mut next = next;
+    assert!(next.obstacles().is_empty());
+    assert_eq!(
+        next.take_held_obstacles(&set(published, 6.0), 6.0, None),
+        Ok(HeldUse::Kept(HeldKept::Taken))
+    );
+}

@@ -1,0 +1,140 @@
+//! The obstacles a restarted block_planner gets back (issue 12, item 3): the
+//! upper level's belief (paper step 2: the obstacles "taking sensors
+//! observations into consideration") lives in one process, and a restart used to
+//! start it from zero, so every obstacle was confirmed again, one by one, and each
+//! re-confirmation changed the block route under the lower level. path_selector
+//! keeps every obstacle block_planner published (as landmarks and in its known
+//! map) and latches that set on `hgq/held_obstacles`; a block_planner takes it
+//! once ([`crate::mission::BlockPlannerCore::take_held_obstacles`]).
+//!
+//! What the set is taken as: each obstacle as it was published, mean, variance and
+//! hits, a confirmed track ([`crate::belief::ObstacleBelief::adopt`]). The
+//! variance is the fused estimate's and is kept as it is: the obstacles are
+//! static, time does not widen them, and the same variances give the same block
+//! statistics (paper 3.1, `r = a*h1 + b*(h2 + h3)`), so the restarted planner weighs its blocks
+//! as before. The hits are at least `confirm_hits` (they were confirmed).
+//!
+//! Time jumps: a clock that goes back is a restarted simulator. Its odometry has
+//! not drifted yet, so the drift estimate is reset ([`crate::drift`]); the
+//! obstacles are of the sea, not of the clock, and both planners keep theirs
+//! across a jump (`on_time_jump` keeps the belief and the known obstacles; the
+//! simulated sonar, obstacle_sensor, keeps its world too). So the hand-over
+//! gives a block_planner started after a jump what it would have kept had it
+//! not restarted: path_selector re-sends its set, stamped anew, when it sees the
+//! jump, and a set stamped in the run before the jump (after now, or before the
+//! jump this node saw) is left for the re-sent one.
+
+use crate::drift::FUTURE_TOLERANCE_S;
+use crate::obstacle::ObstacleEstimate;
+
+/// The set path_selector holds, as `hgq/held_obstacles` carries it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldObstacles {
+    /// The obstacles, chart frame.
+    pub obstacles: Vec<ObstacleEstimate>,
+    /// The message's stamp, s on the node's clock.
+    pub stamp: f64,
+}
+
+/// What became of a well-formed set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeldUse {
+    /// Merged into the belief: `added` obstacles became confirmed tracks,
+    /// `known` were known already (within the gate of a confirmed track, or in
+    /// a charted cell).
+    Taken {
+        /// Obstacles added.
+        added: usize,
+        /// Obstacles known already.
+        known: usize,
+    },
+    /// Not taken; the belief is as it was (no news, nothing to log).
+    Kept(HeldKept),
+}
+
+/// Why a well-formed set was not taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeldKept {
+    /// No obstacle in it (path_selector has not heard of any yet).
+    Empty,
+    /// Stamped after now: sent before the clock went back; path_selector
+    /// re-sends it after the jump.
+    FromTheFuture,
+    /// Stamped before the last clock jump back this node saw.
+    BeforeTimeJump,
+    /// A set was taken already since this core was made.
+    Taken,
+}
+
+/// Why a set was refused as malformed (logged once by the node).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HeldRefusal {
+    /// The stamp is not a finite number.
+    #[error("held obstacles stamped {0}: not a finite time")]
+    Stamp(f64),
+    /// An obstacle with a non-finite number or a negative variance.
+    #[error("held obstacle {index} not finite or with a negative variance: {mean:?}, var {var}")]
+    NotValid {
+        /// Its place in the set.
+        index: usize,
+        /// Its mean.
+        mean: [f64; 3],
+        /// Its variance.
+        var: f64,
+    },
+    /// An obstacle outside the map.
+    #[error("held obstacle {index} at {mean:?} is outside the map")]
+    OutsideMap {
+        /// Its place in the set.
+        index: usize,
+        /// Its mean.
+        mean: [f64; 3],
+    },
+}
+
+/// The checks of a set before any obstacle is taken: a malformed set is
+/// refused whole (it is not path_selector's). `inside` says whether a point
+/// lies in the map.
+pub fn check(
+    held: &HeldObstacles,
+    inside: impl Fn(&ObstacleEstimate) -> bool,
+) -> Result<(), HeldRefusal> {
+    if !held.stamp.is_finite() {
+        return Err(HeldRefusal::Stamp(held.stamp));
+    }
+    for (index, o) in held.obstacles.iter().enumerate() {
+        let mean = [o.mean.x, o.mean.y, o.mean.z];
+        if !o.is_valid() {
+            return Err(HeldRefusal::NotValid {
+                index,
+                mean,
+                var: o.var,
+            });
+        }
+        if !inside(o) {
+            return Err(HeldRefusal::OutsideMap { index, mean });
+        }
+    }
+    Ok(())
+}
+
+/// Why a well-formed set stamped `stamp` is not taken at `now` (the clock last
+/// gone back at `jumped_at`) by a core that `taken` one already, if it is not.
+pub fn kept(
+    held: &HeldObstacles,
+    now: f64,
+    jumped_at: Option<f64>,
+    taken: bool,
+) -> Option<HeldKept> {
+    if taken {
+        Some(HeldKept::Taken)
+    } else if held.obstacles.is_empty() {
+        Some(HeldKept::Empty)
+    } else if now.is_finite() && held.stamp > now + FUTURE_TOLERANCE_S {
+        Some(HeldKept::FromTheFuture)
+    } else if jumped_at.is_some_and(|t| held.stamp < t) {
+        Some(HeldKept::BeforeTimeJump)
+    } else {
+        None
+    }
+}
