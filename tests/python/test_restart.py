@@ -157,3 +157,87 @@ def test_a_restarted_path_selector_starts_from_block_planners_drift(launch, bina
     assert len(gaps) >= 4, after
     assert max(gaps) < 0.15, (gaps, after)
     assert math.hypot(*after[-1][1]) > 0.3, after[-1]
+
+
+SMALL_2D_NEW = sl.TEST_SCENARIOS / "small_2d_new.yaml"  # small_2d with 3 obstacles the chart lacks
+
+
+def _xy(msg):
+    return [(p[0], p[1]) for p in sl.cloud_xyz(msg)]
+
+
+def test_a_restarted_block_planner_takes_back_the_obstacles_it_had_confirmed(launch, binary, rclpy_node):
+    """block_planner killed with SIGKILL once it has confirmed obstacles the chart
+    lacks: the restarted node takes them back from path_selector's latched
+    hgq/held_obstacles, so its /hgq/obstacles holds them again (count and
+    positions) within about a second of its first, instead of confirming them one
+    by one again; path_selector plans on the restarted node's route and the
+    vehicle reaches the goal without contact."""
+    from sensor_msgs.msg import PointCloud2
+
+    argv = dict(sl.suite_commands(SMALL_2D_NEW, rtf=1.0, bins=binary("auv_sim").parent))
+    procs = {name: launch(a, name=name) for name, a in argv.items()}
+    io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
+    clouds = []  # (wall, [(x, y)])
+    rclpy_node.node.create_subscription(
+        PointCloud2, "/hgq/obstacles", lambda m: clouds.append((time.monotonic(), _xy(m))), sl.qos_latched())
+    held = []  # (wall, [(x, y)]): path_selector's hgq/held_obstacles
+    rclpy_node.node.create_subscription(
+        PointCloud2, "/hgq/held_obstacles", lambda m: held.append((time.monotonic(), _xy(m))), sl.qos_latched())
+    nav = Nav(rclpy_node)
+    wait_ready(rclpy_node, io, procs, nav)
+    nav.send(*GOAL)
+
+    def known():
+        return int((io.diag("block_planner") or {}).get("known_obstacles", "0"))
+
+    assert io.spin_until(lambda: known() >= 2, 40.0), (known(), outputs(procs))
+    rclpy_node.spin_for(1.0)
+    before = clouds[-1][1]
+    print(f"held by path_selector at the kill: {held[-1][1] if held else None}")
+    start = io.position()
+    os.kill(procs["block_planner"].pid, signal.SIGKILL)
+    procs["block_planner"].wait(timeout=10)
+    rclpy_node.spin_for(2.0)
+    selector_log_at = len(procs["path_selector"].output())
+    restarted_at = time.monotonic()
+    procs["block_planner"] = launch(argv["block_planner"], name="block_planner-restarted")
+    assert io.spin_until(lambda: clouds[-1][0] > restarted_at, 20.0), outputs(procs)
+    first = next(c for c in clouds if c[0] > restarted_at)
+    rclpy_node.spin_for(1.5)
+
+    def holds_before(pts):
+        """Each obstacle of before has its own point in pts within 0.15 m (pts may
+        hold more: obstacles first confirmed since the restart)."""
+        left = list(pts)
+        for b in before:
+            near = [a for a in left if math.dist(a, b) < 0.15]
+            if not near:
+                return False
+            left.remove(min(near, key=lambda a: math.dist(a, b)))
+        return True
+
+    after = [c for c in clouds if first[0] <= c[0] <= first[0] + 1.2]
+    print(f"before the kill: {len(before)} obstacles {before}; after the restart, within 1.2 s of its first "
+          f"/hgq/obstacles ({len(first[1])} points): {[len(c[1]) for c in after]} points")
+    log = procs["block_planner"].output()
+    assert "taken back from path_selector" in log, log[-3000:]
+    assert any(holds_before(c[1]) for c in after), (before, after)
+    ok = io.spin_until(
+        lambda: io.phase() == "reached" and math.dist(io.position(), GOAL) <= sl.GOAL_TOLERANCE + 0.2, 120.0
+    )
+    alive(procs)
+    assert ok, f"not reached: at {io.position()}, phase {io.phase()}\n{outputs(procs)}"
+    assert math.dist(start, GOAL) > 1.0, "killed too late to matter"
+    # Taken back, not confirmed again: the restarted node's confirmations are
+    # of obstacles it did not hold before.
+    taken = next(c for c in after if holds_before(c[1]))
+    print(f"held again {taken[0] - first[0]:.2f} s after the restarted node's first /hgq/obstacles: "
+          f"{len(taken[1])} points, {len(taken[1]) - len(before)} new since the restart")
+    assert len(taken[1]) - len(before) <= log.count("new obstacle(s) confirmed"), (taken, log[-3000:])
+    # path_selector took the restarted node's route (it planned on a block route after the restart).
+    selector_after = procs["path_selector"].output()[selector_log_at:]
+    routes = [ln for ln in selector_after.splitlines() if "planned on the block route" in ln]
+    print("path_selector after the restart:", routes[:4])
+    assert routes, selector_after[-3000:]
+    assert io.max_collisions == 0, io.diag("auv_sim")

@@ -8,8 +8,10 @@
 //!
 //! Subscribes /auv/odom, /sonar/detections (base_link), /goal_pose (map),
 //! hgq/goal (the goals path_selector took, latched) and hgq/odom_drift
-//! (path_selector's drift estimate: a restarted node starts from it; only
-//! path_selector's with `trusted_publishers`).
+//! (path_selector's drift estimate: a restarted node starts from it) and
+//! hgq/held_obstacles (the obstacles path_selector holds, every one this node
+//! published: a restarted node takes them back once); both only path_selector's
+//! with `trusted_publishers`.
 //! Publishes /hgq/obstacles, /hgq/block_route, /hgq/blocks, hgq/odom_drift (all
 //! latched) and /diagnostics (status `block_planner`: phase, known_obstacles,
 //! routes, reason).
@@ -20,6 +22,7 @@ use std::time::Duration;
 use futures::StreamExt;
 use hgq_core::blocks::Block;
 use hgq_core::drift::DriftParams;
+use hgq_core::mission::held::HeldUse;
 use hgq_core::mission::trust::{fully_qualified, Gid, TrustGate};
 use hgq_core::mission::{BlockPlannerCore, UpperConfig, UpperPhase};
 use hgq_core::params::HgqParams;
@@ -32,6 +35,7 @@ use hgq_msgs::std_msgs::{ColorRGBA, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
+use hgq_node::held;
 use hgq_node::inputs::{self, InputError};
 use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
@@ -86,11 +90,12 @@ struct Outputs {
     diagnostics: Diagnostics,
 }
 
-/// With `trusted_publishers`: `hgq/odom_drift` is taken only from the
-/// namespace's path_selector ([`hgq_core::mission::trust`]).
+/// With `trusted_publishers`: `hgq/odom_drift` and `hgq/held_obstacles` are
+/// taken only from the namespace's path_selector ([`hgq_core::mission::trust`]).
 struct Trusted {
     trust: Trust,
     drift: TrustGate<PoseWithCovarianceStamped>,
+    held: TrustGate<PointCloud2>,
 }
 
 struct Planner {
@@ -254,8 +259,55 @@ impl Planner {
         if let Some(sample) = sample {
             t.trust.on_graph(sample, &self.latch);
         }
-        if let Some(m) = t.trust.release(&mut t.drift, odom_drift::TOPIC) {
+        let drift = t.trust.release(&mut t.drift, odom_drift::TOPIC);
+        let held = t.trust.release(&mut t.held, held::TOPIC);
+        if let Some(m) = drift {
             self.on_peer_drift(&m);
+        }
+        if let Some(m) = held {
+            self.on_held(&m);
+        }
+    }
+
+    /// A `hgq/held_obstacles` sample: through the trust gate when it is on.
+    fn held_sample(&mut self, m: PointCloud2, info: &MessageInfo) {
+        let m = match self.trust.as_mut() {
+            None => Some(m),
+            Some(t) => t.trust.admit(&mut t.held, held::TOPIC, info, m),
+        };
+        if let Some(m) = m {
+            self.on_held(&m);
+        }
+    }
+
+    /// The obstacles path_selector holds: taken back once, by a core that has
+    /// not taken a set yet (this node just started;
+    /// [`BlockPlannerCore::take_held_obstacles`]), then published and planned on.
+    fn on_held(&mut self, m: &PointCloud2) {
+        self.watch_time_jumps();
+        let now = self.node.clock().now_secs();
+        let jumped_at = self.jumps.at();
+        match inputs::block_planner::held_obstacles(&mut self.core, m, &self.frames, now, jumped_at)
+        {
+            Ok(HeldUse::Taken { added, known }) => {
+                self.latch.clear("held_obstacles");
+                self.node.logger().info(format!(
+                    "{added} obstacle(s) taken back from path_selector on {} ({known} known already), {} known",
+                    held::TOPIC,
+                    self.core.obstacles().len()
+                ));
+                self.publish_obstacles();
+                self.update();
+            }
+            Ok(HeldUse::Kept(_)) => {
+                self.latch.clear("held_obstacles");
+            }
+            Err(e) => {
+                self.latch.report(
+                    "held_obstacles",
+                    format!("{} from path_selector refused: {e}", held::TOPIC),
+                );
+            }
         }
     }
 
@@ -560,7 +612,7 @@ async fn run() -> Result<(), String> {
         .declare_range("alpha", d.alpha, 0.001, 1.0, "Learning rate (paper: 0.7); default: the scenario's")
         .declare_range("publish_rate_hz", 2.0, 0.1, 100.0, "Planning / publishing rate [Hz]")
         .declare("chart_drift", true, "Correct the odometry's drift with sonar returns of charted cells (cell-centre returns)")
-        .declare("trusted_publishers", true, "Take hgq/odom_drift only from the path_selector of this namespace, by the writer's node in the ROS graph (read at start)")
+        .declare("trusted_publishers", true, "Take hgq/odom_drift and hgq/held_obstacles only from the path_selector of this namespace, by the writer's node in the ROS graph (read at start)")
         .build()
         .map_err(|e| e.to_string())?;
     let log = node.logger().clone();
@@ -629,6 +681,14 @@ async fn run() -> Result<(), String> {
     let drift_sub = node
         .subscription::<PoseWithCovarianceStamped>(odom_drift::TOPIC, qos::latched_depth(4))
         .map_err(|e| e.to_string())?;
+    // The obstacles path_selector holds, latched: a restarted node takes them back.
+    let held_sub = node
+        .subscription_limited::<PointCloud2>(
+            held::TOPIC,
+            qos::latched(),
+            inputs::block_planner::held_limits(&core),
+        )
+        .map_err(|e| e.to_string())?;
     let trusted_publishers = node
         .param_bool("trusted_publishers")
         .map_err(|e| e.to_string())?;
@@ -640,11 +700,12 @@ async fn run() -> Result<(), String> {
     let trusted = trusted_publishers.then(|| {
         let expected = fully_qualified(node.namespace(), "path_selector");
         log.info(format!(
-            "hgq/odom_drift is taken only from {expected} (trusted_publishers)"
+            "hgq/odom_drift and hgq/held_obstacles are taken only from {expected} (trusted_publishers)"
         ));
         Trusted {
             trust: Trust::new(log.clone()),
-            drift: TrustGate::new(expected, hgq_node::trust::HOLD_S),
+            drift: TrustGate::new(expected.clone(), hgq_node::trust::HOLD_S),
+            held: TrustGate::new(expected, hgq_node::trust::HOLD_S),
         }
     });
 
@@ -696,6 +757,7 @@ async fn run() -> Result<(), String> {
         let mut taken_goals = pin!(taken_goal_sub.async_stream());
         let mut tf_static = pin!(tf_static_sub.async_stream());
         let mut drifts = pin!(drift_sub.async_stream());
+        let mut helds = pin!(held_sub.async_stream());
         let mut graph: std::pin::Pin<Box<dyn futures::Stream<Item = _> + Send + '_>> =
             match &graph_sub {
                 Some(sub) => Box::pin(sub.async_stream()),
@@ -739,6 +801,10 @@ async fn run() -> Result<(), String> {
                     Ok((m, info)) => p.drift_sample(m, &info),
                     Err(e) => { p.latch.report(&limits::read_key("odom_drift", &e), format!("hgq/odom_drift: {}", limits::read_reason(&e))); }
                 },
+                Some(m) = helds.next() => match m {
+                    Ok((m, info)) => p.held_sample(m, &info),
+                    Err(e) => { p.latch.report(&limits::read_key("held_obstacles", &e), format!("{}: {}", held::TOPIC, limits::read_reason(&e))); }
+                },
                 Some(m) = graph.next() => p.on_graph(Some(m)),
                 Some(m) = maps.next() => match m {
                     Ok((m, _)) => { if p.on_map(&m, &chart_rules) { p.update(); } }
@@ -762,6 +828,7 @@ async fn run() -> Result<(), String> {
         taken_goal_sub,
         tf_static_sub,
         drift_sub,
+        held_sub,
         graph_sub,
         map_sub,
     ));

@@ -268,9 +268,10 @@ impl ObstacleBelief {
     /// covariance of its `var` (in 2D, `planar`, the z axis is left at the
     /// observations' 1e-9 m^2) and its hits, at least `confirm_hits` (it was
     /// confirmed). Later detections merge into it as into any track. Not taken
-    /// (`None`) when it is not valid ([`ObstacleEstimate::is_valid`]) or a
-    /// confirmed track lies within the gate already (it is known); tentative
-    /// tracks within the gate are dropped (their returns are this obstacle's).
+    /// (`None`) when it is not valid ([`ObstacleEstimate::is_valid`]). Tentative
+    /// tracks within the gate are dropped (their returns are this obstacle's);
+    /// confirmed ones are the caller's to weigh (two confirmed tracks of one
+    /// planner may lie nearer than the gate: they started apart and moved).
     /// Returns the new track's id.
     pub fn adopt(&mut self, est: &ObstacleEstimate, planar: bool) -> Option<u64> {
         if !est.is_valid() {
@@ -281,13 +282,6 @@ impl ObstacleBelief {
             mean.z = 0.0;
         }
         let gate = self.gate_m;
-        if self
-            .tracks
-            .iter()
-            .any(|t| t.confirmed && (t.mean - mean).norm() <= gate)
-        {
-            return None;
-        }
         self.tracks
             .retain(|t| t.confirmed || (t.mean - mean).norm() > gate);
         let mut cov = Matrix3::identity() * est.var.max(1e-9);

@@ -4,6 +4,7 @@
 //! that drive a core through them run exactly the node's input path.
 
 use hgq_core::drift::DriftParams;
+use hgq_core::mission::held::{HeldRefusal, HeldUse};
 use hgq_core::mission::navigate;
 use hgq_core::mission::{
     BlockPlannerCore, MissionError, NavFailure, Navigation, PathSelectorCore, RouteUse,
@@ -38,6 +39,9 @@ pub enum InputError {
     /// A sensor message came before any odometry to place it with.
     #[error("no odometry yet")]
     NoPose,
+    /// The held obstacles were malformed.
+    #[error(transparent)]
+    Held(#[from] HeldRefusal),
 }
 
 impl InputError {
@@ -48,6 +52,7 @@ impl InputError {
             InputError::Route(_) => "route",
             InputError::Core(_) => "values",
             InputError::NoPose => "before_odometry",
+            InputError::Held(_) => "held",
         }
     }
 }
@@ -367,5 +372,26 @@ pub mod block_planner {
     ) -> Result<Point, InputError> {
         let g = frames.to_chart(&convert::pose_position(m)?);
         Ok(core.set_goal_pose(frames.core_frame(&m.header.frame_id), g)?)
+    }
+
+    /// The largest `hgq/held_obstacles` on the core's map ([`limits::obstacles`]).
+    pub fn held_limits(core: &BlockPlannerCore) -> Limits {
+        limits::obstacles(core.map().grid.len())
+    }
+
+    /// `hgq/held_obstacles` (path_selector's copy of the obstacles this node
+    /// published, latched) at node time `now`, the clock last gone back at
+    /// `jumped_at` ([`crate::held::from_msg`], then
+    /// [`BlockPlannerCore::take_held_obstacles`]).
+    pub fn held_obstacles(
+        core: &mut BlockPlannerCore,
+        m: &PointCloud2,
+        frames: &Frames,
+        now: f64,
+        jumped_at: Option<f64>,
+    ) -> Result<HeldUse, InputError> {
+        let max = limits::obstacle_points(core.map().grid.len());
+        let set = crate::held::from_msg(m, frames, max)?;
+        Ok(core.take_held_obstacles(&set, now, jumped_at)?)
     }
 }

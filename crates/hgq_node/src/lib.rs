@@ -38,6 +38,7 @@ pub mod convert;
 pub mod diagnostics;
 pub mod env;
 pub mod frames;
+pub mod held;
 pub mod inputs;
 pub mod limits;
 pub mod logging;

@@ -13,7 +13,9 @@
 //! and hgq/odom_drift (block_planner's drift estimate: a restarted node starts
 //! from it).
 //! Publishes /auv/cmd_vel (body frame), /hgq/path, /hgq/candidates,
-//! /hgq/q_field (latched), /hgq/estimate, hgq/odom_drift (latched), map -> odom
+//! /hgq/q_field (latched), /hgq/estimate, hgq/odom_drift (latched),
+//! hgq/held_obstacles (latched: every obstacle block_planner published, the
+//! latest estimate of each, for a restarted block_planner), map -> odom
 //! on /tf and /diagnostics (status `path_selector`: phase, switches,
 //! distance_to_goal_m, reason).
 
@@ -42,6 +44,7 @@ use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
+use hgq_node::held::{self, HeldPublisher};
 use hgq_node::inputs::{self, InputError};
 use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
@@ -123,6 +126,9 @@ struct Outputs {
     tf: Publisher<TFMessage>,
     /// The drift estimate, latched on `hgq/odom_drift` for block_planner.
     drift: DriftPublisher,
+    /// Every obstacle block_planner published, latched on
+    /// `hgq/held_obstacles`: a restarted block_planner takes them back.
+    held: HeldPublisher,
     diagnostics: Diagnostics,
 }
 
@@ -424,6 +430,7 @@ impl Selector {
         for o in outcomes {
             self.log_switch(&o, "new obstacle");
         }
+        self.publish_held();
     }
 
     fn on_goal(&mut self, m: &PoseStamped) {
@@ -458,6 +465,9 @@ impl Selector {
             Ok(next) => {
                 self.core = next;
                 self.frames.origin = hgq_node::chart::origin(m);
+                // The old chart's obstacles are not this chart's.
+                self.out.held.resend();
+                self.publish_held();
                 self.odom = None;
                 self.published_version = None;
                 self.latch.clear("map");
@@ -663,7 +673,19 @@ impl Selector {
         {
             self.core.on_time_jump();
             self.goal_stamp.reset();
+            // The set is kept across the jump: sent again, stamped in the new run.
+            self.out.held.resend();
+            self.publish_held();
         }
+    }
+
+    /// The obstacles held for block_planner on `hgq/held_obstacles`, when they
+    /// changed ([`HeldPublisher`]).
+    fn publish_held(&mut self) {
+        let h = self.header();
+        self.out
+            .held
+            .publish(h, self.core.held_obstacles(), &self.frames, &self.latch);
     }
 
     fn control(&mut self) {
@@ -973,6 +995,10 @@ async fn run() -> Result<(), String> {
             .map_err(|e| e.to_string())?,
         drift: DriftPublisher::new(
             node.publisher(odom_drift::TOPIC, qos::latched())
+                .map_err(|e| e.to_string())?,
+        ),
+        held: HeldPublisher::new(
+            node.publisher(held::TOPIC, qos::latched())
                 .map_err(|e| e.to_string())?,
         ),
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,

@@ -283,15 +283,19 @@ impl BlockPlannerCore {
             return Ok(HeldUse::Kept(k));
         }
         let planar = self.map.grid.dims == 2;
+        // The obstacles this core confirmed itself; the set's own obstacles may
+        // lie nearer each other than the gate (tracks that moved), and all stay.
+        let own: Vec<Point> = self.belief.confirmed().iter().map(|t| t.mean).collect();
+        let gate = self.params.merge_gate_m;
         let (mut added, mut known) = (0, 0);
         for o in &set.obstacles {
             let mut o = *o;
             if planar {
                 o.mean.z = 0.0;
             }
-            if charted_cell(&self.map, &o.mean).is_some() {
-                known += 1;
-            } else if self.belief.adopt(&o, planar).is_some() {
+            let is_known = charted_cell(&self.map, &o.mean).is_some()
+                || own.iter().any(|m| (m - o.mean).norm() <= gate);
+            if !is_known && self.belief.adopt(&o, planar).is_some() {
                 added += 1;
             } else {
                 known += 1;

@@ -3,9 +3,10 @@
 //! observations into consideration") lives in one process, and a restart used to
 //! start it from zero, so every obstacle was confirmed again, one by one, and each
 //! re-confirmation changed the block route under the lower level. path_selector
-//! keeps every obstacle block_planner published (as landmarks and in its known
-//! map) and latches that set on `hgq/held_obstacles`; a block_planner takes it
-//! once ([`crate::mission::BlockPlannerCore::take_held_obstacles`]).
+//! keeps every obstacle block_planner published ([`HeldSet`]: the latest
+//! estimate of each) and latches that set on `hgq/held_obstacles`; a
+//! block_planner takes it once
+//! ([`crate::mission::BlockPlannerCore::take_held_obstacles`]).
 //!
 //! What the set is taken as: each obstacle as it was published, mean, variance and
 //! hits, a confirmed track ([`crate::belief::ObstacleBelief::adopt`]). The
@@ -26,6 +27,82 @@
 
 use crate::drift::FUTURE_TOLERANCE_S;
 use crate::obstacle::ObstacleEstimate;
+
+/// Every obstacle the upper level published (`/hgq/obstacles`), the latest
+/// estimate of each: a published obstacle replaces the held one nearest to it
+/// within the merge gate (the same obstacle, refined by more returns), else it
+/// is added; none is removed. So a restart of block_planner, whose first sets
+/// are empty or partial, takes nothing away, and the set handed back is what
+/// the planner had published last, not its first, coarser estimates.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HeldSet {
+    obstacles: Vec<ObstacleEstimate>,
+    version: u64,
+}
+
+impl HeldSet {
+    /// An empty set.
+    pub fn new() -> HeldSet {
+        HeldSet::default()
+    }
+
+    /// One `/hgq/obstacles` set (chart frame) merged in with the merge gate
+    /// `gate_m` (m); invalid estimates are skipped. Each held obstacle is
+    /// replaced by one published obstacle at most, the nearest pairs first;
+    /// published ones left over are added. Returns whether the set changed.
+    pub fn merge(&mut self, published: &[ObstacleEstimate], gate_m: f64) -> bool {
+        let valid: Vec<&ObstacleEstimate> = published.iter().filter(|o| o.is_valid()).collect();
+        // Pairs within the gate, nearest first: each held obstacle goes to the
+        // published one nearest it, each published one to one held at most.
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (j, o) in valid.iter().enumerate() {
+            for (i, h) in self.obstacles.iter().enumerate() {
+                let d = (h.mean - o.mean).norm();
+                if d <= gate_m {
+                    pairs.push((d, i, j));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut held_to = vec![None; self.obstacles.len()];
+        let mut matched = vec![false; valid.len()];
+        for (_, i, j) in pairs {
+            if held_to[i].is_none() && !matched[j] {
+                held_to[i] = Some(j);
+                matched[j] = true;
+            }
+        }
+        let mut changed = false;
+        for (i, j) in held_to.iter().enumerate() {
+            if let Some(j) = *j {
+                if self.obstacles[i] != *valid[j] {
+                    self.obstacles[i] = *valid[j];
+                    changed = true;
+                }
+            }
+        }
+        for (j, o) in valid.iter().enumerate() {
+            if !matched[j] {
+                self.obstacles.push(**o);
+                changed = true;
+            }
+        }
+        if changed {
+            self.version += 1;
+        }
+        changed
+    }
+
+    /// The obstacles held, in the order first published.
+    pub fn obstacles(&self) -> &[ObstacleEstimate] {
+        &self.obstacles
+    }
+
+    /// Incremented at every change.
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+}
 
 /// The set path_selector holds, as `hgq/held_obstacles` carries it.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,5 +213,58 @@ pub fn kept(
         Some(HeldKept::BeforeTimeJump)
     } else {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::Point;
+
+    fn est(x: f64, y: f64, var: f64, hits: u32) -> ObstacleEstimate {
+        ObstacleEstimate {
+            mean: Point::new(x, y, 0.0),
+            var,
+            hits,
+        }
+    }
+
+    #[test]
+    fn the_held_set_keeps_the_latest_estimate_of_every_obstacle_ever_published() {
+        let mut h = HeldSet::new();
+        assert!(h.merge(&[est(4.6, 3.4, 0.02, 3), est(4.5, 9.5, 0.02, 3)], 0.5));
+        // Refined: the same obstacles, more hits; plus a new one.
+        assert!(h.merge(
+            &[
+                est(4.52, 3.48, 0.005, 12),
+                est(4.5, 9.5, 0.02, 3),
+                est(8.5, 1.5, 0.02, 3)
+            ],
+            0.5
+        ));
+        assert_eq!(
+            h.obstacles(),
+            &[
+                est(4.52, 3.48, 0.005, 12),
+                est(4.5, 9.5, 0.02, 3),
+                est(8.5, 1.5, 0.02, 3)
+            ]
+        );
+        let v = h.version();
+        // The same set again is no change; an empty or partial one (a
+        // restarted block_planner) takes nothing away.
+        assert!(!h.merge(&[est(8.5, 1.5, 0.02, 3)], 0.5));
+        assert!(!h.merge(&[], 0.5));
+        assert_eq!(h.version(), v);
+        assert_eq!(h.obstacles().len(), 3);
+        // Two published obstacles near one held one: the nearer replaces it,
+        // the other is added (one held obstacle is replaced once per set),
+        // whatever their order.
+        assert!(h.merge(&[est(8.9, 1.5, 0.02, 4), est(8.6, 1.5, 0.02, 4)], 0.5));
+        assert_eq!(h.obstacles().len(), 4);
+        assert_eq!(h.obstacles()[2], est(8.6, 1.5, 0.02, 4));
+        assert_eq!(h.obstacles()[3], est(8.9, 1.5, 0.02, 4));
+        // Not valid: skipped.
+        assert!(!h.merge(&[est(f64::NAN, 1.0, 0.1, 3)], 0.5));
     }
 }

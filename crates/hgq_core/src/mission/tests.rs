@@ -1252,25 +1252,33 @@ fn own_confirmations_stay_and_a_held_set_is_merged_into_them_once() {
     u.on_detections(&Point::new(2.5, 9.5, 0.0), 0.0, 0.0, &[det(2.1, 0.0)]);
     assert_eq!(u.obstacles().len(), 1);
     assert_eq!(u.belief().len(), 2);
-    // A charted cell's estimate in the set is no news either.
+    // A charted cell's estimate in the set is no news either. Two of the set's
+    // obstacles 0.36 m apart (tracks that started a gate apart and moved) both
+    // come back.
     let mut obstacles = published.clone();
     obstacles.push(ObstacleEstimate {
         mean: Point::new(6.5, 4.5, 0.0),
         var: 0.01,
         hits: 5,
     });
+    let near = ObstacleEstimate {
+        mean: published[1].mean + Vector3::new(-0.2, 0.3, 0.0),
+        ..published[1]
+    };
+    obstacles.push(near);
     let set = HeldObstacles {
         obstacles,
         stamp: 10.0,
     };
     assert_eq!(
         u.take_held_obstacles(&set, 10.0, None),
-        Ok(HeldUse::Taken { added: 1, known: 2 })
+        Ok(HeldUse::Taken { added: 2, known: 2 })
     );
-    // Two obstacles, the tentative track absorbed by the adopted one.
-    assert_eq!(u.obstacles().len(), 2);
-    assert_eq!(u.belief().len(), 2);
+    // Three obstacles, the tentative track absorbed by the adopted ones.
+    assert_eq!(u.obstacles().len(), 3);
+    assert_eq!(u.belief().len(), 3);
     assert!((u.obstacles()[1].mean - published[1].mean).norm() < 1e-12);
+    assert!((u.obstacles()[2].mean - near.mean).norm() < 1e-12);
     assert_eq!(
         u.take_held_obstacles(&set, 10.0, None),
         Ok(HeldUse::Kept(HeldKept::Taken))

@@ -16,6 +16,7 @@ mod react;
 
 pub use config::{PeerPlanner, SelectorConfig};
 
+use super::held::HeldSet;
 use super::messages::{check_goal, goal_in_map, odometry_covariance};
 use super::MissionError;
 use crate::blocks::Block;
@@ -155,6 +156,9 @@ pub struct PathSelectorCore {
     other_route: Option<Vec<Block>>,
     tried_route: Option<(Vec<Block>, Point)>,
     known: Vec<ObstacleEstimate>,
+    /// Every obstacle the upper level published, the latest estimate of each:
+    /// handed back to a restarted upper level ([`crate::mission::held`]).
+    held: HeldSet,
     /// The chart with the cells of the upper level's confirmed obstacles: the
     /// landmarks of the drift observer ([`SelectorConfig::confirmed_landmarks`]).
     landmarks: World,
@@ -230,6 +234,7 @@ impl PathSelectorCore {
             other_route: None,
             tried_route: None,
             known: Vec::new(),
+            held: HeldSet::new(),
             landmarks,
             gate_m,
             phase: Phase::WaitingForOdometry,
@@ -288,6 +293,11 @@ impl PathSelectorCore {
     /// Obstacles taken in as new so far.
     pub fn known_obstacles(&self) -> &[ObstacleEstimate] {
         &self.known
+    }
+    /// Every obstacle the upper level published, the latest estimate of each
+    /// ([`HeldSet`]), for `hgq/held_obstacles`.
+    pub fn held_obstacles(&self) -> &HeldSet {
+        &self.held
     }
     /// The Kalman estimate (position, velocity) once odometry has arrived.
     pub fn estimate(&self) -> Option<(Point, Vector3<f64>, Matrix3<f64>)> {

@@ -262,6 +262,7 @@ impl PathSelectorCore {
     /// the same cell; a tentative one there becomes certain. Returns what each new
     /// one did.
     pub fn on_obstacles(&mut self, obstacles: &[ObstacleEstimate]) -> Vec<SwitchOutcome> {
+        self.held.merge(obstacles, self.gate_m);
         self.update_landmarks(obstacles);
         let mut out = Vec::new();
         for o in obstacles {
