@@ -8,6 +8,7 @@ launch_scripts/isolated.sh.
 
 import math
 import os
+import re
 import signal
 import sys
 import time
@@ -241,3 +242,47 @@ def test_a_restarted_block_planner_takes_back_the_obstacles_it_had_confirmed(lau
     print("path_selector after the restart:", routes[:4])
     assert routes, selector_after[-3000:]
     assert io.max_collisions == 0, io.diag("auv_sim")
+
+
+def test_a_restarted_obstacle_sensor_releases_no_obstacle_twice(launch, binary, rclpy_node):
+    """obstacle_sensor killed with SIGKILL after three new obstacles appeared (two
+    timed at 0.5 s, one by the vehicle's nearness) and started again 1 s later: it
+    takes them from auv_sim's latched sim/world_changes, so it holds all three
+    before its own schedule runs and announces none of them again; the one timed
+    at 25 s, after the restart, it releases once."""
+    from visualization_msgs.msg import MarkerArray
+
+    argv = dict(sl.suite_commands(SMALL_2D_NEW, rtf=2.0, bins=binary("auv_sim").parent))
+    procs = {name: launch(a, name=name) for name, a in argv.items()}
+    io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
+    markers = []  # (wall, cells) of /sim/obstacles
+    rclpy_node.node.create_subscription(
+        MarkerArray, "/sim/obstacles",
+        lambda m: markers.append((time.monotonic(), sum(len(k.points) for k in m.markers))), sl.qos_latched())
+    wall, new = 5, 4  # the charted wall's cells; the scenario's new obstacles, one cell each
+    assert io.spin_until(lambda: io.sim_time and io.sim_time > 6.0, 40.0), (io.sim_time, outputs(procs))
+    assert markers and markers[-1][1] == wall + 3, (markers[-3:], procs["obstacle_sensor"].output()[-3000:])
+    os.kill(procs["obstacle_sensor"].pid, signal.SIGKILL)
+    procs["obstacle_sensor"].wait(timeout=10)
+    rclpy_node.spin_for(1.0)
+    restarted_at = time.monotonic()
+    procs["obstacle_sensor"] = launch(argv["obstacle_sensor"], name="obstacle_sensor-restarted")
+    assert io.spin_until(lambda: "taken from auv_sim" in procs["obstacle_sensor"].output(), 20.0), outputs(procs)
+    rclpy_node.spin_for(1.0)
+    restarted_sim = io.sim_time
+    assert restarted_sim < 24.0, f"restarted too late for the 25 s obstacle: {restarted_sim}"
+    # Its /sim/obstacles (latched: the rclpy reader gets the newest once matched).
+    assert io.spin_until(lambda: markers[-1][0] > restarted_at and markers[-1][1] == wall + 3, 10.0), markers[-3:]
+    log = procs["obstacle_sensor"].output()
+    # Taken from auv_sim's record (one latched sample or more: each adds what is new).
+    taken = sum(int(n) for n in re.findall(r"(\d+) released dynamic obstacle\(s\) and 0 spawned cell\(s\) taken", log))
+    assert taken == 3, log[-3000:]
+    assert "dynamic obstacle appeared" not in log, log[-3000:]
+    # The late one: released by the restarted sensor, once.
+    assert io.spin_until(lambda: io.sim_time and io.sim_time > 27.0, 40.0), io.sim_time
+    alive(procs)
+    log = procs["obstacle_sensor"].output()
+    assert log.count("dynamic obstacle appeared") == 1, log[-3000:]
+    assert markers[-1][1] == wall + new, markers[-3:]
+    print(f"obstacle_sensor restarted at sim {restarted_sim:.1f} s: held {wall + 3} cells at once, "
+          f"{markers[-1][1]} after the 25 s release; its releases: {log.count('dynamic obstacle appeared')}")

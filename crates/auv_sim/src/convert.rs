@@ -7,10 +7,12 @@ use hgq_msgs::geometry_msgs::{
     Twist as TwistMsg, TwistWithCovariance, Vector3 as Vector3Msg,
 };
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
+use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::Header;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_sim::vehicle::rotate_z;
-use hgq_sim::{CollisionMonitor, CommandHold, Odometry, Twist, VehicleState};
+use hgq_sim::world_changes::FIELDS;
+use hgq_sim::{CollisionMonitor, CommandHold, Odometry, TrueWorld, Twist, VehicleState};
 
 /// Frame names (REP-105; our odom frame coincides with map).
 pub const MAP: &str = "map";
@@ -22,6 +24,16 @@ pub const DIAG_NAME: &str = "auv_sim";
 
 fn point(p: &hgq_core::Point) -> PointMsg {
     PointMsg::new(p.x, p.y, p.z)
+}
+
+/// The true world's changes since t = 0 (`sim/world_changes`, frame `map`):
+/// rows of [`FIELDS`] ([`hgq_sim::world_changes`]).
+pub fn world_changes(w: &TrueWorld, stamp: Time) -> PointCloud2 {
+    let rows = w.changes().to_rows(&w.world().grid, |i| {
+        w.dynamic_cells(i).and_then(|c| c.first().copied())
+    });
+    PointCloud2::from_points(Header::new(MAP, stamp), &FIELDS, &rows)
+        .expect("rows have one value per field")
 }
 
 /// The noisy odometry: frame `odom`, child `base_link`, twist in `base_link`,

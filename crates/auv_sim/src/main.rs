@@ -12,6 +12,7 @@
 //! | `/auv/ground_truth` | nav_msgs/Odometry | best effort, 5 | truth, map -> base_link |
 //! | `/tf` | tf2_msgs/TFMessage | reliable | map -> odom (identity), odom -> base_link |
 //! | `/clock` | rosgraph_msgs/Clock | best effort, 1 | when `publish_clock` |
+//! | `sim/world_changes` | sensor_msgs/PointCloud2 (map; x y z index) | reliable, transient local | the dynamic obstacles released and the cells spawned so far ([`hgq_sim::world_changes`]): a restarted obstacle_sensor starts from them |
 //! | `/diagnostics` | diagnostic_msgs/DiagnosticArray | reliable | status `auv_sim`: `collisions`, `min_clearance_m`, `cmd_timeouts` and `max_cmd_gap_s` (silences of `/auv/cmd_vel`) |
 //!
 //! Stamps are sim time when `publish_clock` is true; otherwise the node's clock at
@@ -31,6 +32,7 @@ use hgq_msgs::diagnostic_msgs::DiagnosticArray;
 use hgq_msgs::geometry_msgs::{PointStamped, Twist as TwistMsg};
 use hgq_msgs::nav_msgs::Odometry as OdometryMsg;
 use hgq_msgs::rosgraph_msgs::Clock;
+use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_node::{limits, qos, ErrorLatch, HgqNode};
 use hgq_sim::{ClockFollower, CollisionMonitor, CommandHold, Every, Pacer, Scenario, TrueWorld};
@@ -135,6 +137,10 @@ async fn run() -> Result<(), BoxError> {
         None
     };
     let diag_pub = node.publisher::<DiagnosticArray>("/diagnostics", qos::diagnostics())?;
+    // What the true world gained since t = 0, latched: a restarted
+    // obstacle_sensor takes it in instead of starting its schedule again.
+    let changes_pub = node.publisher::<PointCloud2>("sim/world_changes", qos::latched())?;
+    let mut changes_sent: Option<u64> = None;
     // Best effort, newest wins, as a thruster driver wants its set-points: a
     // reliable reader withholds every newer command until a lost one is repaired,
     // which under 30 % datagram loss left the vehicle without a command for more
@@ -266,6 +272,12 @@ async fn run() -> Result<(), BoxError> {
                     }
                 }
               }
+              if changes_sent != Some(truth_world.version()) {
+                  match changes_pub.publish(convert::world_changes(&truth_world, stamp(auv.time()))) {
+                      Ok(()) => changes_sent = Some(truth_world.version()),
+                      Err(e) => { latch.report("publish_world_changes", format!("publishing sim/world_changes failed: {e:?}")); }
+                  }
+              }
               if let (Some(c), true) = (&clock_pub, n > 0) {
                   if let Err(e) = c.publish(Clock { clock: stamp(auv.time()) }) {
                       latch.report("publish_clock", format!("publishing /clock failed: {e:?}"));
@@ -282,7 +294,14 @@ async fn run() -> Result<(), BoxError> {
         hold.timeouts(),
         hold.max_gap_s()
     ));
-    drop((odom_pub, truth_pub, tf_pub, clock_pub, diag_pub));
+    drop((
+        odom_pub,
+        truth_pub,
+        tf_pub,
+        clock_pub,
+        diag_pub,
+        changes_pub,
+    ));
     drop(cmds);
     drop(spawns);
     drop((cmd_sub, spawn_sub));

@@ -22,6 +22,7 @@ pub mod params;
 pub mod scenario;
 pub mod sonar;
 pub mod vehicle;
+pub mod world_changes;
 
 pub use collision::{clearance, clearance_within, collides};
 pub use hgq_site::Site;

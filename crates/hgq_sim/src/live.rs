@@ -15,6 +15,7 @@
 use crate::collision::{clearance_within, collides, nearest_obstacle_within};
 use crate::scenario::{DynamicSchedule, Scenario};
 use crate::vehicle::Twist;
+use crate::world_changes::{Taken, WorldChanges};
 use hgq_core::{Cell, Grid, Point, Shape, World};
 use std::collections::HashMap;
 
@@ -80,6 +81,8 @@ pub struct TrueWorld {
     version: u64,
     /// When each released dynamic obstacle's cells became obstacles (poll time).
     appeared: HashMap<Cell, f64>,
+    /// The cells that became obstacles by a spawn, in order.
+    spawned: Vec<Cell>,
 }
 
 impl TrueWorld {
@@ -90,6 +93,7 @@ impl TrueWorld {
             schedule: scenario.schedule(),
             version: 0,
             appeared: HashMap::new(),
+            spawned: Vec::new(),
         }
     }
 
@@ -149,7 +153,50 @@ impl TrueWorld {
         if !new.is_empty() {
             self.version += 1;
         }
+        self.spawned.extend(&new);
         Ok(new)
+    }
+
+    /// What this world gained since t = 0: the dynamic obstacles released and
+    /// the cells spawned ([`crate::world_changes`]).
+    pub fn changes(&self) -> WorldChanges {
+        WorldChanges {
+            released: self.schedule.released_indices(),
+            spawned: self.spawned.clone(),
+        }
+    }
+
+    /// Another node's [`TrueWorld::changes`] of the same scenario taken in
+    /// (a restarted node: its schedule starts again at its start): each
+    /// obstacle released there is released here without its trigger, so it is
+    /// never released (announced) a second time, and each spawned cell becomes
+    /// an obstacle. What this world holds already is left as it is, so taking a
+    /// record again, or an older one, changes nothing. Returns what was added.
+    /// A record of another scenario is refused earlier, by
+    /// [`WorldChanges::from_rows`] with [`TrueWorld::dynamic_cells`].
+    pub fn take_changes(&mut self, changes: &WorldChanges) -> Taken {
+        let mut taken = Taken::default();
+        for &i in &changes.released {
+            if let Some(shape) = self.schedule.mark_released(i) {
+                self.world.add_shape(&shape);
+                taken.released += 1;
+            }
+        }
+        for &c in &changes.spawned {
+            if self.world.set_obstacle(c, true) {
+                self.spawned.push(c);
+                taken.spawned += 1;
+            }
+        }
+        if taken != Taken::default() {
+            self.version += 1;
+        }
+        taken
+    }
+
+    /// The cells of dynamic obstacle `index` (file order), if there is one.
+    pub fn dynamic_cells(&self, index: usize) -> Option<&[Cell]> {
+        self.schedule.cells(index)
     }
 
     /// A spawn request as `/sim/spawn_obstacle` gives it, in frame `frame`

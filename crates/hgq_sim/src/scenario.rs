@@ -123,6 +123,40 @@ impl DynamicSchedule {
     pub fn released(&self) -> usize {
         self.entries.len() - self.pending()
     }
+
+    /// Number of obstacles in the schedule (the file's `dynamic_obstacles`).
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether the schedule holds no obstacle.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The indices (file order) of the obstacles released so far.
+    pub fn released_indices(&self) -> Vec<usize> {
+        (0..self.entries.len())
+            .filter(|&i| self.entries[i].2)
+            .collect()
+    }
+
+    /// The cells of obstacle `index` (file order), if there is one.
+    pub fn cells(&self, index: usize) -> Option<&[Cell]> {
+        self.entries.get(index).map(|e| e.1.as_slice())
+    }
+
+    /// Marks obstacle `index` released without its trigger (another node of the
+    /// same simulation released it already): its shape when it was pending,
+    /// `None` when it was released already or there is no such obstacle.
+    pub fn mark_released(&mut self, index: usize) -> Option<Shape> {
+        let e = self.entries.get_mut(index)?;
+        if e.2 {
+            return None;
+        }
+        e.2 = true;
+        Some(e.0.shape.clone())
+    }
 }
 
 // ---------------------------------------------------------------- scenario

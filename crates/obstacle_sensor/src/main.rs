@@ -9,13 +9,17 @@
 //! |---|---|---|---|
 //! | `/auv/ground_truth` (in) | nav_msgs/Odometry | best effort, 5 | pose and mission time (stamp) |
 //! | `/sim/spawn_obstacle` (in) | geometry_msgs/PointStamped (map) | reliable | a circle/sphere of `spawn_radius_m`, at least the point's cell |
+//! | `sim/world_changes` (in) | sensor_msgs/PointCloud2 (map; x y z index) | reliable, transient local | auv_sim's released obstacles and spawned cells: taken in, so a restarted sensor releases nothing twice ([`hgq_sim::world_changes`]) |
 //! | `/sonar/detections` | sensor_msgs/PointCloud2 (base_link; x y z sigma float32) | best effort, 5 | stamp = truth stamp |
 //! | `/sim/obstacles` | visualization_msgs/MarkerArray | reliable, transient local | one CUBE_LIST of the true cells, on every change |
 //!
 //! Mission time is the ground-truth stamp when `use_sim_time` is true (auv_sim's sim
 //! time starts at 0), else the time since the first ground truth received.
 //! Scans happen at `rate_hz` of mission time, on ground-truth messages (so at most
-//! at auv_sim's odometry rate). Exits 0 on SIGINT/SIGTERM, 1 on a bad parameter or
+//! at auv_sim's odometry rate). The schedule of dynamic obstacles runs once
+//! auv_sim's `sim/world_changes` came (or [`CHANGES_WAIT`] after the first ground
+//! truth without it, logged): a restarted sensor first takes in what auv_sim's
+//! world gained meanwhile. Exits 0 on SIGINT/SIGTERM, 1 on a bad parameter or
 //! scenario.
 
 mod convert;
@@ -28,7 +32,13 @@ use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::{limits, qos, ErrorLatch, HgqNode};
+use hgq_sim::world_changes::{WorldChanges, FIELDS};
 use hgq_sim::{Every, Scenario, Sonar, TrueWorld};
+use std::time::{Duration, Instant};
+
+/// How long the schedule waits for auv_sim's `sim/world_changes` after the
+/// first ground truth (wall time; the latched sample comes with discovery).
+const CHANGES_WAIT: Duration = Duration::from_secs(2);
 
 type BoxError = Box<dyn std::error::Error>;
 
@@ -119,8 +129,19 @@ async fn run() -> Result<(), BoxError> {
     let marker_pub = node.publisher::<MarkerArray>("sim/obstacles", qos::latched())?;
     let truth_sub = node.subscription::<OdometryMsg>("auv/ground_truth", qos::sensor_data())?;
     let spawn_sub = node.subscription::<PointStamped>("sim/spawn_obstacle", qos::reliable(10))?;
+    let rows_max = truth_world.world().grid.len() + scenario.dynamic_obstacles.len();
+    let changes_sub = node.subscription_limited::<PointCloud2>(
+        "sim/world_changes",
+        qos::latched(),
+        limits::cloud(rows_max),
+    )?;
     let mut truths = Box::pin(truth_sub.async_stream());
     let mut spawns = Box::pin(spawn_sub.async_stream());
+    let mut changes = Box::pin(changes_sub.async_stream());
+    // False until auv_sim's world changes came (or the wait ran out): the
+    // schedule does not run before.
+    let mut schedule_on = false;
+    let mut first_truth: Option<Instant> = None;
 
     let latch = ErrorLatch::new(log.clone());
     let publish_markers = |w: &TrueWorld, stamp: Time| {
@@ -159,7 +180,12 @@ async fn run() -> Result<(), BoxError> {
                 let stamp_s = m.header.stamp.as_secs_f64();
                 let t = stamp_s - *origin.get_or_insert(stamp_s);
                 last_stamp = m.header.stamp;
-                let released = truth_world.poll(t, &state.position);
+                let waited = first_truth.get_or_insert_with(Instant::now).elapsed();
+                if !schedule_on && waited >= CHANGES_WAIT {
+                    log.warn(format!("no sim/world_changes from auv_sim within {CHANGES_WAIT:?}: the dynamic obstacles are released by this node's own schedule from its start"));
+                    schedule_on = true;
+                }
+                let released = if schedule_on { truth_world.poll(t, &state.position) } else { Vec::new() };
                 if !released.is_empty() {
                     log.info(format!("t={t:.2}s: dynamic obstacle appeared ({} cells)", released.len()));
                     publish_markers(&truth_world, last_stamp);
@@ -184,6 +210,26 @@ async fn run() -> Result<(), BoxError> {
                 }
                 Err(e) => { latch.report(&limits::read_key("spawn", &e), format!("reading /sim/spawn_obstacle: {}", limits::read_reason(&e))); }
             },
+            Some(m) = changes.next() => match m {
+                Ok((m, _)) => {
+                    match world_changes(&m, &truth_world, rows_max) {
+                        Ok(c) => {
+                            latch.clear("world_changes");
+                            schedule_on = true;
+                            let taken = truth_world.take_changes(&c);
+                            if taken.released + taken.spawned > 0 {
+                                log.info(format!(
+                                    "{} released dynamic obstacle(s) and {} spawned cell(s) taken from auv_sim on sim/world_changes: in the world already, not released again",
+                                    taken.released, taken.spawned
+                                ));
+                                publish_markers(&truth_world, last_stamp);
+                            }
+                        }
+                        Err(e) => { latch.report("world_changes", format!("sim/world_changes refused: {e}")); }
+                    }
+                }
+                Err(e) => { latch.report(&limits::read_key("world_changes", &e), format!("reading sim/world_changes: {}", limits::read_reason(&e))); }
+            },
         }
     };
     log.info(format!(
@@ -194,9 +240,21 @@ async fn run() -> Result<(), BoxError> {
     drop((cloud_pub, marker_pub, tf_static_pub));
     drop(truths);
     drop(spawns);
-    drop((truth_sub, spawn_sub));
+    drop(changes);
+    drop((truth_sub, spawn_sub, changes_sub));
     node.close().await;
     Ok(())
+}
+
+/// auv_sim's `sim/world_changes` as this node's scenario reads it: frame map
+/// (or odom, map in the simulation), at most `rows_max` rows, each a cell of
+/// the map and a dynamic obstacle of this scenario at its cell, or a spawn.
+fn world_changes(m: &PointCloud2, w: &TrueWorld, rows_max: usize) -> Result<WorldChanges, String> {
+    hgq_sim::live::spawn_frame(&m.header.frame_id).map_err(|e| e.to_string())?;
+    hgq_node::convert::check_points(m, rows_max).map_err(|e| e.to_string())?;
+    let rows = m.decode(&FIELDS).map_err(|e| e.to_string())?;
+    WorldChanges::from_rows(&rows, &w.world().grid, |i| w.dynamic_cells(i))
+        .map_err(|e| e.to_string())
 }
 
 #[tokio::main]

@@ -1,4 +1,4 @@
-# small_2d with three obstacles the chart does not hold (tests/python/test_restart.py):
+# small_2d with four obstacles the chart does not hold (tests/python/test_restart.py):
 # 10 x 10 m, 1 m cells, 2 x 2 blocks, the charted wall x = 4..5, y = 2..7. Off the
 # way to (8.5, 4.5) around the wall's south end, in the sonar's view from it.
 name: small_2d_new
@@ -18,3 +18,5 @@ dynamic_obstacles:
   - {at_s: 0.5, box: {min: [6.0, 8.0], max: [7.0, 9.0]}}
   # Released by the vehicle's nearness (at once: it starts within 9 m).
   - {near_m: 9.0, box: {min: [0.0, 7.0], max: [1.0, 8.0]}}
+  # Late, in the north-east corner: released after test_restart's sensor restart.
+  - {at_s: 25.0, box: {min: [9.0, 9.0], max: [10.0, 10.0]}}
