@@ -22,6 +22,7 @@ DEFAULT_QOS = {
     "/auv/ground_truth": ("nav_msgs.msg", "Odometry"),
     "/tf": ("tf2_msgs.msg", "TFMessage"),
     "/sim/obstacles": ("visualization_msgs.msg", "MarkerArray"),
+    "/sim/world_changes": ("sensor_msgs.msg", "PointCloud2"),
     "/hgq/goal": ("geometry_msgs.msg", "PoseStamped"),
     "/hgq/odom_drift": ("geometry_msgs.msg", "PoseWithCovarianceStamped"),
     "/hgq/obstacles": ("sensor_msgs.msg", "PointCloud2"),
