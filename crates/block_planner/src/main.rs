@@ -280,15 +280,19 @@ impl Planner {
         }
     }
 
-    /// The obstacles path_selector holds: taken back once, by a core that has
-    /// not taken a set yet (this node just started;
-    /// [`BlockPlannerCore::take_held_obstacles`]), then published and planned on.
+    /// The obstacles path_selector holds: taken back by a core that has not
+    /// taken a set yet (this node just started), with the older sets of the old
+    /// run that come late ([`BlockPlannerCore::take_held_obstacles`]); what is
+    /// added is published and planned on.
     fn on_held(&mut self, m: &PointCloud2) {
         self.watch_time_jumps();
         let now = self.node.clock().now_secs();
         let jumped_at = self.jumps.at();
         match inputs::block_planner::held_obstacles(&mut self.core, m, &self.frames, now, jumped_at)
         {
+            Ok(HeldUse::Taken { added: 0, .. }) | Ok(HeldUse::Kept(_)) => {
+                self.latch.clear("held_obstacles");
+            }
             Ok(HeldUse::Taken { added, known }) => {
                 self.latch.clear("held_obstacles");
                 self.node.logger().info(format!(
@@ -298,9 +302,6 @@ impl Planner {
                 ));
                 self.publish_obstacles();
                 self.update();
-            }
-            Ok(HeldUse::Kept(_)) => {
-                self.latch.clear("held_obstacles");
             }
             Err(e) => {
                 self.latch.report(

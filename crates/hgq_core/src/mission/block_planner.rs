@@ -86,9 +86,10 @@ pub struct BlockPlannerCore {
     track_cells: BTreeMap<u64, Vec<(Cell, u32)>>,
     /// False until a goal is given to a core made without one.
     has_goal: bool,
-    /// path_selector's held obstacles were taken (or the chart changed since
-    /// they were placed): [`BlockPlannerCore::take_held_obstacles`].
-    held_taken: bool,
+    /// When path_selector's held obstacles were first taken (`-inf`: the chart
+    /// changed since they were placed, or the clock went back after the take):
+    /// [`BlockPlannerCore::take_held_obstacles`].
+    held_taken: Option<f64>,
 }
 
 impl BlockPlannerCore {
@@ -122,7 +123,7 @@ impl BlockPlannerCore {
             drift,
             track_cells: BTreeMap::new(),
             has_goal: true,
-            held_taken: false,
+            held_taken: None,
         })
     }
 
@@ -181,6 +182,10 @@ impl BlockPlannerCore {
         self.position = None;
         self.route = None;
         self.route_goal = None;
+        // The sets of the old run were taken; the belief keeps them.
+        if self.held_taken.is_some() {
+            self.held_taken = Some(f64::NEG_INFINITY);
+        }
     }
 
     /// Whether a goal was given.
@@ -201,7 +206,7 @@ impl BlockPlannerCore {
         next.position = self.position;
         next.t_first = self.t_first;
         // path_selector's held set was placed against the old chart.
-        next.held_taken = true;
+        next.held_taken = Some(f64::NEG_INFINITY);
         Ok(next)
     }
 
@@ -261,8 +266,11 @@ impl BlockPlannerCore {
     /// level published before, [`crate::mission::held`]) at time `now`, the clock
     /// last gone back at `jumped_at`: a restarted upper level gets back what it
     /// had confirmed instead of confirming it again from zero (issue 12, item 3;
-    /// paper step 2's belief). Taken once per core, the first non-empty set of
-    /// this clock's run: each obstacle becomes a confirmed track as it was
+    /// paper step 2's belief). Taken by a core that took none yet (the first
+    /// non-empty set of this clock's run), and then every set stamped before
+    /// that first take (a latched topic may deliver older samples of the old
+    /// run first, or after); a set stamped after it is path_selector's copy of
+    /// this core's own obstacles, no news. Each obstacle becomes a confirmed track as it was
     /// published ([`ObstacleBelief::adopt`]: its variance and hits), unless it
     /// lies in a charted cell or within the gate of a confirmed track (the
     /// obstacles this core confirmed itself before the set came are kept). Not
@@ -282,6 +290,7 @@ impl BlockPlannerCore {
         if let Some(k) = held::kept(set, now, jumped_at, self.held_taken) {
             return Ok(HeldUse::Kept(k));
         }
+        self.held_taken.get_or_insert(now);
         let planar = self.map.grid.dims == 2;
         // The obstacles this core confirmed itself; the set's own obstacles may
         // lie nearer each other than the gate (tracks that moved), and all stay.
@@ -301,7 +310,6 @@ impl BlockPlannerCore {
                 known += 1;
             }
         }
-        self.held_taken = true;
         Ok(HeldUse::Taken { added, known })
     }
 

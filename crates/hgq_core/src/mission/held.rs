@@ -5,7 +5,7 @@
 //! re-confirmation changed the block route under the lower level. path_selector
 //! keeps every obstacle block_planner published ([`HeldSet`]: the latest
 //! estimate of each) and latches that set on `hgq/held_obstacles`; a
-//! block_planner takes it once
+//! restarted block_planner takes the sets sent before it started
 //! ([`crate::mission::BlockPlannerCore::take_held_obstacles`]).
 //!
 //! What the set is taken as: each obstacle as it was published, mean, variance and
@@ -139,7 +139,8 @@ pub enum HeldKept {
     FromTheFuture,
     /// Stamped before the last clock jump back this node saw.
     BeforeTimeJump,
-    /// A set was taken already since this core was made.
+    /// Stamped after the first set was taken since this core was made: the
+    /// copy of this core's own obstacles (or a new chart came since).
     Taken,
 }
 
@@ -195,15 +196,15 @@ pub fn check(
     Ok(())
 }
 
-/// Why a well-formed set stamped `stamp` is not taken at `now` (the clock last
-/// gone back at `jumped_at`) by a core that `taken` one already, if it is not.
+/// Why a well-formed set is not taken at `now` (the clock last gone back at
+/// `jumped_at`) by a core that took its first set at `taken_at`, if it is not.
 pub fn kept(
     held: &HeldObstacles,
     now: f64,
     jumped_at: Option<f64>,
-    taken: bool,
+    taken_at: Option<f64>,
 ) -> Option<HeldKept> {
-    if taken {
+    if taken_at.is_some_and(|t| held.stamp > t) {
         Some(HeldKept::Taken)
     } else if held.obstacles.is_empty() {
         Some(HeldKept::Empty)

@@ -1208,10 +1208,25 @@ fn a_restarted_upper_level_takes_back_the_obstacles_it_had_published() {
         assert_eq!(a.hits, b.hits);
         assert!(a.hits >= HgqParams::default().confirm_hits);
     }
-    // Once: a second set is no news.
+    // A set sent after the take is path_selector's copy of this level's own
+    // obstacles: no news.
+    let echo = HeldObstacles {
+        stamp: 40.5,
+        ..set.clone()
+    };
     assert_eq!(
-        u.take_held_obstacles(&set, 41.0, None),
+        u.take_held_obstacles(&echo, 41.0, None),
         Ok(HeldUse::Kept(HeldKept::Taken))
+    );
+    // An older one of the old run, delivered late by the latched topic, is
+    // merged: what it holds is known.
+    let older = HeldObstacles {
+        obstacles: published[..1].to_vec(),
+        stamp: 35.0,
+    };
+    assert_eq!(
+        u.take_held_obstacles(&older, 41.0, None),
+        Ok(HeldUse::Taken { added: 0, known: 1 })
     );
     // Its returns merge into the adopted tracks: no second track, no
     // re-confirmation.
@@ -1280,7 +1295,7 @@ fn own_confirmations_stay_and_a_held_set_is_merged_into_them_once() {
     assert!((u.obstacles()[1].mean - published[1].mean).norm() < 1e-12);
     assert!((u.obstacles()[2].mean - near.mean).norm() < 1e-12);
     assert_eq!(
-        u.take_held_obstacles(&set, 10.0, None),
+        u.take_held_obstacles(&HeldObstacles { stamp: 10.5, ..set }, 11.0, None),
         Ok(HeldUse::Kept(HeldKept::Taken))
     );
 }
@@ -1337,6 +1352,11 @@ fn held_sets_that_are_empty_stale_or_malformed_are_not_taken() {
     );
     u.on_time_jump();
     assert_eq!(u.obstacles().len(), 2);
+    // After the jump nothing more is taken (the belief kept them).
+    assert_eq!(
+        u.take_held_obstacles(&set(published.clone(), 0.5), 1.0, Some(0.2)),
+        Ok(HeldUse::Kept(HeldKept::Taken))
+    );
     // A new chart starts the belief again and takes no set placed on the old.
     let next = u.on_new_chart(map(), &[2, 2]).unwrap();
     let mut next = next;
