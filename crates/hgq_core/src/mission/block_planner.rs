@@ -2,6 +2,7 @@
 //! the obstacle belief from sonar detections, the exploration phase, block
 //! statistics and the block route, replanned when the statistics or the goal change.
 
+use super::held::{self, HeldObstacles, HeldRefusal, HeldUse};
 use super::messages::{check_goal, clamp_into, goal_in_map};
 use super::MissionError;
 use crate::belief::{BeliefEvent, ObstacleBelief};
@@ -85,6 +86,10 @@ pub struct BlockPlannerCore {
     track_cells: BTreeMap<u64, Vec<(Cell, u32)>>,
     /// False until a goal is given to a core made without one.
     has_goal: bool,
+    /// When path_selector's held obstacles were first taken (`-inf`: the chart
+    /// changed since they were placed, or the clock went back after the take):
+    /// [`BlockPlannerCore::take_held_obstacles`].
+    held_taken: Option<f64>,
 }
 
 impl BlockPlannerCore {
@@ -118,6 +123,7 @@ impl BlockPlannerCore {
             drift,
             track_cells: BTreeMap::new(),
             has_goal: true,
+            held_taken: None,
         })
     }
 
@@ -165,7 +171,8 @@ impl BlockPlannerCore {
     /// The clock went back (a restarted simulator): the exploration clock and
     /// the vehicle's position and the drift estimate start again, and the route is
     /// planned anew at the next [`BlockPlannerCore::update`] after a position. The
-    /// belief is kept.
+    /// belief is kept: the obstacles are of the sea, not of the clock (see
+    /// [`crate::mission::held`]).
     pub fn on_time_jump(&mut self) {
         self.t_first = None;
         // A clock that starts again is a simulator (or an INS) that started again:
@@ -175,6 +182,10 @@ impl BlockPlannerCore {
         self.position = None;
         self.route = None;
         self.route_goal = None;
+        // The sets of the old run were taken; the belief keeps them.
+        if self.held_taken.is_some() {
+            self.held_taken = Some(f64::NEG_INFINITY);
+        }
     }
 
     /// Whether a goal was given.
@@ -194,6 +205,8 @@ impl BlockPlannerCore {
         }
         next.position = self.position;
         next.t_first = self.t_first;
+        // path_selector's held set was placed against the old chart.
+        next.held_taken = Some(f64::NEG_INFINITY);
         Ok(next)
     }
 
@@ -227,6 +240,7 @@ impl BlockPlannerCore {
         next.position = self.position;
         next.t_first = self.t_first;
         next.routes_planned = self.routes_planned;
+        next.held_taken = self.held_taken;
         Ok(next)
     }
 
@@ -246,6 +260,57 @@ impl BlockPlannerCore {
         jumped_at: Option<f64>,
     ) -> Result<PeerUse, PeerRefusal> {
         self.drift.take_peer(peer, now, jumped_at)
+    }
+
+    /// The obstacles path_selector holds (`hgq/held_obstacles`: every one this
+    /// level published before, [`crate::mission::held`]) at time `now`, the clock
+    /// last gone back at `jumped_at`: a restarted upper level gets back what it
+    /// had confirmed instead of confirming it again from zero (issue 12, item 3;
+    /// paper step 2's belief). Taken by a core that took none yet (the first
+    /// non-empty set of this clock's run), and then every set stamped before
+    /// that first take (a latched topic may deliver older samples of the old
+    /// run first, or after); a set stamped after it is path_selector's copy of
+    /// this core's own obstacles, no news. Each obstacle becomes a confirmed track as it was
+    /// published ([`ObstacleBelief::adopt`]: its variance and hits), unless it
+    /// lies in a charted cell or within the gate of a confirmed track (the
+    /// obstacles this core confirmed itself before the set came are kept). Not
+    /// "only while nothing is confirmed": a restarted planner in view of a rock
+    /// confirms it within a few scans, before the latched set has passed the
+    /// trust gate. Refused whole (`Err`) when malformed: a non-finite number, a
+    /// negative variance, an obstacle outside the map. The route is planned
+    /// again when the block statistics moved ([`BlockPlannerCore::update`]).
+    pub fn take_held_obstacles(
+        &mut self,
+        set: &HeldObstacles,
+        now: f64,
+        jumped_at: Option<f64>,
+    ) -> Result<HeldUse, HeldRefusal> {
+        let grid = &self.map.grid;
+        held::check(set, |o| grid.contains_point(&o.mean))?;
+        if let Some(k) = held::kept(set, now, jumped_at, self.held_taken) {
+            return Ok(HeldUse::Kept(k));
+        }
+        self.held_taken.get_or_insert(now);
+        let planar = self.map.grid.dims == 2;
+        // The obstacles this core confirmed itself; the set's own obstacles may
+        // lie nearer each other than the gate (tracks that moved), and all stay.
+        let own: Vec<Point> = self.belief.confirmed().iter().map(|t| t.mean).collect();
+        let gate = self.params.merge_gate_m;
+        let (mut added, mut known) = (0, 0);
+        for o in &set.obstacles {
+            let mut o = *o;
+            if planar {
+                o.mean.z = 0.0;
+            }
+            let is_known = charted_cell(&self.map, &o.mean).is_some()
+                || own.iter().any(|m| (m - o.mean).norm() <= gate);
+            if !is_known && self.belief.adopt(&o, planar).is_some() {
+                added += 1;
+            } else {
+                known += 1;
+            }
+        }
+        Ok(HeldUse::Taken { added, known })
     }
 
     /// The vehicle's position from odometry (corrected by the observed drift).
