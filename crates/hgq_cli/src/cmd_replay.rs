@@ -573,7 +573,9 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             // The planners' drift estimates for each other: here both cores run
             // from the recording's start in one process, so neither starts
             // fresh mid-mission and the hand-over has nothing to do.
-            "/hgq/odom_drift" => false,
+            // The same for the obstacles path_selector holds for a restarted
+            // block_planner (`hgq/held_obstacles`).
+            "/hgq/odom_drift" | "/hgq/held_obstacles" => false,
             _ => false,
         };
         if counted {

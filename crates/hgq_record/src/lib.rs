@@ -87,6 +87,7 @@ pub const TOPICS: &[TopicSpec] = &[
         "visualization_msgs/msg/MarkerArray",
         LATCHED,
     ),
+    t("/sim/world_changes", "sensor_msgs/msg/PointCloud2", LATCHED),
     t(
         "/goal_pose",
         "geometry_msgs/msg/PoseStamped",
@@ -99,6 +100,11 @@ pub const TOPICS: &[TopicSpec] = &[
         LATCHED,
     ),
     t("/hgq/obstacles", "sensor_msgs/msg/PointCloud2", LATCHED),
+    t(
+        "/hgq/held_obstacles",
+        "sensor_msgs/msg/PointCloud2",
+        LATCHED,
+    ),
     t("/hgq/block_route", "nav_msgs/msg/Path", LATCHED),
     t("/hgq/blocks", "visualization_msgs/msg/MarkerArray", LATCHED),
     t("/hgq/path", "nav_msgs/msg/Path", LATCHED),
