@@ -146,13 +146,14 @@ node_topics() {
     local n="$1" p="$2"
     printf '%s\n' rt/rosout ros_discovery_info rt/parameter_events rt/diagnostics "rr/$p$n/*"
     case "$n" in
-        auv_sim) printf '%s\n' "rt/${p}auv/odom" "rt/${p}auv/ground_truth" rt/tf rt/clock ;;
+        auv_sim) printf '%s\n' "rt/${p}auv/odom" "rt/${p}auv/ground_truth" rt/tf rt/clock \
+            "rt/${p}sim/world_changes" ;;
         obstacle_sensor) printf '%s\n' "rt/${p}sonar/detections" "rt/${p}sim/obstacles" rt/tf_static ;;
         block_planner) printf '%s\n' "rt/${p}hgq/obstacles" "rt/${p}hgq/block_route" \
             "rt/${p}hgq/blocks" "rt/${p}hgq/goal" "rt/${p}hgq/odom_drift" ;;
         path_selector) printf '%s\n' "rt/${p}auv/cmd_vel" "rt/${p}hgq/path" "rt/${p}hgq/candidates" \
             "rt/${p}hgq/q_field" "rt/${p}hgq/estimate" "rt/${p}hgq/goal" "rt/${p}hgq/odom_drift" \
-            rt/tf "rr/${p}hgq/get_plan*" "rt/${p}navigate_to_pose/_action/*" \
+            "rt/${p}hgq/held_obstacles" rt/tf "rr/${p}hgq/get_plan*" "rt/${p}navigate_to_pose/_action/*" \
             "rr/${p}navigate_to_pose/_action/*" ;;
         hgq_record | hgq_monitor) ;;
         operator) printf '%s\n' rt/goal_pose "rt/*/goal_pose" rt/sim/spawn_obstacle \
