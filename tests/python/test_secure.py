@@ -175,14 +175,26 @@ def test_unauthenticated_forgers_never_reach_the_planners(launch, ros_env, keyst
     print(f"secure small_2d: first path {time.monotonic() - t0:.1f} s after start")
     procs["forger_plain"] = launch(forger_argv(bins / "forger"), env=plain_env(ros_env),
                                    name="forger_plain")
-    procs["forger_rogue"] = launch(forger_argv(bins / "forger"),
-                                   env=secure_env(ros_env, rogue_ks, "/block_planner"),
-                                   name="forger_rogue")
+    rogue_env = secure_env(ros_env, rogue_ks, "/block_planner")
+    procs["forger_rogue"] = launch(forger_argv(bins / "forger"), env=rogue_env, name="forger_rogue")
+    # RustDDS 0.15.1's security plugins sometimes deadlock ("I need my lock!!") in a
+    # participant whose handshakes all fail: that forger then sends nothing, which
+    # proves nothing. Such a forger is started once more (the suite keeps running).
+    for name, env in (("forger_plain", plain_env(ros_env)), ("forger_rogue", rogue_env)):
+        if not wait_for(lambda: reader_counts(procs[name].output()), 10.0, procs):
+            stuck = procs.pop(name)
+            stuck.popen.kill()
+            stuck.popen.wait(timeout=10)
+            print(f"{name} sent nothing in 10 s (RustDDS lock): started again")
+            procs[name] = launch(forger_argv(bins / "forger"), env=env, name=f"{name}-again")
     ok = wait_for(lambda: "goal reached" in sel.output(), MISSION_S, procs)
     mission_s = time.monotonic() - t0
     assert ok, f"the secure suite did not reach its goal in {MISSION_S} s\n{outputs(procs)}"
     print(f"secure small_2d mission: goal reached {mission_s:.1f} s after start")
     time.sleep(2.0)  # the forgers kept sending after the goal
+    # ... until each has sent at least five rounds (one started again sends later).
+    forgers = ("forger_plain", "forger_rogue")
+    wait_for(lambda: all(len(reader_counts(procs[n].output())) >= 5 for n in forgers), 15.0, procs)
     for name in sl.NODES:
         out = procs[name].output()
         assert SECURE_LINE + f" /{name}" in out, f"{name} not secure:\n{out}"
