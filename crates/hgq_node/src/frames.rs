@@ -52,6 +52,19 @@ fn trimmed(s: String) -> String {
 }
 
 impl Frames {
+    /// The REP-105 names (`map`, `odom`, `base_link`), no static tree, the chart's
+    /// origin at `origin` in `map`: the frames the unit tests convert with.
+    #[cfg(test)]
+    pub(crate) fn for_tests(origin: nalgebra::Vector3<f64>) -> Frames {
+        Frames {
+            global: "map".into(),
+            odom: "odom".into(),
+            base: "base_link".into(),
+            tree: Default::default(),
+            origin,
+        }
+    }
+
     /// The frame names from the node's parameters; `Err` names an empty one.
     pub fn from_node(node: &HgqNode) -> Result<Frames, String> {
         let get = |n: &str| -> Result<String, String> {

@@ -118,13 +118,7 @@ mod tests {
     use nalgebra::Vector3;
 
     fn frames() -> Frames {
-        Frames {
-            global: "map".into(),
-            odom: "odom".into(),
-            base: "base_link".into(),
-            tree: Default::default(),
-            origin: Vector3::new(10.0, 20.0, 0.0),
-        }
+        Frames::for_tests(Vector3::new(10.0, 20.0, 0.0))
     }
 
     fn two() -> Vec<ObstacleEstimate> {

@@ -191,13 +191,7 @@ mod tests {
     use hgq_msgs::builtin_interfaces::Time;
 
     fn frames() -> Frames {
-        Frames {
-            global: "map".into(),
-            odom: "odom".into(),
-            base: "base_link".into(),
-            tree: Default::default(),
-            origin: Vector3::new(10.0, 20.0, 0.0),
-        }
+        Frames::for_tests(Vector3::new(10.0, 20.0, 0.0))
     }
 
     #[test]
