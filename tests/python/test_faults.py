@@ -343,7 +343,7 @@ def other_route(route_points):
 
 def forge(launch, binary, rclpy_node, trusted):
     """Runs small_2d; once path_selector follows a path, a node named /forger
-    publishes a forged route and an obstacle on the followed path (latched,
+    publishes an obstacle on the followed path, then a forged route (latched,
     reliable, as block_planner does), twice each. Returns (procs, io, log
     offset of path_selector at the forgery, scenario)."""
     import rclpy
@@ -384,11 +384,17 @@ def forge(launch, binary, rclpy_node, trusted):
         route = other_route(sl.path_points(routes[-1], 2))
         offset = len(procs["path_selector"].output())
         print(f"forging route {route} and an obstacle at ({cx}, {cy}); vehicle at {io.position()}")
+        sel = procs["path_selector"]
+        # The obstacle first, then the route: two writers' samples keep no
+        # order between them, and a route planned before the obstacle came
+        # may pass clear of it (then there is no switch to see).
         for _ in range(2):
             obs_pub.publish(cloud_msg(["x", "y", "z", "sigma", "hits"], [[cx, cy, 0.0, 0.05, 5.0]]))
+            io.spin_until(lambda: "new obstacle" in sel.output()[offset:], timeout=3.0)
+        for _ in range(2):
             route_pub.publish(path_msg(route))
-            io.spin_until(lambda: False, timeout=1.5)
-        io.spin_until(lambda: False, timeout=3.0)
+            io.spin_until(lambda: "planned on the block route" in sel.output()[offset:], timeout=3.0)
+        io.spin_until(lambda: False, timeout=2.0)
     finally:
         rclpy_node.executor.remove_node(forger)
         forger.destroy_node()
