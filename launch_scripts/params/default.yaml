@@ -46,6 +46,8 @@ path_selector:
     goal_tolerance_m: 0.5    # goal reached within this distance [m]
     heading_gain: 1.5        # yaw rate per rad of heading error [1/s]
     aim_heading_mps: 0.15    # the bow turns toward velocity + this x the aim point's direction [m/s]
+    cross_track_gain: 2.0    # pull to the line >= gain x cross-track error + damping x its rate [1/s]
+    cross_track_damping: 1.0 # ... from the Kalman velocity; both 0 = LOS only
     max_yaw_rate: 0.8        # largest commanded yaw rate [rad/s]
     vehicle_radius_m: 0.3    # the vehicle's radius [m]
     clearance_margin_m: 0.2  # kept from known obstacles beyond the radius [m]

@@ -20,6 +20,13 @@
 //! end of the path, where an aim-point offset in metres would lose its effect. The same
 //! vector formula serves 2D (z = 0 everywhere) and 3D, so z follows the path too.
 //!
+//! Velocity feedback ([`CrossTrackFeedback`]): LOS pulls back to the
+//! line at `U e / sqrt(Delta^2 + e^2)`, a stiffness of `max_speed / lookahead_m`
+//! (0.5/s), which the vehicle's 1 s lag does not let grow on its own. With the
+//! measured velocity (the Kalman filter's) a proportional-derivative pull
+//! `k e - k_d de/dt` can be four times stiffer at the same damping, so a
+//! disturbance the feed-forward misses leaves a quarter of the offset.
+//!
 //! Anti-windup: the integration rate is scaled by `Delta^2 / (Delta^2 + |e|^2)` (as in
 //! Børhaug et al.'s ILOS), so far from the path (joining it, switching paths) the
 //! integrator barely moves, and the bias is clamped to `max_integral_speed`.
@@ -27,6 +34,32 @@
 use nalgebra::Vector3;
 
 use crate::world::Point;
+
+/// On which maps [`LosGuidance`] uses the measured velocity for its pull towards
+/// the line ([`GuidanceParams::cross_track_gain`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CrossTrackFeedback {
+    /// Never: LOS's own pull (with the full-speed top-up) only.
+    Off,
+    /// On 3D maps, where one-cell shafts leave 0.2 m between the disc and the
+    /// rock while the vehicle climbs slowly across the current. The default:
+    /// in 2D it was measured and is not yet better everywhere (docs/reaction.md).
+    ThreeD,
+    /// On every map.
+    Always,
+}
+
+impl CrossTrackFeedback {
+    /// Whether the feedback acts on a map of `dims` dimensions.
+    pub fn acts(self, dims: usize) -> bool {
+        match self {
+            CrossTrackFeedback::Off => false,
+            CrossTrackFeedback::ThreeD => dims == 3,
+            CrossTrackFeedback::Always => true,
+        }
+    }
+}
 
 /// Tunables of [`LosGuidance`]. Defaults suit the paper's 1 m cells and a vehicle of
 /// about 1 m/s.
@@ -92,6 +125,30 @@ pub struct GuidanceParams {
     /// face, a 90 degree grid corner is taken at 0.25 m/s, a 45 degree one at
     /// 0.35 m/s, a 15 degree kink at full speed. 0 disables the limit.
     pub corner_tolerance_m: f64,
+    /// Where the measured velocity feeds the pull towards the line. Default
+    /// `three_d`.
+    pub cross_track_feedback: CrossTrackFeedback,
+    /// Velocity feedback's stiffness `k`, 1/s: the pull towards the line is at
+    /// least `min(max_cross_track_speed, k e - k_d de/dt)`, with `de/dt` the rate
+    /// at which the measured velocity takes the vehicle away from the line. With
+    /// the vehicle's lag `tau` the linearised loop is
+    /// `tau e'' + (1 + k_d) e' + k e = 0`: damping ratio
+    /// `(1 + k_d) / (2 sqrt(k tau))`, 0.71 at the defaults (k 2.0, k_d 1.0,
+    /// tau 1 s), and a steady offset `d / k` under a disturbance `d` the current
+    /// estimate misses (LOS alone: `d lookahead / max_speed`, four times more).
+    /// Default 2.0. On the generated 20³ maps (seeds 9001-9100) runs with a
+    /// contact went from 24 / 22 / 28 to 0 / 5 / 14 at 10 / 20 / 30 % obstacles.
+    pub cross_track_gain: f64,
+    /// Velocity feedback's damping `k_d` (dimensionless). Default 1.0.
+    pub cross_track_damping: f64,
+    /// Largest pull towards the line velocity feedback asks for, m/s. Default 0.5.
+    pub max_cross_track_speed: f64,
+    /// Velocity feedback keeps the vehicle on the line it follows; it does not
+    /// join a line far off (after a switch), which LOS does along a clear chord.
+    /// It acts fully within this cross-track distance, fades out linearly to
+    /// twice it, and is off beyond, m. Default 0.3: the 0.2 m a 0.3 m disc has
+    /// beside a line 0.5 m from a cell, with margin. 0 turns the feedback off.
+    pub cross_track_band_m: f64,
 }
 
 impl Default for GuidanceParams {
@@ -107,6 +164,11 @@ impl Default for GuidanceParams {
             goal_tolerance_m: 0.5,
             vehicle_lag_s: 1.0,
             corner_tolerance_m: 0.25,
+            cross_track_feedback: CrossTrackFeedback::ThreeD,
+            cross_track_gain: 2.0,
+            cross_track_damping: 1.0,
+            max_cross_track_speed: 0.5,
+            cross_track_band_m: 0.3,
         }
     }
 }
@@ -174,7 +236,7 @@ impl LosGuidance {
     /// freezes it). A NaN/inf `position` yields a zero command and changes no state. An
     /// empty path yields a zero command with `done == true`.
     pub fn command(&mut self, path: &[Point], position: Point, dt: f64) -> GuidanceCommand {
-        self.command_with(path, position, dt, &|_: &Point, _: &Point| true)
+        self.command_with(path, position, None, dt, &|_: &Point, _: &Point| true)
     }
 
     /// [`LosGuidance::command`] with a visibility test for the aim point: `clear(from,
@@ -185,11 +247,16 @@ impl LosGuidance {
     /// when even that is not, the vehicle aims at its foot point on the path (the path
     /// itself keeps the clearance): at a corner next to an obstacle it turns late
     /// instead of cutting the corner. A shortened lookahead also lowers the speed (see
-    /// [`GuidanceParams::vehicle_lag_s`]). Stays pure: the caller owns the map.
+    /// [`GuidanceParams::vehicle_lag_s`]). `velocity` is the vehicle's measured
+    /// velocity over ground: given (where the caller's
+    /// [`GuidanceParams::cross_track_feedback`] acts), it stiffens the pull towards
+    /// the line ([`GuidanceParams::cross_track_gain`]); `None` leaves plain ILOS.
+    /// Stays pure: the caller owns the map.
     pub fn command_with(
         &mut self,
         path: &[Point],
         position: Point,
+        velocity: Option<Vector3<f64>>,
         dt: f64,
         clear: &dyn Fn(&Point, &Point) -> bool,
     ) -> GuidanceCommand {
@@ -335,7 +402,21 @@ impl LosGuidance {
         let mut b = self.bias;
         if tangent.is_some() && e > 1e-9 && p.full_speed_cross_track {
             let toward = -e_vec / e;
-            let want = p.max_speed * e / (p.lookahead_m * p.lookahead_m + e * e).sqrt();
+            let mut want = p.max_speed * e / (p.lookahead_m * p.lookahead_m + e * e).sqrt();
+            if let Some(v) = velocity.filter(|v| v.iter().all(|c| c.is_finite())) {
+                // de/dt: how fast the measured velocity takes the vehicle off the line.
+                let e_rate = -v.dot(&toward);
+                let pd = (p.cross_track_gain * e + p.cross_track_damping * e_rate)
+                    .min(p.max_cross_track_speed);
+                // Tracking, not joining: full within the band, none beyond twice it.
+                let band = p.cross_track_band_m;
+                let fade = if band > 0.0 {
+                    ((2.0 * band - e) / band).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                want += fade * (pd - want).max(0.0);
+            }
             let have = speed * los.dot(&toward);
             if have < want {
                 b += toward * (want - have.max(0.0));
@@ -694,7 +775,7 @@ mod tests {
         // Inside corner at (10, 0): only targets on the first segment are "clear".
         let clear = |_: &Point, b: &Point| b.y <= 1e-9;
         let mut g = LosGuidance::new(p);
-        let c = g.command_with(&path, Point::new(9.5, 0.0, 0.0), 0.0, &clear);
+        let c = g.command_with(&path, Point::new(9.5, 0.0, 0.0), None, 0.0, &clear);
         // Aim at (10, 0): 0.5 m ahead, speed 0.5 m / (2 * 1 s) = 0.25 m/s, no cut.
         assert!(
             (c.target - Point::new(10.0, 0.0, 0.0)).norm() < 3e-3,
@@ -706,7 +787,7 @@ mod tests {
         // Nothing clear at all: aim at the foot point on the path.
         let never = |_: &Point, _: &Point| false;
         let mut g = LosGuidance::new(p);
-        let c = g.command_with(&path, Point::new(5.0, 0.5, 0.0), 0.0, &never);
+        let c = g.command_with(&path, Point::new(5.0, 0.5, 0.0), None, 0.0, &never);
         assert!((c.target - Point::new(5.0, 0.0, 0.0)).norm() < 1e-12);
         assert!(c.velocity.y < 0.0 && c.velocity.x.abs() < 1e-9);
         // The plain command is command_with an always-clear test.
@@ -715,7 +796,7 @@ mod tests {
         let always = |_: &Point, _: &Point| true;
         assert_eq!(
             a.command(&path, Point::new(3.0, 0.4, 0.0), 0.1),
-            b.command_with(&path, Point::new(3.0, 0.4, 0.0), 0.1, &always)
+            b.command_with(&path, Point::new(3.0, 0.4, 0.0), None, 0.1, &always)
         );
     }
 
@@ -751,6 +832,12 @@ mod cross_track_tests {
     /// lag) pushed sideways by 0.12 m/s the command does not know about. Returns the
     /// cross-track error after 20 s.
     fn error_under_a_side_push(full_speed_cross_track: bool) -> f64 {
+        side_push(full_speed_cross_track, false).0
+    }
+
+    /// [`error_under_a_side_push`] with the measured velocity fed back or not:
+    /// the cross-track error after 20 s and the largest one on the way.
+    fn side_push(full_speed_cross_track: bool, feedback: bool) -> (f64, f64) {
         let p = GuidanceParams {
             full_speed_cross_track,
             integral_gain: 0.0,
@@ -762,12 +849,59 @@ mod cross_track_tests {
         let (mut pos, mut vel) = (Point::new(1.0, 0.0, 0.0), Vector3::zeros());
         let push = Vector3::new(0.0, 0.12, 0.0);
         let dt = 0.05;
+        let mut worst: f64 = 0.0;
         for _ in 0..400 {
-            let c = g.command_with(&path, pos, dt, &near);
+            let measured = feedback.then_some(vel + push);
+            let c = g.command_with(&path, pos, measured, dt, &near);
             vel += (c.velocity - vel) * (1.0 - (-dt / p.vehicle_lag_s).exp());
             pos += (vel + push) * dt;
+            worst = worst.max(pos.y.abs());
         }
-        pos.y
+        (pos.y, worst)
+    }
+
+    #[test]
+    fn velocity_feedback_quarters_the_offset_without_overshoot() {
+        // k = 2/s: the steady offset is push / k = 0.06 m, a quarter of LOS's
+        // 0.24 m; with the damping (0.71) the peak on the way stays within 25 %.
+        let (los, los_worst) = side_push(true, false);
+        let (pd, worst) = side_push(true, true);
+        assert!((pd - 0.06).abs() < 0.005, "{pd}");
+        assert!(worst < 1.25 * pd, "{worst}");
+        assert!(los > 3.5 * pd && los_worst > 3.5 * worst, "{los} {pd}");
+        // A NaN velocity is ignored (plain LOS), never a NaN command.
+        let mut g = LosGuidance::new(GuidanceParams::default());
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
+        let always = |_: &Point, _: &Point| true;
+        let nan = Some(Vector3::new(f64::NAN, 0.0, 0.0));
+        let c = g.command_with(&path, Point::new(1.0, 0.3, 0.0), nan, 0.1, &always);
+        assert!(c.velocity.iter().all(|v| v.is_finite()), "{:?}", c.velocity);
+    }
+
+    #[test]
+    fn velocity_feedback_does_not_join_a_far_line() {
+        // 2 m off the line (a new path after a switch): LOS alone, the same
+        // command with the velocity or without it.
+        let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
+        let always = |_: &Point, _: &Point| true;
+        let at = Point::new(1.0, 2.0, 0.0);
+        let v = Some(Vector3::new(0.0, 0.3, 0.0));
+        let p = GuidanceParams::default();
+        let with = LosGuidance::new(p).command_with(&path, at, v, 0.1, &always);
+        let without = LosGuidance::new(p).command_with(&path, at, None, 0.1, &always);
+        assert_eq!(with.velocity, without.velocity);
+        // 0.1 m off and drifting away at 0.3 m/s: the pull is the capped PD's.
+        let at = Point::new(1.0, 0.1, 0.0);
+        let c = LosGuidance::new(p).command_with(&path, at, v, 0.1, &always);
+        let pull = -c.velocity.y;
+        assert!(pull > 0.45 && pull <= p.max_cross_track_speed + 1e-9, "{:?}", c.velocity);
+    }
+
+    #[test]
+    fn velocity_feedback_acts_where_it_is_set() {
+        assert!(!CrossTrackFeedback::Off.acts(2) && !CrossTrackFeedback::Off.acts(3));
+        assert!(!CrossTrackFeedback::ThreeD.acts(2) && CrossTrackFeedback::ThreeD.acts(3));
+        assert!(CrossTrackFeedback::Always.acts(2) && CrossTrackFeedback::Always.acts(3));
     }
 
     #[test]
@@ -787,7 +921,8 @@ mod cross_track_tests {
         let p = GuidanceParams::default();
         let path = [Point::new(0.0, 0.0, 0.0), Point::new(10.0, 0.0, 0.0)];
         let near = |a: &Point, b: &Point| (b - a).norm() <= 0.31;
-        let c = LosGuidance::new(p).command_with(&path, Point::new(3.0, 0.3, 0.0), 0.0, &near);
+        let c =
+            LosGuidance::new(p).command_with(&path, Point::new(3.0, 0.3, 0.0), None, 0.0, &near);
         // The pull towards the line is full-speed LOS's: 1 * 0.3 / sqrt(4 + 0.09).
         let want = 0.3 / (4.09f64).sqrt();
         assert!((-c.velocity.y - want).abs() < 1e-9, "{:?}", c.velocity);
@@ -796,11 +931,12 @@ mod cross_track_tests {
             full_speed_cross_track: false,
             ..p
         })
-        .command_with(&path, Point::new(3.0, 0.3, 0.0), 0.0, &near);
+        .command_with(&path, Point::new(3.0, 0.3, 0.0), None, 0.0, &near);
         assert!((c.velocity.x - plain.velocity.x).abs() < 1e-12);
         assert!(-plain.velocity.y < want);
         // Far off the line the pull is capped so |v| stays within max_speed.
-        let c = LosGuidance::new(p).command_with(&path, Point::new(3.0, 30.0, 0.0), 0.0, &near);
+        let c =
+            LosGuidance::new(p).command_with(&path, Point::new(3.0, 30.0, 0.0), None, 0.0, &near);
         assert!(c.velocity.norm() <= p.max_speed + 1e-12);
         assert!(c.velocity.y < -0.9);
     }

@@ -144,6 +144,8 @@ pub mod selector {
         num(&mut c.desired_clearance_m, "desired_clearance_m")?;
         num(&mut c.arrival_push_m, "arrival_push_m")?;
         num(&mut c.aim_heading_mps, "aim_heading_mps")?;
+        num(&mut c.guidance.cross_track_gain, "cross_track_gain")?;
+        num(&mut c.guidance.cross_track_damping, "cross_track_damping")?;
         num(&mut c.safety.reaction_s, "safety_reaction_s")?;
         num(&mut c.safety.deceleration_mps2, "safety_deceleration_mps2")?;
         num(&mut c.safety.stop_margin_m, "safety_stop_margin_m")?;

@@ -65,7 +65,7 @@ use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
-const READ_AT_START: [&str; 28] = [
+const READ_AT_START: [&str; 30] = [
     "scenario",
     "a",
     "b",
@@ -83,6 +83,8 @@ const READ_AT_START: [&str; 28] = [
     "chart_drift",
     "confirmed_landmarks",
     "aim_heading_mps",
+    "cross_track_gain",
+    "cross_track_damping",
     "safety",
     "safety_reaction_s",
     "safety_deceleration_mps2",
@@ -924,6 +926,8 @@ async fn run() -> Result<(), String> {
         .declare_range("goal_tolerance_m", gd.goal_tolerance_m, 0.01, 100.0, "Goal reached within this distance [m] (read at start)")
         .declare_range("heading_gain", SelectorConfig::default().heading_gain, 0.0, 100.0, "Yaw rate per rad of heading error towards the aim point (or the velocity) [1/s]")
         .declare_range("aim_heading_mps", sd.aim_heading_mps, 0.0, 10.0, "The bow turns toward the velocity plus this speed towards the aim point on the line: the aim's direction when the vehicle crawls [m/s]; 0 = the velocity only (read at start)")
+        .declare_range("cross_track_gain", gd.cross_track_gain, 0.0, 10.0, "The pull towards the followed line is at least gain * cross-track error + damping * its rate, from the Kalman velocity [1/s]; 0 with cross_track_damping 0 = LOS only (read at start)")
+        .declare_range("cross_track_damping", gd.cross_track_damping, 0.0, 10.0, "Damping of that pull (dimensionless; read at start)")
         .declare_range("max_yaw_rate", SelectorConfig::default().max_yaw_rate, 0.01, 10.0, "Largest commanded yaw rate [rad/s]")
         .declare_range("vehicle_radius_m", sd.vehicle_radius_m, 0.0, 10.0, "The vehicle's radius [m] (read at start)")
         .declare_range("clearance_margin_m", sd.clearance_margin_m, 0.0, 10.0, "Clearance kept from known obstacles beyond the radius [m] (read at start)")

@@ -181,6 +181,15 @@ impl SelectorConfig {
             ("guidance.max_speed", self.guidance.max_speed),
             ("guidance.lookahead_m", self.guidance.lookahead_m),
             ("guidance.goal_tolerance_m", self.guidance.goal_tolerance_m),
+            ("guidance.cross_track_gain", self.guidance.cross_track_gain),
+            (
+                "guidance.cross_track_damping",
+                self.guidance.cross_track_damping,
+            ),
+            (
+                "guidance.max_cross_track_speed",
+                self.guidance.max_cross_track_speed,
+            ),
             ("stall_timeout_s", self.stall_timeout_s),
             ("stall_progress_m", self.stall_progress_m),
         ] {

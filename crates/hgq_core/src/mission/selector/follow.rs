@@ -191,16 +191,31 @@ impl PathSelectorCore {
     /// LOS guidance along `line` from `pos` over `dt` s. With `smooth_path`, the
     /// aim point's chord is kept clear of known obstacles: never closer than the
     /// clearance or, when the vehicle is nearer than that already, than it is now.
+    /// The Kalman velocity feeds the pull towards the line where
+    /// [`crate::guidance::GuidanceParams::cross_track_feedback`] acts (3D maps by
+    /// default).
     fn steer(&mut self, line: &[Point], pos: Point, dt: f64) -> GuidanceCommand {
         let world = self.planner.world();
         let clearance = self.cfg.clearance_m();
+        let feedback = self
+            .cfg
+            .guidance
+            .cross_track_feedback
+            .acts(self.map.grid.dims);
+        let velocity = self
+            .kalman
+            .as_ref()
+            .filter(|_| feedback)
+            .map(|k| k.velocity());
+        let dt = dt.max(1e-3);
         if self.cfg.smooth_path {
             let here = segment_clearance(world, &pos, &pos, clearance);
             let need = clearance.min(here - 0.02).max(0.0);
             let clear = |a: &Point, b: &Point| segment_is_clear(world, a, b, need);
-            self.guidance.command_with(line, pos, dt.max(1e-3), &clear)
+            self.guidance.command_with(line, pos, velocity, dt, &clear)
         } else {
-            self.guidance.command(line, pos, dt.max(1e-3))
+            let always = |_: &Point, _: &Point| true;
+            self.guidance.command_with(line, pos, velocity, dt, &always)
         }
     }
 
