@@ -554,3 +554,53 @@ fn merge_of_seed_ranges_equals_one_run_of_all_seeds() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no \"runs\""), "{}", stderr(&o));
 }
+
+/// Issue 13 item 2: on the generated 20³ map with 10 % obstacles, seeds
+/// 9001-9030 (tuning seeds of the velocity feedback), no noisy mission touches a
+/// cell with the follower's velocity feedback; with it off (`--selector`), five of
+/// them do (9003, 9009, 9013, 9015, 9024 on the release before it).
+#[test]
+fn velocity_feedback_keeps_3d_missions_off_the_rock() {
+    let d = tmpdir("feedback_3d");
+    let run = |sel: Option<&Path>| -> Value {
+        let out = d.join(if sel.is_some() { "off.json" } else { "on.json" });
+        let mut args = vec![
+            "sim".to_string(),
+            "--scenario".into(),
+            scenario("gen_3d_20_10"),
+            "--seed".into(),
+            "9001".into(),
+            "--seeds".into(),
+            "30".into(),
+            "--brief".into(),
+            "--json".into(),
+            out.to_str().unwrap().into(),
+        ];
+        if let Some(p) = sel {
+            args.push("--selector".into());
+            args.push(p.to_str().unwrap().into());
+        }
+        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let o = hgq(&a);
+        assert!(o.status.success(), "stderr: {}", stderr(&o));
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+    };
+    let with_contact = |v: &Value| -> Vec<u64> {
+        v["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["collisions"].as_u64().unwrap() > 0)
+            .map(|r| r["seed"].as_u64().unwrap())
+            .collect()
+    };
+    let on = run(None);
+    assert_eq!(on["aggregate"]["runs"], 30);
+    let reached = on["runs"].as_array().unwrap().iter();
+    assert!(reached.clone().all(|r| r["reached_goal"] == true));
+    assert_eq!(with_contact(&on), Vec::<u64>::new());
+    let off_file = d.join("off.yaml");
+    std::fs::write(&off_file, "guidance: {cross_track_feedback: off}\n").unwrap();
+    let off = run(Some(&off_file));
+    assert!(with_contact(&off).len() >= 3, "{:?}", with_contact(&off));
+}

@@ -894,7 +894,11 @@ mod cross_track_tests {
         let at = Point::new(1.0, 0.1, 0.0);
         let c = LosGuidance::new(p).command_with(&path, at, v, 0.1, &always);
         let pull = -c.velocity.y;
-        assert!(pull > 0.45 && pull <= p.max_cross_track_speed + 1e-9, "{:?}", c.velocity);
+        assert!(
+            pull > 0.45 && pull <= p.max_cross_track_speed + 1e-9,
+            "{:?}",
+            c.velocity
+        );
     }
 
     #[test]
