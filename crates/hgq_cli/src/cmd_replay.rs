@@ -224,6 +224,8 @@ const SELECTOR_KEYS: &[&str] = &[
     "chart_drift",
     "confirmed_landmarks",
     "aim_heading_mps",
+    "cross_track_gain",
+    "cross_track_damping",
     "safety",
     "safety_reaction_s",
     "safety_deceleration_mps2",
