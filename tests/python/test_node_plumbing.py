@@ -270,6 +270,8 @@ def test_wall_clock_without_sim_time(launch, binary, rclpy_node):
 def test_discovery_range(launch, binary, rclpy_node, ros_env, range_, visible):
     env = dict(ros_env, ROS_AUTOMATIC_DISCOVERY_RANGE=range_)
     proc = launch([binary("demo_node"), "--ros-args", "-r", f"__ns:={NS}", "-r", f"__node:={NAME}"], env=env)
-    seen = rclpy_node.spin_until(lambda: rclpy_node.node_present(NAME, NS), timeout=5 if visible else 3)
+    # Visible: within 20 s (discovery on a loaded 2-core machine took over 5 s once
+    # in CI); not visible: still absent after 6 s, two SPDP announcement periods.
+    seen = rclpy_node.spin_until(lambda: rclpy_node.node_present(NAME, NS), timeout=20 if visible else 6)
     assert bool(seen) == visible, proc.output()
     assert proc.popen.poll() is None, proc.output()
