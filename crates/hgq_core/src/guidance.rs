@@ -36,30 +36,11 @@ use nalgebra::Vector3;
 use crate::world::Point;
 
 /// On which maps [`LosGuidance`] uses the measured velocity for its pull towards
-/// the line ([`GuidanceParams::cross_track_gain`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CrossTrackFeedback {
-    /// Never: LOS's own pull (with the full-speed top-up) only.
-    Off,
-    /// On 3D maps, where one-cell shafts leave 0.2 m between the disc and the
-    /// rock while the vehicle climbs slowly across the current. The default:
-    /// in 2D it was measured and is not yet better everywhere (docs/reaction.md).
-    ThreeD,
-    /// On every map.
-    Always,
-}
-
-impl CrossTrackFeedback {
-    /// Whether the feedback acts on a map of `dims` dimensions.
-    pub fn acts(self, dims: usize) -> bool {
-        match self {
-            CrossTrackFeedback::Off => false,
-            CrossTrackFeedback::ThreeD => dims == 3,
-            CrossTrackFeedback::Always => true,
-        }
-    }
-}
+/// the line ([`GuidanceParams::cross_track_gain`]): never (LOS's own pull with the
+/// full-speed top-up), on 3D maps (the default: one-cell shafts leave 0.2 m between
+/// the disc and the rock while the vehicle climbs slowly across the current; in 2D
+/// it was measured and is not yet better everywhere, docs/reaction.md), or always.
+pub use crate::acts_on::ActsOn as CrossTrackFeedback;
 
 /// Tunables of [`LosGuidance`]. Defaults suit the paper's 1 m cells and a vehicle of
 /// about 1 m/s.

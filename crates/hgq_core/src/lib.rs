@@ -33,6 +33,7 @@
 //! - [`smoothing`]: clearance of segments on the known map, string-pulling paths for following.
 //! - [`upper`]: the upper level, block statistics and Q-learning over blocks (paper 3.1).
 
+pub mod acts_on;
 pub mod astar;
 pub mod belief;
 pub mod blocks;

@@ -20,18 +20,10 @@ use crate::frames::wrap_angle;
 use crate::world::{Cell, Point, World};
 use serde::{Deserialize, Serialize};
 
-/// When the landmark look acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LookMode {
-    /// Never: the bow points where the vehicle goes.
-    Off,
-    /// On 3D maps, where the sonar's vertical field of view leaves most nearby
-    /// cells unseen (measured there: docs/reaction.md). The default.
-    ThreeD,
-    /// On every map.
-    Always,
-}
+/// When the landmark look acts: never (the bow points where the vehicle goes),
+/// on 3D maps (the default: there the sonar's vertical field of view leaves most
+/// nearby cells unseen, measured in docs/reaction.md), or on every map.
+pub use crate::acts_on::ActsOn as LookMode;
 
 /// Settings of the landmark look.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -70,11 +62,7 @@ impl Default for LookParams {
 impl LookParams {
     /// Whether the look acts on a map of `dims` dimensions.
     pub fn acts(&self, dims: usize) -> bool {
-        match self.mode {
-            LookMode::Off => false,
-            LookMode::ThreeD => dims == 3,
-            LookMode::Always => true,
-        }
+        self.mode.acts(dims)
     }
 
     /// The first parameter out of range, by name.
