@@ -70,8 +70,18 @@ pub struct ChartDrift {
     matched: u64,
     /// Per-axis variance of the bias estimate, m^2 (see [`ChartDrift::variance`]).
     variance: f64,
-    /// A peer's estimate was taken since the start.
-    seeded: bool,
+    /// A peer's estimate was taken since the start: the stamp of the newest
+    /// taken, and the own returns matched by the first.
+    seeded: Option<Seed>,
+}
+
+/// When [`ChartDrift::take_peer`] first took a peer's estimate, and the last.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Seed {
+    /// Own returns matched when the first peer estimate was taken.
+    matched_at: u64,
+    /// The stamp of the newest peer estimate taken, s.
+    stamp: f64,
 }
 
 /// A peer planner's drift estimate, as `hgq/odom_drift` carries it.
@@ -88,8 +98,12 @@ pub struct PeerDrift {
 /// What [`ChartDrift::take_peer`] did with a well-formed peer estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PeerUse {
-    /// Taken: the own estimate is the peer's now.
+    /// Taken: the own estimate is the peer's now (the first taken since the
+    /// start: worth a log line).
     Taken,
+    /// Taken again: a newer estimate of the peer followed while the own has
+    /// matched too few returns since the first ([`ChartDrift::is_following`]).
+    Followed,
     /// Not taken; the own estimate is kept (no news, nothing to log).
     Kept(KeptBecause),
 }
@@ -105,8 +119,11 @@ pub enum KeptBecause {
     /// Stamped before the last clock jump back: the drift of an odometry that
     /// has started again since.
     BeforeTimeJump,
-    /// A peer's estimate was taken already since the start (or the jump).
+    /// A peer's estimate was taken since the start (or the jump), and this node
+    /// has matched enough returns of its own since ([`ChartDrift::is_following`]).
     Seeded,
+    /// Following the peer, but the sample is not newer than the last taken.
+    NotNewer,
     /// The own estimate has enough fixes of its own ([`ChartDrift::is_fresh`]).
     Settled,
     /// The peer's estimate is no more certain than the own (a peer that
@@ -157,7 +174,7 @@ impl ChartDrift {
             bias: Vector3::zeros(),
             matched: 0,
             variance: prior_variance(&params),
-            seeded: false,
+            seeded: None,
         }
     }
 
@@ -174,14 +191,29 @@ impl ChartDrift {
     /// Whether the estimate is still fresh: fewer than 3 / gain returns matched
     /// since the start (or the last clock jump) and no peer's estimate taken.
     pub fn is_fresh(&self) -> bool {
-        !self.seeded && (self.matched as f64) * self.params.gain < SETTLED_TIME_CONSTANTS
+        self.seeded.is_none() && (self.matched as f64) * self.params.gain < SETTLED_TIME_CONSTANTS
+    }
+
+    /// Whether a peer's estimate was taken and this observer still follows it:
+    /// fewer than 3 / gain returns of its own matched since the first was taken.
+    /// While the drift grows, one sample taken and then learnt from alone trails
+    /// the peer by what the running average lags (0.16-0.20 m at 0.05 m/s of
+    /// drift, issue 12's restart test); following the peer's newer samples
+    /// until the own estimate has settled keeps the hand-over exact.
+    pub fn is_following(&self) -> bool {
+        self.seeded.is_some_and(|s| {
+            (self.matched.saturating_sub(s.matched_at) as f64) * self.params.gain
+                < SETTLED_TIME_CONSTANTS
+        })
     }
 
     /// A peer planner's estimate (`hgq/odom_drift`) at time `now` on the
     /// node's clock; `jumped_at`: when the node last saw its clock go back, if
     /// it did. A fresh own estimate ([`ChartDrift::is_fresh`]) becomes the
-    /// peer's when the peer's is more certain, once: a restarted planner starts
-    /// from the other's drift instead of zero. Refused (`Err`, for one logged
+    /// peer's when the peer's is more certain (`Taken`): a restarted planner
+    /// starts from the other's drift instead of zero. Then each newer sample of
+    /// the peer is taken too (`Followed`) until this observer has matched 3 / gain
+    /// returns of its own ([`ChartDrift::is_following`]). Refused (`Err`, for one logged
     /// error) when malformed: not finite, a negative variance, a bias beyond
     /// `max_bias_m`. Ignored (`Ok(Kept)`) when stamped after now (sent before a
     /// clock jump back) or before the last jump, so a jump's reset to zero is not
@@ -217,8 +249,14 @@ impl ChartDrift {
             Some(KeptBecause::FromTheFuture)
         } else if jumped_at.is_some_and(|t| peer.stamp < t) {
             Some(KeptBecause::BeforeTimeJump)
-        } else if self.seeded {
-            Some(KeptBecause::Seeded)
+        } else if let Some(seed) = self.seeded {
+            if !self.is_following() {
+                Some(KeptBecause::Seeded)
+            } else if peer.stamp <= seed.stamp {
+                Some(KeptBecause::NotNewer)
+            } else {
+                None
+            }
         } else if !self.is_fresh() {
             Some(KeptBecause::Settled)
         } else if peer.variance >= self.variance {
@@ -231,8 +269,19 @@ impl ChartDrift {
         }
         self.bias = b;
         self.variance = peer.variance;
-        self.seeded = true;
-        Ok(PeerUse::Taken)
+        Ok(match &mut self.seeded {
+            Some(seed) => {
+                seed.stamp = peer.stamp;
+                PeerUse::Followed
+            }
+            None => {
+                self.seeded = Some(Seed {
+                    matched_at: self.matched,
+                    stamp: peer.stamp,
+                });
+                PeerUse::Taken
+            }
+        })
     }
 
     /// The estimated drift of the odometry position (odometry = truth + bias), m.
@@ -465,25 +514,53 @@ mod tests {
     }
 
     #[test]
-    fn a_fresh_observer_takes_a_settled_peers_estimate_once() {
+    fn a_fresh_observer_takes_a_settled_peers_estimate_and_follows_it_until_settled() {
         let settled = observed(400);
         assert!(!settled.is_fresh());
         assert!(settled.variance() < 1e-3, "{}", settled.variance());
         let mut fresh = ChartDrift::new(DriftParams::default());
         assert!(fresh.is_fresh());
+        assert!(!fresh.is_following());
         assert_eq!(fresh.variance(), 1.0, "max_bias_m 2 as two sigma");
         let p = peer([0.8, -0.6, 0.0], settled.variance(), 100.0);
         assert_eq!(fresh.take_peer(&p, 100.2, None), Ok(PeerUse::Taken));
         assert_eq!(fresh.bias(), Vector3::new(0.8, -0.6, 0.0));
         assert_eq!(fresh.variance(), settled.variance());
         assert!(!fresh.is_fresh());
-        // Once: a later, different estimate is not taken over the own.
+        assert!(fresh.is_following());
+        // A newer sample of the drift growing is followed, even if no more
+        // certain; an older or repeated one is not.
+        let newer = peer([0.85, -0.6, 0.0], settled.variance(), 100.4);
+        assert_eq!(fresh.take_peer(&newer, 100.5, None), Ok(PeerUse::Followed));
+        assert_eq!(fresh.bias(), Vector3::new(0.85, -0.6, 0.0));
+        let stale = peer([0.8, -0.6, 0.0], settled.variance(), 100.3);
+        assert_eq!(
+            fresh.take_peer(&stale, 100.5, None),
+            Ok(PeerUse::Kept(KeptBecause::NotNewer))
+        );
+        assert_eq!(fresh.bias(), Vector3::new(0.85, -0.6, 0.0));
+        // 3 / gain = 150 returns of its own later it has settled and keeps its own.
+        let w = chart();
+        let at = Point::new(9.5, 8.5, 0.0);
+        let d = Detection {
+            point: map_to_body(&at, 0.0, &Point::new(5.5, 5.5, 0.0)),
+            sigma: 0.1,
+        };
+        for k in 0..150 {
+            assert!(fresh.is_following(), "after {k} own returns");
+            assert_eq!(
+                fresh.observe(&w, &(at + Vector3::new(0.85, -0.6, 0.0)), 0.0, &[d]),
+                1
+            );
+        }
+        assert!(!fresh.is_following());
+        let own = fresh.bias();
         let later = peer([0.1, 0.1, 0.0], 0.0, 101.0);
         assert_eq!(
             fresh.take_peer(&later, 101.0, None),
             Ok(PeerUse::Kept(KeptBecause::Seeded))
         );
-        assert_eq!(fresh.bias(), Vector3::new(0.8, -0.6, 0.0));
+        assert_eq!(fresh.bias(), own);
         // A stamp a moment ahead of this node's clock is of now.
         let mut other = ChartDrift::new(DriftParams::default());
         let ahead = peer([0.3, 0.0, 0.0], 1e-4, 100.0 + 0.9 * FUTURE_TOLERANCE_S);

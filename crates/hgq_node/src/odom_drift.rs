@@ -99,8 +99,9 @@ pub fn from_msg(m: &PoseWithCovarianceStamped, frames: &Frames) -> Result<PeerDr
 /// A peer's sample that passed the node's gates (not its own, the trusted
 /// writer's): converted and offered to the core through `take` (its
 /// `take_peer_drift`, with the time now and of the last clock jump). A
-/// malformed sample is reported once (`odom_drift`); a taken estimate is
-/// logged; one kept back is no news.
+/// malformed sample is reported once (`odom_drift`); the first estimate taken
+/// is logged; one followed is taken without a log line (returned, as the first);
+/// one kept back is no news.
 pub fn on_peer_sample(
     m: &PoseWithCovarianceStamped,
     frames: &Frames,
@@ -123,6 +124,10 @@ pub fn on_peer_sample(
                 p.bias.z,
                 p.variance.sqrt()
             ));
+            Some(p)
+        }
+        Ok((p, PeerUse::Followed)) => {
+            latch.clear("odom_drift");
             Some(p)
         }
         Ok((_, PeerUse::Kept(_))) => {

@@ -340,7 +340,8 @@ impl PathSelectorCore {
 
     /// block_planner's drift estimate (`hgq/odom_drift`) at time `now`, the
     /// clock last gone back at `jumped_at`: a fresh estimate (this node started
-    /// again) becomes block_planner's ([`ChartDrift::take_peer`]), and the
+    /// again) becomes block_planner's and follows it until settled
+    /// ([`ChartDrift::take_peer`]), and the
     /// filter's position moves with the correction, as if its odometry had been
     /// corrected by the new estimate all along.
     pub fn take_peer_drift(
@@ -351,7 +352,7 @@ impl PathSelectorCore {
     ) -> Result<PeerUse, PeerRefusal> {
         let before = self.drift.bias();
         let used = self.drift.take_peer(peer, now, jumped_at)?;
-        if let (PeerUse::Taken, Some(k)) = (used, self.kalman.as_mut()) {
+        if let (PeerUse::Taken | PeerUse::Followed, Some(k)) = (used, self.kalman.as_mut()) {
             k.shift(&(before - self.drift.bias()));
         }
         Ok(used)
