@@ -1366,3 +1366,38 @@ fn held_sets_that_are_empty_stale_or_malformed_are_not_taken() {
         Ok(HeldUse::Kept(HeldKept::Taken))
     );
 }
+
+#[test]
+fn the_line_from_the_vehicle_does_not_turn_back_to_its_cells_pushed_centre() {
+    // The vehicle just west of its cell's centre (9.5, 8.5), under a ridge of rock
+    // in row 9, bound west along row 8: keep_clear pushes that centre south, off the
+    // rock, and a line through it would turn back on itself (a spur behind the
+    // vehicle). The line runs from the vehicle on west, and the vehicle gets there.
+    let at = Point::new(9.44, 8.5, 0.0);
+    let goal = Point::new(2.5, 8.5, 0.0);
+    let mut w = World::new(Grid::cells2(12, 12), at, goal);
+    for x in 7..11 {
+        w.set_obstacle(Cell::new(x, 9, 0), true);
+    }
+    let mut s = PathSelectorCore::new(
+        w.clone(),
+        &[2, 2],
+        HgqParams::default(),
+        SelectorConfig::default(),
+    )
+    .unwrap();
+    let mut p = at;
+    s.on_odometry(0.0, p, Matrix3::identity() * COV).unwrap();
+    s.on_route(vec![Block::new(1, 1, 0), Block::new(0, 1, 0)])
+        .unwrap();
+    let line = s.followed_line().to_vec();
+    assert!((line[0] - at).norm() < 1e-9, "{line:?}");
+    for k in 1..line.len() - 1 {
+        let turn = (line[k] - line[k - 1]).dot(&(line[k + 1] - line[k]));
+        assert!(turn >= 0.0, "turns back at {:?}: {line:?}", line[k]);
+    }
+    assert!(line[1].x < at.x, "the first leg heads west: {line:?}");
+    let mut t = 0.0;
+    let last = drive(&mut s, &mut p, &mut t, 400);
+    assert_eq!(last.phase, Phase::Reached, "at {p:?} after {t:.1} s");
+}
