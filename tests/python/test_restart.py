@@ -103,7 +103,8 @@ def _vec(s):
 def test_a_restarted_path_selector_starts_from_block_planners_drift(launch, binary, rclpy_node):
     """path_selector killed once the odometry has drifted by some 0.4 m: the
     restarted node's map -> odom on /tf is block_planner's drift estimate
-    (hgq/odom_drift) over the 3 s from its first transform, not zero. With a
+    (hgq/odom_drift) over the 3 s from its first transform, not zero, and follows
+    it while the drift grows. With a
     drift near half a cell, an estimate learned again from zero takes the
     returns of the wall's cells for their neighbours' and stays off (0.5 m off
     after 3 s when the hand-over is cut out)."""
@@ -157,13 +158,13 @@ def test_a_restarted_path_selector_starts_from_block_planners_drift(launch, bina
     assert "taken from block_planner" in log, log[-3000:]
     assert len(gaps) >= 4, after
     # The hand-over itself: the first transform is block_planner's drift at the
-    # restart. Then the restarted node learns alone (the sample is taken once):
-    # while the drift grows fast it trails block_planner by up to 0.2 m (seen in
-    # two full CI runs, README "Known limitations"), where an estimate from zero
-    # would be 0.5 m off.
+    # restart, and the restarted node follows block_planner's newer estimates while
+    # its own is unsettled (ChartDrift::is_following): 0.013 m off at most with two
+    # loaded cores. Taking one sample and then learning alone trailed the fast drift
+    # by 0.16-0.20 m in full CI runs; an estimate from zero is 0.5 m off.
     start_gap = math.dist(first[1], (-before[0], -before[1]))
     assert start_gap < 0.15, (start_gap, first, before)
-    assert max(gaps) < 0.25, (gaps, after)
+    assert max(gaps) < 0.1, (gaps, after)
     assert math.hypot(*after[-1][1]) > 0.3, after[-1]
 
 
@@ -200,6 +201,10 @@ def test_a_restarted_block_planner_takes_back_the_obstacles_it_had_confirmed(lau
         return int((io.diag("block_planner") or {}).get("known_obstacles", "0"))
 
     assert io.spin_until(lambda: known() >= 2, 40.0), (known(), outputs(procs))
+    # The latched cloud that says so (it can reach this reader after the diagnostics
+    # do: seen empty 1 s later once, on a loaded machine).
+    assert io.spin_until(lambda: clouds and len(clouds[-1][1]) >= 2, 20.0), (
+        known(), len(clouds), outputs(procs))
     rclpy_node.spin_for(1.0)
     before = clouds[-1][1]
     print(f"held by path_selector at the kill: {held[-1][1] if held else None}")
