@@ -604,3 +604,51 @@ fn velocity_feedback_keeps_3d_missions_off_the_rock() {
     let off = run(Some(&off_file));
     assert!(with_contact(&off).len() >= 3, "{:?}", with_contact(&off));
 }
+
+/// Issue 8: paper_2d with the new obstacles appearing 2.0 m ahead, the three
+/// noisy seeds of 3001..4000 whose contacts were read for the velocity feedback in
+/// 2D (all three at the second new obstacle's cell (12, 9), the vehicle 0.20-0.26 m
+/// off the line): none touches with the feedback, its default; with it off
+/// (`--selector`), at least two do.
+#[test]
+fn velocity_feedback_keeps_2d_missions_off_a_new_obstacle() {
+    let d = tmpdir("feedback_2d");
+    let off_file = d.join("off.yaml");
+    std::fs::write(&off_file, "guidance: {cross_track_feedback: off}\n").unwrap();
+    let contacts = |seed: u64, sel: Option<&std::path::Path>| -> (u64, bool) {
+        let out = d.join(format!("{seed}-{}.json", sel.is_some()));
+        let mut args: Vec<String> = vec![
+            "sim".into(),
+            "--scenario".into(),
+            scenario("paper_2d"),
+            "--near-m".into(),
+            "2.0".into(),
+            "--seed".into(),
+            seed.to_string(),
+            "--seeds".into(),
+            "1".into(),
+            "--brief".into(),
+            "--json".into(),
+            out.to_str().unwrap().into(),
+        ];
+        if let Some(p) = sel {
+            args.push("--selector".into());
+            args.push(p.to_str().unwrap().into());
+        }
+        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let o = hgq(&a);
+        assert!(o.status.success(), "stderr: {}", stderr(&o));
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let r = v.get("runs").map(|r| r[0].clone()).unwrap_or(v);
+        (r["collisions"].as_u64().unwrap(), r["reached_goal"] == true)
+    };
+    let seeds = [3473, 3587, 3817];
+    for s in seeds {
+        assert_eq!(contacts(s, None), (0, true), "seed {s} with the feedback");
+    }
+    let off: Vec<u64> = seeds
+        .into_iter()
+        .filter(|s| contacts(*s, Some(&off_file)).0 > 0)
+        .collect();
+    assert!(off.len() >= 2, "seeds with a contact without it: {off:?}");
+}

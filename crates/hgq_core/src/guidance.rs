@@ -37,10 +37,15 @@ use crate::world::Point;
 
 /// On which maps [`LosGuidance`] uses the measured velocity for its pull towards
 /// the line ([`GuidanceParams::cross_track_gain`]): never (LOS's own pull with the
-/// full-speed top-up), on 3D maps (the default: one-cell shafts leave 0.2 m between
-/// the disc and the rock while the vehicle climbs slowly across the current; in 2D
-/// it was measured and is not yet better everywhere, docs/reaction.md), or always.
+/// full-speed top-up), on 3D maps only, or always (the default: in 3D one-cell
+/// shafts leave 0.2 m between the disc and the rock while the vehicle climbs
+/// slowly across the current; in 2D one-cell gaps and rock corners leave the same,
+/// docs/reaction.md).
 pub use crate::acts_on::ActsOn as CrossTrackFeedback;
+
+/// Velocity feedback is off while the LOS aim's direction has a cosine under this
+/// with the way back to the line (more than 120° apart: the aim lies across it).
+const AIM_ACROSS_COS: f64 = -0.5;
 
 /// Tunables of [`LosGuidance`]. Defaults suit the paper's 1 m cells and a vehicle of
 /// about 1 m/s.
@@ -107,7 +112,7 @@ pub struct GuidanceParams {
     /// 0.35 m/s, a 15 degree kink at full speed. 0 disables the limit.
     pub corner_tolerance_m: f64,
     /// Where the measured velocity feeds the pull towards the line. Default
-    /// `three_d`.
+    /// `always`.
     pub cross_track_feedback: CrossTrackFeedback,
     /// Velocity feedback's stiffness `k`, 1/s: the pull towards the line is at
     /// least `min(max_cross_track_speed, k e - k_d de/dt)`, with `de/dt` the rate
@@ -145,7 +150,7 @@ impl Default for GuidanceParams {
             goal_tolerance_m: 0.5,
             vehicle_lag_s: 1.0,
             corner_tolerance_m: 0.25,
-            cross_track_feedback: CrossTrackFeedback::ThreeD,
+            cross_track_feedback: CrossTrackFeedback::Always,
             cross_track_gain: 2.0,
             cross_track_damping: 1.0,
             max_cross_track_speed: 0.5,
@@ -389,9 +394,14 @@ impl LosGuidance {
                 let e_rate = -v.dot(&toward);
                 let pd = (p.cross_track_gain * e + p.cross_track_damping * e_rate)
                     .min(p.max_cross_track_speed);
-                // Tracking, not joining: full within the band, none beyond twice it.
+                // Tracking, not joining: full within the band, none beyond twice it;
+                // and none while the aim lies more than 120° from the way back to
+                // the line (rounding a sharp corner from inside it, the aim point
+                // is on the next leg and a pull back to this one held the vehicle
+                // still inside the turn: noisy paper_2d seed 3453 at 2.0 m, 200 s;
+                // at 90° the feedback also left the rock corners it keeps clear).
                 let band = p.cross_track_band_m;
-                let fade = if band > 0.0 {
+                let fade = if band > 0.0 && los.dot(&toward) >= AIM_ACROSS_COS {
                     ((2.0 * band - e) / band).clamp(0.0, 1.0)
                 } else {
                     0.0
@@ -857,6 +867,39 @@ mod cross_track_tests {
         let nan = Some(Vector3::new(f64::NAN, 0.0, 0.0));
         let c = g.command_with(&path, Point::new(1.0, 0.3, 0.0), nan, 0.1, &always);
         assert!(c.velocity.iter().all(|v| v.is_finite()), "{:?}", c.velocity);
+    }
+
+    #[test]
+    fn velocity_feedback_does_not_pull_against_an_aim_across_the_line() {
+        // A V: south along x = 0, then back west-north-west. The vehicle 0.1 m
+        // inside the turn, still on the first leg, its aim point on the second leg
+        // beyond, west: a pull back east to the first leg would oppose the aim
+        // (noisy paper_2d seed 3453 at 2.0 m stood 200 s inside such a turn), so
+        // the command is plain LOS's there. On the first leg's straight part, the
+        // aim ahead on it, the feedback acts.
+        let p = GuidanceParams::default();
+        let path = [
+            Point::new(0.0, 6.0, 0.0),
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(-3.0, 1.8, 0.0),
+        ];
+        let always = |_: &Point, _: &Point| true;
+        let vel = Some(Vector3::new(-0.05, -0.3, 0.0));
+        let cmd = |pos: Point, v: Option<Vector3<f64>>| {
+            LosGuidance::new(p)
+                .command_with(&path, pos, v, 0.1, &always)
+                .velocity
+        };
+        let inside = Point::new(-0.1, 0.7, 0.0);
+        assert_eq!(cmd(inside, vel), cmd(inside, None));
+        assert!(
+            cmd(inside, vel).x < 0.0,
+            "towards the aim: {:?}",
+            cmd(inside, vel)
+        );
+        let straight = Point::new(-0.1, 5.0, 0.0);
+        let (with, without) = (cmd(straight, vel), cmd(straight, None));
+        assert!(with.x > without.x + 0.1, "{with:?} against {without:?}");
     }
 
     #[test]
