@@ -203,6 +203,16 @@ class SuiteIO:
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, qos_reliable(50))
         self.spawn_pub = node.create_publisher(PointStamped, "/sim/spawn_obstacle", qos_reliable())
 
+    def publishers_seen(self, topic):
+        """The publishers of `topic` this reader's graph knows: `node (reliability,
+        durability)` each, for a failure message (a reader that never matched a
+        writer shows whether discovery saw it at all)."""
+        try:
+            infos = self.node.get_publishers_info_by_topic(topic)
+        except Exception as e:  # noqa: BLE001 - diagnostics only
+            return f"graph error {e!r}"
+        return [f"{i.node_namespace.rstrip('/')}/{i.node_name} ({i.qos_profile.reliability.name}, "
+                f"{i.qos_profile.durability.name})" for i in infos]
     def _on_clock(self, m):
         self.sim_time = m.clock.sec + m.clock.nanosec * 1e-9
 

@@ -289,8 +289,11 @@ def test_two_obstacles_spawned_2_to_3_m_ahead_are_avoided_without_contact(suite,
     # (README, known limitations; a separate weakness from the reaction this tests).
     following = lambda: (watch() or True) and io.phase() == "following" and io.paths and io.truth \
         and io.sim_time is not None and io.sim_time > 8.0
-    assert io.spin_until(following, timeout=FIRST_PATH_S), \
-        f"not following: {io.diag('path_selector')}\n{outputs(procs)}"
+    assert io.spin_until(following, timeout=FIRST_PATH_S), (
+        f"not following: {io.diag('path_selector')}; /hgq/path samples {len(io.paths)} "
+        f"(publishers seen: {io.publishers_seen('/hgq/path')}), "
+        f"ground truth {'yes' if io.truth else 'none'}, sim time {io.sim_time}, "
+        f"auv_sim's diagnostics {io.diag('auv_sim')}\n{outputs(procs)}")
 
     latencies = []
     spawned = []
