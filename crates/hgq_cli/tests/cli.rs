@@ -44,6 +44,20 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `hgq sim ARGS --brief --json OUT [--selector SEL]`, which must succeed: the
+/// JSON it wrote.
+fn sim_json(args: &[&str], out: &Path, selector: Option<&Path>) -> Value {
+    let mut a: Vec<&str> = vec!["sim"];
+    a.extend_from_slice(args);
+    a.extend(["--brief", "--json", out.to_str().unwrap()]);
+    if let Some(p) = selector {
+        a.extend(["--selector", p.to_str().unwrap()]);
+    }
+    let o = hgq(&a);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
+}
+
 fn point(v: &Value) -> Vec<f64> {
     v.as_array()
         .unwrap()
@@ -562,28 +576,14 @@ fn merge_of_seed_ranges_equals_one_run_of_all_seeds() {
 #[test]
 fn velocity_feedback_keeps_3d_missions_off_the_rock() {
     let d = tmpdir("feedback_3d");
+    let sc = scenario("gen_3d_20_10");
     let run = |sel: Option<&Path>| -> Value {
         let out = d.join(if sel.is_some() { "off.json" } else { "on.json" });
-        let mut args = vec![
-            "sim".to_string(),
-            "--scenario".into(),
-            scenario("gen_3d_20_10"),
-            "--seed".into(),
-            "9001".into(),
-            "--seeds".into(),
-            "30".into(),
-            "--brief".into(),
-            "--json".into(),
-            out.to_str().unwrap().into(),
-        ];
-        if let Some(p) = sel {
-            args.push("--selector".into());
-            args.push(p.to_str().unwrap().into());
-        }
-        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
-        let o = hgq(&a);
-        assert!(o.status.success(), "stderr: {}", stderr(&o));
-        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+        sim_json(
+            &["--scenario", &sc, "--seed", "9001", "--seeds", "30"],
+            &out,
+            sel,
+        )
     };
     let with_contact = |v: &Value| -> Vec<u64> {
         v["runs"]
@@ -615,30 +615,21 @@ fn velocity_feedback_keeps_2d_missions_off_a_new_obstacle() {
     let d = tmpdir("feedback_2d");
     let off_file = d.join("off.yaml");
     std::fs::write(&off_file, "guidance: {cross_track_feedback: off}\n").unwrap();
-    let contacts = |seed: u64, sel: Option<&std::path::Path>| -> (u64, bool) {
+    let sc = scenario("paper_2d");
+    let contacts = |seed: u64, sel: Option<&Path>| -> (u64, bool) {
         let out = d.join(format!("{seed}-{}.json", sel.is_some()));
-        let mut args: Vec<String> = vec![
-            "sim".into(),
-            "--scenario".into(),
-            scenario("paper_2d"),
-            "--near-m".into(),
-            "2.0".into(),
-            "--seed".into(),
-            seed.to_string(),
-            "--seeds".into(),
-            "1".into(),
-            "--brief".into(),
-            "--json".into(),
-            out.to_str().unwrap().into(),
+        let seed = seed.to_string();
+        let args = [
+            "--scenario",
+            &sc,
+            "--near-m",
+            "2.0",
+            "--seed",
+            &seed,
+            "--seeds",
+            "1",
         ];
-        if let Some(p) = sel {
-            args.push("--selector".into());
-            args.push(p.to_str().unwrap().into());
-        }
-        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
-        let o = hgq(&a);
-        assert!(o.status.success(), "stderr: {}", stderr(&o));
-        let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let v = sim_json(&args, &out, sel);
         let r = v.get("runs").map(|r| r[0].clone()).unwrap_or(v);
         (r["collisions"].as_u64().unwrap(), r["reached_goal"] == true)
     };
