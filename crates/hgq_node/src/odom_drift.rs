@@ -114,20 +114,18 @@ pub fn on_peer_sample(
         .map_err(|e| e.to_string())
         .and_then(|p| take(&p).map(|u| (p, u)).map_err(|e| e.to_string()));
     match used {
-        Ok((p, PeerUse::Taken)) => {
+        Ok((p, used @ (PeerUse::Taken | PeerUse::Followed))) => {
             latch.clear("odom_drift");
-            log.info(format!(
-                "odometry drift [{:.3}, {:.3}, {:.3}] m (sd {:.3} m) taken from {peer} on {TOPIC}: \
-                 this node's own estimate was fresh",
-                p.bias.x,
-                p.bias.y,
-                p.bias.z,
-                p.variance.sqrt()
-            ));
-            Some(p)
-        }
-        Ok((p, PeerUse::Followed)) => {
-            latch.clear("odom_drift");
+            if used == PeerUse::Taken {
+                log.info(format!(
+                    "odometry drift [{:.3}, {:.3}, {:.3}] m (sd {:.3} m) taken from {peer} on {TOPIC}: \
+                     this node's own estimate was fresh",
+                    p.bias.x,
+                    p.bias.y,
+                    p.bias.z,
+                    p.variance.sqrt()
+                ));
+            }
             Some(p)
         }
         Ok((_, PeerUse::Kept(_))) => {
