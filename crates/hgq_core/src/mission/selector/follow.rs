@@ -10,23 +10,9 @@ use crate::guidance::GuidanceCommand;
 const LOOK_MIN_MPS: f64 = 0.05;
 use crate::safety::{line_ahead, Surroundings, Zone};
 use crate::smoothing::{
-    clear_arrival, keep_clear, segment_clearance, segment_is_clear, string_pull,
+    clear_arrival, drop_back_turn, keep_clear, segment_clearance, segment_is_clear, string_pull,
     string_pull_keeping,
 };
-
-/// Drops the line's second point when the line turns back there (by more than
-/// 90°): the centre of the cell the vehicle is in, pushed off a rock beside it
-/// ([`keep_clear`]) to a point behind the vehicle or across its way. Followed,
-/// that point is a spur the vehicle crawls into under the corner slowdown, and
-/// the stall watch's replan from the same cell makes it again (noisy paper_2d
-/// seed 31048 at 2.0 m with velocity feedback: 370 s in the spur beside the
-/// rock's cell (9, 9), 12 contacts). Without it the line runs from the vehicle
-/// to the path's next cell centre, as the path does.
-pub(super) fn drop_back_turn(line: &mut Vec<Point>) {
-    if line.len() >= 3 && (line[1] - line[0]).dot(&(line[2] - line[1])) < 0.0 {
-        line.remove(1);
-    }
-}
 
 impl PathSelectorCore {
     /// The line the guidance steers along: the current path's samples pushed out
@@ -422,34 +408,6 @@ impl PathSelectorCore {
             phase: self.phase.clone(),
             path_version: self.path_version,
             safety,
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::drop_back_turn;
-    use crate::world::Point;
-
-    #[test]
-    fn a_line_that_turns_back_at_its_second_point_loses_it_and_no_other_does() {
-        let p = |x, y| Point::new(x, y, 0.0);
-        // The vehicle west of its cell's centre, the centre pushed south off a rock,
-        // the path going on west: the spur goes.
-        let mut spur = vec![p(9.44, 8.5), p(9.5, 8.0), p(8.5, 8.5), p(8.0, 9.5)];
-        drop_back_turn(&mut spur);
-        assert_eq!(spur, vec![p(9.44, 8.5), p(8.5, 8.5), p(8.0, 9.5)]);
-        // A line going on, or turning by 90 degrees at most, keeps its points; a
-        // back turn further on is a path's own (a corner), not this one's.
-        for line in [
-            vec![p(1.0, 1.0), p(2.0, 1.0), p(3.0, 1.0)],
-            vec![p(1.0, 1.0), p(2.0, 1.0), p(2.0, 2.0)],
-            vec![p(1.0, 1.0), p(2.0, 1.0), p(3.0, 1.0), p(1.0, 1.5)],
-            vec![p(1.0, 1.0), p(2.0, 1.0)],
-        ] {
-            let mut l = line.clone();
-            drop_back_turn(&mut l);
-            assert_eq!(l, line);
         }
     }
 }
