@@ -1,4 +1,5 @@
-//! `std_msgs`: the header every stamped message carries, and colours.
+//! `std_msgs`: the header every stamped message carries, colours, and the
+//! `Float64MultiArray` of path_selector's input journal (`hgq_node::journal`).
 
 use crate::builtin_interfaces::Time;
 use serde::{Deserialize, Serialize};
@@ -42,7 +43,38 @@ impl ColorRGBA {
     }
 }
 
-crate::ros_type!("std_msgs": Header => "Header", ColorRGBA => "ColorRGBA");
+/// `std_msgs/MultiArrayDimension`: one dimension of a multi-array.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Eq, Default)]
+pub struct MultiArrayDimension {
+    /// `string label`.
+    pub label: String,
+    /// `uint32 size`.
+    pub size: u32,
+    /// `uint32 stride`.
+    pub stride: u32,
+}
+
+/// `std_msgs/MultiArrayLayout`: how `data` of a multi-array is laid out.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Eq, Default)]
+pub struct MultiArrayLayout {
+    /// `MultiArrayDimension[] dim`.
+    pub dim: Vec<MultiArrayDimension>,
+    /// `uint32 data_offset`.
+    pub data_offset: u32,
+}
+
+/// `std_msgs/Float64MultiArray`.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
+pub struct Float64MultiArray {
+    /// `MultiArrayLayout layout`.
+    pub layout: MultiArrayLayout,
+    /// `float64[] data`.
+    pub data: Vec<f64>,
+}
+
+crate::ros_type!("std_msgs": Header => "Header", ColorRGBA => "ColorRGBA",
+    MultiArrayDimension => "MultiArrayDimension", MultiArrayLayout => "MultiArrayLayout",
+    Float64MultiArray => "Float64MultiArray");
 
 #[cfg(test)]
 mod tests {

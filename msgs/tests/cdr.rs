@@ -19,7 +19,7 @@ fn unhex(s: &str) -> Vec<u8> {
 #[test]
 fn every_type_round_trips() {
     let all = samples::all();
-    assert_eq!(all.len(), 31);
+    assert_eq!(all.len(), 34);
     for s in &all {
         assert!((s.round_trip)(), "{} does not round-trip", s.key);
         let v = (s.check)(&s.cdr).unwrap();

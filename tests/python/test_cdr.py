@@ -58,7 +58,7 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import MapMetaData, OccupancyGrid, Odometry, Path as NavPath
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CompressedImage, PointCloud2, PointField
-from std_msgs.msg import ColorRGBA, Header
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
 from visualization_msgs.msg import Marker, MarkerArray, MeshFile, UVCoordinate
 
 REPO = Path(__file__).resolve().parents[2]
@@ -258,6 +258,21 @@ def diagnostic_array():
     )
 
 
+def multi_array_dimension():
+    return MultiArrayDimension(label="event", size=3, stride=12)
+
+
+def multi_array_layout():
+    return MultiArrayLayout(
+        dim=[multi_array_dimension(), MultiArrayDimension(label="field", size=4, stride=4)],
+        data_offset=1,
+    )
+
+
+def float64_multi_array():
+    return Float64MultiArray(layout=multi_array_layout(), data=[7.0, 0.0, 1.5, -2.25, 1e-9])
+
+
 SAMPLES = {
     "builtin_interfaces/Time": time,
     "builtin_interfaces/Duration": duration,
@@ -289,6 +304,9 @@ SAMPLES = {
     "diagnostic_msgs/KeyValue": key_value,
     "diagnostic_msgs/DiagnosticStatus": diagnostic_status,
     "diagnostic_msgs/DiagnosticArray": diagnostic_array,
+    "std_msgs/MultiArrayDimension": multi_array_dimension,
+    "std_msgs/MultiArrayLayout": multi_array_layout,
+    "std_msgs/Float64MultiArray": float64_multi_array,
 }
 
 TF_KEY = "tf2_msgs/TFMessage"

@@ -11,7 +11,9 @@ use hgq_msgs::geometry_msgs::*;
 use hgq_msgs::nav_msgs::{MapMetaData, OccupancyGrid, Odometry, Path};
 use hgq_msgs::rosgraph_msgs::Clock;
 use hgq_msgs::sensor_msgs::{CompressedImage, PointCloud2, PointField};
-use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::std_msgs::{
+    ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout,
+};
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::{Marker, MarkerArray, MeshFile, UVCoordinate};
 use hgq_msgs::RosType;
@@ -366,6 +368,35 @@ pub fn diagnostic_array() -> DiagnosticArray {
     }
 }
 
+pub fn multi_array_dimension() -> MultiArrayDimension {
+    MultiArrayDimension {
+        label: "event".into(),
+        size: 3,
+        stride: 12,
+    }
+}
+
+pub fn multi_array_layout() -> MultiArrayLayout {
+    MultiArrayLayout {
+        dim: vec![
+            multi_array_dimension(),
+            MultiArrayDimension {
+                label: "field".into(),
+                size: 4,
+                stride: 4,
+            },
+        ],
+        data_offset: 1,
+    }
+}
+
+pub fn float64_multi_array() -> Float64MultiArray {
+    Float64MultiArray {
+        layout: multi_array_layout(),
+        data: vec![7.0, 0.0, 1.5, -2.25, 1e-9],
+    }
+}
+
 /// Every sample, one per message type of hgq_msgs.
 pub fn all() -> Vec<Sample> {
     vec![
@@ -400,5 +431,8 @@ pub fn all() -> Vec<Sample> {
         sample(key_value()),
         sample(diagnostic_status()),
         sample(diagnostic_array()),
+        sample(multi_array_dimension()),
+        sample(multi_array_layout()),
+        sample(float64_multi_array()),
     ]
 }
