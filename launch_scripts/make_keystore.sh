@@ -153,7 +153,7 @@ node_topics() {
             "rt/${p}hgq/blocks" "rt/${p}hgq/goal" "rt/${p}hgq/odom_drift" ;;
         path_selector) printf '%s\n' "rt/${p}auv/cmd_vel" "rt/${p}hgq/path" "rt/${p}hgq/candidates" \
             "rt/${p}hgq/q_field" "rt/${p}hgq/estimate" "rt/${p}hgq/goal" "rt/${p}hgq/odom_drift" \
-            "rt/${p}hgq/held_obstacles" rt/tf "rr/${p}hgq/get_plan*" "rt/${p}navigate_to_pose/_action/*" \
+            "rt/${p}hgq/held_obstacles" "rt/${p}hgq/selector_journal" rt/tf "rr/${p}hgq/get_plan*" "rt/${p}navigate_to_pose/_action/*" \
             "rr/${p}navigate_to_pose/_action/*" ;;
         hgq_record | hgq_monitor) ;;
         operator) printf '%s\n' rt/goal_pose "rt/*/goal_pose" rt/sim/spawn_obstacle \

@@ -40,6 +40,7 @@ pub mod env;
 pub mod frames;
 pub mod held;
 pub mod inputs;
+pub mod journal;
 pub mod limits;
 pub mod logging;
 pub mod memory;

@@ -39,13 +39,14 @@ use hgq_msgs::geometry_msgs::{
 use hgq_msgs::nav2_msgs::NavigateToPoseGoal;
 use hgq_msgs::nav_msgs::{GetPlanRequest, GetPlanResponse, OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
-use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::std_msgs::{ColorRGBA, Float64MultiArray, Header};
 use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::held::{self, HeldPublisher};
 use hgq_node::inputs::{self, InputError};
+use hgq_node::journal::{self, Input, Journal};
 use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
 use hgq_node::planners::{self, GoalStamp, TimeJumps};
@@ -133,6 +134,9 @@ struct Outputs {
     /// `hgq/held_obstacles`: a restarted block_planner takes them back.
     held: HeldPublisher,
     diagnostics: Diagnostics,
+    /// The inputs the core took and when, one message per tick
+    /// ([`hgq_node::journal`]): `hgq replay` follows it.
+    journal: Publisher<Float64MultiArray>,
 }
 
 struct Selector {
@@ -168,6 +172,7 @@ struct Selector {
     /// This node's own `hgq/odom_drift` writer: its samples come back on the
     /// reader and are skipped.
     own_drift: hgq_core::mission::trust::Gid,
+    journal: Journal,
 }
 
 /// `m` of `topic` through its gate when the trust check is on, else as it is.
@@ -221,6 +226,7 @@ impl Selector {
     fn on_odometry(&mut self, m: &Odometry) {
         self.watch_time_jumps();
         let t = self.node.clock().now_secs();
+        self.journal.record(Input::Odometry, t, m.header.stamp);
         match inputs::selector::odometry(&mut self.core, t, m, &self.frames) {
             Ok((s, used)) => {
                 self.latch.clear("odometry");
@@ -240,6 +246,7 @@ impl Selector {
     /// tentative obstacles.
     fn on_detections(&mut self, m: &PointCloud2) {
         let t = self.node.clock().now_secs();
+        self.journal.record(Input::Detections, t, m.header.stamp);
         let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses, &self.frames) {
             Ok(scan) => scan,
             Err(e @ InputError::NoPose) => {
@@ -325,13 +332,26 @@ impl Selector {
         let now = self.node.clock().now_secs();
         let jumped_at = self.jumps.at();
         let core = &mut self.core;
+        let journal = &mut self.journal;
         let taken = odom_drift::on_peer_sample(
             m,
             &self.frames,
             "block_planner",
             self.node.logger(),
             &self.latch,
-            |p| core.take_peer_drift(p, now, jumped_at),
+            |p| {
+                let b = p.bias;
+                let values = [
+                    b.x,
+                    b.y,
+                    b.z,
+                    p.variance,
+                    p.stamp,
+                    jumped_at.unwrap_or(f64::NAN),
+                ];
+                journal.record_values(Input::PeerDrift, now, m.header.stamp, &values);
+                core.take_peer_drift(p, now, jumped_at)
+            },
         );
         if taken.is_some() {
             self.publish_map_to_odom();
@@ -371,6 +391,8 @@ impl Selector {
     }
 
     fn on_route_msg(&mut self, m: &Path) {
+        let t = self.node.clock().now_secs();
+        self.journal.record(Input::Route, t, m.header.stamp);
         match inputs::selector::route(&mut self.core, m, &self.frames) {
             Ok(RouteUse::Waiting(why)) if why == ROUTE_FOR_ANOTHER_GOAL => {
                 self.latch.clear("route");
@@ -413,6 +435,8 @@ impl Selector {
     }
 
     fn on_obstacles(&mut self, m: &PointCloud2) {
+        let t = self.node.clock().now_secs();
+        self.journal.record(Input::Obstacles, t, m.header.stamp);
         let (outcomes, dropped) = match inputs::selector::obstacles(&mut self.core, m, &self.frames)
         {
             Ok(v) => v,
@@ -438,6 +462,8 @@ impl Selector {
 
     fn on_goal(&mut self, m: &PoseStamped) {
         let old = self.core.goal();
+        let t = self.node.clock().now_secs();
+        self.journal.record(Input::Goal, t, m.header.stamp);
         match inputs::selector::goal(&mut self.core, m, &self.frames) {
             Ok(used) => {
                 self.goal_stamp.set(self.node.clock().stamp());
@@ -466,6 +492,8 @@ impl Selector {
                 .map_err(|e| e.to_string())
         }) {
             Ok(next) => {
+                let t = self.node.clock().now_secs();
+                self.journal.record(Input::Map, t, m.header.stamp);
                 self.core = next;
                 self.frames.origin = hgq_node::chart::origin(m);
                 // The old chart's obstacles are not this chart's.
@@ -493,6 +521,8 @@ impl Selector {
             // This node's own sample, or a goal older than the one held.
             return;
         }
+        let t = self.node.clock().now_secs();
+        self.journal.record(Input::TakenGoal, t, m.header.stamp);
         match inputs::selector::taken_goal(&mut self.core, m, &self.frames) {
             Ok(None) => self.goal_stamp.set(m.header.stamp),
             Ok(Some(used)) => {
@@ -531,6 +561,8 @@ impl Selector {
         g: NavigateToPoseGoal,
     ) {
         let t = self.node.clock().now_secs();
+        self.journal
+            .record(Input::NavigateGoal, t, Default::default());
         let taken = inputs::selector::navigate(&mut self.core, t, &g, &self.frames);
         let exec = match self.navigate.start(h).await {
             Ok(x) => x,
@@ -582,6 +614,9 @@ impl Selector {
         let running = self.nav.as_ref().map(|(h, _)| h);
         match self.navigate.cancel(&c, running).await {
             Ok(true) => {
+                let t = self.node.clock().now_secs();
+                self.journal
+                    .record(Input::NavigateCancel, t, Default::default());
                 self.core.stop();
                 self.node
                     .logger()
@@ -674,6 +709,8 @@ impl Selector {
             .jumps
             .check(&self.node, &mut self.poses, &mut self.odom)
         {
+            let t = self.node.clock().now_secs();
+            self.journal.record(Input::TimeJump, t, Default::default());
             self.core.on_time_jump();
             self.goal_stamp.reset();
             // The set is kept across the jump: sent again, stamped in the new run.
@@ -703,9 +740,18 @@ impl Selector {
         } else {
             (Vector3::zeros(), 0.0)
         };
-        if let Err(e) = self.out.cmd.publish(convert::twist(&linear, rate)) {
+        let cmd = convert::twist(&linear, rate);
+        let (l, a) = (cmd.linear, cmd.angular);
+        let journaled = [l.x, l.y, l.z, a.x, a.y, a.z];
+        if let Err(e) = self.out.cmd.publish(cmd) {
             self.latch
                 .report("publish_cmd", format!("publish /auv/cmd_vel: {e:?}"));
+        }
+        if let Err(e) = self.out.journal.publish(self.journal.tick(t, journaled)) {
+            self.latch.report(
+                "publish_journal",
+                format!("publish {}: {e:?}", journal::TOPIC),
+            );
         }
         let phase = tick.phase.name();
         if phase != self.last_phase {
@@ -1008,6 +1054,11 @@ async fn run() -> Result<(), String> {
                 .map_err(|e| e.to_string())?,
         ),
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
+        // Latched and deep: a recorder that joins late still gets the
+        // first ticks (100 s at 10 Hz).
+        journal: node
+            .publisher(journal::TOPIC, qos::latched_depth(journal::HISTORY))
+            .map_err(|e| e.to_string())?,
     };
     let odom_sub = node
         .subscription::<Odometry>("auv/odom", qos::best_effort(5))
@@ -1125,6 +1176,7 @@ async fn run() -> Result<(), String> {
         jumps: TimeJumps::new(),
         goal_stamp: GoalStamp::default(),
         trust: trusted,
+        journal: Journal::new(),
     };
     // The streams borrow the subscriptions: they end with this block.
     let why = {
@@ -1163,6 +1215,8 @@ async fn run() -> Result<(), String> {
                     }
                     if let Ok(g) = v.f64("heading_gain") { s.cmd_cfg.heading_gain = g; }
                     if let Ok(m) = v.f64("max_yaw_rate") { s.cmd_cfg.max_yaw_rate = m; }
+                    let (t, c) = (s.node.clock().now_secs(), &s.cmd_cfg);
+                    s.journal.record_values(Input::Params, t, Default::default(), &[c.heading_gain, c.max_yaw_rate]);
                 }
                 Some(m) = odom.next() => match m {
                     Ok((m, _)) => s.on_odometry(&m),
@@ -1206,7 +1260,13 @@ async fn run() -> Result<(), String> {
                     Ok((m, info)) => s.drift_sample(m, &info),
                     Err(e) => { s.latch.report(&limits::read_key("odom_drift", &e), format!("hgq/odom_drift: {}", limits::read_reason(&e))); }
                 },
-                Some(m) = tf_static.next() => planners::on_tf_static(&mut s.frames, m, &s.latch),
+                Some(m) = tf_static.next() => {
+                    if let Ok((m, _)) = &m {
+                        let stamp = m.transforms.first().map(|x| x.header.stamp).unwrap_or_default();
+                        s.journal.record(Input::TfStatic, s.node.clock().now_secs(), stamp);
+                    }
+                    planners::on_tf_static(&mut s.frames, m, &s.latch)
+                }
                 Some(m) = maps.next() => match m {
                     Ok((m, _)) => s.on_map(&m, &chart_rules),
                     Err(e) => { s.latch.report("map_read", format!("map: {e:?}")); }

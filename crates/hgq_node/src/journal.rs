@@ -1,0 +1,364 @@
+//! path_selector's input journal on `hgq/selector_journal`: the order in which
+//! its core took its inputs, and the node clock's time at each, so that
+//! `hgq replay` feeds a recording through `PathSelectorCore` exactly as the node
+//! did and its commands come out bit for bit.
+//!
+//! Why it is needed: a node's callbacks interleave with its control timer in an
+//! order nothing else records (tokio's `select!` picks among ready branches at
+//! random; each DDS reader, the node's and the recorder's, gets samples on its
+//! own schedule), and every command depends on which odometry a tick saw and on
+//! the time stamped on each Kalman update.
+//!
+//! One `std_msgs/Float64MultiArray` per control tick, published after the tick's
+//! `/auv/cmd_vel`, holds every input taken since the previous tick, in order,
+//! then the tick itself. `data` is
+//! `[tick, (kind, t, stamp_sec, stamp_nanosec, n, value_1 .. value_n)*]`:
+//! `tick` counts the node's control ticks from 0 (a gap shows a lost message);
+//! `kind` is an [`Input`]; `t` the node clock's seconds passed to the core;
+//! the stamp names the message taken (its header stamp; a `/tf_static` sample's
+//! first transform's); `n` values follow for the inputs that carry their
+//! content ([`Input::PeerDrift`], [`Input::Params`]) and for the tick (the
+//! command it published: a recorder that joined late still aligns its
+//! `/auv/cmd_vel` messages with the ticks). `layout.dim[0]` is
+//! labelled [`FORMAT`] with the number of inputs as its size.
+//!
+//! No I/O here: the node records and publishes, `hgq replay` parses.
+
+use hgq_msgs::builtin_interfaces::Time;
+use hgq_msgs::std_msgs::{Float64MultiArray, MultiArrayDimension, MultiArrayLayout};
+
+/// The topic, in the node's namespace.
+pub const TOPIC: &str = "hgq/selector_journal";
+
+/// `layout.dim[0].label`: the format and its version.
+pub const FORMAT: &str = "hgq_selector_journal/1";
+
+/// The ticks the publisher keeps for a late joiner (transient local): 100 s
+/// at 10 Hz.
+pub const HISTORY: usize = 1000;
+
+/// At most this many inputs wait for a tick; more (a control loop that stopped
+/// ticking while inputs came) are dropped and the journal says
+/// [`Input::Overflow`]: the replay cannot follow it past there.
+pub const MAX_PENDING: usize = 4096;
+
+/// What the core took.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Input {
+    /// The control tick (`PathSelectorCore::tick`), the last of each message:
+    /// values `[linear x, y, z, angular x, y, z]`, the `/auv/cmd_vel` it published.
+    Tick = 0,
+    /// `/auv/odom`.
+    Odometry = 1,
+    /// `/sonar/detections`.
+    Detections = 2,
+    /// `hgq/block_route`.
+    Route = 3,
+    /// `hgq/obstacles`.
+    Obstacles = 4,
+    /// `goal_pose`.
+    Goal = 5,
+    /// `hgq/goal` (the goal kept by block_planner).
+    TakenGoal = 6,
+    /// block_planner's `hgq/odom_drift` as the core took it: values `[bias x,
+    /// y, z, variance, stamp, jumped_at]` (`jumped_at` NaN for none).
+    PeerDrift = 7,
+    /// `/tf_static`.
+    TfStatic = 8,
+    /// The heading loop's parameters changed: values `[heading_gain,
+    /// max_yaw_rate]`.
+    Params = 9,
+    /// A chart on the map topic (not replayed).
+    Map = 10,
+    /// A `navigate_to_pose` goal (not replayed).
+    NavigateGoal = 11,
+    /// A `navigate_to_pose` cancel (not replayed).
+    NavigateCancel = 12,
+    /// `/clock` went back (not replayed).
+    TimeJump = 13,
+    /// Inputs were dropped here ([`MAX_PENDING`]).
+    Overflow = 14,
+}
+
+impl Input {
+    const ALL: [Input; 15] = [
+        Input::Tick,
+        Input::Odometry,
+        Input::Detections,
+        Input::Route,
+        Input::Obstacles,
+        Input::Goal,
+        Input::TakenGoal,
+        Input::PeerDrift,
+        Input::TfStatic,
+        Input::Params,
+        Input::Map,
+        Input::NavigateGoal,
+        Input::NavigateCancel,
+        Input::TimeJump,
+        Input::Overflow,
+    ];
+
+    fn from_code(c: f64) -> Option<Input> {
+        Input::ALL.iter().copied().find(|i| *i as u8 as f64 == c)
+    }
+
+    /// The topic a message-taking input names, for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Input::Tick => "control tick",
+            Input::Odometry => "/auv/odom",
+            Input::Detections => "/sonar/detections",
+            Input::Route => "/hgq/block_route",
+            Input::Obstacles => "/hgq/obstacles",
+            Input::Goal => "/goal_pose",
+            Input::TakenGoal => "/hgq/goal",
+            Input::PeerDrift => "/hgq/odom_drift",
+            Input::TfStatic => "/tf_static",
+            Input::Params => "parameters",
+            Input::Map => "map",
+            Input::NavigateGoal => "navigate_to_pose goal",
+            Input::NavigateCancel => "navigate_to_pose cancel",
+            Input::TimeJump => "/clock jump",
+            Input::Overflow => "journal overflow",
+        }
+    }
+}
+
+/// One input taken.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry {
+    /// What the core took.
+    pub input: Input,
+    /// The node clock's seconds given to the core.
+    pub t: f64,
+    /// The message's stamp (zero when there is none).
+    pub stamp: Time,
+    /// The content, for the inputs that carry it ([`Input::Tick`],
+    /// [`Input::PeerDrift`], [`Input::Params`]).
+    pub values: Vec<f64>,
+}
+
+/// One journal message: a tick and the inputs before it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickRecord {
+    /// The node's control ticks before this one.
+    pub tick: u64,
+    /// The inputs in the order taken; the last is the [`Input::Tick`].
+    pub entries: Vec<Entry>,
+}
+
+/// The node's side: collects inputs, one message per tick.
+#[derive(Debug, Default)]
+pub struct Journal {
+    pending: Vec<Entry>,
+    overflowed: bool,
+    ticks: u64,
+}
+
+impl Journal {
+    /// An empty journal at tick 0.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The core took `input` (the message stamped `stamp`) at `t`.
+    pub fn record(&mut self, input: Input, t: f64, stamp: Time) {
+        self.record_values(input, t, stamp, &[]);
+    }
+
+    /// As [`Journal::record`], with the content the core took.
+    pub fn record_values(&mut self, input: Input, t: f64, stamp: Time, values: &[f64]) {
+        if self.pending.len() >= MAX_PENDING {
+            if !self.overflowed {
+                self.overflowed = true;
+                self.pending.push(Entry {
+                    input: Input::Overflow,
+                    t,
+                    stamp: Time::default(),
+                    values: Vec::new(),
+                });
+            }
+            return;
+        }
+        self.pending.push(Entry {
+            input,
+            t,
+            stamp,
+            values: values.to_vec(),
+        });
+    }
+
+    /// The control tick at `t`, which published `command` (`[linear x, y, z,
+    /// angular x, y, z]`): the message with every input since the last.
+    pub fn tick(&mut self, t: f64, command: [f64; 6]) -> Float64MultiArray {
+        let mut data = vec![self.ticks as f64];
+        let entries = self.pending.len() + 1;
+        let tick = Entry {
+            input: Input::Tick,
+            t,
+            stamp: Time::default(),
+            values: command.to_vec(),
+        };
+        for e in self.pending.drain(..).chain(std::iter::once(tick)) {
+            data.extend([
+                e.input as u8 as f64,
+                e.t,
+                e.stamp.sec as f64,
+                e.stamp.nanosec as f64,
+                e.values.len() as f64,
+            ]);
+            data.extend(e.values);
+        }
+        self.ticks += 1;
+        self.overflowed = false;
+        Float64MultiArray {
+            layout: MultiArrayLayout {
+                dim: vec![MultiArrayDimension {
+                    label: FORMAT.into(),
+                    size: entries as u32,
+                    stride: data.len() as u32,
+                }],
+                data_offset: 0,
+            },
+            data,
+        }
+    }
+}
+
+/// Why a journal message could not be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JournalError {
+    /// The layout label is not [`FORMAT`].
+    #[error("not an hgq selector journal (layout label {0:?}, want {FORMAT:?})")]
+    Format(String),
+    /// The data ends inside an input.
+    #[error("truncated at data[{0}]")]
+    Truncated(usize),
+    /// An unknown input kind.
+    #[error("data[{0}] = {1}: not an input kind")]
+    Kind(usize, f64),
+    /// A count, stamp or tick that is not a whole number in range.
+    #[error("data[{0}] = {1}: not a count, stamp or tick number")]
+    Number(usize, f64),
+    /// The message does not end with its tick.
+    #[error("the last input is not the tick")]
+    NoTick,
+}
+
+fn whole(data: &[f64], i: usize, max: f64) -> Result<f64, JournalError> {
+    whole_in(data, i, 0.0, max)
+}
+
+fn whole_in(data: &[f64], i: usize, min: f64, max: f64) -> Result<f64, JournalError> {
+    let v = *data.get(i).ok_or(JournalError::Truncated(i))?;
+    if v.is_finite() && v >= min && v <= max && v.fract() == 0.0 {
+        Ok(v)
+    } else {
+        Err(JournalError::Number(i, v))
+    }
+}
+
+/// Reads one journal message ([`Journal::tick`]'s layout).
+pub fn parse(m: &Float64MultiArray) -> Result<TickRecord, JournalError> {
+    let label = m.layout.dim.first().map(|d| d.label.as_str()).unwrap_or("");
+    if label != FORMAT {
+        return Err(JournalError::Format(label.to_string()));
+    }
+    let d = &m.data;
+    let tick = whole(d, 0, 2f64.powi(53))? as u64;
+    let mut i = 1;
+    let mut entries = Vec::new();
+    while i < d.len() {
+        let code = *d.get(i).ok_or(JournalError::Truncated(i))?;
+        let input = Input::from_code(code).ok_or(JournalError::Kind(i, code))?;
+        let t = *d.get(i + 1).ok_or(JournalError::Truncated(i + 1))?;
+        let sec = whole_in(d, i + 2, i32::MIN as f64, i32::MAX as f64)? as i32;
+        let nanosec = whole(d, i + 3, 999_999_999.0)? as u32;
+        let n = whole(d, i + 4, d.len() as f64)? as usize;
+        let start = i + 5;
+        let values = d
+            .get(start..start + n)
+            .ok_or(JournalError::Truncated(start + n))?
+            .to_vec();
+        entries.push(Entry {
+            input,
+            t,
+            stamp: Time::new(sec, nanosec),
+            values,
+        });
+        i = start + n;
+    }
+    if entries.last().map(|e| e.input) != Some(Input::Tick) {
+        return Err(JournalError::NoTick);
+    }
+    Ok(TickRecord { tick, entries })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tick_carries_the_inputs_before_it_in_order() {
+        let mut j = Journal::new();
+        j.record(Input::Odometry, 1.25, Time::new(1, 200_000_000));
+        j.record_values(
+            Input::PeerDrift,
+            1.3,
+            Time::new(1, 0),
+            &[0.1, -0.2, 0.0, 0.01],
+        );
+        let m = j.tick(1.5, [0.5, 0.0, 0.0, 0.0, 0.0, -0.1]);
+        let r = parse(&m).unwrap();
+        assert_eq!(r.tick, 0);
+        assert_eq!(r.entries.len(), 3);
+        assert_eq!(r.entries[0].input, Input::Odometry);
+        assert_eq!(r.entries[0].t.to_bits(), 1.25f64.to_bits());
+        assert_eq!(r.entries[0].stamp, Time::new(1, 200_000_000));
+        assert_eq!(r.entries[1].values, vec![0.1, -0.2, 0.0, 0.01]);
+        assert_eq!(r.entries[2].input, Input::Tick);
+        assert_eq!(r.entries[2].t, 1.5);
+        assert_eq!(r.entries[2].values, vec![0.5, 0.0, 0.0, 0.0, 0.0, -0.1]);
+        assert_eq!(m.layout.dim[0].size, 3);
+        // The next message starts empty, tick 1.
+        let r = parse(&j.tick(1.6, [0.0; 6])).unwrap();
+        assert_eq!((r.tick, r.entries.len()), (1, 1));
+    }
+
+    #[test]
+    fn a_stopped_control_loop_bounds_the_pending_inputs() {
+        let mut j = Journal::new();
+        for k in 0..(MAX_PENDING + 100) {
+            j.record(Input::Odometry, k as f64, Time::default());
+        }
+        let r = parse(&j.tick(0.0, [0.0; 6])).unwrap();
+        assert_eq!(r.entries.len(), MAX_PENDING + 2);
+        assert_eq!(r.entries[MAX_PENDING].input, Input::Overflow);
+    }
+
+    #[test]
+    fn malformed_messages_are_errors() {
+        let mut j = Journal::new();
+        j.record(Input::Goal, 0.0, Time::new(3, 4));
+        let good = j.tick(1.0, [0.0; 6]);
+        let mut m = good.clone();
+        m.layout.dim.clear();
+        assert!(matches!(parse(&m), Err(JournalError::Format(_))));
+        let mut m = good.clone();
+        m.data.truncate(m.data.len() - 2);
+        assert!(parse(&m).is_err());
+        let mut m = good.clone();
+        m.data[1] = 99.0;
+        assert_eq!(parse(&m), Err(JournalError::Kind(1, 99.0)));
+        let mut m = good.clone();
+        m.data[3] = f64::NAN;
+        assert!(matches!(parse(&m), Err(JournalError::Number(3, _))));
+        let mut m = good.clone();
+        m.data[5] = 1e12; // n values beyond the data
+        assert!(parse(&m).is_err());
+        let mut m = good;
+        m.data.truncate(6); // the goal only: no tick
+        assert_eq!(parse(&m), Err(JournalError::NoTick));
+    }
+}
