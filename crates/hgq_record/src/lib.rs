@@ -116,6 +116,11 @@ pub const TOPICS: &[TopicSpec] = &[
     t("/hgq/q_field", "nav_msgs/msg/OccupancyGrid", LATCHED),
     t("/hgq/estimate", "nav_msgs/msg/Odometry", q(true, false, 5)),
     t(
+        "/hgq/selector_journal",
+        "std_msgs/msg/Float64MultiArray",
+        q(true, true, 1000),
+    ),
+    t(
         "/diagnostics",
         "diagnostic_msgs/msg/DiagnosticArray",
         q(true, false, 10),

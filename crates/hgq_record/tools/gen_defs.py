@@ -27,6 +27,7 @@ TYPES = [
     "rcl_interfaces/msg/Log",
     "rosgraph_msgs/msg/Clock",
     "sensor_msgs/msg/PointCloud2",
+    "std_msgs/msg/Float64MultiArray",
     "tf2_msgs/msg/TFMessage",
     "visualization_msgs/msg/MarkerArray",
 ]
