@@ -185,7 +185,11 @@ if [[ "$no_sim" == 0 ]]; then
     for n in auv_sim obstacle_sensor; do
         [[ -x "$bin/$n" ]] || die "$n not built in $bin"
     done
-    start auv_sim "$bin/auv_sim" "${common[@]}" -p "real_time_factor:=$rtf" "${clock_args[@]}"
+    # Recording: the simulation holds 2 s, so the recorder has matched every
+    # node's writers before the first odometry and /clock.
+    delay_args=()
+    [[ -n "$record_dir" ]] && delay_args=(-p "start_delay_s:=2.0")
+    start auv_sim "$bin/auv_sim" "${common[@]}" -p "real_time_factor:=$rtf" "${clock_args[@]}" "${delay_args[@]}"
     start obstacle_sensor "$bin/obstacle_sensor" "${common[@]}"
 fi
 planners=0

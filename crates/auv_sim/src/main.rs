@@ -24,6 +24,7 @@
 
 mod convert;
 
+use std::pin::pin;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
@@ -86,6 +87,13 @@ async fn run() -> Result<(), BoxError> {
         )
         .declare("publish_clock", true, "Publish sim time on /clock (stamps are sim time from 0); false under use_sim_time: follow the /clock another auv_sim publishes (several vehicles, one clock)")
         .declare_range("odom_rate_hz", 20.0, 1.0, 1000.0, "Rate of /auv/odom, /auv/ground_truth and /tf, sim time [Hz] (read at start)")
+        .declare_range(
+            "start_delay_s",
+            0.0,
+            0.0,
+            60.0,
+            "Wall seconds before the simulation starts: no /clock, odometry or /tf until then, so a recorder matches every node's writers first (sim.sh --record: 2) [s] (read at start)",
+        )
         .declare_range(
             "spawn_radius_m",
             0.5,
@@ -172,6 +180,14 @@ async fn run() -> Result<(), BoxError> {
     let mut pacer = Pacer::new(rtf, wall(), auv.time(), MAX_CATCH_UP_STEPS);
     let mut step = step_interval(dt, rtf);
     let mut diag_tick = interval(Duration::from_secs(1));
+    let start_delay = node.param_f64("start_delay_s")?.max(0.0);
+    let mut started = start_delay == 0.0;
+    let mut held = pin!(tokio::time::sleep(Duration::from_secs_f64(start_delay)));
+    if !started {
+        log.info(format!(
+            "holding the simulation for {start_delay} s (start_delay_s): no /clock or odometry until then"
+        ));
+    }
     let mut spawned = 0u64;
     let publish_diag =
         |monitor: &CollisionMonitor, hold: &CommandHold, t: f64, pending, spawned| {
@@ -237,7 +253,12 @@ async fn run() -> Result<(), BoxError> {
             _ = diag_tick.tick() => {
                 publish_diag(&monitor, &hold, auv.time(), truth_world.pending(), spawned);
             }
-            _ = step.tick() => {
+            _ = &mut held, if !started => {
+                started = true;
+                pacer = Pacer::new(pacer.rtf(), wall(), auv.time(), MAX_CATCH_UP_STEPS);
+                log.info("start_delay_s over: simulating");
+            }
+            _ = step.tick(), if started => {
               let n = if follow_clock {
                   let n = follower.steps(node.clock().now_secs(), auv.time(), dt);
                   offset_ns.set((follower.offset_s() * 1e9).round() as i64);
