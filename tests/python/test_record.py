@@ -8,6 +8,7 @@ mcap_ros2 only).
 
 import importlib
 import json
+import re
 import os
 import signal
 import subprocess
@@ -181,21 +182,39 @@ def _replay(file, *extra):
                           text=True, timeout=300, cwd=ROOT)
 
 
+def _counts(stdout, topic):
+    """(recorded, replayed) from hgq replay's `TOPIC: recorded N, replayed M` line."""
+    m = re.search(re.escape(topic) + r": recorded (\d+), replayed (\d+)", stdout)
+    assert m, stdout
+    return int(m.group(1)), int(m.group(2))
+
+
 def test_replay_check_passes_on_the_recording(recording):
+    """Bit for bit under use_sim_time: routes, paths, switches and every command."""
     p = _replay(recording, "--scenario", str(SMALL_2D))
     print(p.stdout, p.stderr)
     assert p.returncode == 0, p.stdout + p.stderr
-    assert "identical" in p.stdout
-    assert "/hgq/path: recorded" in p.stdout
+    assert "replay: identical (block routes, paths, commands, switches)" in p.stdout, p.stdout
+    m = re.search(r"journal: (\d+) of (\d+) ticks followed", p.stdout)
+    assert m and m.group(1) == m.group(2), p.stdout
+    ticks = int(m.group(1))
+    # small_2d's 20 s mission at control_rate_hz 10, and one command per tick.
+    assert ticks >= 150, p.stdout
+    recorded, replayed = _counts(p.stdout, "/auv/cmd_vel")
+    assert replayed == ticks
+    # The recorder may miss the first few (it aligns by the journal) and gets the
+    # shutdown's zero command.
+    assert ticks - 5 <= recorded <= ticks + 1, p.stdout
+    assert "largest difference 0\n" in p.stdout, p.stdout
+    assert _counts(p.stdout, "/hgq/path")[0] >= 1
 
 
-def test_replay_check_names_a_tampered_message(recording, tmp_path):
+def _tampered(recording, out, topic, msg_type, change, index=0):
+    """A copy of `recording` with message `index` of `topic` changed by `change`."""
     from mcap.reader import make_reader
     from mcap.writer import Writer
     from rclpy.serialization import deserialize_message, serialize_message
-    from nav_msgs.msg import Path as PathMsg
 
-    out = tmp_path / "tampered.mcap"
     with open(recording, "rb") as f, open(out, "wb") as g:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -207,21 +226,61 @@ def test_replay_check_names_a_tampered_message(recording, tmp_path):
         chans = {}
         for cid, c in summary.channels.items():
             chans[cid] = w.register_channel(c.topic, c.message_encoding, ids[c.schema_id], c.metadata)
-        tampered = False
+        seen = 0
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             data = message.data
-            if channel.topic == "/hgq/path" and not tampered:
-                m = deserialize_message(data, PathMsg)
-                m.poses[len(m.poses) // 2].pose.position.x += 0.5
-                data = serialize_message(m)
-                tampered = True
+            if channel.topic == topic:
+                if seen == index:
+                    m = deserialize_message(data, msg_type)
+                    change(m)
+                    data = serialize_message(m)
+                seen += 1
             w.add_message(chans[channel.id], message.log_time, data, message.publish_time, message.sequence)
         w.finish()
-    assert tampered
+    assert seen > index, f"{topic}: {seen} messages"
+
+
+def test_replay_check_names_a_tampered_message(recording, tmp_path):
+    from nav_msgs.msg import Path as PathMsg
+
+    def move(m):
+        m.poses[len(m.poses) // 2].pose.position.x += 0.5
+
+    out = tmp_path / "tampered.mcap"
+    _tampered(recording, out, "/hgq/path", PathMsg, move)
     p = _replay(out, "--scenario", str(SMALL_2D))
     print(p.stdout, p.stderr)
     assert p.returncode == 1, p.stdout + p.stderr
     assert "/hgq/path message 0" in p.stderr and "position.x" in p.stderr, p.stderr
+
+
+def test_replay_check_names_a_tampered_command(recording, tmp_path):
+    """One recorded /auv/cmd_vel changed by 1e-9 m/s: named, exit 1."""
+    from geometry_msgs.msg import Twist
+
+    def nudge(m):
+        m.linear.x += 1e-9
+
+    out = tmp_path / "tampered_cmd.mcap"
+    _tampered(recording, out, "/auv/cmd_vel", Twist, nudge, index=60)
+    p = _replay(out, "--scenario", str(SMALL_2D))
+    print(p.stdout, p.stderr)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "/auv/cmd_vel message 60 " in p.stderr and "field linear.x" in p.stderr, p.stderr
+
+
+def test_replay_check_fails_with_another_heading_gain(recording, tmp_path):
+    """heading_gain moves no route or path, only the commands: --check names one."""
+    params = yaml.safe_load(sl.PARAMS.read_text())
+    params["path_selector"]["ros__parameters"]["heading_gain"] = 1.4
+    f = tmp_path / "gain.yaml"
+    f.write_text(yaml.safe_dump(params))
+    p = _replay(recording, "--scenario", str(SMALL_2D), "--params", str(f))
+    print(p.stdout, p.stderr)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "/hgq/path: recorded" in p.stdout
+    assert "difference: /hgq/path" not in p.stdout, p.stdout
+    assert "/auv/cmd_vel of tick" in p.stderr and "published" in p.stderr, p.stderr
 
 
 def test_replay_check_fails_with_other_params(recording, tmp_path):

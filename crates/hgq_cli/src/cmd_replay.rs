@@ -12,16 +12,20 @@
 //! `control_rate_hz`; both timers follow `hgq_node::Rate` on sim time (fire when
 //! `/clock` has advanced by a period, re-phase when late).
 //!
+//! When the recording holds path_selector's input journal
+//! (`/hgq/selector_journal`), path_selector's side follows it instead of the
+//! modelled schedule (`crate::replay_journal`): its inputs in the node's order at
+//! the node's times. A live node's callbacks interleave with its timer in an
+//! order nothing else records (tokio's `select!` picks among ready branches at
+//! random, and each DDS reader gets samples on its own schedule), and every
+//! command depends on it.
+//!
 //! Checked (`--check` fails on the first difference): the sequence of block routes
 //! (`/hgq/block_route`, the block centres), the sequence of followed paths
-//! (`/hgq/path`, every pose), and the switch count against path_selector's last
-//! `/diagnostics`. Reported, not checked: `/auv/cmd_vel`. A live node's callbacks
-//! interleave with its timer and with the `/clock` task in an order nothing records
-//! (tokio's `select!` picks among ready branches at random, and each DDS reader gets
-//! samples on its own schedule), so the odometry a tick saw, and the time stamped on
-//! a Kalman update, are known only to about one `/clock` step; every command depends
-//! on them. The decisions (which route, which stored path, when to switch) are
-//! discrete and do not move with that jitter; see the README, "Recording and replay".
+//! (`/hgq/path`, every pose), the switch count against path_selector's last
+//! `/diagnostics`, and, with the journal, every `/auv/cmd_vel` field bit for bit.
+//! Without the journal the commands are reported only; see the README,
+//! "Recording and replay".
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -68,7 +72,7 @@ pub struct ReplayArgs {
     pub scenario: Option<PathBuf>,
 }
 
-const POSE_HISTORY: usize = 200;
+pub(crate) const POSE_HISTORY: usize = 200;
 
 /// One recorded message decoded as `T` (little-endian CDR after the 4-byte header);
 /// a failure names the topic, index and log time (exit status 1).
@@ -270,10 +274,11 @@ fn sim_rate(hz: f64, lo: f64, hi: f64) -> SimSchedule {
 
 /// A computed output message, for the comparison.
 #[derive(Debug, Clone)]
-struct Output {
+pub struct Output {
     /// Log time of the input after which it was computed.
-    after: u64,
-    points: Vec<Point>,
+    pub after: u64,
+    /// The poses' positions.
+    pub points: Vec<Point>,
 }
 
 /// What the replay computed and what the recording holds.
@@ -285,6 +290,8 @@ pub struct ReplayReport {
     pub switches: (Option<u64>, u64),
     pub cmd_vel: (usize, usize),
     pub cmd_max_diff: f64,
+    /// path_selector's journal: (ticks recorded, ticks followed, why it stopped).
+    pub journal: Option<(usize, usize, Option<String>)>,
     pub differences: Vec<String>,
     pub truncated: bool,
 }
@@ -340,6 +347,80 @@ fn compare_points(
     }
 }
 
+fn twist_fields(t: &Twist) -> [(&'static str, f64); 6] {
+    [
+        ("linear.x", t.linear.x),
+        ("linear.y", t.linear.y),
+        ("linear.z", t.linear.z),
+        ("angular.x", t.angular.x),
+        ("angular.y", t.angular.y),
+        ("angular.z", t.angular.z),
+    ]
+}
+
+/// The first field where `a` and `b` differ in any bit: (name, a's, b's).
+fn twist_difference(a: &Twist, b: &Twist) -> Option<(&'static str, f64, f64)> {
+    twist_fields(a)
+        .into_iter()
+        .zip(twist_fields(b))
+        .find(|((_, x), (_, y))| x.to_bits() != y.to_bits())
+        .map(|((f, x), (_, y))| (f, x, y))
+}
+
+/// The commands: each one the replay computed against the one path_selector's
+/// journal says it published at that tick, bit for bit; and the recorded
+/// `/auv/cmd_vel` messages against the journal's, from the tick the recorder's
+/// first one matches (a recorder that joined late missed the first few; the
+/// node adds one zero command as it shuts down).
+fn compare_cmds(
+    recorded: &[(&RecordedMessage, Twist)],
+    published: &[(Twist, u64)],
+    computed: &[Twist],
+    diffs: &mut Vec<String>,
+) {
+    for (k, ((p, log_time), c)) in published.iter().zip(computed).enumerate() {
+        if let Some((f, a, b)) = twist_difference(p, c) {
+            diffs.push(format!(
+                "/auv/cmd_vel of tick {k} (journal log time {}): field {f}: published {a}, replayed {b}",
+                fmt_time(*log_time)
+            ));
+            break;
+        }
+    }
+    if recorded.is_empty() || published.is_empty() {
+        return;
+    }
+    // The recorded messages against the journal from tick `m`: how many agree.
+    let agree = |m: usize| {
+        recorded
+            .iter()
+            .zip(&published[m..])
+            .take_while(|((_, r), (p, _))| twist_difference(r, p).is_none())
+            .count()
+    };
+    let overlap = |m: usize| recorded.len().min(published.len() - m);
+    let best = (0..published.len())
+        .map(|m| (m, agree(m)))
+        .find(|&(m, n)| n == overlap(m))
+        .or_else(|| {
+            (0..published.len())
+                .map(|m| (m, agree(m)))
+                .max_by_key(|&(_, n)| n)
+        });
+    let Some((m, n)) = best else { return };
+    if n < overlap(m) {
+        let (msg, r) = &recorded[n];
+        let (p, _) = &published[m + n];
+        let (f, a, b) = twist_difference(r, p).unwrap_or(("linear.x", r.linear.x, p.linear.x));
+        diffs.push(format!(
+            "/auv/cmd_vel message {n} (index {}, log time {}): field {f}: recorded {a}, path_selector's journal says tick {} published {b}",
+            msg.index,
+            fmt_time(msg.log_time),
+            m + n
+        ));
+    }
+}
+
 /// Replays `file`; the report lists every difference found (one per compared stream).
 pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let params_path = args
@@ -364,6 +445,10 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         )));
     }
 
+    // With path_selector's journal its side follows the journal
+    // (`replay_journal`); without, the node's schedule is modelled on /clock.
+    let journal = crate::replay_journal::read(&msgs)?;
+    let emulate = journal.is_none();
     let upper_cfg = UpperConfig {
         exploration_s: f(
             &cfg.upper,
@@ -420,7 +505,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let mut cmds: Vec<Twist> = Vec::new();
     let mut rec_routes = Vec::new();
     let mut rec_paths = Vec::new();
-    let mut rec_cmds: Vec<Twist> = Vec::new();
+    let mut rec_cmds: Vec<(&RecordedMessage, Twist)> = Vec::new();
     let mut rec_switches = None;
 
     let t = |ns: i64| ns as f64 * 1e-9;
@@ -462,7 +547,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     if upper_rate.due(now_ns) {
         upper_update(&mut upper, now_ns, first, &mut routes);
     }
-    if control_rate.due(now_ns) {
+    if emulate && control_rate.due(now_ns) {
         control(
             &mut sel,
             now_ns,
@@ -483,7 +568,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 if upper_rate.due(now_ns) {
                     upper_update(&mut upper, now_ns, lt, &mut routes);
                 }
-                if control_rate.due(now_ns) {
+                if emulate && control_rate.due(now_ns) {
                     control(
                         &mut sel,
                         now_ns,
@@ -505,7 +590,10 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                         upper_update(&mut upper, now_ns, lt, &mut routes);
                     }
                 }
-                if let Ok((s, _)) = inputs::selector::odometry(&mut sel, t(now_ns), &o, &frames) {
+                if !emulate {
+                } else if let Ok((s, _)) =
+                    inputs::selector::odometry(&mut sel, t(now_ns), &o, &frames)
+                {
                     sel_odom = Some(s);
                     sel_poses.push(o.header.stamp.as_secs_f64(), s);
                 }
@@ -514,7 +602,9 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             "/sonar/detections" => {
                 let c: PointCloud2 = decode(m)?;
                 let _ = inputs::block_planner::scan(&mut upper, &c, &upper_poses, &frames);
-                let _ = inputs::selector::scan(&mut sel, t(now_ns), &c, &sel_poses, &frames);
+                if emulate {
+                    let _ = inputs::selector::scan(&mut sel, t(now_ns), &c, &sel_poses, &frames);
+                }
                 true
             }
             "/goal_pose" => {
@@ -522,7 +612,9 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 if inputs::block_planner::goal(&mut upper, &g, &frames).is_ok() {
                     upper_update(&mut upper, now_ns, lt, &mut routes);
                 }
-                let _ = inputs::selector::goal(&mut sel, &g, &frames);
+                if emulate {
+                    let _ = inputs::selector::goal(&mut sel, &g, &frames);
+                }
                 true
             }
             "/tf_static" => {
@@ -537,19 +629,25 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 if let Ok(Some(_)) = inputs::block_planner::taken_goal(&mut upper, &g, &frames) {
                     upper_update(&mut upper, now_ns, lt, &mut routes);
                 }
-                let _ = inputs::selector::taken_goal(&mut sel, &g, &frames);
+                if emulate {
+                    let _ = inputs::selector::taken_goal(&mut sel, &g, &frames);
+                }
                 true
             }
             "/hgq/block_route" => {
                 let p: PathMsg = decode(m)?;
                 let pts = convert::path_points(&p).unwrap_or_default();
                 rec_routes.push((m, pts));
-                let _ = inputs::selector::route(&mut sel, &p, &frames);
+                if emulate {
+                    let _ = inputs::selector::route(&mut sel, &p, &frames);
+                }
                 true
             }
             "/hgq/obstacles" => {
                 let c: PointCloud2 = decode(m)?;
-                let _ = inputs::selector::obstacles(&mut sel, &c, &frames);
+                if emulate {
+                    let _ = inputs::selector::obstacles(&mut sel, &c, &frames);
+                }
                 true
             }
             "/hgq/path" => {
@@ -557,8 +655,9 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 rec_paths.push((m, convert::path_points(&p).unwrap_or_default()));
                 false
             }
+            crate::replay_journal::TOPIC => false,
             "/auv/cmd_vel" => {
-                rec_cmds.push(decode(m)?);
+                rec_cmds.push((m, decode(m)?));
                 false
             }
             "/diagnostics" => {
@@ -585,16 +684,40 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         }
     }
 
+    let mut switches = sel.switches();
+    let mut complete = true;
+    let mut published: Vec<Twist> = Vec::new();
+    let mut published_at: Vec<(Twist, u64)> = Vec::new();
+    if let Some(j) = &journal {
+        let f = crate::replay_journal::follow(j, &msgs, sel, sel_cfg.clone())?;
+        report.journal = Some((f.ticks_recorded, f.ticks_followed, f.stopped.clone()));
+        complete = f.stopped.is_none();
+        paths = f.paths;
+        cmds = f.cmds.clone();
+        switches = f.switches;
+        published = f.published.iter().map(|(c, _)| *c).collect();
+        published_at = f.published;
+    }
     report.routes = (rec_routes.len(), routes.len());
     report.paths = (rec_paths.len(), paths.len());
-    report.switches = (rec_switches, sel.switches());
+    report.switches = (rec_switches, switches);
     report.cmd_vel = (rec_cmds.len(), cmds.len());
-    // Commands, by their order from the end (the recorder may miss the first ones
-    // before discovery): the largest difference, reported only.
-    report.cmd_max_diff = rec_cmds
-        .iter()
-        .rev()
-        .zip(cmds.iter().rev())
+    // Commands: the largest difference. With the journal tick by tick against
+    // what it says was published; without, the recorded ones by their order
+    // from the end (the recorder may miss the first ones before discovery),
+    // reported only.
+    let pairs: Vec<(&Twist, &Twist)> = if journal.is_some() {
+        published.iter().zip(&cmds).collect()
+    } else {
+        rec_cmds
+            .iter()
+            .rev()
+            .map(|(_, a)| a)
+            .zip(cmds.iter().rev())
+            .collect()
+    };
+    report.cmd_max_diff = pairs
+        .into_iter()
         .map(|(a, c)| {
             (a.linear.x - c.linear.x)
                 .abs()
@@ -608,14 +731,24 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         &routes,
         &mut report.differences,
     );
-    compare_points("/hgq/path", &rec_paths, &paths, &mut report.differences);
-    if let Some(r) = rec_switches {
-        if r != sel.switches() {
+    let rec_paths = if complete {
+        &rec_paths[..]
+    } else {
+        // Followed part of the way: what the replay got to.
+        &rec_paths[..rec_paths.len().min(paths.len())]
+    };
+    compare_points("/hgq/path", rec_paths, &paths, &mut report.differences);
+    match rec_switches {
+        Some(r) if complete && r != switches => {
             report.differences.push(format!(
-                "switches: path_selector's last /diagnostics says {r}, the replay made {}",
-                sel.switches()
+                "switches: path_selector's last /diagnostics says {r}, the replay made {switches}"
             ));
         }
+        _ => {}
+    }
+    // The commands last: a different route or path explains them.
+    if journal.is_some() {
+        compare_cmds(&rec_cmds, &published_at, &cmds, &mut report.differences);
     }
     // Sort the differences by the log time they name is not needed: each stream
     // reports its first one; the first listed is the earliest stream's.
@@ -648,12 +781,34 @@ pub fn run(args: &ReplayArgs) -> CliResult<()> {
             .unwrap_or_else(|| "-".into()),
         r.switches.1
     );
-    println!(
-        "/auv/cmd_vel: recorded {}, replayed {}, largest difference {:.3} (not checked: see hgq replay --help)",
-        r.cmd_vel.0, r.cmd_vel.1, r.cmd_max_diff
-    );
+    let checked = match &r.journal {
+        None => {
+            println!(
+                "/auv/cmd_vel: recorded {}, replayed {}, largest difference {:.3} (not checked: no {} recorded)",
+                r.cmd_vel.0,
+                r.cmd_vel.1,
+                r.cmd_max_diff,
+                crate::replay_journal::TOPIC
+            );
+            "block routes, paths, switches"
+        }
+        Some((recorded, followed, stopped)) => {
+            println!(
+                "/auv/cmd_vel: recorded {}, replayed {}, largest difference {}",
+                r.cmd_vel.0, r.cmd_vel.1, r.cmd_max_diff
+            );
+            println!("journal: {followed} of {recorded} ticks followed");
+            match stopped {
+                Some(why) => {
+                    println!("journal: stopped: {why}; what came after is not compared");
+                    "block routes; paths and commands up to there"
+                }
+                None => "block routes, paths, commands, switches",
+            }
+        }
+    };
     if r.differences.is_empty() {
-        println!("replay: identical (block routes, paths, switches)");
+        println!("replay: identical ({checked})");
         return Ok(());
     }
     for d in &r.differences {

@@ -26,3 +26,4 @@ pub mod cmd_reproduce;
 pub mod cmd_sim;
 pub mod common;
 pub mod plots;
+pub mod replay_journal;

@@ -1,0 +1,320 @@
+//! `hgq replay`'s path_selector side when the recording holds path_selector's
+//! input journal (`/hgq/selector_journal`, [`hgq_node::journal`]): the recorded
+//! inputs go through `PathSelectorCore` in the order, and at the node clock
+//! times, the node took them, so every command, path and switch comes out as
+//! the node computed it.
+//!
+//! Each journal entry names its message by topic and header stamp; the first
+//! recorded message of that topic and stamp not taken yet is the one. The
+//! replay follows the journal from tick 0 until its end or the first input it
+//! cannot feed: a message the recording does not hold (the recorder missed
+//! it), a lost journal message (a gap in the tick numbers), or an input the
+//! replay does not model (a chart on the map topic, a `navigate_to_pose` goal or
+//! cancel, a `/clock` jump, an overflow). What it computed up to there is
+//! compared; where it stopped, and why, is reported.
+
+use std::collections::BTreeMap;
+
+use hgq_core::drift::PeerDrift;
+use hgq_core::mission::{body_command, PathSelectorCore, SelectorConfig};
+use hgq_msgs::builtin_interfaces::Time;
+use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
+use hgq_msgs::nav_msgs::{Odometry, Path as PathMsg};
+use hgq_msgs::sensor_msgs::PointCloud2;
+use hgq_msgs::std_msgs::Float64MultiArray;
+use hgq_msgs::tf2_msgs::TFMessage;
+use hgq_node::convert::{self, OdomState};
+use hgq_node::frames::Frames;
+use hgq_node::inputs;
+use hgq_node::journal::{self, Input, TickRecord};
+use hgq_node::PoseBuffer;
+use hgq_record::RecordedMessage;
+use nalgebra::Vector3;
+
+use crate::cmd_replay::{decode, Output, POSE_HISTORY};
+use crate::common::CliResult;
+
+/// The journal's topic as recorded (the root namespace).
+pub const TOPIC: &str = "/hgq/selector_journal";
+
+/// What following the journal gave.
+#[derive(Debug, Default)]
+pub struct Followed {
+    /// Journal messages recorded.
+    pub ticks_recorded: usize,
+    /// Ticks replayed (from tick 0, without a gap).
+    pub ticks_followed: usize,
+    /// Why the replay stopped before the journal's end, if it did.
+    pub stopped: Option<String>,
+    /// The followed paths computed.
+    pub paths: Vec<Output>,
+    /// The command of each tick followed, tick 0 first.
+    pub cmds: Vec<Twist>,
+    /// The command the journal says the node published at each tick recorded,
+    /// with the journal message's log time, tick 0 first (up to the first gap).
+    pub published: Vec<(Twist, u64)>,
+    /// path_selector's switch count after the last tick followed.
+    pub switches: u64,
+}
+
+/// The recording's journal, by tick; `None` when it holds none.
+pub fn read(msgs: &[RecordedMessage]) -> CliResult<Option<Vec<(TickRecord, u64)>>> {
+    let mut out = Vec::new();
+    for m in msgs.iter().filter(|m| m.topic == TOPIC) {
+        let a: Float64MultiArray = decode(m)?;
+        let r = journal::parse(&a).map_err(|e| {
+            crate::common::CliError::failure(format!("{TOPIC} message {}: {e}", m.index))
+        })?;
+        out.push((r, m.log_time));
+    }
+    if out.is_empty() {
+        return Ok(None);
+    }
+    out.sort_by_key(|(r, _)| r.tick);
+    Ok(Some(out))
+}
+
+/// The recorded messages a journal entry can name, by topic, in log order.
+struct Pool<'a> {
+    by_topic: BTreeMap<&'static str, Vec<(Time, &'a RecordedMessage, bool)>>,
+}
+
+impl<'a> Pool<'a> {
+    fn new(msgs: &'a [RecordedMessage]) -> CliResult<Self> {
+        let mut by_topic: BTreeMap<&'static str, Vec<_>> = BTreeMap::new();
+        for m in msgs {
+            let (topic, stamp) = match m.topic.as_str() {
+                "/auv/odom" => ("/auv/odom", decode::<Odometry>(m)?.header.stamp),
+                "/sonar/detections" => {
+                    ("/sonar/detections", decode::<PointCloud2>(m)?.header.stamp)
+                }
+                "/hgq/block_route" => ("/hgq/block_route", decode::<PathMsg>(m)?.header.stamp),
+                "/hgq/obstacles" => ("/hgq/obstacles", decode::<PointCloud2>(m)?.header.stamp),
+                "/goal_pose" => ("/goal_pose", decode::<PoseStamped>(m)?.header.stamp),
+                "/hgq/goal" => ("/hgq/goal", decode::<PoseStamped>(m)?.header.stamp),
+                "/tf_static" => {
+                    let tf: TFMessage = decode(m)?;
+                    let stamp = tf
+                        .transforms
+                        .first()
+                        .map(|x| x.header.stamp)
+                        .unwrap_or_default();
+                    ("/tf_static", stamp)
+                }
+                _ => continue,
+            };
+            by_topic.entry(topic).or_default().push((stamp, m, false));
+        }
+        Ok(Self { by_topic })
+    }
+
+    /// The first message of `topic` stamped `stamp` not taken yet.
+    fn take(&mut self, topic: &str, stamp: Time) -> Option<&'a RecordedMessage> {
+        let slot = self
+            .by_topic
+            .get_mut(topic)?
+            .iter_mut()
+            .find(|(s, _, used)| *s == stamp && !used)?;
+        slot.2 = true;
+        Some(slot.1)
+    }
+}
+
+/// The selector's state outside its core, as the node keeps it.
+struct Node {
+    core: PathSelectorCore,
+    cfg: SelectorConfig,
+    frames: Frames,
+    poses: PoseBuffer,
+    odom: Option<OdomState>,
+    published: Option<u64>,
+}
+
+impl Node {
+    /// path_selector's `control`: tick, command, the path when it changed.
+    fn control(&mut self, t: f64, after: u64, out: &mut Followed) {
+        let tick = self.core.tick(t);
+        let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
+        let (linear, rate) = if tick.phase.commands_motion() {
+            let c = body_command(&tick.velocity, &tick.look, yaw, yaw_rate, &self.cfg);
+            (c.linear, c.yaw_rate)
+        } else {
+            (Vector3::zeros(), 0.0)
+        };
+        out.cmds.push(convert::twist(&linear, rate));
+        if self.published != Some(tick.path_version) {
+            self.published = Some(tick.path_version);
+            out.paths.push(Output {
+                after,
+                points: self.core.current_path().unwrap_or_default(),
+            });
+        }
+    }
+
+    /// One journal entry through the node's input path; `Err` says why the
+    /// replay cannot go on.
+    fn take(
+        &mut self,
+        e: &journal::Entry,
+        pool: &mut Pool,
+        after: u64,
+        out: &mut Followed,
+    ) -> Result<(), String> {
+        let t = e.t;
+        let mut message = |input: Input| {
+            pool.take(input.name(), e.stamp).ok_or_else(|| {
+                format!(
+                    "the journal names a {} message stamped {}.{:09} s that the recording does not hold",
+                    input.name(),
+                    e.stamp.sec,
+                    e.stamp.nanosec
+                )
+            })
+        };
+        let bad = |e: crate::common::CliError| e.to_string();
+        match e.input {
+            Input::Tick => self.control(t, after, out),
+            Input::Odometry => {
+                let o: Odometry = decode(message(e.input)?).map_err(bad)?;
+                if let Ok((s, _)) = inputs::selector::odometry(&mut self.core, t, &o, &self.frames)
+                {
+                    self.odom = Some(s);
+                    self.poses.push(o.header.stamp.as_secs_f64(), s);
+                }
+            }
+            Input::Detections => {
+                let c: PointCloud2 = decode(message(e.input)?).map_err(bad)?;
+                let _ = inputs::selector::scan(&mut self.core, t, &c, &self.poses, &self.frames);
+            }
+            Input::Route => {
+                let p: PathMsg = decode(message(e.input)?).map_err(bad)?;
+                let _ = inputs::selector::route(&mut self.core, &p, &self.frames);
+            }
+            Input::Obstacles => {
+                let c: PointCloud2 = decode(message(e.input)?).map_err(bad)?;
+                let _ = inputs::selector::obstacles(&mut self.core, &c, &self.frames);
+            }
+            Input::Goal => {
+                let g: PoseStamped = decode(message(e.input)?).map_err(bad)?;
+                let _ = inputs::selector::goal(&mut self.core, &g, &self.frames);
+            }
+            Input::TakenGoal => {
+                let g: PoseStamped = decode(message(e.input)?).map_err(bad)?;
+                let _ = inputs::selector::taken_goal(&mut self.core, &g, &self.frames);
+            }
+            Input::TfStatic => {
+                let m: TFMessage = decode(message(e.input)?).map_err(bad)?;
+                self.frames.on_tf_static(&m);
+            }
+            Input::PeerDrift => {
+                let [x, y, z, variance, stamp, jumped] = e.values[..] else {
+                    return Err(format!(
+                        "a {} entry with {} values, not 6",
+                        e.input.name(),
+                        e.values.len()
+                    ));
+                };
+                let p = PeerDrift {
+                    bias: Vector3::new(x, y, z),
+                    variance,
+                    stamp,
+                };
+                let jumped_at = (!jumped.is_nan()).then_some(jumped);
+                let _ = self.core.take_peer_drift(&p, t, jumped_at);
+            }
+            Input::Params => {
+                let [gain, max_rate] = e.values[..] else {
+                    return Err(format!(
+                        "a {} entry with {} values, not 2",
+                        e.input.name(),
+                        e.values.len()
+                    ));
+                };
+                self.cfg.heading_gain = gain;
+                self.cfg.max_yaw_rate = max_rate;
+            }
+            Input::Map
+            | Input::NavigateGoal
+            | Input::NavigateCancel
+            | Input::TimeJump
+            | Input::Overflow => {
+                return Err(format!(
+                    "a {} at t = {t:.3} s, which hgq replay does not feed",
+                    e.input.name()
+                ))
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Follows `journal` with `core` (fresh, built as the node built it) over the
+/// recorded `msgs`.
+pub fn follow(
+    journal: &[(TickRecord, u64)],
+    msgs: &[RecordedMessage],
+    core: PathSelectorCore,
+    cfg: SelectorConfig,
+) -> CliResult<Followed> {
+    let mut pool = Pool::new(msgs)?;
+    let mut node = Node {
+        core,
+        cfg,
+        frames: Frames::default(),
+        poses: PoseBuffer::new(POSE_HISTORY),
+        odom: None,
+        // Version 0 is "nothing planned yet", as in the node.
+        published: Some(0),
+    };
+    let mut out = Followed {
+        ticks_recorded: journal.len(),
+        ..Default::default()
+    };
+    for (k, (rec, log_time)) in journal.iter().enumerate() {
+        if rec.tick != k as u64 {
+            break;
+        }
+        if let Some(v) = rec.entries.last().map(|e| &e.values) {
+            let Ok([lx, ly, lz, ax, ay, az]) = <[f64; 6]>::try_from(&v[..]) else {
+                out.stopped = Some(format!(
+                    "tick {k}: the tick carries {} values, not 6",
+                    v.len()
+                ));
+                break;
+            };
+            let mut c = Twist::default();
+            (c.linear.x, c.linear.y, c.linear.z) = (lx, ly, lz);
+            (c.angular.x, c.angular.y, c.angular.z) = (ax, ay, az);
+            out.published.push((c, *log_time));
+        }
+    }
+    'ticks: for (k, (rec, log_time)) in journal.iter().enumerate() {
+        if out.stopped.is_some() {
+            break;
+        }
+        if rec.tick != k as u64 {
+            out.stopped = Some(if k == 0 {
+                format!(
+                    "the journal starts at tick {} (the recorder started after path_selector)",
+                    rec.tick
+                )
+            } else {
+                format!(
+                    "journal message for tick {k} missing (next: tick {})",
+                    rec.tick
+                )
+            });
+            break;
+        }
+        for e in &rec.entries {
+            if let Err(why) = node.take(e, &mut pool, *log_time, &mut out) {
+                // The tick's command was not computed: drop its partial state.
+                out.stopped = Some(format!("tick {k}: {why}"));
+                break 'ticks;
+            }
+        }
+        out.ticks_followed += 1;
+    }
+    out.switches = node.core.switches();
+    Ok(out)
+}
