@@ -32,6 +32,7 @@ DEFAULT_QOS = {
     "/hgq/candidates": ("visualization_msgs.msg", "MarkerArray"),
     "/hgq/q_field": ("nav_msgs.msg", "OccupancyGrid"),
     "/hgq/estimate": ("nav_msgs.msg", "Odometry"),
+    "/hgq/selector_journal": ("std_msgs.msg", "Float64MultiArray"),
     "/diagnostics": ("diagnostic_msgs.msg", "DiagnosticArray"),
 }
 SENSOR = {
