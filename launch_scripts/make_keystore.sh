@@ -150,7 +150,7 @@ node_topics() {
             "rt/${p}sim/world_changes" ;;
         obstacle_sensor) printf '%s\n' "rt/${p}sonar/detections" "rt/${p}sim/obstacles" rt/tf_static ;;
         block_planner) printf '%s\n' "rt/${p}hgq/obstacles" "rt/${p}hgq/block_route" \
-            "rt/${p}hgq/blocks" "rt/${p}hgq/goal" "rt/${p}hgq/odom_drift" ;;
+            "rt/${p}hgq/blocks" "rt/${p}hgq/goal" "rt/${p}hgq/odom_drift" "rt/${p}hgq/planner_journal" ;;
         path_selector) printf '%s\n' "rt/${p}auv/cmd_vel" "rt/${p}hgq/path" "rt/${p}hgq/candidates" \
             "rt/${p}hgq/q_field" "rt/${p}hgq/estimate" "rt/${p}hgq/goal" "rt/${p}hgq/odom_drift" \
             "rt/${p}hgq/held_obstacles" "rt/${p}hgq/selector_journal" rt/tf "rr/${p}hgq/get_plan*" "rt/${p}navigate_to_pose/_action/*" \

@@ -33,6 +33,7 @@ DEFAULT_QOS = {
     "/hgq/q_field": ("nav_msgs.msg", "OccupancyGrid"),
     "/hgq/estimate": ("nav_msgs.msg", "Odometry"),
     "/hgq/selector_journal": ("std_msgs.msg", "Float64MultiArray"),
+    "/hgq/planner_journal": ("std_msgs.msg", "Float64MultiArray"),
     "/diagnostics": ("diagnostic_msgs.msg", "DiagnosticArray"),
 }
 SENSOR = {

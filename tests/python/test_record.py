@@ -190,12 +190,16 @@ def _counts(stdout, topic):
 
 
 def test_replay_check_passes_on_the_recording(recording):
-    """Bit for bit under use_sim_time: routes, paths, switches and every command."""
+    """Bit for bit under use_sim_time, both planners through their journals: block
+    routes, obstacle sets, paths, switches and every command."""
     p = _replay(recording, "--scenario", str(SMALL_2D))
     print(p.stdout, p.stderr)
     assert p.returncode == 0, p.stdout + p.stderr
-    assert "replay: identical (block routes, paths, commands, switches)" in p.stdout, p.stdout
-    m = re.search(r"journal: (\d+) of (\d+) ticks followed", p.stdout)
+    assert "replay: identical (block routes, obstacles; paths, commands, switches)" in p.stdout, p.stdout
+    m = re.search(r"block_planner journal: (\d+) of (\d+) updates followed", p.stdout)
+    # block_planner updates at publish_rate_hz 2 over the 20 s mission.
+    assert m and m.group(1) == m.group(2) and int(m.group(1)) >= 30, p.stdout
+    m = re.search(r"path_selector journal: (\d+) of (\d+) ticks followed", p.stdout)
     assert m and m.group(1) == m.group(2), p.stdout
     ticks = int(m.group(1))
     # small_2d's 20 s mission at control_rate_hz 10, and one command per tick.

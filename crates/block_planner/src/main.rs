@@ -31,12 +31,13 @@ use hgq_core::world::Point;
 use hgq_msgs::geometry_msgs::{PoseStamped, PoseWithCovarianceStamped};
 use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
-use hgq_msgs::std_msgs::{ColorRGBA, Header};
+use hgq_msgs::std_msgs::{ColorRGBA, Float64MultiArray, Header};
 use hgq_msgs::visualization_msgs::MarkerArray;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::held;
 use hgq_node::inputs::{self, InputError};
+use hgq_node::journal::{self, peer_values, Input, Journal};
 use hgq_node::odom_drift::{self, DriftPublisher};
 use hgq_node::paths::{overridden_params, seed_param};
 use hgq_node::planners::{self, GoalStamp, TimeJumps};
@@ -88,6 +89,9 @@ struct Outputs {
     /// The drift estimate, latched on `hgq/odom_drift` for path_selector.
     drift: DriftPublisher,
     diagnostics: Diagnostics,
+    /// The inputs the core took and when, one message per update
+    /// ([`hgq_node::journal`]): `hgq replay` follows it.
+    journal: Publisher<Float64MultiArray>,
 }
 
 /// With `trusted_publishers`: `hgq/odom_drift` and `hgq/held_obstacles` are
@@ -123,6 +127,7 @@ struct Planner {
     /// This node's own `hgq/odom_drift` writer: its samples come back on the
     /// reader and are skipped.
     own_drift: Gid,
+    journal: Journal,
 }
 
 impl Planner {
@@ -134,6 +139,9 @@ impl Planner {
     /// has seen ([`BlockPlannerCore::with_params`]), and plans the route again.
     fn apply_params(&mut self) {
         self.params_dirty = false;
+        let t = self.node.clock().now_secs();
+        self.journal
+            .record(Input::Reconfigured, t, Default::default());
         let next = hgq_from_node(&self.node, &self.site.hgq)
             .map_err(|e| e.to_string())
             .and_then(|p| {
@@ -157,6 +165,7 @@ impl Planner {
     fn on_odometry(&mut self, m: &Odometry) {
         self.watch_time_jumps();
         let t = self.node.clock().now_secs();
+        self.journal.record(Input::Odometry, t, m.header.stamp);
         match inputs::block_planner::odometry(&mut self.core, t, m, &self.frames) {
             Ok(s) => {
                 self.latch.clear("odometry");
@@ -171,6 +180,8 @@ impl Planner {
     }
 
     fn on_detections(&mut self, m: &PointCloud2) {
+        let t = self.node.clock().now_secs();
+        self.journal.record(Input::Detections, t, m.header.stamp);
         let (confirmed, skipped) =
             match inputs::block_planner::scan(&mut self.core, m, &self.poses, &self.frames) {
                 Ok(v) => v,
@@ -204,6 +215,8 @@ impl Planner {
     }
 
     fn on_goal(&mut self, m: &PoseStamped) -> bool {
+        let t = self.node.clock().now_secs();
+        self.journal.record(Input::Goal, t, m.header.stamp);
         match inputs::block_planner::goal(&mut self.core, m, &self.frames) {
             Ok(g) => {
                 self.goal_stamp.set(self.node.clock().stamp());
@@ -230,6 +243,8 @@ impl Planner {
             .jumps
             .check(&self.node, &mut self.poses, &mut self.odom)
         {
+            let t = self.node.clock().now_secs();
+            self.journal.record(Input::TimeJump, t, Default::default());
             self.core.on_time_jump();
             self.goal_stamp.reset();
         }
@@ -288,6 +303,9 @@ impl Planner {
         self.watch_time_jumps();
         let now = self.node.clock().now_secs();
         let jumped_at = self.jumps.at();
+        let jumped = jumped_at.unwrap_or(f64::NAN);
+        self.journal
+            .record_values(Input::Held, now, m.header.stamp, &[jumped]);
         match inputs::block_planner::held_obstacles(&mut self.core, m, &self.frames, now, jumped_at)
         {
             Ok(HeldUse::Taken { added: 0, .. }) | Ok(HeldUse::Kept(_)) => {
@@ -320,13 +338,22 @@ impl Planner {
         let now = self.node.clock().now_secs();
         let jumped_at = self.jumps.at();
         let core = &mut self.core;
+        let journal = &mut self.journal;
         let taken = odom_drift::on_peer_sample(
             m,
             &self.frames,
             "path_selector",
             self.node.logger(),
             &self.latch,
-            |p| core.take_peer_drift(p, now, jumped_at),
+            |p| {
+                journal.record_values(
+                    Input::PeerDrift,
+                    now,
+                    m.header.stamp,
+                    &peer_values(p, jumped_at),
+                );
+                core.take_peer_drift(p, now, jumped_at)
+            },
         );
         if taken.is_some() {
             self.publish_drift();
@@ -360,6 +387,8 @@ impl Planner {
             // This node's own sample, or a goal older than the one held.
             return false;
         }
+        let t = self.node.clock().now_secs();
+        self.journal.record(Input::TakenGoal, t, m.header.stamp);
         match inputs::block_planner::taken_goal(&mut self.core, m, &self.frames) {
             Ok(None) => {
                 self.goal_stamp.set(m.header.stamp);
@@ -399,6 +428,8 @@ impl Planner {
             });
         match next {
             Ok((site, core)) => {
+                let t = self.node.clock().now_secs();
+                self.journal.record(Input::Map, t, m.header.stamp);
                 self.node.logger().info(format!(
                     "new chart: {} x {} cells of {} m, blocks {:?}; replanning",
                     m.info.width, m.info.height, m.info.resolution, site.blocks
@@ -447,6 +478,12 @@ impl Planner {
         let now = self.core.obstacles();
         if self.published_obstacles.as_ref() != Some(&now) {
             self.publish_obstacles();
+        }
+        if let Err(e) = self.out.journal.publish(self.journal.tick(t, &[])) {
+            self.latch.report(
+                "publish_journal",
+                format!("publish {}: {e:?}", journal::PLANNER.topic),
+            );
         }
     }
 
@@ -660,6 +697,11 @@ async fn run() -> Result<(), String> {
                 .map_err(|e| e.to_string())?,
         ),
         diagnostics: Diagnostics::new(&node).map_err(|e| e.to_string())?,
+        // Latched and deep: a recorder that joins late still gets the first
+        // updates (500 s at 2 Hz).
+        journal: node
+            .publisher(journal::PLANNER.topic, qos::latched_depth(journal::HISTORY))
+            .map_err(|e| e.to_string())?,
     };
     let odom_sub = node
         .subscription::<Odometry>("auv/odom", qos::best_effort(5))
@@ -732,6 +774,7 @@ async fn run() -> Result<(), String> {
     let mut p = Planner {
         trust: trusted,
         own_drift,
+        journal: Journal::new(journal::PLANNER),
         node,
         site: scenario,
         core,
@@ -797,7 +840,13 @@ async fn run() -> Result<(), String> {
                     Ok((m, _)) => { if p.on_taken_goal(&m) { p.update(); } }
                     Err(e) => { p.latch.report("goal_read", format!("hgq/goal: {e:?}")); }
                 },
-                Some(m) = tf_static.next() => planners::on_tf_static(&mut p.frames, m, &p.latch),
+                Some(m) = tf_static.next() => {
+                    if let Ok((m, _)) = &m {
+                        let stamp = m.transforms.first().map(|x| x.header.stamp).unwrap_or_default();
+                        p.journal.record(Input::TfStatic, p.node.clock().now_secs(), stamp);
+                    }
+                    planners::on_tf_static(&mut p.frames, m, &p.latch)
+                }
                 Some(m) = drifts.next() => match m {
                     Ok((m, info)) => p.drift_sample(m, &info),
                     Err(e) => { p.latch.report(&limits::read_key("odom_drift", &e), format!("hgq/odom_drift: {}", limits::read_reason(&e))); }

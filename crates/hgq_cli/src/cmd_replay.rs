@@ -292,6 +292,10 @@ pub struct ReplayReport {
     pub cmd_max_diff: f64,
     /// path_selector's journal: (ticks recorded, ticks followed, why it stopped).
     pub journal: Option<(usize, usize, Option<String>)>,
+    /// block_planner's journal: (updates recorded, followed, why it stopped).
+    pub upper_journal: Option<(usize, usize, Option<String>)>,
+    /// `/hgq/obstacles`: (recorded, replayed), with block_planner's journal.
+    pub obstacles: (usize, usize),
     pub differences: Vec<String>,
     pub truncated: bool,
 }
@@ -344,6 +348,32 @@ fn compare_points(
             fmt_time(m.log_time),
             computed.len()
         ));
+    }
+}
+
+/// `/hgq/obstacles` (latched, depth 1: a reader may miss one published just
+/// before the next): each recorded cloud's data must be the next replayed one
+/// equal to it, in order, bit for bit.
+fn compare_obstacles(
+    recorded: &[(&RecordedMessage, Vec<u8>)],
+    computed: &[Vec<u8>],
+    diffs: &mut Vec<String>,
+) {
+    let mut next = 0;
+    for (i, (m, data)) in recorded.iter().enumerate() {
+        match computed[next..].iter().position(|c| c == data) {
+            Some(k) => next += k + 1,
+            None => {
+                diffs.push(format!(
+                    "/hgq/obstacles message {i} (index {}, log time {}): field data: recorded {} bytes, not one of the replayed clouds from {next} of {}",
+                    m.index,
+                    fmt_time(m.log_time),
+                    data.len(),
+                    computed.len()
+                ));
+                return;
+            }
+        }
     }
 }
 
@@ -447,7 +477,9 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
 
     // With path_selector's journal its side follows the journal
     // (`replay_journal`); without, the node's schedule is modelled on /clock.
-    let journal = crate::replay_journal::read(&msgs)?;
+    use crate::replay_journal::{self as rj, PLANNER_TOPIC, SELECTOR_TOPIC};
+    let journal = rj::read(&msgs, SELECTOR_TOPIC, hgq_node::journal::SELECTOR)?;
+    let upper_journal = rj::read(&msgs, PLANNER_TOPIC, hgq_node::journal::PLANNER)?;
     let emulate = journal.is_none();
     let upper_cfg = UpperConfig {
         exploration_s: f(
@@ -470,13 +502,17 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             UpperConfig::default().extent_share,
         )?,
     };
-    let mut upper = BlockPlannerCore::new(
-        scenario.world(),
-        &scenario.site.blocks,
-        hgq(&cfg.upper, &scenario.site.hgq)?,
-        upper_cfg,
-    )
-    .map_err(|e| CliError::usage(format!("block_planner: {e}")))?;
+    let upper_params = hgq(&cfg.upper, &scenario.site.hgq)?;
+    let new_upper = || {
+        BlockPlannerCore::new(
+            scenario.world(),
+            &scenario.site.blocks,
+            upper_params.clone(),
+            upper_cfg.clone(),
+        )
+        .map_err(|e| CliError::usage(format!("block_planner: {e}")))
+    };
+    let mut upper = new_upper()?;
     let sel_cfg = selector_config(&cfg.selector)?;
     let mut sel = PathSelectorCore::new(
         scenario.world(),
@@ -504,6 +540,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let mut paths: Vec<Output> = Vec::new();
     let mut cmds: Vec<Twist> = Vec::new();
     let mut rec_routes = Vec::new();
+    let mut rec_obstacles: Vec<(&RecordedMessage, Vec<u8>)> = Vec::new();
     let mut rec_paths = Vec::new();
     let mut rec_cmds: Vec<(&RecordedMessage, Twist)> = Vec::new();
     let mut rec_switches = None;
@@ -645,6 +682,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             }
             "/hgq/obstacles" => {
                 let c: PointCloud2 = decode(m)?;
+                rec_obstacles.push((m, c.data.clone()));
                 if emulate {
                     let _ = inputs::selector::obstacles(&mut sel, &c, &frames);
                 }
@@ -655,7 +693,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 rec_paths.push((m, convert::path_points(&p).unwrap_or_default()));
                 false
             }
-            crate::replay_journal::TOPIC => false,
+            SELECTOR_TOPIC | PLANNER_TOPIC => false,
             "/auv/cmd_vel" => {
                 rec_cmds.push((m, decode(m)?));
                 false
@@ -689,7 +727,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let mut published: Vec<Twist> = Vec::new();
     let mut published_at: Vec<(Twist, u64)> = Vec::new();
     if let Some(j) = &journal {
-        let f = crate::replay_journal::follow(j, &msgs, sel, sel_cfg.clone())?;
+        let f = rj::follow_selector(j, &msgs, sel, sel_cfg.clone())?;
         report.journal = Some((f.ticks_recorded, f.ticks_followed, f.stopped.clone()));
         complete = f.stopped.is_none();
         paths = f.paths;
@@ -697,6 +735,15 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         switches = f.switches;
         published = f.published.iter().map(|(c, _)| *c).collect();
         published_at = f.published;
+    }
+    let mut upper_complete = true;
+    if let Some(j) = &upper_journal {
+        let f = rj::follow_planner(j, &msgs, new_upper()?)?;
+        report.upper_journal = Some((f.ticks_recorded, f.ticks_followed, f.stopped.clone()));
+        upper_complete = f.stopped.is_none();
+        routes = f.routes;
+        report.obstacles = (rec_obstacles.len(), f.obstacles.len());
+        compare_obstacles(&rec_obstacles, &f.obstacles, &mut report.differences);
     }
     report.routes = (rec_routes.len(), routes.len());
     report.paths = (rec_paths.len(), paths.len());
@@ -725,9 +772,14 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                 .max((a.angular.z - c.angular.z).abs())
         })
         .fold(0.0, f64::max);
+    let rec_routes = if upper_complete {
+        &rec_routes[..]
+    } else {
+        &rec_routes[..rec_routes.len().min(routes.len())]
+    };
     compare_points(
         "/hgq/block_route",
-        &rec_routes,
+        rec_routes,
         &routes,
         &mut report.differences,
     );
@@ -781,32 +833,54 @@ pub fn run(args: &ReplayArgs) -> CliResult<()> {
             .unwrap_or_else(|| "-".into()),
         r.switches.1
     );
-    let checked = match &r.journal {
+    let upper = match &r.upper_journal {
+        None => "block routes",
+        Some((recorded, followed, stopped)) => {
+            println!(
+                "/hgq/obstacles: recorded {}, replayed {}",
+                r.obstacles.0, r.obstacles.1
+            );
+            println!("block_planner journal: {followed} of {recorded} updates followed");
+            match stopped {
+                Some(why) => {
+                    println!(
+                        "block_planner journal: stopped: {why}; what came after is not compared"
+                    );
+                    "block routes and obstacles up to there"
+                }
+                None => "block routes, obstacles",
+            }
+        }
+    };
+    let lower = match &r.journal {
         None => {
             println!(
                 "/auv/cmd_vel: recorded {}, replayed {}, largest difference {:.3} (not checked: no {} recorded)",
                 r.cmd_vel.0,
                 r.cmd_vel.1,
                 r.cmd_max_diff,
-                crate::replay_journal::TOPIC
+                crate::replay_journal::SELECTOR_TOPIC
             );
-            "block routes, paths, switches"
+            "paths, switches"
         }
         Some((recorded, followed, stopped)) => {
             println!(
                 "/auv/cmd_vel: recorded {}, replayed {}, largest difference {}",
                 r.cmd_vel.0, r.cmd_vel.1, r.cmd_max_diff
             );
-            println!("journal: {followed} of {recorded} ticks followed");
+            println!("path_selector journal: {followed} of {recorded} ticks followed");
             match stopped {
                 Some(why) => {
-                    println!("journal: stopped: {why}; what came after is not compared");
-                    "block routes; paths and commands up to there"
+                    println!(
+                        "path_selector journal: stopped: {why}; what came after is not compared"
+                    );
+                    "paths and commands up to there"
                 }
-                None => "block routes, paths, commands, switches",
+                None => "paths, commands, switches",
             }
         }
     };
+    let checked = format!("{upper}; {lower}");
     if r.differences.is_empty() {
         println!("replay: identical ({checked})");
         return Ok(());
@@ -821,4 +895,70 @@ pub fn run(args: &ReplayArgs) -> CliResult<()> {
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg(topic: &str, index: usize) -> RecordedMessage {
+        RecordedMessage {
+            topic: topic.into(),
+            schema: String::new(),
+            index,
+            log_time: index as u64,
+            publish_time: 0,
+            data: Vec::new(),
+        }
+    }
+
+    fn cmd(x: f64) -> Twist {
+        let mut t = Twist::default();
+        t.linear.x = x;
+        t
+    }
+
+    #[test]
+    fn obstacles_recorded_are_the_replayed_ones_in_order_with_gaps() {
+        let m: Vec<_> = (0..3).map(|i| msg("/hgq/obstacles", i)).collect();
+        let computed = vec![vec![1u8], vec![2], vec![3], vec![4]];
+        let mut d = Vec::new();
+        // The recorder missed the second: fine.
+        let rec = vec![(&m[0], vec![1u8]), (&m[1], vec![3]), (&m[2], vec![4])];
+        compare_obstacles(&rec, &computed, &mut d);
+        assert!(d.is_empty(), "{d:?}");
+        // Out of order, or one the replay never made: named.
+        let rec = vec![(&m[0], vec![3u8]), (&m[1], vec![1])];
+        compare_obstacles(&rec, &computed, &mut d);
+        assert_eq!(d.len(), 1);
+        assert!(d[0].starts_with("/hgq/obstacles message 1 "), "{d:?}");
+    }
+
+    #[test]
+    fn commands_align_with_a_recorder_that_joined_late() {
+        let published: Vec<(Twist, u64)> = (0..6).map(|k| (cmd(k as f64 * 0.1), 0)).collect();
+        let computed: Vec<Twist> = published.iter().map(|(c, _)| *c).collect();
+        let m: Vec<_> = (0..4).map(|i| msg("/auv/cmd_vel", i)).collect();
+        // Ticks 2..5, then the shutdown's zero command.
+        let rec: Vec<_> = (0..3)
+            .map(|i| (&m[i], cmd((i + 2) as f64 * 0.1)))
+            .chain([(&m[3], Twist::default())])
+            .collect();
+        let mut d = Vec::new();
+        compare_cmds(&rec[..3], &published, &computed, &mut d);
+        assert!(d.is_empty(), "{d:?}");
+        // A replayed command one bit off the published one is named with its tick.
+        let mut off = computed.clone();
+        off[4].angular.z = f64::from_bits(1);
+        compare_cmds(&rec[..3], &published, &off, &mut d);
+        assert_eq!(d.len(), 1);
+        assert!(d[0].starts_with("/auv/cmd_vel of tick 4 "), "{d:?}");
+        assert!(d[0].contains("field angular.z"), "{d:?}");
+        // A recorded command that is not the journal's is named.
+        let mut d = Vec::new();
+        let bad = vec![(&m[0], cmd(0.2)), (&m[1], cmd(0.35))];
+        compare_cmds(&bad, &published, &computed, &mut d);
+        assert_eq!(d.len(), 1);
+        assert!(d[0].starts_with("/auv/cmd_vel message 1 "), "{d:?}");
+    }
 }

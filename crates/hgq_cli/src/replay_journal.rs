@@ -1,8 +1,8 @@
-//! `hgq replay`'s path_selector side when the recording holds path_selector's
-//! input journal (`/hgq/selector_journal`, [`hgq_node::journal`]): the recorded
-//! inputs go through `PathSelectorCore` in the order, and at the node clock
-//! times, the node took them, so every command, path and switch comes out as
-//! the node computed it.
+//! `hgq replay` when the recording holds the planners' input journals
+//! (`/hgq/selector_journal`, `/hgq/planner_journal`, [`hgq_node::journal`]): the
+//! recorded inputs go through `PathSelectorCore` and `BlockPlannerCore` in the
+//! order, and at the node clock times, each node took them, so every command,
+//! path, switch, block route and obstacle set comes out as the node computed it.
 //!
 //! Each journal entry names its message by topic and header stamp; the first
 //! recorded message of that topic and stamp not taken yet is the one. The
@@ -15,8 +15,8 @@
 
 use std::collections::BTreeMap;
 
-use hgq_core::drift::PeerDrift;
-use hgq_core::mission::{body_command, PathSelectorCore, SelectorConfig};
+use hgq_core::mission::{body_command, BlockPlannerCore, PathSelectorCore, SelectorConfig};
+use hgq_core::viz;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
 use hgq_msgs::nav_msgs::{Odometry, Path as PathMsg};
@@ -26,7 +26,7 @@ use hgq_msgs::tf2_msgs::TFMessage;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
-use hgq_node::journal::{self, Input, TickRecord};
+use hgq_node::journal::{self, Input, Spec, TickRecord};
 use hgq_node::PoseBuffer;
 use hgq_record::RecordedMessage;
 use nalgebra::Vector3;
@@ -34,8 +34,10 @@ use nalgebra::Vector3;
 use crate::cmd_replay::{decode, Output, POSE_HISTORY};
 use crate::common::CliResult;
 
-/// The journal's topic as recorded (the root namespace).
-pub const TOPIC: &str = "/hgq/selector_journal";
+/// path_selector's journal as recorded (the root namespace).
+pub const SELECTOR_TOPIC: &str = "/hgq/selector_journal";
+/// block_planner's journal as recorded.
+pub const PLANNER_TOPIC: &str = "/hgq/planner_journal";
 
 /// What following the journal gave.
 #[derive(Debug, Default)]
@@ -57,13 +59,18 @@ pub struct Followed {
     pub switches: u64,
 }
 
-/// The recording's journal, by tick; `None` when it holds none.
-pub fn read(msgs: &[RecordedMessage]) -> CliResult<Option<Vec<(TickRecord, u64)>>> {
+/// The recording's journal of `spec` on `topic`, by tick, with each message's
+/// log time; `None` when it holds none.
+pub fn read(
+    msgs: &[RecordedMessage],
+    topic: &str,
+    spec: Spec,
+) -> CliResult<Option<Vec<(TickRecord, u64)>>> {
     let mut out = Vec::new();
-    for m in msgs.iter().filter(|m| m.topic == TOPIC) {
+    for m in msgs.iter().filter(|m| m.topic == topic) {
         let a: Float64MultiArray = decode(m)?;
-        let r = journal::parse(&a).map_err(|e| {
-            crate::common::CliError::failure(format!("{TOPIC} message {}: {e}", m.index))
+        let r = journal::parse(spec, &a).map_err(|e| {
+            crate::common::CliError::failure(format!("{topic} message {}: {e}", m.index))
         })?;
         out.push((r, m.log_time));
     }
@@ -92,6 +99,10 @@ impl<'a> Pool<'a> {
                 "/hgq/obstacles" => ("/hgq/obstacles", decode::<PointCloud2>(m)?.header.stamp),
                 "/goal_pose" => ("/goal_pose", decode::<PoseStamped>(m)?.header.stamp),
                 "/hgq/goal" => ("/hgq/goal", decode::<PoseStamped>(m)?.header.stamp),
+                "/hgq/held_obstacles" => (
+                    "/hgq/held_obstacles",
+                    decode::<PointCloud2>(m)?.header.stamp,
+                ),
                 "/tf_static" => {
                     let tf: TFMessage = decode(m)?;
                     let stamp = tf
@@ -161,16 +172,7 @@ impl Node {
         out: &mut Followed,
     ) -> Result<(), String> {
         let t = e.t;
-        let mut message = |input: Input| {
-            pool.take(input.name(), e.stamp).ok_or_else(|| {
-                format!(
-                    "the journal names a {} message stamped {}.{:09} s that the recording does not hold",
-                    input.name(),
-                    e.stamp.sec,
-                    e.stamp.nanosec
-                )
-            })
-        };
+        let mut message = |_: Input| named(pool, e);
         let bad = |e: crate::common::CliError| e.to_string();
         match e.input {
             Input::Tick => self.control(t, after, out),
@@ -207,50 +209,54 @@ impl Node {
                 self.frames.on_tf_static(&m);
             }
             Input::PeerDrift => {
-                let [x, y, z, variance, stamp, jumped] = e.values[..] else {
-                    return Err(format!(
-                        "a {} entry with {} values, not 6",
-                        e.input.name(),
-                        e.values.len()
-                    ));
-                };
-                let p = PeerDrift {
-                    bias: Vector3::new(x, y, z),
-                    variance,
-                    stamp,
-                };
-                let jumped_at = (!jumped.is_nan()).then_some(jumped);
+                let (p, jumped_at) =
+                    journal::peer_from_values(&e.values).ok_or_else(|| bad_values(e, 6))?;
                 let _ = self.core.take_peer_drift(&p, t, jumped_at);
             }
             Input::Params => {
                 let [gain, max_rate] = e.values[..] else {
-                    return Err(format!(
-                        "a {} entry with {} values, not 2",
-                        e.input.name(),
-                        e.values.len()
-                    ));
+                    return Err(bad_values(e, 2));
                 };
                 self.cfg.heading_gain = gain;
                 self.cfg.max_yaw_rate = max_rate;
             }
-            Input::Map
-            | Input::NavigateGoal
-            | Input::NavigateCancel
-            | Input::TimeJump
-            | Input::Overflow => {
-                return Err(format!(
-                    "a {} at t = {t:.3} s, which hgq replay does not feed",
-                    e.input.name()
-                ))
-            }
+            _ => return Err(not_fed(e)),
         }
         Ok(())
     }
 }
 
-/// Follows `journal` with `core` (fresh, built as the node built it) over the
-/// recorded `msgs`.
-pub fn follow(
+fn bad_values(e: &journal::Entry, want: usize) -> String {
+    format!(
+        "a {} entry with {} values, not {want}",
+        e.input.name(),
+        e.values.len()
+    )
+}
+
+fn not_fed(e: &journal::Entry) -> String {
+    format!(
+        "a {} at t = {:.3} s, which hgq replay does not feed",
+        e.input.name(),
+        e.t
+    )
+}
+
+/// The named message of entry `e`, or why there is none.
+fn named<'a>(pool: &mut Pool<'a>, e: &journal::Entry) -> Result<&'a RecordedMessage, String> {
+    pool.take(e.input.name(), e.stamp).ok_or_else(|| {
+        format!(
+            "the journal names a {} message stamped {}.{:09} s that the recording does not hold",
+            e.input.name(),
+            e.stamp.sec,
+            e.stamp.nanosec
+        )
+    })
+}
+
+/// Follows path_selector's `journal` with `core` (fresh, built as the node
+/// built it) over the recorded `msgs`.
+pub fn follow_selector(
     journal: &[(TickRecord, u64)],
     msgs: &[RecordedMessage],
     core: PathSelectorCore,
@@ -293,17 +299,7 @@ pub fn follow(
             break;
         }
         if rec.tick != k as u64 {
-            out.stopped = Some(if k == 0 {
-                format!(
-                    "the journal starts at tick {} (the recorder started after path_selector)",
-                    rec.tick
-                )
-            } else {
-                format!(
-                    "journal message for tick {k} missing (next: tick {})",
-                    rec.tick
-                )
-            });
+            out.stopped = Some(gap(k, rec.tick));
             break;
         }
         for e in &rec.entries {
@@ -317,4 +313,163 @@ pub fn follow(
     }
     out.switches = node.core.switches();
     Ok(out)
+}
+
+/// What following block_planner's journal gave.
+#[derive(Debug, Default)]
+pub struct PlannerFollowed {
+    /// Journal messages recorded.
+    pub ticks_recorded: usize,
+    /// Updates replayed (from tick 0, without a gap).
+    pub ticks_followed: usize,
+    /// Why the replay stopped before the journal's end, if it did.
+    pub stopped: Option<String>,
+    /// The block routes computed (block centres).
+    pub routes: Vec<Output>,
+    /// Each `/hgq/obstacles` the node would have published: the cloud's data.
+    pub obstacles: Vec<Vec<u8>>,
+}
+
+/// block_planner's state outside its core, as the node keeps it.
+struct Planner {
+    core: BlockPlannerCore,
+    frames: Frames,
+    poses: PoseBuffer,
+    published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
+}
+
+impl Planner {
+    /// The node's `publish_obstacles`: the cloud's data, in the global frame.
+    fn publish_obstacles(&mut self, out: &mut PlannerFollowed) {
+        let obstacles = self.core.obstacles();
+        let global: Vec<_> = obstacles
+            .iter()
+            .map(|o| {
+                let mut g = *o;
+                g.mean = self.frames.to_global(&o.mean);
+                g
+            })
+            .collect();
+        out.obstacles
+            .push(convert::obstacles_to_cloud(Default::default(), &global).data);
+        self.published_obstacles = Some(obstacles);
+    }
+
+    fn take(
+        &mut self,
+        e: &journal::Entry,
+        pool: &mut Pool,
+        after: u64,
+        out: &mut PlannerFollowed,
+    ) -> Result<(), String> {
+        let t = e.t;
+        let bad = |e: crate::common::CliError| e.to_string();
+        match e.input {
+            Input::Tick => {
+                if let Ok(Some(route)) = self.core.update(t) {
+                    let blocks = route.blocks.clone();
+                    let points = viz::route_centres(self.core.blocks(), &blocks);
+                    out.routes.push(Output { after, points });
+                }
+                if self.published_obstacles.as_ref() != Some(&self.core.obstacles()) {
+                    self.publish_obstacles(out);
+                }
+            }
+            Input::Odometry => {
+                let o: Odometry = decode(named(pool, e)?).map_err(bad)?;
+                if let Ok(s) = inputs::block_planner::odometry(&mut self.core, t, &o, &self.frames)
+                {
+                    self.poses.push(o.header.stamp.as_secs_f64(), s);
+                }
+            }
+            Input::Detections => {
+                let c: PointCloud2 = decode(named(pool, e)?).map_err(bad)?;
+                let scan =
+                    inputs::block_planner::scan(&mut self.core, &c, &self.poses, &self.frames);
+                if matches!(&scan, Ok((confirmed, _)) if !confirmed.is_empty()) {
+                    self.publish_obstacles(out);
+                }
+            }
+            Input::Goal => {
+                let g: PoseStamped = decode(named(pool, e)?).map_err(bad)?;
+                let _ = inputs::block_planner::goal(&mut self.core, &g, &self.frames);
+            }
+            Input::TakenGoal => {
+                let g: PoseStamped = decode(named(pool, e)?).map_err(bad)?;
+                let _ = inputs::block_planner::taken_goal(&mut self.core, &g, &self.frames);
+            }
+            Input::TfStatic => {
+                let m: TFMessage = decode(named(pool, e)?).map_err(bad)?;
+                self.frames.on_tf_static(&m);
+            }
+            Input::PeerDrift => {
+                let (p, jumped_at) =
+                    journal::peer_from_values(&e.values).ok_or_else(|| bad_values(e, 6))?;
+                let _ = self.core.take_peer_drift(&p, t, jumped_at);
+            }
+            Input::Held => {
+                let [jumped] = e.values[..] else {
+                    return Err(bad_values(e, 1));
+                };
+                let c: PointCloud2 = decode(named(pool, e)?).map_err(bad)?;
+                let jumped_at = (!jumped.is_nan()).then_some(jumped);
+                let held = inputs::block_planner::held_obstacles(
+                    &mut self.core,
+                    &c,
+                    &self.frames,
+                    t,
+                    jumped_at,
+                );
+                if matches!(held, Ok(hgq_core::mission::held::HeldUse::Taken { added, .. }) if added > 0)
+                {
+                    self.publish_obstacles(out);
+                }
+            }
+            _ => return Err(not_fed(e)),
+        }
+        Ok(())
+    }
+}
+
+/// Follows block_planner's `journal` with `core` (fresh, built as the node
+/// built it) over the recorded `msgs`.
+pub fn follow_planner(
+    journal: &[(TickRecord, u64)],
+    msgs: &[RecordedMessage],
+    core: BlockPlannerCore,
+) -> CliResult<PlannerFollowed> {
+    let mut pool = Pool::new(msgs)?;
+    let mut node = Planner {
+        core,
+        frames: Frames::default(),
+        poses: PoseBuffer::new(POSE_HISTORY),
+        published_obstacles: None,
+    };
+    let mut out = PlannerFollowed {
+        ticks_recorded: journal.len(),
+        ..Default::default()
+    };
+    'ticks: for (k, (rec, log_time)) in journal.iter().enumerate() {
+        if rec.tick != k as u64 {
+            out.stopped = Some(gap(k, rec.tick));
+            break;
+        }
+        for e in &rec.entries {
+            if let Err(why) = node.take(e, &mut pool, *log_time, &mut out) {
+                out.stopped = Some(format!("update {k}: {why}"));
+                break 'ticks;
+            }
+        }
+        out.ticks_followed += 1;
+    }
+    Ok(out)
+}
+
+/// Why the journal cannot be followed from message `k`, which is tick `tick`.
+fn gap(k: usize, tick: u64) -> String {
+    if k == 0 {
+        format!("the journal starts at tick {tick} (the recorder started after the node)")
+    } else {
+        format!("journal message for tick {k} missing (next: tick {tick})")
+    }
 }

@@ -1,7 +1,9 @@
-//! path_selector's input journal on `hgq/selector_journal`: the order in which
-//! its core took its inputs, and the node clock's time at each, so that
-//! `hgq replay` feeds a recording through `PathSelectorCore` exactly as the node
-//! did and its commands come out bit for bit.
+//! The planners' input journals, path_selector's on `hgq/selector_journal`
+//! and block_planner's on `hgq/planner_journal` ([`SELECTOR`], [`PLANNER`]):
+//! the order in which each node's core took its inputs, and the node clock's
+//! time at each, so that `hgq replay` feeds a recording through
+//! `PathSelectorCore` and `BlockPlannerCore` exactly as the nodes did and their
+//! commands, paths, routes and obstacles come out bit for bit.
 //!
 //! Why it is needed: a node's callbacks interleave with its control timer in an
 //! order nothing else records (tokio's `select!` picks among ready branches at
@@ -9,29 +11,47 @@
 //! own schedule), and every command depends on which odometry a tick saw and on
 //! the time stamped on each Kalman update.
 //!
-//! One `std_msgs/Float64MultiArray` per control tick, published after the tick's
-//! `/auv/cmd_vel`, holds every input taken since the previous tick, in order,
-//! then the tick itself. `data` is
+//! One `std_msgs/Float64MultiArray` per tick (path_selector's control tick,
+//! published after its `/auv/cmd_vel`; block_planner's route update), holds
+//! every input taken since the previous tick, in order, then the tick itself. `data` is
 //! `[tick, (kind, t, stamp_sec, stamp_nanosec, n, value_1 .. value_n)*]`:
-//! `tick` counts the node's control ticks from 0 (a gap shows a lost message);
+//! `tick` counts the node's ticks from 0 (a gap shows a lost message);
 //! `kind` is an [`Input`]; `t` the node clock's seconds passed to the core;
 //! the stamp names the message taken (its header stamp; a `/tf_static` sample's
 //! first transform's); `n` values follow for the inputs that carry their
-//! content ([`Input::PeerDrift`], [`Input::Params`]) and for the tick (the
-//! command it published: a recorder that joined late still aligns its
-//! `/auv/cmd_vel` messages with the ticks). `layout.dim[0]` is
-//! labelled [`FORMAT`] with the number of inputs as its size.
+//! content ([`Input::PeerDrift`], [`Input::Params`]) and for path_selector's
+//! tick (the command it published: a recorder that joined late still aligns
+//! its `/auv/cmd_vel` messages with the ticks). `layout.dim[0]` is labelled
+//! with the journal's format ([`Spec::format`]) and has the number of inputs
+//! as its size.
 //!
 //! No I/O here: the node records and publishes, `hgq replay` parses.
 
+use hgq_core::drift::PeerDrift;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::std_msgs::{Float64MultiArray, MultiArrayDimension, MultiArrayLayout};
+use nalgebra::Vector3;
 
-/// The topic, in the node's namespace.
-pub const TOPIC: &str = "hgq/selector_journal";
+/// One node's journal: its topic and format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Spec {
+    /// The topic, in the node's namespace.
+    pub topic: &'static str,
+    /// `layout.dim[0].label`: the format and its version.
+    pub format: &'static str,
+}
 
-/// `layout.dim[0].label`: the format and its version.
-pub const FORMAT: &str = "hgq_selector_journal/1";
+/// path_selector's: one message per control tick.
+pub const SELECTOR: Spec = Spec {
+    topic: "hgq/selector_journal",
+    format: "hgq_selector_journal/1",
+};
+
+/// block_planner's: one message per route update (`BlockPlannerCore::update`).
+pub const PLANNER: Spec = Spec {
+    topic: "hgq/planner_journal",
+    format: "hgq_planner_journal/1",
+};
 
 /// The ticks the publisher keeps for a late joiner (transient local): 100 s
 /// at 10 Hz.
@@ -45,8 +65,10 @@ pub const MAX_PENDING: usize = 4096;
 /// What the core took.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Input {
-    /// The control tick (`PathSelectorCore::tick`), the last of each message:
-    /// values `[linear x, y, z, angular x, y, z]`, the `/auv/cmd_vel` it published.
+    /// The tick, the last of each message: path_selector's control tick
+    /// (`PathSelectorCore::tick`, values `[linear x, y, z, angular x, y, z]`:
+    /// the `/auv/cmd_vel` it published) or block_planner's update
+    /// (`BlockPlannerCore::update`, no values).
     Tick = 0,
     /// `/auv/odom`.
     Odometry = 1,
@@ -78,10 +100,14 @@ pub enum Input {
     TimeJump = 13,
     /// Inputs were dropped here ([`MAX_PENDING`]).
     Overflow = 14,
+    /// `hgq/held_obstacles` (block_planner).
+    Held = 15,
+    /// block_planner's parameters changed (not replayed).
+    Reconfigured = 16,
 }
 
 impl Input {
-    const ALL: [Input; 15] = [
+    const ALL: [Input; 17] = [
         Input::Tick,
         Input::Odometry,
         Input::Detections,
@@ -97,6 +123,8 @@ impl Input {
         Input::NavigateCancel,
         Input::TimeJump,
         Input::Overflow,
+        Input::Held,
+        Input::Reconfigured,
     ];
 
     fn from_code(c: f64) -> Option<Input> {
@@ -121,6 +149,8 @@ impl Input {
             Input::NavigateCancel => "navigate_to_pose cancel",
             Input::TimeJump => "/clock jump",
             Input::Overflow => "journal overflow",
+            Input::Held => "/hgq/held_obstacles",
+            Input::Reconfigured => "parameter change",
         }
     }
 }
@@ -149,17 +179,23 @@ pub struct TickRecord {
 }
 
 /// The node's side: collects inputs, one message per tick.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Journal {
+    spec: Spec,
     pending: Vec<Entry>,
     overflowed: bool,
     ticks: u64,
 }
 
 impl Journal {
-    /// An empty journal at tick 0.
-    pub fn new() -> Self {
-        Self::default()
+    /// An empty journal of `spec` at tick 0.
+    pub fn new(spec: Spec) -> Self {
+        Self {
+            spec,
+            pending: Vec::new(),
+            overflowed: false,
+            ticks: 0,
+        }
     }
 
     /// The core took `input` (the message stamped `stamp`) at `t`.
@@ -189,16 +225,17 @@ impl Journal {
         });
     }
 
-    /// The control tick at `t`, which published `command` (`[linear x, y, z,
-    /// angular x, y, z]`): the message with every input since the last.
-    pub fn tick(&mut self, t: f64, command: [f64; 6]) -> Float64MultiArray {
+    /// The tick at `t` with its `values` (path_selector: the command it
+    /// published, `[linear x, y, z, angular x, y, z]`): the message with every
+    /// input since the last.
+    pub fn tick(&mut self, t: f64, values: &[f64]) -> Float64MultiArray {
         let mut data = vec![self.ticks as f64];
         let entries = self.pending.len() + 1;
         let tick = Entry {
             input: Input::Tick,
             t,
             stamp: Time::default(),
-            values: command.to_vec(),
+            values: values.to_vec(),
         };
         for e in self.pending.drain(..).chain(std::iter::once(tick)) {
             data.extend([
@@ -215,7 +252,7 @@ impl Journal {
         Float64MultiArray {
             layout: MultiArrayLayout {
                 dim: vec![MultiArrayDimension {
-                    label: FORMAT.into(),
+                    label: self.spec.format.into(),
                     size: entries as u32,
                     stride: data.len() as u32,
                 }],
@@ -226,12 +263,39 @@ impl Journal {
     }
 }
 
+/// An [`Input::PeerDrift`] entry's values: the estimate the core was given
+/// and the last clock jump.
+pub fn peer_values(p: &PeerDrift, jumped_at: Option<f64>) -> [f64; 6] {
+    let b = p.bias;
+    [
+        b.x,
+        b.y,
+        b.z,
+        p.variance,
+        p.stamp,
+        jumped_at.unwrap_or(f64::NAN),
+    ]
+}
+
+/// The estimate and jump of an [`Input::PeerDrift`] entry's values.
+pub fn peer_from_values(v: &[f64]) -> Option<(PeerDrift, Option<f64>)> {
+    let [x, y, z, variance, stamp, jumped] = v[..] else {
+        return None;
+    };
+    let p = PeerDrift {
+        bias: Vector3::new(x, y, z),
+        variance,
+        stamp,
+    };
+    Some((p, (!jumped.is_nan()).then_some(jumped)))
+}
+
 /// Why a journal message could not be read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum JournalError {
-    /// The layout label is not [`FORMAT`].
-    #[error("not an hgq selector journal (layout label {0:?}, want {FORMAT:?})")]
-    Format(String),
+    /// The layout label is not the journal's format.
+    #[error("layout label {0:?}, not {1:?}")]
+    Format(String, &'static str),
     /// The data ends inside an input.
     #[error("truncated at data[{0}]")]
     Truncated(usize),
@@ -259,11 +323,11 @@ fn whole_in(data: &[f64], i: usize, min: f64, max: f64) -> Result<f64, JournalEr
     }
 }
 
-/// Reads one journal message ([`Journal::tick`]'s layout).
-pub fn parse(m: &Float64MultiArray) -> Result<TickRecord, JournalError> {
+/// Reads one journal message of `spec` ([`Journal::tick`]'s layout).
+pub fn parse(spec: Spec, m: &Float64MultiArray) -> Result<TickRecord, JournalError> {
     let label = m.layout.dim.first().map(|d| d.label.as_str()).unwrap_or("");
-    if label != FORMAT {
-        return Err(JournalError::Format(label.to_string()));
+    if label != spec.format {
+        return Err(JournalError::Format(label.to_string(), spec.format));
     }
     let d = &m.data;
     let tick = whole(d, 0, 2f64.powi(53))? as u64;
@@ -301,7 +365,7 @@ mod tests {
 
     #[test]
     fn a_tick_carries_the_inputs_before_it_in_order() {
-        let mut j = Journal::new();
+        let mut j = Journal::new(SELECTOR);
         j.record(Input::Odometry, 1.25, Time::new(1, 200_000_000));
         j.record_values(
             Input::PeerDrift,
@@ -309,8 +373,8 @@ mod tests {
             Time::new(1, 0),
             &[0.1, -0.2, 0.0, 0.01],
         );
-        let m = j.tick(1.5, [0.5, 0.0, 0.0, 0.0, 0.0, -0.1]);
-        let r = parse(&m).unwrap();
+        let m = j.tick(1.5, &[0.5, 0.0, 0.0, 0.0, 0.0, -0.1]);
+        let r = parse(SELECTOR, &m).unwrap();
         assert_eq!(r.tick, 0);
         assert_eq!(r.entries.len(), 3);
         assert_eq!(r.entries[0].input, Input::Odometry);
@@ -322,43 +386,51 @@ mod tests {
         assert_eq!(r.entries[2].values, vec![0.5, 0.0, 0.0, 0.0, 0.0, -0.1]);
         assert_eq!(m.layout.dim[0].size, 3);
         // The next message starts empty, tick 1.
-        let r = parse(&j.tick(1.6, [0.0; 6])).unwrap();
+        let r = parse(SELECTOR, &j.tick(1.6, &[0.0; 6])).unwrap();
         assert_eq!((r.tick, r.entries.len()), (1, 1));
     }
 
     #[test]
     fn a_stopped_control_loop_bounds_the_pending_inputs() {
-        let mut j = Journal::new();
+        let mut j = Journal::new(SELECTOR);
         for k in 0..(MAX_PENDING + 100) {
             j.record(Input::Odometry, k as f64, Time::default());
         }
-        let r = parse(&j.tick(0.0, [0.0; 6])).unwrap();
+        let r = parse(SELECTOR, &j.tick(0.0, &[0.0; 6])).unwrap();
         assert_eq!(r.entries.len(), MAX_PENDING + 2);
         assert_eq!(r.entries[MAX_PENDING].input, Input::Overflow);
     }
 
     #[test]
     fn malformed_messages_are_errors() {
-        let mut j = Journal::new();
+        let mut j = Journal::new(SELECTOR);
         j.record(Input::Goal, 0.0, Time::new(3, 4));
-        let good = j.tick(1.0, [0.0; 6]);
+        let good = j.tick(1.0, &[0.0; 6]);
         let mut m = good.clone();
         m.layout.dim.clear();
-        assert!(matches!(parse(&m), Err(JournalError::Format(_))));
+        assert!(matches!(parse(SELECTOR, &m), Err(JournalError::Format(..))));
+        // Another node's journal is not this one.
+        assert!(matches!(
+            parse(PLANNER, &good),
+            Err(JournalError::Format(..))
+        ));
         let mut m = good.clone();
         m.data.truncate(m.data.len() - 2);
-        assert!(parse(&m).is_err());
+        assert!(parse(SELECTOR, &m).is_err());
         let mut m = good.clone();
         m.data[1] = 99.0;
-        assert_eq!(parse(&m), Err(JournalError::Kind(1, 99.0)));
+        assert_eq!(parse(SELECTOR, &m), Err(JournalError::Kind(1, 99.0)));
         let mut m = good.clone();
         m.data[3] = f64::NAN;
-        assert!(matches!(parse(&m), Err(JournalError::Number(3, _))));
+        assert!(matches!(
+            parse(SELECTOR, &m),
+            Err(JournalError::Number(3, _))
+        ));
         let mut m = good.clone();
         m.data[5] = 1e12; // n values beyond the data
-        assert!(parse(&m).is_err());
+        assert!(parse(SELECTOR, &m).is_err());
         let mut m = good;
         m.data.truncate(6); // the goal only: no tick
-        assert_eq!(parse(&m), Err(JournalError::NoTick));
+        assert_eq!(parse(SELECTOR, &m), Err(JournalError::NoTick));
     }
 }

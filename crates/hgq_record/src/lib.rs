@@ -121,6 +121,11 @@ pub const TOPICS: &[TopicSpec] = &[
         q(true, true, 1000),
     ),
     t(
+        "/hgq/planner_journal",
+        "std_msgs/msg/Float64MultiArray",
+        q(true, true, 1000),
+    ),
+    t(
         "/diagnostics",
         "diagnostic_msgs/msg/DiagnosticArray",
         q(true, false, 10),

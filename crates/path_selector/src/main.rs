@@ -340,15 +340,7 @@ impl Selector {
             self.node.logger(),
             &self.latch,
             |p| {
-                let b = p.bias;
-                let values = [
-                    b.x,
-                    b.y,
-                    b.z,
-                    p.variance,
-                    p.stamp,
-                    jumped_at.unwrap_or(f64::NAN),
-                ];
+                let values = journal::peer_values(p, jumped_at);
                 journal.record_values(Input::PeerDrift, now, m.header.stamp, &values);
                 core.take_peer_drift(p, now, jumped_at)
             },
@@ -747,10 +739,10 @@ impl Selector {
             self.latch
                 .report("publish_cmd", format!("publish /auv/cmd_vel: {e:?}"));
         }
-        if let Err(e) = self.out.journal.publish(self.journal.tick(t, journaled)) {
+        if let Err(e) = self.out.journal.publish(self.journal.tick(t, &journaled)) {
             self.latch.report(
                 "publish_journal",
-                format!("publish {}: {e:?}", journal::TOPIC),
+                format!("publish {}: {e:?}", journal::SELECTOR.topic),
             );
         }
         let phase = tick.phase.name();
@@ -1057,7 +1049,10 @@ async fn run() -> Result<(), String> {
         // Latched and deep: a recorder that joins late still gets the
         // first ticks (100 s at 10 Hz).
         journal: node
-            .publisher(journal::TOPIC, qos::latched_depth(journal::HISTORY))
+            .publisher(
+                journal::SELECTOR.topic,
+                qos::latched_depth(journal::HISTORY),
+            )
             .map_err(|e| e.to_string())?,
     };
     let odom_sub = node
@@ -1176,7 +1171,7 @@ async fn run() -> Result<(), String> {
         jumps: TimeJumps::new(),
         goal_stamp: GoalStamp::default(),
         trust: trusted,
-        journal: Journal::new(),
+        journal: Journal::new(journal::SELECTOR),
     };
     // The streams borrow the subscriptions: they end with this block.
     let why = {
