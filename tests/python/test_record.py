@@ -288,15 +288,29 @@ def test_replay_check_fails_with_another_heading_gain(recording, tmp_path):
 
 
 def test_replay_check_fails_with_other_params(recording, tmp_path):
+    """Another gamma re-plans the mission: --check names the path, --out shows it."""
     params = yaml.safe_load(sl.PARAMS.read_text())
     # Another discount: another value field, another followed path.
     params["/**"]["ros__parameters"]["gamma"] = 0.95
     f = tmp_path / "other.yaml"
     f.write_text(yaml.safe_dump(params))
-    p = _replay(recording, "--scenario", str(SMALL_2D), "--params", str(f))
+    out = tmp_path / "out"
+    p = _replay(recording, "--scenario", str(SMALL_2D), "--params", str(f), "--out", str(out))
     print(p.stdout, p.stderr)
     assert p.returncode == 1, p.stdout + p.stderr
     assert "differs" in p.stderr and "/hgq/path message 0" in p.stderr, p.stderr
+    s = json.loads((out / "replay.json").read_text())
+    assert s["identical"] is False and s["params"] == str(f)
+    assert s["differences"][0].startswith("/hgq/path message 0"), s
+    assert s["paths"]["recorded"] >= 1 and s["paths"]["replayed"] >= 1, s
+    png = (out / "replay.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 20_000, len(png)
+    # The same recording with its own parameters: identical, in the JSON too.
+    p = _replay(recording, "--scenario", str(SMALL_2D), "--out", str(tmp_path / "same"))
+    assert p.returncode == 0, p.stdout + p.stderr
+    s = json.loads((tmp_path / "same" / "replay.json").read_text())
+    assert s["identical"] is True and s["differences"] == [], s
+    assert s["cmd_max_difference"] == 0, s
 
 
 def test_report_on_the_recording(recording, tmp_path):

@@ -70,6 +70,10 @@ pub struct ReplayArgs {
     /// Scenario (default: the params file's `scenario`, else paper_2d).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
+    /// Output folder (created): replay.png, the recorded followed paths against
+    /// the replayed ones on the chart, and replay.json, the counts and differences.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 pub(crate) const POSE_HISTORY: usize = 200;
@@ -296,6 +300,12 @@ pub struct ReplayReport {
     pub upper_journal: Option<(usize, usize, Option<String>)>,
     /// `/hgq/obstacles`: (recorded, replayed), with block_planner's journal.
     pub obstacles: (usize, usize),
+    /// The scenario the replay planned on.
+    pub scenario: PathBuf,
+    /// The followed paths: recorded, replayed (global frame).
+    pub path_points: (Vec<Vec<Point>>, Vec<Vec<Point>>),
+    /// The last recorded obstacle set's positions (global frame).
+    pub last_obstacles: Vec<Point>,
     pub differences: Vec<String>,
     pub truncated: bool,
 }
@@ -745,6 +755,17 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         report.obstacles = (rec_obstacles.len(), f.obstacles.len());
         compare_obstacles(&rec_obstacles, &f.obstacles, &mut report.differences);
     }
+    report.scenario = scenario_path.clone();
+    report.path_points = (
+        rec_paths.iter().map(|(_, p)| p.clone()).collect(),
+        paths.iter().map(|o| o.points.clone()).collect(),
+    );
+    if let Some((m, _)) = rec_obstacles.last() {
+        let c: PointCloud2 = decode(m)?;
+        if let Ok((o, _)) = convert::cloud_to_obstacles(&c) {
+            report.last_obstacles = o.iter().map(|o| o.mean).collect();
+        }
+    }
     report.routes = (rec_routes.len(), routes.len());
     report.paths = (rec_paths.len(), paths.len());
     report.switches = (rec_switches, switches);
@@ -805,6 +826,77 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     // Sort the differences by the log time they name is not needed: each stream
     // reports its first one; the first listed is the earliest stream's.
     Ok(report)
+}
+
+/// `--out DIR`: replay.png and replay.json.
+fn write_out(dir: &Path, args: &ReplayArgs, r: &ReplayReport, checked: &str) -> CliResult<()> {
+    std::fs::create_dir_all(dir).map_err(|e| CliError::usage(format!("{}: {e}", dir.display())))?;
+    let sc = load_scenario(&r.scenario)?;
+    let world = sc.world();
+    let d = crate::plots::Fig2Data {
+        grid: world.grid.clone(),
+        blocks: sc.block_grid(),
+        obstacles: world.obstacle_cells(),
+        new_obstacles: r.last_obstacles.clone(),
+        route: vec![],
+        start: sc.site.start,
+        goal: sc.site.goal,
+        path_set: vec![],
+        actual: vec![],
+        followed: r.path_points.0.clone(),
+        switches: vec![],
+    };
+    let title = format!(
+        "{}: {} recorded and {} replayed followed paths{}",
+        args.file
+            .file_name()
+            .map(|f| f.to_string_lossy().to_string())
+            .unwrap_or_default(),
+        r.path_points.0.len(),
+        r.path_points.1.len(),
+        if r.differences.is_empty() {
+            ", identical".to_string()
+        } else {
+            format!(", {} difference(s)", r.differences.len())
+        }
+    );
+    let map = crate::plots::ReplayMap {
+        d,
+        replayed: r.path_points.1.clone(),
+        title,
+    };
+    let png = dir.join("replay.png");
+    crate::plots::replay_paths(&png, &map).map_err(|e| CliError::failure(e.to_string()))?;
+    let pair = |p: (usize, usize)| serde_json::json!({"recorded": p.0, "replayed": p.1});
+    let journal = |j: &Option<(usize, usize, Option<String>)>| {
+        j.as_ref().map(
+            |(rec, fol, why)| serde_json::json!({"recorded": rec, "followed": fol, "stopped": why}),
+        )
+    };
+    let summary = serde_json::json!({
+        "file": args.file,
+        "params": args.params,
+        "scenario": r.scenario,
+        "identical": r.differences.is_empty(),
+        "checked": checked,
+        "block_routes": pair(r.routes),
+        "paths": pair(r.paths),
+        "obstacles": pair(r.obstacles),
+        "switches": {"recorded": r.switches.0, "replayed": r.switches.1},
+        "cmd_vel": pair(r.cmd_vel),
+        "cmd_max_difference": r.cmd_max_diff,
+        "block_planner_journal": journal(&r.upper_journal),
+        "path_selector_journal": journal(&r.journal),
+        "differences": r.differences,
+    });
+    let json = dir.join("replay.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| CliError::usage(format!("{}: {e}", json.display())))?;
+    println!("wrote {} and {}", png.display(), json.display());
+    Ok(())
 }
 
 pub fn run(args: &ReplayArgs) -> CliResult<()> {
@@ -881,6 +973,9 @@ pub fn run(args: &ReplayArgs) -> CliResult<()> {
         }
     };
     let checked = format!("{upper}; {lower}");
+    if let Some(dir) = &args.out {
+        write_out(dir, args, &r, &checked)?;
+    }
     if r.differences.is_empty() {
         println!("replay: identical ({checked})");
         return Ok(());

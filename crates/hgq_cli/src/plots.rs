@@ -1335,6 +1335,29 @@ mod tests {
     }
 
     #[test]
+    fn replay_draws_both_path_sets_and_rejects_a_bad_map() {
+        let d = sample_fig2();
+        let replayed: Vec<Vec<Point>> = d.path_set.iter().take(2).cloned().collect();
+        let m = ReplayMap {
+            d: d.clone(),
+            replayed,
+            title: "replay".into(),
+        };
+        let out = tmp("replay.png");
+        replay_paths(&out, &m).unwrap();
+        check_png(&out, 0.05);
+        let img = image::open(&out).unwrap().to_rgb8();
+        let has = |c: RGBColor| img.pixels().any(|p| p.0 == [c.0, c.1, c.2]);
+        assert!(has(RECORDED_COLOR) && has(REPLAYED_COLOR));
+        let mut bad = m;
+        bad.d.grid.size[0] = f64::NAN;
+        assert!(matches!(
+            replay_paths(&tmp("replay_bad.png"), &bad),
+            Err(PlotError::Input { .. })
+        ));
+    }
+
+    #[test]
     fn fig2_draws_and_tolerates_empty() {
         let d = sample_fig2();
         let out = tmp("fig2.png");
@@ -1551,6 +1574,62 @@ pub fn report_series(out: &Path, panels: &[SeriesPanel]) -> Result<(), PlotError
                 .draw()?;
         }
     }
+    root.present()?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------- hgq replay
+
+/// What `hgq replay --out` draws: the recorded followed paths against the ones
+/// the replay computed (with `--params`, the mission re-planned).
+#[derive(Debug, Clone)]
+pub struct ReplayMap {
+    /// The chart, start and goal; `d.followed` the recorded paths in order,
+    /// `d.new_obstacles` the last recorded obstacle set.
+    pub d: Fig2Data,
+    /// The replayed paths in order.
+    pub replayed: Vec<Vec<Point>>,
+    pub title: String,
+}
+
+const REPLAYED_COLOR: RGBColor = RGBColor(230, 0, 0);
+const RECORDED_COLOR: RGBColor = RGBColor(70, 130, 230);
+
+/// Recorded paths thick and blue, replayed ones thin and red on top (1000 x 1000):
+/// where they agree the red runs inside the blue.
+pub fn replay_paths(out: &Path, m: &ReplayMap) -> Result<(), PlotError> {
+    let d = &m.d;
+    let (sx, sy) = (d.grid.size[0], d.grid.size[1]);
+    if !(sx.is_finite() && sx > 0.0 && sy.is_finite() && sy > 0.0) {
+        return Err(input(
+            "replay",
+            format!("map size must be positive, got {sx} x {sy}"),
+        ));
+    }
+    let root = BitMapBackend::new(out, (1000, 1000)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let area = root.titled(&m.title, (FONT, 20))?;
+    let mut chart = map_chart(&area, sx, sy)?;
+    draw_cells(&mut chart, &d.grid, d.obstacles.iter().copied(), OBSTACLE)?;
+    draw_new_obstacles(&mut chart, d)?;
+    for (i, p) in d.followed.iter().enumerate() {
+        let s = chart.draw_series(LineSeries::new(xy(p), RECORDED_COLOR.stroke_width(7)))?;
+        if i == 0 {
+            s.label(format!("recorded followed paths ({})", d.followed.len()))
+                .legend(line_legend(RECORDED_COLOR, 7));
+        }
+    }
+    for (i, p) in m.replayed.iter().enumerate() {
+        let s = chart.draw_series(LineSeries::new(xy(p), REPLAYED_COLOR.stroke_width(2)))?;
+        if i == 0 {
+            s.label(format!("replayed ({})", m.replayed.len()))
+                .legend(line_legend(REPLAYED_COLOR, 2));
+        }
+    }
+    draw_start_goal(&mut chart, &d.start, &d.goal)?;
+    let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
+    paths.extend(m.replayed.iter().map(|p| p.as_slice()));
+    legend(&mut chart, emptiest_corner(d, &paths))?;
     root.present()?;
     Ok(())
 }
