@@ -364,3 +364,70 @@ def test_replay_bad_input_is_a_clear_error(tmp_path):
         p = _replay(f)
         assert p.returncode == 2, p.stdout + p.stderr
         assert "hgq: error:" in p.stderr and "internal error" not in p.stderr, p.stderr
+
+
+def _navigate(rclpy_node, client, x, y, timeout=120.0):
+    """Sends a navigate_to_pose goal in map and, with a timeout, waits for its
+    result: the status."""
+    from nav2_msgs.action import NavigateToPose
+
+    g = NavigateToPose.Goal()
+    g.pose.header.frame_id = "map"
+    g.pose.pose.position.x, g.pose.pose.position.y = x, y
+    g.pose.pose.orientation.w = 1.0
+    fut = client.send_goal_async(g, feedback_callback=lambda _f: None)
+    rclpy_node.executor.spin_until_future_complete(fut, timeout_sec=30.0)
+    handle = fut.result()
+    assert handle is not None and handle.accepted, handle
+    res = handle.get_result_async()
+    if timeout is None:
+        return None
+    rclpy_node.executor.spin_until_future_complete(res, timeout_sec=timeout)
+    assert res.done(), f"navigate_to_pose ({x}, {y}): no result in {timeout} s"
+    return res.result().status
+
+
+def test_replay_follows_navigate_to_pose_goals(rclpy_node, domain_id, tmp_path):
+    """Two goals on the action (feedback every 0.5 s wall while each runs) in a
+    recorded small_2d run: the replay follows both journals to their end, every
+    command bit for bit."""
+    from action_msgs.msg import GoalStatus
+    from nav2_msgs.action import NavigateToPose
+    from rclpy.action import ActionClient
+
+    for n in (*sl.NODES, "hgq_monitor", "hgq_record", "hgq"):
+        _need(n)
+    env = _env(tmp_path, "nav")
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    log = open(tmp_path / "sim.log", "wb")
+    sim = subprocess.Popen([str(SIM_SH), "--scenario", str(SMALL_2D), "--rtf", "5", "--timeout", "300",
+                            "--record", str(tmp_path / "bags")], env=env, stdout=log,
+                           stderr=subprocess.STDOUT)
+    try:
+        client = ActionClient(rclpy_node.node, NavigateToPose, "/navigate_to_pose")
+        assert client.wait_for_server(timeout_sec=60.0), "no navigate_to_pose server"
+        # Below the wall (x 4-5, y 2-7), then the scenario's goal, where
+        # hgq_monitor ends the run.
+        assert _navigate(rclpy_node, client, 8.5, 1.5) == GoalStatus.STATUS_SUCCEEDED
+        # hgq_monitor ends the suite as that goal is reached (its result may
+        # not come out before path_selector stops).
+        _navigate(rclpy_node, client, 8.5, 8.5, timeout=None)
+        rclpy_node.spin_until(lambda: sim.poll() is not None, 120.0)
+        assert sim.wait(timeout=5) == 0, (tmp_path / "sim.log").read_text(errors="replace")[-3000:]
+    finally:
+        if sim.poll() is None:
+            sim.send_signal(signal.SIGINT)
+            sim.wait(timeout=30)
+        log.close()
+    sel_log = (tmp_path / "log-nav" / "path_selector.log").read_text(errors="replace")
+    assert "navigate_to_pose: goal [8.50, 1.50, 0.00] taken" in sel_log, sel_log[-2000:]
+    files = sorted((tmp_path / "bags").glob("*.mcap"))
+    assert len(files) == 1, files
+    p = _replay(files[0], "--scenario", str(SMALL_2D))
+    print(p.stdout, p.stderr)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "replay: identical (block routes, obstacles; paths, commands, switches)" in p.stdout, p.stdout
+    m = re.search(r"path_selector journal: (\d+) of (\d+) ticks followed", p.stdout)
+    assert m and m.group(1) == m.group(2) and int(m.group(1)) >= 100, p.stdout
+    # Both goals' paths were followed: more than the one path of the scenario's goal.
+    assert _counts(p.stdout, "/hgq/path")[0] >= 2, p.stdout

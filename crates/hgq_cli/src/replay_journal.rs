@@ -9,12 +9,13 @@
 //! replay follows the journal from tick 0 until its end or the first input it
 //! cannot feed: a message the recording does not hold (the recorder missed
 //! it), a lost journal message (a gap in the tick numbers), or an input the
-//! replay does not model (a chart on the map topic, a `navigate_to_pose` goal or
-//! cancel, a `/clock` jump, an overflow). What it computed up to there is
+//! replay does not model (a chart on the map topic, a `/clock` jump,
+//! block_planner's parameters set at run time, an overflow). What it computed up to there is
 //! compared; where it stopped, and why, is reported.
 
 use std::collections::BTreeMap;
 
+use hgq_core::mission::navigate::Navigation;
 use hgq_core::mission::{body_command, BlockPlannerCore, PathSelectorCore, SelectorConfig};
 use hgq_core::viz;
 use hgq_msgs::builtin_interfaces::Time;
@@ -219,6 +220,15 @@ impl Node {
                 };
                 self.cfg.heading_gain = gain;
                 self.cfg.max_yaw_rate = max_rate;
+            }
+            Input::NavigateGoal => {
+                let (g, frame) =
+                    journal::navigate_from_values(&e.values).ok_or_else(|| bad_values(e, 4))?;
+                let _ = Navigation::start(&mut self.core, frame, g, t);
+            }
+            Input::NavigateCancel => self.core.stop(),
+            Input::NavigateFeedback => {
+                let _ = self.core.distance_remaining();
             }
             _ => return Err(not_fed(e)),
         }

@@ -28,6 +28,7 @@
 //! No I/O here: the node records and publishes, `hgq replay` parses.
 
 use hgq_core::drift::PeerDrift;
+use hgq_core::world::Point;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::std_msgs::{Float64MultiArray, MultiArrayDimension, MultiArrayLayout};
 use nalgebra::Vector3;
@@ -92,9 +93,11 @@ pub enum Input {
     Params = 9,
     /// A chart on the map topic (not replayed).
     Map = 10,
-    /// A `navigate_to_pose` goal (not replayed).
+    /// A `navigate_to_pose` goal: values `[x, y, z, frame]`, the goal in the
+    /// chart's frame (NaN when its pose was unusable) and its frame (0 the global
+    /// frame, 1 none, 2 another: [`navigate_values`]).
     NavigateGoal = 11,
-    /// A `navigate_to_pose` cancel (not replayed).
+    /// A `navigate_to_pose` cancel that stopped the vehicle.
     NavigateCancel = 12,
     /// `/clock` went back (not replayed).
     TimeJump = 13,
@@ -104,10 +107,13 @@ pub enum Input {
     Held = 15,
     /// block_planner's parameters changed (not replayed).
     Reconfigured = 16,
+    /// `navigate_to_pose` feedback: the distance left was asked (it settles
+    /// the followed line).
+    NavigateFeedback = 17,
 }
 
 impl Input {
-    const ALL: [Input; 17] = [
+    const ALL: [Input; 18] = [
         Input::Tick,
         Input::Odometry,
         Input::Detections,
@@ -125,6 +131,7 @@ impl Input {
         Input::Overflow,
         Input::Held,
         Input::Reconfigured,
+        Input::NavigateFeedback,
     ];
 
     fn from_code(c: f64) -> Option<Input> {
@@ -151,6 +158,7 @@ impl Input {
             Input::Overflow => "journal overflow",
             Input::Held => "/hgq/held_obstacles",
             Input::Reconfigured => "parameter change",
+            Input::NavigateFeedback => "navigate_to_pose feedback",
         }
     }
 }
@@ -288,6 +296,34 @@ pub fn peer_from_values(v: &[f64]) -> Option<(PeerDrift, Option<f64>)> {
         stamp,
     };
     Some((p, (!jumped.is_nan()).then_some(jumped)))
+}
+
+/// An [`Input::NavigateGoal`] entry's values: `goal` (the chart's frame; NaN
+/// when the pose was unusable) and what `core_frame` (the goal's frame as the
+/// core sees it, `Frames::core_frame`) is.
+pub fn navigate_values(goal: Option<Point>, core_frame: &str) -> [f64; 4] {
+    let g = goal.unwrap_or(Point::new(f64::NAN, f64::NAN, f64::NAN));
+    let frame = match core_frame {
+        "map" => 0.0,
+        "" => 1.0,
+        _ => 2.0,
+    };
+    [g.x, g.y, g.z, frame]
+}
+
+/// The goal and the core's frame of an [`Input::NavigateGoal`] entry ("other"
+/// stands for any frame that is not the global one).
+pub fn navigate_from_values(v: &[f64]) -> Option<(Point, &'static str)> {
+    let [x, y, z, frame] = v[..] else {
+        return None;
+    };
+    let frame = match frame {
+        0.0 => "map",
+        1.0 => "",
+        2.0 => "other",
+        _ => return None,
+    };
+    Some((Point::new(x, y, z), frame))
 }
 
 /// Why a journal message could not be read.

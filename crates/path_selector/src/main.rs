@@ -553,8 +553,13 @@ impl Selector {
         g: NavigateToPoseGoal,
     ) {
         let t = self.node.clock().now_secs();
+        let goal = convert::pose_position(&g.pose)
+            .ok()
+            .map(|p| self.frames.to_chart(&p));
+        let frame = self.frames.core_frame(&g.pose.header.frame_id);
+        let values = journal::navigate_values(goal, frame);
         self.journal
-            .record(Input::NavigateGoal, t, Default::default());
+            .record_values(Input::NavigateGoal, t, g.pose.header.stamp, &values);
         let taken = inputs::selector::navigate(&mut self.core, t, &g, &self.frames);
         let exec = match self.navigate.start(h).await {
             Ok(x) => x,
@@ -638,6 +643,8 @@ impl Selector {
             NavStatus::Active => {
                 let t = self.node.clock().now_secs();
                 let pose = self.vehicle_pose();
+                self.journal
+                    .record(Input::NavigateFeedback, t, Default::default());
                 let f = inputs::selector::feedback(&nav, &mut self.core, t, pose);
                 if let Err(e) = self.navigate.feedback(h.clone(), f).await {
                     self.latch
