@@ -7,7 +7,10 @@ navigate_to_pose action, with its sonar mounted 0.4 m forward in its own frame
 """
 
 import math
+import re
+import signal
 import struct
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -67,7 +70,11 @@ def start(launch, binary, extra=()):
     return procs
 
 
-def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launch, binary, rclpy_node):
+def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launch, binary, rclpy_node,
+                                                                         tmp_path):
+    """... and the run, recorded by hgq_record, replays bit for bit (hgq replay
+    --check with vehicle.yaml): the charts from /map, the action's goal and its
+    feedback, on wall time."""
     from action_msgs.msg import GoalStatus
     from nav2_msgs.action import NavigateToPose
     from nav_msgs.msg import OccupancyGrid
@@ -77,6 +84,9 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     from sensor_msgs.msg import PointCloud2
     from tf2_msgs.msg import TFMessage
 
+    bag = tmp_path / "vehicle.mcap"
+    recorder = launch([binary("hgq_record"), "-o", str(bag)], name="hgq_record")
+    rclpy_node.spin_for(1.0)  # its readers discovered before the planners write
     procs = start(launch, binary)
     io = Planners(rclpy_node)
     map_pub = rclpy_node.node.create_publisher(OccupancyGrid, "/map", qos_latched())
@@ -176,6 +186,17 @@ def test_vehicle_start_takes_the_chart_from_map_and_a_goal_from_the_action(launc
     # the 10 x 10 size) and ends in the goal's block.
     assert io.routes and len(io.routes[-1].poses) >= 1
     assert all(p.popen.poll() is None for p in procs), outputs(*procs)
+    # The recording replays identical through the cores, from the first chart.
+    recorder.popen.send_signal(signal.SIGINT)
+    assert recorder.popen.wait(timeout=30) == 0, recorder.output()
+    r = subprocess.run([str(binary("hgq")), "replay", str(bag), "--check", "--params", str(VEHICLE)],
+                       capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "replay: identical (block routes, obstacles; paths, commands, switches)" in r.stdout, r.stdout
+    for who, what in (("block_planner", "updates"), ("path_selector", "ticks")):
+        f = re.search(who + r" journal: (\d+) of (\d+) " + what + " followed", r.stdout)
+        assert f and f.group(1) == f.group(2) and int(f.group(1)) > 0, r.stdout
+    assert re.search(r"/auv/cmd_vel: recorded (\d+), replayed \1|/auv/cmd_vel: recorded \d+", r.stdout)
 
 
 def test_a_rotated_map_is_refused_with_the_reason(launch, binary, rclpy_node):

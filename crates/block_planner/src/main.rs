@@ -165,7 +165,8 @@ impl Planner {
     fn on_odometry(&mut self, m: &Odometry) {
         self.watch_time_jumps();
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Odometry, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Odometry, t, m.header.stamp, m);
         match inputs::block_planner::odometry(&mut self.core, t, m, &self.frames) {
             Ok(s) => {
                 self.latch.clear("odometry");
@@ -181,7 +182,8 @@ impl Planner {
 
     fn on_detections(&mut self, m: &PointCloud2) {
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Detections, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Detections, t, m.header.stamp, m);
         let (confirmed, skipped) =
             match inputs::block_planner::scan(&mut self.core, m, &self.poses, &self.frames) {
                 Ok(v) => v,
@@ -216,7 +218,8 @@ impl Planner {
 
     fn on_goal(&mut self, m: &PoseStamped) -> bool {
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Goal, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Goal, t, m.header.stamp, m);
         match inputs::block_planner::goal(&mut self.core, m, &self.frames) {
             Ok(g) => {
                 self.goal_stamp.set(self.node.clock().stamp());
@@ -304,8 +307,12 @@ impl Planner {
         let now = self.node.clock().now_secs();
         let jumped_at = self.jumps.at();
         let jumped = jumped_at.unwrap_or(f64::NAN);
-        self.journal
-            .record_values(Input::Held, now, m.header.stamp, &[jumped]);
+        self.journal.record_values(
+            Input::Held,
+            now,
+            m.header.stamp,
+            &[jumped, journal::fingerprint(m)],
+        );
         match inputs::block_planner::held_obstacles(&mut self.core, m, &self.frames, now, jumped_at)
         {
             Ok(HeldUse::Taken { added: 0, .. }) | Ok(HeldUse::Kept(_)) => {
@@ -388,7 +395,8 @@ impl Planner {
             return false;
         }
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::TakenGoal, t, m.header.stamp);
+        self.journal
+            .record_message(Input::TakenGoal, t, m.header.stamp, m);
         match inputs::block_planner::taken_goal(&mut self.core, m, &self.frames) {
             Ok(None) => {
                 self.goal_stamp.set(m.header.stamp);
@@ -429,7 +437,8 @@ impl Planner {
         match next {
             Ok((site, core)) => {
                 let t = self.node.clock().now_secs();
-                self.journal.record(Input::Map, t, m.header.stamp);
+                self.journal
+                    .record_message(Input::Map, t, m.header.stamp, m);
                 self.node.logger().info(format!(
                     "new chart: {} x {} cells of {} m, blocks {:?}; replanning",
                     m.info.width, m.info.height, m.info.resolution, site.blocks
@@ -662,6 +671,7 @@ async fn run() -> Result<(), String> {
         path: scenario_path,
         rules: chart_rules,
         maps: map_sub,
+        first_map,
     } = hgq_node::chart::load(&node, &mut frames).await?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
@@ -790,6 +800,11 @@ async fn run() -> Result<(), String> {
         jumps: TimeJumps::new(),
         goal_stamp: GoalStamp::default(),
     };
+    if let Some((stamp, fingerprint)) = first_map {
+        let t = p.node.clock().now_secs();
+        p.journal
+            .record_values(Input::FirstMap, t, stamp, &[fingerprint]);
+    }
     p.publish_obstacles();
     p.publish_blocks(&[]);
 
@@ -843,7 +858,7 @@ async fn run() -> Result<(), String> {
                 Some(m) = tf_static.next() => {
                     if let Ok((m, _)) = &m {
                         let stamp = m.transforms.first().map(|x| x.header.stamp).unwrap_or_default();
-                        p.journal.record(Input::TfStatic, p.node.clock().now_secs(), stamp);
+                        p.journal.record_message(Input::TfStatic, p.node.clock().now_secs(), stamp, m);
                     }
                     planners::on_tf_static(&mut p.frames, m, &p.latch)
                 }

@@ -50,6 +50,7 @@ use hgq_node::inputs;
 use hgq_node::paths::resolve_data_path;
 use hgq_node::PoseBuffer;
 use hgq_record::RecordedMessage;
+use hgq_site::{ChartRules, Site};
 use nalgebra::Vector3;
 use serde::de::DeserializeOwned;
 use serde_yaml::Value;
@@ -156,6 +157,9 @@ fn read_params(path: &Path) -> CliResult<Config> {
                         }
                     }
                 }
+                "block_planner" | "path_selector" if k == "scenario" => {
+                    cfg.scenario = v.as_str().map(str::to_string);
+                }
                 "block_planner" => {
                     cfg.upper.insert(k, v.clone());
                 }
@@ -211,6 +215,10 @@ const UPPER_KEYS: &[&str] = &[
     "publish_rate_hz",
     "chart_drift",
     "seed",
+    "map_topic",
+    "occupied_threshold",
+    "unknown_is_obstacle",
+    "blocks",
 ];
 const SELECTOR_KEYS: &[&str] = &[
     "a",
@@ -245,6 +253,10 @@ const SELECTOR_KEYS: &[&str] = &[
     "landmark_look",
     "tentative_range_m",
     "seed",
+    "map_topic",
+    "occupied_threshold",
+    "unknown_is_obstacle",
+    "blocks",
 ];
 
 fn check_keys(map: &BTreeMap<String, Value>, known: &[&str], node: &str) -> CliResult<()> {
@@ -268,6 +280,39 @@ fn selector_config(map: &BTreeMap<String, Value>) -> CliResult<SelectorConfig> {
         |k| Ok(read(k, "bool", Value::is_bool)?.and_then(|v| v.as_bool())),
     )
     .map_err(CliError::usage)
+}
+
+/// The chart rules of a planner's parameters (`hgq_node::chart::rules`).
+fn chart_rules(map: &BTreeMap<String, Value>) -> CliResult<ChartRules> {
+    let d = ChartRules::default();
+    let t = f(map, "occupied_threshold", d.occupied_threshold as f64)?;
+    if !(0.0..=100.0).contains(&t) || t.fract() != 0.0 {
+        return Err(CliError::usage(format!(
+            "parameter occupied_threshold must be 0..=100, got {t}"
+        )));
+    }
+    let blocks = match map.get("blocks") {
+        None => d.blocks,
+        Some(Value::Sequence(v)) if v.is_empty() => None,
+        Some(Value::Sequence(v)) => Some(
+            v.iter()
+                .map(|b| b.as_u64().filter(|b| *b >= 1).map(|b| b as usize))
+                .collect::<Option<Vec<_>>>()
+                .ok_or_else(|| {
+                    CliError::usage(format!("parameter blocks must be positive integers: {v:?}"))
+                })?,
+        ),
+        Some(v) => {
+            return Err(CliError::usage(format!(
+                "parameter blocks: not an integer array: {v:?}"
+            )))
+        }
+    };
+    Ok(ChartRules {
+        occupied_threshold: t as i8,
+        unknown_is_obstacle: b(map, "unknown_is_obstacle", d.unknown_is_obstacle)?,
+        blocks,
+    })
 }
 
 /// `hgq_node::Rate` on sim time, polled at each `/clock`: the node's schedule at
@@ -306,6 +351,8 @@ pub struct ReplayReport {
     pub path_points: (Vec<Vec<Point>>, Vec<Vec<Point>>),
     /// The last recorded obstacle set's positions (global frame).
     pub last_obstacles: Vec<Point>,
+    /// The last chart recorded on `/map`, when the planners took theirs from there.
+    pub chart: Option<Site>,
     pub differences: Vec<String>,
     pub truncated: bool,
 }
@@ -470,10 +517,12 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let cfg = read_params(&params_path)?;
     check_keys(&cfg.upper, UPPER_KEYS, "block_planner")?;
     check_keys(&cfg.selector, SELECTOR_KEYS, "path_selector")?;
+    // An empty `scenario` (the chart from /map): the journals' first chart
+    // replaces this one.
     let scenario_path = match (&args.scenario, &cfg.scenario) {
         (Some(p), _) => p.clone(),
-        (None, Some(s)) => resolve_data_path(s),
-        (None, None) => resolve_data_path("launch_scripts/scenarios/paper_2d.yaml"),
+        (None, Some(s)) if !s.is_empty() => resolve_data_path(s),
+        _ => resolve_data_path("launch_scripts/scenarios/paper_2d.yaml"),
     };
     let scenario = load_scenario(&scenario_path)?;
     let (msgs, truncated) = hgq_record::read_messages(&args.file)
@@ -737,7 +786,17 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     let mut published: Vec<Twist> = Vec::new();
     let mut published_at: Vec<(Twist, u64)> = Vec::new();
     if let Some(j) = &journal {
-        let f = rj::follow_selector(j, &msgs, sel, sel_cfg.clone())?;
+        let make = |site: &Site| {
+            PathSelectorCore::new(
+                site.world(),
+                &site.blocks,
+                hgq(&cfg.selector, &site.hgq)?,
+                sel_cfg.clone(),
+            )
+            .map_err(|e| CliError::usage(format!("path_selector on the chart: {e}")))
+        };
+        let rules = chart_rules(&cfg.selector)?;
+        let f = rj::follow_selector(j, &msgs, sel, sel_cfg.clone(), rules, &make)?;
         report.journal = Some((f.ticks_recorded, f.ticks_followed, f.stopped.clone()));
         complete = f.stopped.is_none();
         paths = f.paths;
@@ -748,7 +807,24 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     }
     let mut upper_complete = true;
     if let Some(j) = &upper_journal {
-        let f = rj::follow_planner(j, &msgs, new_upper()?)?;
+        let make = |site: &Site| {
+            BlockPlannerCore::new(
+                site.world(),
+                &site.blocks,
+                hgq(&cfg.upper, &site.hgq)?,
+                upper_cfg.clone(),
+            )
+            .map_err(|e| CliError::usage(format!("block_planner on the chart: {e}")))
+        };
+        let rules = chart_rules(&cfg.upper)?;
+        let f = rj::follow_planner(
+            j,
+            &msgs,
+            new_upper()?,
+            scenario.site.hgq.clone(),
+            rules,
+            &make,
+        )?;
         report.upper_journal = Some((f.ticks_recorded, f.ticks_followed, f.stopped.clone()));
         upper_complete = f.stopped.is_none();
         routes = f.routes;
@@ -756,6 +832,11 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         compare_obstacles(&rec_obstacles, &f.obstacles, &mut report.differences);
     }
     report.scenario = scenario_path.clone();
+    if let Some(m) = msgs.iter().rev().find(|m| m.topic == "/map") {
+        let grid: hgq_msgs::nav_msgs::OccupancyGrid = decode(m)?;
+        let rules = chart_rules(&cfg.upper)?;
+        report.chart = hgq_node::chart::site(&grid, &rules, &Default::default()).ok();
+    }
     report.path_points = (
         rec_paths.iter().map(|(_, p)| p.clone()).collect(),
         paths.iter().map(|o| o.points.clone()).collect(),
@@ -831,16 +912,19 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
 /// `--out DIR`: replay.png and replay.json.
 fn write_out(dir: &Path, args: &ReplayArgs, r: &ReplayReport, checked: &str) -> CliResult<()> {
     std::fs::create_dir_all(dir).map_err(|e| CliError::usage(format!("{}: {e}", dir.display())))?;
-    let sc = load_scenario(&r.scenario)?;
-    let world = sc.world();
+    let site = match &r.chart {
+        Some(site) => site.clone(),
+        None => load_scenario(&r.scenario)?.site,
+    };
+    let world = site.world();
     let d = crate::plots::Fig2Data {
         grid: world.grid.clone(),
-        blocks: sc.block_grid(),
+        blocks: site.block_grid(),
         obstacles: world.obstacle_cells(),
         new_obstacles: r.last_obstacles.clone(),
         route: vec![],
-        start: sc.site.start,
-        goal: sc.site.goal,
+        start: site.start,
+        goal: site.goal,
         path_set: vec![],
         actual: vec![],
         followed: r.path_points.0.clone(),

@@ -20,16 +20,18 @@ use hgq_core::mission::{body_command, BlockPlannerCore, PathSelectorCore, Select
 use hgq_core::viz;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
-use hgq_msgs::nav_msgs::{Odometry, Path as PathMsg};
+use hgq_msgs::nav_msgs::{OccupancyGrid, Odometry, Path as PathMsg};
 use hgq_msgs::sensor_msgs::PointCloud2;
 use hgq_msgs::std_msgs::Float64MultiArray;
 use hgq_msgs::tf2_msgs::TFMessage;
+use hgq_node::chart;
 use hgq_node::convert::{self, OdomState};
 use hgq_node::frames::Frames;
 use hgq_node::inputs;
 use hgq_node::journal::{self, Input, Spec, TickRecord};
 use hgq_node::PoseBuffer;
 use hgq_record::RecordedMessage;
+use hgq_site::{ChartRules, Site};
 use nalgebra::Vector3;
 
 use crate::cmd_replay::{decode, Output, POSE_HISTORY};
@@ -82,58 +84,121 @@ pub fn read(
     Ok(Some(out))
 }
 
+/// One recorded message a journal entry can name.
+struct Named<'a> {
+    stamp: Time,
+    fingerprint: f64,
+    msg: &'a RecordedMessage,
+    used: bool,
+}
+
+/// The stamp and [`journal::fingerprint`] of a decoded message.
+fn id<T: serde::Serialize>(stamp: Time, v: &T) -> (Time, f64) {
+    (stamp, journal::fingerprint(v))
+}
+
 /// The recorded messages a journal entry can name, by topic, in log order.
 struct Pool<'a> {
-    by_topic: BTreeMap<&'static str, Vec<(Time, &'a RecordedMessage, bool)>>,
+    by_topic: BTreeMap<&'static str, Vec<Named<'a>>>,
 }
 
 impl<'a> Pool<'a> {
     fn new(msgs: &'a [RecordedMessage]) -> CliResult<Self> {
         let mut by_topic: BTreeMap<&'static str, Vec<_>> = BTreeMap::new();
         for m in msgs {
-            let (topic, stamp) = match m.topic.as_str() {
-                "/auv/odom" => ("/auv/odom", decode::<Odometry>(m)?.header.stamp),
-                "/sonar/detections" => {
-                    ("/sonar/detections", decode::<PointCloud2>(m)?.header.stamp)
+            let (topic, (stamp, fingerprint)) = match m.topic.as_str() {
+                "/auv/odom" => {
+                    let v: Odometry = decode(m)?;
+                    ("/auv/odom", id(v.header.stamp, &v))
                 }
-                "/hgq/block_route" => ("/hgq/block_route", decode::<PathMsg>(m)?.header.stamp),
-                "/hgq/obstacles" => ("/hgq/obstacles", decode::<PointCloud2>(m)?.header.stamp),
-                "/goal_pose" => ("/goal_pose", decode::<PoseStamped>(m)?.header.stamp),
-                "/hgq/goal" => ("/hgq/goal", decode::<PoseStamped>(m)?.header.stamp),
-                "/hgq/held_obstacles" => (
-                    "/hgq/held_obstacles",
-                    decode::<PointCloud2>(m)?.header.stamp,
-                ),
+                "/sonar/detections" => {
+                    let v: PointCloud2 = decode(m)?;
+                    ("/sonar/detections", id(v.header.stamp, &v))
+                }
+                "/hgq/block_route" => {
+                    let v: PathMsg = decode(m)?;
+                    ("/hgq/block_route", id(v.header.stamp, &v))
+                }
+                "/hgq/obstacles" => {
+                    let v: PointCloud2 = decode(m)?;
+                    ("/hgq/obstacles", id(v.header.stamp, &v))
+                }
+                "/goal_pose" => {
+                    let v: PoseStamped = decode(m)?;
+                    ("/goal_pose", id(v.header.stamp, &v))
+                }
+                "/hgq/goal" => {
+                    let v: PoseStamped = decode(m)?;
+                    ("/hgq/goal", id(v.header.stamp, &v))
+                }
+                "/map" => {
+                    let v: OccupancyGrid = decode(m)?;
+                    ("/map", id(v.header.stamp, &v))
+                }
+                "/hgq/held_obstacles" => {
+                    let v: PointCloud2 = decode(m)?;
+                    ("/hgq/held_obstacles", id(v.header.stamp, &v))
+                }
                 "/tf_static" => {
-                    let tf: TFMessage = decode(m)?;
-                    let stamp = tf
+                    let v: TFMessage = decode(m)?;
+                    let stamp = v
                         .transforms
                         .first()
                         .map(|x| x.header.stamp)
                         .unwrap_or_default();
-                    ("/tf_static", stamp)
+                    ("/tf_static", id(stamp, &v))
                 }
                 _ => continue,
             };
-            by_topic.entry(topic).or_default().push((stamp, m, false));
+            by_topic.entry(topic).or_default().push(Named {
+                stamp,
+                fingerprint,
+                msg: m,
+                used: false,
+            });
         }
         Ok(Self { by_topic })
     }
 
-    /// The first message of `topic` stamped `stamp` not taken yet.
-    fn take(&mut self, topic: &str, stamp: Time) -> Option<&'a RecordedMessage> {
-        let slot = self
-            .by_topic
-            .get_mut(topic)?
-            .iter_mut()
-            .find(|(s, _, used)| *s == stamp && !used)?;
-        slot.2 = true;
-        Some(slot.1)
+    /// The chart on `/map` entry `e` names (the node journals a chart only
+    /// when it took it), and its site under `rules` and `hgq`.
+    fn take_chart(
+        &mut self,
+        e: &journal::Entry,
+        rules: &ChartRules,
+        hgq: &hgq_core::params::HgqParams,
+    ) -> Result<(OccupancyGrid, Site), String> {
+        let m = named(self, e)?;
+        let grid: OccupancyGrid = decode(m).map_err(|err| err.to_string())?;
+        let site =
+            chart::site(&grid, rules, hgq).map_err(|err| format!("the chart on /map: {err}"))?;
+        Ok((grid, site))
+    }
+
+    /// The first message of `topic` stamped `stamp` (with `fingerprint`, when
+    /// the entry carries one) not taken yet.
+    fn take(
+        &mut self,
+        topic: &str,
+        stamp: Time,
+        fingerprint: Option<f64>,
+    ) -> Option<&'a RecordedMessage> {
+        let slot = self.by_topic.get_mut(topic)?.iter_mut().find(|n| {
+            n.stamp == stamp && !n.used && fingerprint.is_none_or(|f| f == n.fingerprint)
+        })?;
+        slot.used = true;
+        Some(slot.msg)
     }
 }
 
+/// A core built as the node builds it on `site` (its chart, blocks and hgq
+/// defaults, with the parameters of the replay), before `without_goal`.
+pub type MakeCore<'a, C> = &'a dyn Fn(&Site) -> CliResult<C>;
+
 /// The selector's state outside its core, as the node keeps it.
-struct Node {
+struct Node<'m> {
+    make: MakeCore<'m, PathSelectorCore>,
+    rules: ChartRules,
     core: PathSelectorCore,
     cfg: SelectorConfig,
     frames: Frames,
@@ -142,7 +207,7 @@ struct Node {
     published: Option<u64>,
 }
 
-impl Node {
+impl Node<'_> {
     /// path_selector's `control`: tick, command, the path when it changed.
     fn control(&mut self, t: f64, after: u64, out: &mut Followed) {
         let tick = self.core.tick(t);
@@ -156,9 +221,11 @@ impl Node {
         out.cmds.push(convert::twist(&linear, rate));
         if self.published != Some(tick.path_version) {
             self.published = Some(tick.path_version);
+            // Published in the global frame, as the node does.
+            let points = self.core.current_path().unwrap_or_default();
             out.paths.push(Output {
                 after,
-                points: self.core.current_path().unwrap_or_default(),
+                points: self.frames.to_global_all(&points),
             });
         }
     }
@@ -221,6 +288,24 @@ impl Node {
                 self.cfg.heading_gain = gain;
                 self.cfg.max_yaw_rate = max_rate;
             }
+            Input::FirstMap => {
+                // chart::load: the first good grid, with the default hgq values.
+                let (m, site) = pool.take_chart(e, &self.rules, &Default::default())?;
+                self.core = (self.make)(&site).map_err(bad)?.without_goal();
+                self.frames.origin = chart::origin(&m);
+            }
+            Input::Map => {
+                // path_selector's on_map, when the chart was taken.
+                let params = self.core.planner().params().clone();
+                let (m, site) = pool.take_chart(e, &self.rules, &params)?;
+                self.core = self
+                    .core
+                    .on_new_chart(site.world(), &site.blocks)
+                    .map_err(|err| format!("the chart: {err}"))?;
+                self.frames.origin = chart::origin(&m);
+                self.odom = None;
+                self.published = None;
+            }
             Input::NavigateGoal => {
                 let (g, frame) =
                     journal::navigate_from_values(&e.values).ok_or_else(|| bad_values(e, 4))?;
@@ -254,12 +339,14 @@ fn not_fed(e: &journal::Entry) -> String {
 
 /// The named message of entry `e`, or why there is none.
 fn named<'a>(pool: &mut Pool<'a>, e: &journal::Entry) -> Result<&'a RecordedMessage, String> {
-    pool.take(e.input.name(), e.stamp).ok_or_else(|| {
+    let fingerprint = e.values.last().copied();
+    pool.take(e.input.name(), e.stamp, fingerprint).ok_or_else(|| {
         format!(
-            "the journal names a {} message stamped {}.{:09} s that the recording does not hold",
+            "the journal names a {} message stamped {}.{:09} s (fingerprint {}) that the recording does not hold",
             e.input.name(),
             e.stamp.sec,
-            e.stamp.nanosec
+            e.stamp.nanosec,
+            fingerprint.map(|f| format!("{f:.0}")).unwrap_or_else(|| "-".into())
         )
     })
 }
@@ -271,9 +358,13 @@ pub fn follow_selector(
     msgs: &[RecordedMessage],
     core: PathSelectorCore,
     cfg: SelectorConfig,
+    rules: ChartRules,
+    make: MakeCore<PathSelectorCore>,
 ) -> CliResult<Followed> {
     let mut pool = Pool::new(msgs)?;
     let mut node = Node {
+        make,
+        rules,
         core,
         cfg,
         frames: Frames::default(),
@@ -341,14 +432,18 @@ pub struct PlannerFollowed {
 }
 
 /// block_planner's state outside its core, as the node keeps it.
-struct Planner {
+struct Planner<'m> {
+    make: MakeCore<'m, BlockPlannerCore>,
+    rules: ChartRules,
+    /// The hgq defaults of the chart the node runs on (its `site.hgq`).
+    site_hgq: hgq_core::params::HgqParams,
     core: BlockPlannerCore,
     frames: Frames,
     poses: PoseBuffer,
     published_obstacles: Option<Vec<hgq_core::ObstacleEstimate>>,
 }
 
-impl Planner {
+impl Planner<'_> {
     /// The node's `publish_obstacles`: the cloud's data, in the global frame.
     fn publish_obstacles(&mut self, out: &mut PlannerFollowed) {
         let obstacles = self.core.obstacles();
@@ -378,7 +473,8 @@ impl Planner {
             Input::Tick => {
                 if let Ok(Some(route)) = self.core.update(t) {
                     let blocks = route.blocks.clone();
-                    let points = viz::route_centres(self.core.blocks(), &blocks);
+                    let centres = viz::route_centres(self.core.blocks(), &blocks);
+                    let points = self.frames.to_global_all(&centres);
                     out.routes.push(Output { after, points });
                 }
                 if self.published_obstacles.as_ref() != Some(&self.core.obstacles()) {
@@ -417,9 +513,27 @@ impl Planner {
                     journal::peer_from_values(&e.values).ok_or_else(|| bad_values(e, 6))?;
                 let _ = self.core.take_peer_drift(&p, t, jumped_at);
             }
+            Input::FirstMap => {
+                let (m, site) = pool.take_chart(e, &self.rules, &Default::default())?;
+                self.core = (self.make)(&site).map_err(bad)?.without_goal();
+                self.site_hgq = site.hgq.clone();
+                self.frames.origin = chart::origin(&m);
+            }
+            Input::Map => {
+                // block_planner's on_map, when the chart was taken.
+                let (m, site) = pool.take_chart(e, &self.rules, &self.site_hgq)?;
+                self.core = self
+                    .core
+                    .on_new_chart(site.world(), &site.blocks)
+                    .map_err(|err| format!("the chart: {err}"))?;
+                self.site_hgq = site.hgq.clone();
+                self.frames.origin = chart::origin(&m);
+                self.published_obstacles = None;
+                self.publish_obstacles(out);
+            }
             Input::Held => {
-                let [jumped] = e.values[..] else {
-                    return Err(bad_values(e, 1));
+                let [jumped, _fingerprint] = e.values[..] else {
+                    return Err(bad_values(e, 2));
                 };
                 let c: PointCloud2 = decode(named(pool, e)?).map_err(bad)?;
                 let jumped_at = (!jumped.is_nan()).then_some(jumped);
@@ -447,9 +561,15 @@ pub fn follow_planner(
     journal: &[(TickRecord, u64)],
     msgs: &[RecordedMessage],
     core: BlockPlannerCore,
+    site_hgq: hgq_core::params::HgqParams,
+    rules: ChartRules,
+    make: MakeCore<BlockPlannerCore>,
 ) -> CliResult<PlannerFollowed> {
     let mut pool = Pool::new(msgs)?;
     let mut node = Planner {
+        make,
+        rules,
+        site_hgq,
         core,
         frames: Frames::default(),
         poses: PoseBuffer::new(POSE_HISTORY),
@@ -459,12 +579,26 @@ pub fn follow_planner(
         ticks_recorded: journal.len(),
         ..Default::default()
     };
+    // The node publishes its (empty) set once at start, after the chart.
+    let first_map = journal
+        .first()
+        .and_then(|(r, _)| r.entries.first())
+        .filter(|e| e.input == Input::FirstMap);
+    if let (Some(e), Some((_, log_time))) = (first_map, journal.first()) {
+        if let Err(why) = node.take(e, &mut pool, *log_time, &mut out) {
+            out.stopped = Some(format!("update 0: {why}"));
+            return Ok(out);
+        }
+    }
+    node.publish_obstacles(&mut out);
     'ticks: for (k, (rec, log_time)) in journal.iter().enumerate() {
         if rec.tick != k as u64 {
             out.stopped = Some(gap(k, rec.tick));
             break;
         }
-        for e in &rec.entries {
+        // The start-up chart was taken before the first publish.
+        let skip = usize::from(k == 0 && first_map.is_some());
+        for e in &rec.entries[skip..] {
             if let Err(why) = node.take(e, &mut pool, *log_time, &mut out) {
                 out.stopped = Some(format!("update {k}: {why}"));
                 break 'ticks;

@@ -9,6 +9,7 @@ use std::pin::{pin, Pin};
 
 use futures::{Stream, StreamExt};
 use hgq_core::params::HgqParams;
+use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::nav_msgs::OccupancyGrid;
 use hgq_site::{ChartRules, Site, SiteError};
 use ros2_client::{MessageInfo, ReadResult};
@@ -124,7 +125,7 @@ pub async fn first(
     sub: &BoundedSubscription<OccupancyGrid>,
     rules: &ChartRules,
     hgq: &HgqParams,
-) -> Result<(Site, nalgebra::Vector3<f64>), String> {
+) -> Result<(Site, nalgebra::Vector3<f64>, (Time, f64)), String> {
     let log = node.logger();
     log.info(format!(
         "no scenario: waiting for the chart on {}",
@@ -136,7 +137,10 @@ pub async fn first(
             why = node.shutdown().wait() => return Err(format!("{why} before a chart arrived")),
             Some(m) = maps.next() => match m {
                 Ok((m, _)) => match site(&m, rules, hgq) {
-                    Ok(s) => return Ok((s, origin(&m))),
+                    Ok(s) => {
+                        let id = (m.header.stamp, crate::journal::fingerprint(&m));
+                        return Ok((s, origin(&m), id));
+                    }
                     Err(e) => log.error(format!("map refused: {e}")),
                 },
                 Err(e) => log.error(format!("map unreadable: {e:?}")),
@@ -157,6 +161,9 @@ pub struct Loaded {
     /// With an empty `scenario`: the `map_topic` subscription, whose later grids
     /// replace the chart.
     pub maps: Option<BoundedSubscription<OccupancyGrid>>,
+    /// With an empty `scenario`: the stamp and fingerprint of the grid the
+    /// site came from (for the input journal, `crate::journal::Input::FirstMap`).
+    pub first_map: Option<(Time, f64)>,
 }
 
 /// The later grids on `map_topic` ([`Loaded::maps`]); with none (a scenario
@@ -185,15 +192,17 @@ pub async fn load(node: &HgqNode, frames: &mut Frames) -> Result<Loaded, String>
             path,
             rules,
             maps: None,
+            first_map: None,
         });
     }
     let sub = subscribe(node).map_err(|e| e.to_string())?;
-    let (site, origin) = first(node, &sub, &rules, &HgqParams::default()).await?;
+    let (site, origin, stamp) = first(node, &sub, &rules, &HgqParams::default()).await?;
     frames.origin = origin;
     Ok(Loaded {
         site,
         path,
         rules,
         maps: Some(sub),
+        first_map: Some(stamp),
     })
 }

@@ -18,7 +18,8 @@
 //! `tick` counts the node's ticks from 0 (a gap shows a lost message);
 //! `kind` is an [`Input`]; `t` the node clock's seconds passed to the core;
 //! the stamp names the message taken (its header stamp; a `/tf_static` sample's
-//! first transform's); `n` values follow for the inputs that carry their
+//! first transform's) and its [`fingerprint`], the last value, tells apart
+//! messages of one stamp; `n` values follow, for the inputs that carry their
 //! content ([`Input::PeerDrift`], [`Input::Params`]) and for path_selector's
 //! tick (the command it published: a recorder that joined late still aligns
 //! its `/auv/cmd_vel` messages with the ticks). `layout.dim[0]` is labelled
@@ -32,6 +33,7 @@ use hgq_core::world::Point;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::std_msgs::{Float64MultiArray, MultiArrayDimension, MultiArrayLayout};
 use nalgebra::Vector3;
+use serde::Serialize;
 
 /// One node's journal: its topic and format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,7 +93,7 @@ pub enum Input {
     /// The heading loop's parameters changed: values `[heading_gain,
     /// max_yaw_rate]`.
     Params = 9,
-    /// A chart on the map topic (not replayed).
+    /// A later chart on the map topic (`on_new_chart`), recorded as `/map`.
     Map = 10,
     /// A `navigate_to_pose` goal: values `[x, y, z, frame]`, the goal in the
     /// chart's frame (NaN when its pose was unusable) and its frame (0 the global
@@ -103,17 +105,21 @@ pub enum Input {
     TimeJump = 13,
     /// Inputs were dropped here ([`MAX_PENDING`]).
     Overflow = 14,
-    /// `hgq/held_obstacles` (block_planner).
+    /// `hgq/held_obstacles` (block_planner): values `[jumped_at, fingerprint]`
+    /// (`jumped_at` NaN for none).
     Held = 15,
     /// block_planner's parameters changed (not replayed).
     Reconfigured = 16,
     /// `navigate_to_pose` feedback: the distance left was asked (it settles
     /// the followed line).
     NavigateFeedback = 17,
+    /// The chart the node started on, from the map topic (with an empty
+    /// `scenario`): the first entry of tick 0.
+    FirstMap = 18,
 }
 
 impl Input {
-    const ALL: [Input; 18] = [
+    const ALL: [Input; 19] = [
         Input::Tick,
         Input::Odometry,
         Input::Detections,
@@ -132,6 +138,7 @@ impl Input {
         Input::Held,
         Input::Reconfigured,
         Input::NavigateFeedback,
+        Input::FirstMap,
     ];
 
     fn from_code(c: f64) -> Option<Input> {
@@ -151,7 +158,7 @@ impl Input {
             Input::PeerDrift => "/hgq/odom_drift",
             Input::TfStatic => "/tf_static",
             Input::Params => "parameters",
-            Input::Map => "map",
+            Input::Map | Input::FirstMap => "/map",
             Input::NavigateGoal => "navigate_to_pose goal",
             Input::NavigateCancel => "navigate_to_pose cancel",
             Input::TimeJump => "/clock jump",
@@ -211,6 +218,14 @@ impl Journal {
         self.record_values(input, t, stamp, &[]);
     }
 
+    /// The core took message `m` of `input` (stamped `stamp`) at `t`: recorded
+    /// with its [`fingerprint`] as the one value, so the replay tells apart
+    /// messages that share a stamp (a driver that stamps nothing, a cloud sent
+    /// twice).
+    pub fn record_message<T: Serialize>(&mut self, input: Input, t: f64, stamp: Time, m: &T) {
+        self.record_values(input, t, stamp, &[fingerprint(m)]);
+    }
+
     /// As [`Journal::record`], with the content the core took.
     pub fn record_values(&mut self, input: Input, t: f64, stamp: Time, values: &[f64]) {
         if self.pending.len() >= MAX_PENDING {
@@ -268,6 +283,18 @@ impl Journal {
             },
             data,
         }
+    }
+}
+
+/// A message's fingerprint: the CRC-32 of its little-endian CDR encoding as
+/// `cdr-encoding` writes it (no encapsulation header), as an `f64`; -1 when it
+/// cannot be encoded. The replay decodes the recorded bytes and encodes them
+/// again, so whatever padding the original writer put on the wire, both sides
+/// hash the same bytes.
+pub fn fingerprint<T: Serialize>(m: &T) -> f64 {
+    match cdr_encoding::to_vec::<T, byteorder::LittleEndian>(m) {
+        Ok(bytes) => crc32fast::hash(&bytes) as f64,
+        Err(_) => -1.0,
     }
 }
 

@@ -93,6 +93,7 @@ pub const TOPICS: &[TopicSpec] = &[
         "geometry_msgs/msg/PoseStamped",
         q(true, false, 10),
     ),
+    t("/map", "nav_msgs/msg/OccupancyGrid", LATCHED),
     t("/hgq/goal", "geometry_msgs/msg/PoseStamped", LATCHED),
     t(
         "/hgq/odom_drift",
@@ -141,6 +142,12 @@ pub const TOPICS: &[TopicSpec] = &[
         },
     ),
 ];
+
+/// Topics the recorder reads best effort although the suite's publisher is
+/// reliable: a real driver may publish them best effort (the planners read
+/// them so, README "Attaching a real AUV"), and a reliable reader would not
+/// match it. A best-effort reader matches both.
+pub const READ_BEST_EFFORT: &[&str] = &["/auv/odom"];
 
 /// The full ros2msg definition text of `type_name` (`pkg/msg/Type`).
 pub fn definition(type_name: &str) -> Option<&'static str> {

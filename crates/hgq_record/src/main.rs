@@ -19,7 +19,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use futures::stream::{select_all, Stream, StreamExt};
 use hgq_node::{qos, HgqNode};
-use hgq_record::{McapRecorder, TopicSpec, TOPICS};
+use hgq_record::{McapRecorder, TopicSpec, READ_BEST_EFFORT, TOPICS};
 use ros2_client::qos::{Durability, History};
 use ros2_client::QosProfile;
 use rustdds::no_key::{Decode, DefaultDecoder, DeserializerAdapter};
@@ -103,7 +103,7 @@ impl DefaultDecoder<RawMsg> for RawAdapter {
 }
 
 fn profile(t: &TopicSpec) -> QosProfile {
-    let base = if t.qos.reliable {
+    let base = if t.qos.reliable && !READ_BEST_EFFORT.contains(&t.name) {
         qos::reliable(t.qos.depth as usize)
     } else {
         qos::best_effort(t.qos.depth as usize)

@@ -226,7 +226,8 @@ impl Selector {
     fn on_odometry(&mut self, m: &Odometry) {
         self.watch_time_jumps();
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Odometry, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Odometry, t, m.header.stamp, m);
         match inputs::selector::odometry(&mut self.core, t, m, &self.frames) {
             Ok((s, used)) => {
                 self.latch.clear("odometry");
@@ -246,7 +247,8 @@ impl Selector {
     /// tentative obstacles.
     fn on_detections(&mut self, m: &PointCloud2) {
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Detections, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Detections, t, m.header.stamp, m);
         let scan = match inputs::selector::scan(&mut self.core, t, m, &self.poses, &self.frames) {
             Ok(scan) => scan,
             Err(e @ InputError::NoPose) => {
@@ -384,7 +386,8 @@ impl Selector {
 
     fn on_route_msg(&mut self, m: &Path) {
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Route, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Route, t, m.header.stamp, m);
         match inputs::selector::route(&mut self.core, m, &self.frames) {
             Ok(RouteUse::Waiting(why)) if why == ROUTE_FOR_ANOTHER_GOAL => {
                 self.latch.clear("route");
@@ -428,7 +431,8 @@ impl Selector {
 
     fn on_obstacles(&mut self, m: &PointCloud2) {
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Obstacles, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Obstacles, t, m.header.stamp, m);
         let (outcomes, dropped) = match inputs::selector::obstacles(&mut self.core, m, &self.frames)
         {
             Ok(v) => v,
@@ -455,7 +459,8 @@ impl Selector {
     fn on_goal(&mut self, m: &PoseStamped) {
         let old = self.core.goal();
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::Goal, t, m.header.stamp);
+        self.journal
+            .record_message(Input::Goal, t, m.header.stamp, m);
         match inputs::selector::goal(&mut self.core, m, &self.frames) {
             Ok(used) => {
                 self.goal_stamp.set(self.node.clock().stamp());
@@ -485,7 +490,8 @@ impl Selector {
         }) {
             Ok(next) => {
                 let t = self.node.clock().now_secs();
-                self.journal.record(Input::Map, t, m.header.stamp);
+                self.journal
+                    .record_message(Input::Map, t, m.header.stamp, m);
                 self.core = next;
                 self.frames.origin = hgq_node::chart::origin(m);
                 // The old chart's obstacles are not this chart's.
@@ -514,7 +520,8 @@ impl Selector {
             return;
         }
         let t = self.node.clock().now_secs();
-        self.journal.record(Input::TakenGoal, t, m.header.stamp);
+        self.journal
+            .record_message(Input::TakenGoal, t, m.header.stamp, m);
         match inputs::selector::taken_goal(&mut self.core, m, &self.frames) {
             Ok(None) => self.goal_stamp.set(m.header.stamp),
             Ok(Some(used)) => {
@@ -1001,6 +1008,7 @@ async fn run() -> Result<(), String> {
         path: scenario_path,
         rules: chart_rules,
         maps: map_sub,
+        first_map,
     } = hgq_node::chart::load(&node, &mut frames).await?;
     let overridden = overridden_params(&node).map_err(|e| e.to_string())?;
     let h = &scenario.hgq;
@@ -1180,6 +1188,11 @@ async fn run() -> Result<(), String> {
         trust: trusted,
         journal: Journal::new(journal::SELECTOR),
     };
+    if let Some((stamp, fingerprint)) = first_map {
+        let t = s.node.clock().now_secs();
+        s.journal
+            .record_values(Input::FirstMap, t, stamp, &[fingerprint]);
+    }
     // The streams borrow the subscriptions: they end with this block.
     let why = {
         let mut odom = pin!(odom_sub.async_stream());
@@ -1265,7 +1278,7 @@ async fn run() -> Result<(), String> {
                 Some(m) = tf_static.next() => {
                     if let Ok((m, _)) = &m {
                         let stamp = m.transforms.first().map(|x| x.header.stamp).unwrap_or_default();
-                        s.journal.record(Input::TfStatic, s.node.clock().now_secs(), stamp);
+                        s.journal.record_message(Input::TfStatic, s.node.clock().now_secs(), stamp, m);
                     }
                     planners::on_tf_static(&mut s.frames, m, &s.latch)
                 }
