@@ -829,7 +829,17 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
         upper_complete = f.stopped.is_none();
         routes = f.routes;
         report.obstacles = (rec_obstacles.len(), f.obstacles.len());
-        compare_obstacles(&rec_obstacles, &f.obstacles, &mut report.differences);
+        // Followed part of the way: the clouds recorded up to there.
+        let upto = if upper_complete {
+            &rec_obstacles[..]
+        } else {
+            let n = rec_obstacles
+                .iter()
+                .take_while(|(m, _)| m.log_time <= f.followed_until)
+                .count();
+            &rec_obstacles[..n]
+        };
+        compare_obstacles(upto, &f.obstacles, &mut report.differences);
     }
     report.scenario = scenario_path.clone();
     if let Some(m) = msgs.iter().rev().find(|m| m.topic == "/map") {

@@ -429,6 +429,8 @@ pub struct PlannerFollowed {
     pub routes: Vec<Output>,
     /// Each `/hgq/obstacles` the node would have published: the cloud's data.
     pub obstacles: Vec<Vec<u8>>,
+    /// The log time of the last journal message followed.
+    pub followed_until: u64,
 }
 
 /// block_planner's state outside its core, as the node keeps it.
@@ -605,6 +607,7 @@ pub fn follow_planner(
             }
         }
         out.ticks_followed += 1;
+        out.followed_until = *log_time;
     }
     Ok(out)
 }
