@@ -498,14 +498,7 @@ impl Planner {
 
     fn publish_obstacles(&mut self) {
         let obstacles = self.core.obstacles();
-        let global: Vec<_> = obstacles
-            .iter()
-            .map(|o| {
-                let mut g = *o;
-                g.mean = self.frames.to_global(&o.mean);
-                g
-            })
-            .collect();
+        let global = convert::obstacles_to_global(&self.frames, &obstacles);
         let msg = convert::obstacles_to_cloud(self.header(), &global);
         if let Err(e) = self.out.obstacles.publish(msg) {
             self.latch.report(

@@ -33,9 +33,7 @@ use std::path::{Path, PathBuf};
 use byteorder::LittleEndian;
 use clap::Args;
 use hgq_core::drift::DriftParams;
-use hgq_core::mission::{
-    body_command, BlockPlannerCore, PathSelectorCore, SelectorConfig, UpperConfig,
-};
+use hgq_core::mission::{BlockPlannerCore, PathSelectorCore, SelectorConfig, UpperConfig};
 use hgq_core::params::HgqParams;
 use hgq_core::viz;
 use hgq_core::world::Point;
@@ -51,7 +49,6 @@ use hgq_node::paths::resolve_data_path;
 use hgq_node::PoseBuffer;
 use hgq_record::RecordedMessage;
 use hgq_site::{ChartRules, Site};
-use nalgebra::Vector3;
 use serde::de::DeserializeOwned;
 use serde_yaml::Value;
 
@@ -621,15 +618,7 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
                    paths: &mut Vec<Output>,
                    cmds: &mut Vec<Twist>| {
         let tick = sel.tick(t(now));
-        let (yaw, yaw_rate) = odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
-        let moving = tick.phase.commands_motion();
-        let (linear, rate) = if moving {
-            let c = body_command(&tick.velocity, &tick.look, yaw, yaw_rate, &sel_cfg);
-            (c.linear, c.yaw_rate)
-        } else {
-            (Vector3::zeros(), 0.0)
-        };
-        cmds.push(convert::twist(&linear, rate));
+        cmds.push(inputs::selector::command(&tick, *odom, &sel_cfg));
         if *published != Some(tick.path_version) {
             *published = Some(tick.path_version);
             paths.push(Output {

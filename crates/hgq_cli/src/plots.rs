@@ -1461,46 +1461,63 @@ const TRUTH_COLOR: RGBColor = RGBColor(0, 90, 200);
 /// switch points numbered, the estimated and the true track.
 pub fn report_mission(out: &Path, m: &ReportMap) -> Result<(), PlotError> {
     let d = &m.d;
+    recorded_chart(out, "report", &m.title, d, |chart| {
+        chart.draw_series(
+            d.new_obstacles
+                .iter()
+                .zip(&m.confirmed_s)
+                .filter(|(p, _)| finite_point(p))
+                .map(|(p, t)| {
+                    Text::new(
+                        format!("{t:.0} s"),
+                        (p.x + 0.6 * d.grid.resolution, p.y - 0.2 * d.grid.resolution),
+                        (FONT, 13).into_font().color(&RGBColor(200, 80, 0)),
+                    )
+                }),
+        )?;
+        draw_run(
+            chart,
+            d,
+            &m.truth,
+            [
+                "estimated track",
+                "path change",
+                "new obstacle (confirmed at)",
+            ],
+        )?;
+        draw_start_goal(chart, &d.start, &d.goal)?;
+        let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
+        paths.push(&d.actual);
+        paths.push(&m.truth);
+        Ok(paths)
+    })
+}
+
+/// A recorded run's map figure (1000 x 1000) at `out`: `title`, the chart's
+/// cells and the new obstacles of `d`, then what `draw` adds, and the legend in
+/// the corner where the paths `draw` returns leave most room; `figure` names it
+/// in errors.
+fn recorded_chart<'p>(
+    out: &Path,
+    figure: &'static str,
+    title: &str,
+    d: &Fig2Data,
+    draw: impl FnOnce(&mut Chart2) -> Result<Vec<&'p [Point]>, PlotError>,
+) -> Result<(), PlotError> {
     let (sx, sy) = (d.grid.size[0], d.grid.size[1]);
     if !(sx.is_finite() && sx > 0.0 && sy.is_finite() && sy > 0.0) {
         return Err(input(
-            "report",
+            figure,
             format!("map size must be positive, got {sx} x {sy}"),
         ));
     }
     let root = BitMapBackend::new(out, (1000, 1000)).into_drawing_area();
     root.fill(&WHITE)?;
-    let area = root.titled(&m.title, (FONT, 20))?;
+    let area = root.titled(title, (FONT, 20))?;
     let mut chart = map_chart(&area, sx, sy)?;
     draw_cells(&mut chart, &d.grid, d.obstacles.iter().copied(), OBSTACLE)?;
     draw_new_obstacles(&mut chart, d)?;
-    chart.draw_series(
-        d.new_obstacles
-            .iter()
-            .zip(&m.confirmed_s)
-            .filter(|(p, _)| finite_point(p))
-            .map(|(p, t)| {
-                Text::new(
-                    format!("{t:.0} s"),
-                    (p.x + 0.6 * d.grid.resolution, p.y - 0.2 * d.grid.resolution),
-                    (FONT, 13).into_font().color(&RGBColor(200, 80, 0)),
-                )
-            }),
-    )?;
-    draw_run(
-        &mut chart,
-        d,
-        &m.truth,
-        [
-            "estimated track",
-            "path change",
-            "new obstacle (confirmed at)",
-        ],
-    )?;
-    draw_start_goal(&mut chart, &d.start, &d.goal)?;
-    let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
-    paths.push(&d.actual);
-    paths.push(&m.truth);
+    let paths = draw(&mut chart)?;
     legend(&mut chart, emptiest_corner(d, &paths))?;
     root.present()?;
     Ok(())
@@ -1599,37 +1616,24 @@ const RECORDED_COLOR: RGBColor = RGBColor(70, 130, 230);
 /// where they agree the red runs inside the blue.
 pub fn replay_paths(out: &Path, m: &ReplayMap) -> Result<(), PlotError> {
     let d = &m.d;
-    let (sx, sy) = (d.grid.size[0], d.grid.size[1]);
-    if !(sx.is_finite() && sx > 0.0 && sy.is_finite() && sy > 0.0) {
-        return Err(input(
-            "replay",
-            format!("map size must be positive, got {sx} x {sy}"),
-        ));
-    }
-    let root = BitMapBackend::new(out, (1000, 1000)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let area = root.titled(&m.title, (FONT, 20))?;
-    let mut chart = map_chart(&area, sx, sy)?;
-    draw_cells(&mut chart, &d.grid, d.obstacles.iter().copied(), OBSTACLE)?;
-    draw_new_obstacles(&mut chart, d)?;
-    for (i, p) in d.followed.iter().enumerate() {
-        let s = chart.draw_series(LineSeries::new(xy(p), RECORDED_COLOR.stroke_width(7)))?;
-        if i == 0 {
-            s.label(format!("recorded followed paths ({})", d.followed.len()))
-                .legend(line_legend(RECORDED_COLOR, 7));
+    recorded_chart(out, "replay", &m.title, d, |chart| {
+        for (i, p) in d.followed.iter().enumerate() {
+            let s = chart.draw_series(LineSeries::new(xy(p), RECORDED_COLOR.stroke_width(7)))?;
+            if i == 0 {
+                s.label(format!("recorded followed paths ({})", d.followed.len()))
+                    .legend(line_legend(RECORDED_COLOR, 7));
+            }
         }
-    }
-    for (i, p) in m.replayed.iter().enumerate() {
-        let s = chart.draw_series(LineSeries::new(xy(p), REPLAYED_COLOR.stroke_width(2)))?;
-        if i == 0 {
-            s.label(format!("replayed ({})", m.replayed.len()))
-                .legend(line_legend(REPLAYED_COLOR, 2));
+        for (i, p) in m.replayed.iter().enumerate() {
+            let s = chart.draw_series(LineSeries::new(xy(p), REPLAYED_COLOR.stroke_width(2)))?;
+            if i == 0 {
+                s.label(format!("replayed ({})", m.replayed.len()))
+                    .legend(line_legend(REPLAYED_COLOR, 2));
+            }
         }
-    }
-    draw_start_goal(&mut chart, &d.start, &d.goal)?;
-    let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
-    paths.extend(m.replayed.iter().map(|p| p.as_slice()));
-    legend(&mut chart, emptiest_corner(d, &paths))?;
-    root.present()?;
-    Ok(())
+        draw_start_goal(chart, &d.start, &d.goal)?;
+        let mut paths: Vec<&[Point]> = d.followed.iter().map(|p| p.as_slice()).collect();
+        paths.extend(m.replayed.iter().map(|p| p.as_slice()));
+        Ok(paths)
+    })
 }

@@ -16,7 +16,7 @@
 use std::collections::BTreeMap;
 
 use hgq_core::mission::navigate::Navigation;
-use hgq_core::mission::{body_command, BlockPlannerCore, PathSelectorCore, SelectorConfig};
+use hgq_core::mission::{BlockPlannerCore, PathSelectorCore, SelectorConfig};
 use hgq_core::viz;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
@@ -32,7 +32,6 @@ use hgq_node::journal::{self, Input, Spec, TickRecord};
 use hgq_node::PoseBuffer;
 use hgq_record::RecordedMessage;
 use hgq_site::{ChartRules, Site};
-use nalgebra::Vector3;
 
 use crate::cmd_replay::{decode, Output, POSE_HISTORY};
 use crate::common::CliResult;
@@ -211,14 +210,8 @@ impl Node<'_> {
     /// path_selector's `control`: tick, command, the path when it changed.
     fn control(&mut self, t: f64, after: u64, out: &mut Followed) {
         let tick = self.core.tick(t);
-        let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
-        let (linear, rate) = if tick.phase.commands_motion() {
-            let c = body_command(&tick.velocity, &tick.look, yaw, yaw_rate, &self.cfg);
-            (c.linear, c.yaw_rate)
-        } else {
-            (Vector3::zeros(), 0.0)
-        };
-        out.cmds.push(convert::twist(&linear, rate));
+        out.cmds
+            .push(inputs::selector::command(&tick, self.odom, &self.cfg));
         if self.published != Some(tick.path_version) {
             self.published = Some(tick.path_version);
             // Published in the global frame, as the node does.
@@ -449,14 +442,7 @@ impl Planner<'_> {
     /// The node's `publish_obstacles`: the cloud's data, in the global frame.
     fn publish_obstacles(&mut self, out: &mut PlannerFollowed) {
         let obstacles = self.core.obstacles();
-        let global: Vec<_> = obstacles
-            .iter()
-            .map(|o| {
-                let mut g = *o;
-                g.mean = self.frames.to_global(&o.mean);
-                g
-            })
-            .collect();
+        let global = convert::obstacles_to_global(&self.frames, &obstacles);
         out.obstacles
             .push(convert::obstacles_to_cloud(Default::default(), &global).data);
         self.published_obstacles = Some(obstacles);

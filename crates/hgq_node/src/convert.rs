@@ -354,6 +354,22 @@ pub fn cloud_to_detections(cloud: &PointCloud2) -> Result<Vec<Detection>, Conver
         .collect())
 }
 
+/// Obstacle estimates of the chart's frame moved into the global frame
+/// (`frames`), as block_planner publishes them.
+pub fn obstacles_to_global(
+    frames: &crate::frames::Frames,
+    obstacles: &[ObstacleEstimate],
+) -> Vec<ObstacleEstimate> {
+    obstacles
+        .iter()
+        .map(|o| {
+            let mut g = *o;
+            g.mean = frames.to_global(&o.mean);
+            g
+        })
+        .collect()
+}
+
 /// Obstacle estimates -> `sensor_msgs/PointCloud2` with fields x y z sigma hits
 /// (sigma = sqrt(var), FLOAT32).
 pub fn obstacles_to_cloud(header: Header, obstacles: &[ObstacleEstimate]) -> PointCloud2 {

@@ -8,14 +8,14 @@ use hgq_core::look::LookMode;
 use hgq_core::mission::held::{HeldRefusal, HeldUse};
 use hgq_core::mission::navigate;
 use hgq_core::mission::{
-    BlockPlannerCore, MissionError, NavFailure, Navigation, PathSelectorCore, RouteUse,
-    ScanOutcome, SelectorConfig,
+    body_command, BlockPlannerCore, MissionError, NavFailure, Navigation, PathSelectorCore,
+    RouteUse, ScanOutcome, SelectorConfig, Tick,
 };
 use hgq_core::planner::SwitchOutcome;
 use hgq_core::upper::{route_from_points, RouteError};
 use hgq_core::world::{Point, World};
 use hgq_msgs::builtin_interfaces::Duration;
-use hgq_msgs::geometry_msgs::PoseStamped;
+use hgq_msgs::geometry_msgs::{PoseStamped, Twist};
 use hgq_msgs::nav2_msgs::{NavigateToPoseFeedback, NavigateToPoseGoal, NavigateToPoseResult};
 use hgq_msgs::nav_msgs::{GetPlanRequest, Odometry, Path};
 use hgq_msgs::sensor_msgs::PointCloud2;
@@ -171,6 +171,20 @@ pub mod selector {
         }
         c.validate().map_err(|e| format!("parameter {e}"))?;
         Ok(c)
+    }
+
+    /// The `/auv/cmd_vel` of a control tick: `body_command` from the tick's
+    /// velocity and look with the vehicle's yaw and yaw rate (zero before any
+    /// odometry) while the phase commands motion, else zero.
+    pub fn command(tick: &Tick, odom: Option<OdomState>, cfg: &SelectorConfig) -> Twist {
+        let (yaw, yaw_rate) = odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
+        // Following: along the path; reached: station keeping at the goal.
+        if tick.phase.commands_motion() {
+            let c = body_command(&tick.velocity, &tick.look, yaw, yaw_rate, cfg);
+            convert::twist(&c.linear, c.yaw_rate)
+        } else {
+            convert::twist(&nalgebra::Vector3::zeros(), 0.0)
+        }
     }
 
     /// `/auv/odom` at node time `t`: the pose to keep (for placing scans) and what

@@ -26,8 +26,8 @@ use futures::StreamExt;
 use hgq_core::mission::trust::{fully_qualified, TrustGate};
 use hgq_core::mission::ROUTE_FOR_ANOTHER_GOAL;
 use hgq_core::mission::{
-    body_command, map_vector_to_body, NavFailure, NavStatus, Navigation, PathSelectorCore, Phase,
-    RouteUse, SelectorConfig,
+    map_vector_to_body, NavFailure, NavStatus, Navigation, PathSelectorCore, Phase, RouteUse,
+    SelectorConfig,
 };
 use hgq_core::params::HgqParams;
 use hgq_core::planner::SwitchOutcome;
@@ -62,7 +62,6 @@ use hgq_node::{MessageInfo, ReadResult};
 
 /// Raw odometry poses kept for matching sonar scans: 10 s at 20 Hz.
 const POSE_HISTORY: usize = 200;
-use nalgebra::Vector3;
 
 const DEFAULT_SCENARIO: &str = "launch_scripts/scenarios/paper_2d.yaml";
 /// Parameters the core is built from once, at start.
@@ -738,15 +737,8 @@ impl Selector {
         self.watch_time_jumps();
         let t = self.node.clock().now_secs();
         let tick = self.core.tick(t);
-        let (yaw, yaw_rate) = self.odom.map(|o| (o.yaw, o.yaw_rate)).unwrap_or((0.0, 0.0));
-        // Following: along the path; reached: station keeping at the goal.
-        let (linear, rate) = if tick.phase.commands_motion() {
-            let c = body_command(&tick.velocity, &tick.look, yaw, yaw_rate, &self.cmd_cfg);
-            (c.linear, c.yaw_rate)
-        } else {
-            (Vector3::zeros(), 0.0)
-        };
-        let cmd = convert::twist(&linear, rate);
+        let yaw = self.odom.map(|o| o.yaw).unwrap_or(0.0);
+        let cmd = inputs::selector::command(&tick, self.odom, &self.cmd_cfg);
         let (l, a) = (cmd.linear, cmd.angular);
         let journaled = [l.x, l.y, l.z, a.x, a.y, a.z];
         if let Err(e) = self.out.cmd.publish(cmd) {
