@@ -29,8 +29,9 @@ enum Command {
     Sim(cmd_sim::SimArgs),
     /// Reproduce the paper's experiments: DIR/results.json and the four figures.
     Reproduce(cmd_reproduce::ReproduceArgs),
-    /// Replay a recording's inputs through the planner cores (no DDS) and compare
-    /// the block routes, paths and switches with the recorded ones.
+    /// Replay a recording's inputs through the planner cores (no DDS), in the order
+    /// of the planners' input journals, and compare block routes, obstacle sets,
+    /// paths, switches and commands with the recorded ones, bit for bit.
     Replay(cmd_replay::ReplayArgs),
     /// Draw a recorded run (mission map like Fig. 2 (c), speed, cross-track error,
     /// clearance, estimate error) and write a summary JSON.
