@@ -10,6 +10,7 @@ import math
 import os
 import re
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -59,11 +60,19 @@ def test_a_planner_killed_mid_mission_comes_back_to_the_same_goal(victim, launch
     print(f"{victim}: killed at {start}, reached {GOAL} {time.monotonic() - t0:.1f} s after the goal")
 
 
-def test_a_simulator_restart_is_a_time_jump_and_the_mission_goes_on(launch, binary, rclpy_node):
+def test_a_simulator_restart_is_a_time_jump_and_the_mission_goes_on(launch, binary, rclpy_node, tmp_path):
     """auv_sim killed and restarted: /clock starts again from 0 and the vehicle is
     back at the start. The planners reset their time-based state (the clock went
-    back), obstacle_sensor's scans resume at once, and the goal is reached."""
-    argv = dict(sl.suite_commands(SMALL_2D, rtf=2.0, bins=binary("auv_sim").parent))
+    back), obstacle_sensor's scans resume at once, and the goal is reached. The run,
+    recorded by hgq_record (on wall time), replays identical through the journals,
+    the clock jump included."""
+    bag = tmp_path / "restart.mcap"
+    recorder = launch([binary("hgq_record"), "-o", str(bag)], name="hgq_record")
+    rclpy_node.spin_for(1.0)  # its readers discovered before the suite writes
+    # The simulation holds 2 s at each start (as sim.sh --record): the recorder
+    # matches the new auv_sim's writers before its first odometry.
+    argv = dict(sl.suite_commands(SMALL_2D, rtf=2.0, bins=binary("auv_sim").parent,
+                                  extra={"auv_sim": ["-p", "start_delay_s:=2.0"]}))
     procs = {name: launch(a, name=name) for name, a in argv.items()}
     io = sl.SuiteIO(rclpy_node.node, rclpy_node.executor)
     nav = Nav(rclpy_node)
@@ -90,6 +99,15 @@ def test_a_simulator_restart_is_a_time_jump_and_the_mission_goes_on(launch, bina
     first_after = sl.path_points(io.paths[n_paths][2], 2)
     assert math.dist(first_after[0], (1.5, 1.5)) <= 1.5, first_after[:2]
     assert io.max_collisions == 0, io.diag("auv_sim")
+    recorder.signal(signal.SIGINT)
+    assert recorder.popen.wait(timeout=30) == 0, recorder.output()
+    r = subprocess.run([str(binary("hgq")), "replay", str(bag), "--check", "--scenario", str(SMALL_2D)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "replay: identical (block routes, obstacles; paths, commands, switches)" in r.stdout, r.stdout
+    for who, what in (("block_planner", "updates"), ("path_selector", "ticks")):
+        f = re.search(who + r" journal: (\d+) of (\d+) " + what + " followed", r.stdout)
+        assert f and f.group(1) == f.group(2) and int(f.group(1)) > 0, r.stdout
 
 
 SMALL_2D_DRIFT = sl.TEST_SCENARIOS / "small_2d_drift.yaml"  # small_2d, odometry drifting 0.1 m/sqrt(s)

@@ -9,8 +9,8 @@
 //! replay follows the journal from tick 0 until its end or the first input it
 //! cannot feed: a message the recording does not hold (the recorder missed
 //! it), a lost journal message (a gap in the tick numbers), or an input the
-//! replay does not model (a chart on the map topic, a `/clock` jump,
-//! block_planner's parameters set at run time, an overflow). What it computed up to there is
+//! replay does not model (block_planner's parameters set at run time, an
+//! overflow). What it computed up to there is
 //! compared; where it stopped, and why, is reported.
 
 use std::collections::BTreeMap;
@@ -305,6 +305,12 @@ impl Node<'_> {
                 let _ = Navigation::start(&mut self.core, frame, g, t);
             }
             Input::NavigateCancel => self.core.stop(),
+            Input::TimeJump => {
+                // planners::TimeJumps::check, then the node's reset.
+                self.poses.clear();
+                self.odom = None;
+                self.core.on_time_jump();
+            }
             Input::NavigateFeedback => {
                 let _ = self.core.distance_remaining();
             }
@@ -518,6 +524,10 @@ impl Planner<'_> {
                 self.frames.origin = chart::origin(&m);
                 self.published_obstacles = None;
                 self.publish_obstacles(out);
+            }
+            Input::TimeJump => {
+                self.poses.clear();
+                self.core.on_time_jump();
             }
             Input::Held => {
                 let [jumped, _fingerprint] = e.values[..] else {

@@ -101,7 +101,7 @@ pub enum Input {
     NavigateGoal = 11,
     /// A `navigate_to_pose` cancel that stopped the vehicle.
     NavigateCancel = 12,
-    /// `/clock` went back (not replayed).
+    /// `/clock` went back: the time-based state was reset.
     TimeJump = 13,
     /// Inputs were dropped here ([`MAX_PENDING`]).
     Overflow = 14,
