@@ -303,6 +303,12 @@ def test_replay_check_fails_with_other_params(recording, tmp_path):
     assert s["identical"] is False and s["params"] == str(f)
     assert s["differences"][0].startswith("/hgq/path message 0"), s
     assert s["paths"]["recorded"] >= 1 and s["paths"]["replayed"] >= 1, s
+    # Every output the replay computed, re-planned with the other gamma.
+    out_ = s["replayed"]
+    assert len(out_["paths"]) == s["paths"]["replayed"] and len(out_["paths"][0]) >= 2
+    assert len(out_["block_routes"]) == s["block_routes"]["replayed"]
+    assert len(out_["cmd_vel"]) == s["cmd_vel"]["replayed"] and len(out_["cmd_vel"][0]) == 6
+    assert out_["paths"][0][-1][:2] == pytest.approx([8.5, 8.5], abs=0.6)
     png = (out / "replay.png").read_bytes()
     assert png.startswith(b"\x89PNG") and len(png) > 20_000, len(png)
     # The same recording with its own parameters: identical, in the JSON too.

@@ -346,6 +346,10 @@ pub struct ReplayReport {
     pub scenario: PathBuf,
     /// The followed paths: recorded, replayed (global frame).
     pub path_points: (Vec<Vec<Point>>, Vec<Vec<Point>>),
+    /// The block routes the replay computed (block centres, global frame).
+    pub replayed_routes: Vec<Vec<Point>>,
+    /// The commands the replay computed, one per control tick.
+    pub replayed_cmds: Vec<Twist>,
     /// The last recorded obstacle set's positions (global frame).
     pub last_obstacles: Vec<Point>,
     /// The last chart recorded on `/map`, when the planners took theirs from there.
@@ -846,6 +850,8 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
             report.last_obstacles = o.iter().map(|o| o.mean).collect();
         }
     }
+    report.replayed_routes = routes.iter().map(|o| o.points.clone()).collect();
+    report.replayed_cmds = cmds.clone();
     report.routes = (rec_routes.len(), routes.len());
     report.paths = (rec_paths.len(), paths.len());
     report.switches = (rec_switches, switches);
@@ -908,7 +914,13 @@ pub fn replay(args: &ReplayArgs) -> CliResult<ReplayReport> {
     Ok(report)
 }
 
-/// `--out DIR`: replay.png and replay.json.
+/// `[[x, y, z], ...]` for JSON.
+fn points(p: &[Point]) -> Vec<[f64; 3]> {
+    p.iter().map(|q| [q.x, q.y, q.z]).collect()
+}
+
+/// `--out DIR`: replay.png and replay.json (with every output the replay
+/// computed under `replayed`).
 fn write_out(dir: &Path, args: &ReplayArgs, r: &ReplayReport, checked: &str) -> CliResult<()> {
     std::fs::create_dir_all(dir).map_err(|e| CliError::usage(format!("{}: {e}", dir.display())))?;
     let site = match &r.chart {
@@ -971,6 +983,14 @@ fn write_out(dir: &Path, args: &ReplayArgs, r: &ReplayReport, checked: &str) -> 
         "block_planner_journal": journal(&r.upper_journal),
         "path_selector_journal": journal(&r.journal),
         "differences": r.differences,
+        "replayed": {
+            "block_routes": r.replayed_routes.iter().map(|p| points(p)).collect::<Vec<_>>(),
+            "paths": r.path_points.1.iter().map(|p| points(p)).collect::<Vec<_>>(),
+            "cmd_vel": r.replayed_cmds.iter().map(|c| {
+                [c.linear.x, c.linear.y, c.linear.z, c.angular.x, c.angular.y, c.angular.z]
+            }).collect::<Vec<_>>(),
+            "switches": r.switches.1,
+        },
     });
     let json = dir.join("replay.json");
     std::fs::write(
