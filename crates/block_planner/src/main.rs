@@ -140,12 +140,13 @@ impl Planner {
     fn apply_params(&mut self) {
         self.params_dirty = false;
         let t = self.node.clock().now_secs();
-        self.journal
-            .record(Input::Reconfigured, t, Default::default());
+        let journal = &mut self.journal;
         let next = hgq_from_node(&self.node, &self.site.hgq)
             .map_err(|e| e.to_string())
             .and_then(|p| {
                 let cfg = upper_from_node(&self.node).map_err(|e| e.to_string())?;
+                let values = journal::reconfigured_values(&p, &cfg);
+                journal.record_values(Input::Reconfigured, t, Default::default(), &values);
                 self.core.with_params(p, cfg).map_err(|e| e.to_string())
             });
         match next {

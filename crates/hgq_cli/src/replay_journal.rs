@@ -9,8 +9,7 @@
 //! replay follows the journal from tick 0 until its end or the first input it
 //! cannot feed: a message the recording does not hold (the recorder missed
 //! it), a lost journal message (a gap in the tick numbers), or an input the
-//! replay does not model (block_planner's parameters set at run time, an
-//! overflow). What it computed up to there is
+//! replay does not model (an overflow of the node's pending inputs). What it computed up to there is
 //! compared; where it stopped, and why, is reported.
 
 use std::collections::BTreeMap;
@@ -528,6 +527,14 @@ impl Planner<'_> {
             Input::TimeJump => {
                 self.poses.clear();
                 self.core.on_time_jump();
+            }
+            Input::Reconfigured => {
+                // block_planner's apply_params: the old core kept when refused.
+                let (p, cfg) = journal::reconfigured_from_values(&e.values, &self.site_hgq)
+                    .ok_or_else(|| bad_values(e, 8))?;
+                if let Ok(core) = self.core.with_params(p, cfg) {
+                    self.core = core;
+                }
             }
             Input::Held => {
                 let [jumped, _fingerprint] = e.values[..] else {

@@ -29,6 +29,8 @@
 //! No I/O here: the node records and publishes, `hgq replay` parses.
 
 use hgq_core::drift::PeerDrift;
+use hgq_core::mission::UpperConfig;
+use hgq_core::params::HgqParams;
 use hgq_core::world::Point;
 use hgq_msgs::builtin_interfaces::Time;
 use hgq_msgs::std_msgs::{Float64MultiArray, MultiArrayDimension, MultiArrayLayout};
@@ -108,7 +110,8 @@ pub enum Input {
     /// `hgq/held_obstacles` (block_planner): values `[jumped_at, fingerprint]`
     /// (`jumped_at` NaN for none).
     Held = 15,
-    /// block_planner's parameters changed (not replayed).
+    /// block_planner's parameters changed (`BlockPlannerCore::with_params`):
+    /// values [`reconfigured_values`].
     Reconfigured = 16,
     /// `navigate_to_pose` feedback: the distance left was asked (it settles
     /// the followed line).
@@ -353,6 +356,42 @@ pub fn navigate_from_values(v: &[f64]) -> Option<(Point, &'static str)> {
     Some((Point::new(x, y, z), frame))
 }
 
+/// An [`Input::Reconfigured`] entry's values: what block_planner reads from its
+/// parameters for `BlockPlannerCore::with_params` (`a`, `b`, `gamma`, `alpha`,
+/// `chart_drift` as 0 or 1, `exploration_s`, `replan_threshold`, `extent_share`).
+pub fn reconfigured_values(p: &HgqParams, cfg: &UpperConfig) -> [f64; 8] {
+    [
+        p.a,
+        p.b,
+        p.gamma,
+        p.alpha,
+        f64::from(u8::from(cfg.drift.enabled)),
+        cfg.exploration_s,
+        cfg.replan_threshold,
+        cfg.extent_share,
+    ]
+}
+
+/// The parameters of an [`Input::Reconfigured`] entry over `base` (the site's
+/// hgq defaults), as block_planner builds them.
+pub fn reconfigured_from_values(v: &[f64], base: &HgqParams) -> Option<(HgqParams, UpperConfig)> {
+    let [a, b, gamma, alpha, drift, exploration_s, replan_threshold, extent_share] = v[..] else {
+        return None;
+    };
+    let mut p = base.clone();
+    (p.a, p.b, p.gamma, p.alpha) = (a, b, gamma, alpha);
+    let cfg = UpperConfig {
+        exploration_s,
+        replan_threshold,
+        drift: hgq_core::drift::DriftParams {
+            enabled: drift != 0.0,
+            ..Default::default()
+        },
+        extent_share,
+    };
+    Some((p, cfg))
+}
+
 /// Why a journal message could not be read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum JournalError {
@@ -451,6 +490,20 @@ mod tests {
         // The next message starts empty, tick 1.
         let r = parse(SELECTOR, &j.tick(1.6, &[0.0; 6])).unwrap();
         assert_eq!((r.tick, r.entries.len()), (1, 1));
+    }
+
+    #[test]
+    fn reconfigured_values_give_back_the_parameters() {
+        let base = HgqParams::default();
+        let mut p = base.clone();
+        (p.a, p.b, p.gamma, p.alpha) = (1.5, 0.25, 0.95, 0.3);
+        let mut cfg = UpperConfig::default();
+        cfg.drift.enabled = !cfg.drift.enabled;
+        cfg.exploration_s = 7.0;
+        let (q, c) = reconfigured_from_values(&reconfigured_values(&p, &cfg), &base).unwrap();
+        assert_eq!(q, p);
+        assert_eq!(c, cfg);
+        assert!(reconfigured_from_values(&[1.0; 7], &base).is_none());
     }
 
     #[test]
