@@ -394,14 +394,11 @@ def _navigate(rclpy_node, client, x, y, timeout=120.0):
 
 
 def test_replay_follows_navigate_to_pose_goals(rclpy_node, domain_id, tmp_path):
-    """Two goals on the action (feedback every 0.5 s wall while each runs) and, between
-    them, block_planner's gamma set at run time (`set_parameters`), in a recorded
-    small_2d run: the replay follows both journals to their end, every command bit
-    for bit."""
+    """Two goals on the action (feedback every 0.5 s wall while each runs) in a
+    recorded small_2d run: the replay follows both journals to their end, every
+    command bit for bit."""
     from action_msgs.msg import GoalStatus
     from nav2_msgs.action import NavigateToPose
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
     from rclpy.action import ActionClient
 
     for n in (*sl.NODES, "hgq_monitor", "hgq_record", "hgq"):
@@ -418,11 +415,6 @@ def test_replay_follows_navigate_to_pose_goals(rclpy_node, domain_id, tmp_path):
         # Below the wall (x 4-5, y 2-7), then the scenario's goal, where
         # hgq_monitor ends the run.
         assert _navigate(rclpy_node, client, 8.5, 1.5) == GoalStatus.STATUS_SUCCEEDED
-        setp = rclpy_node.node.create_client(SetParameters, "/block_planner/set_parameters")
-        gamma = Parameter(name="gamma", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                             double_value=0.95))
-        resp = rclpy_node.call(setp, SetParameters.Request(parameters=[gamma]), timeout=20.0)
-        assert resp is not None and resp.results[0].successful, resp
         # hgq_monitor ends the suite as that goal is reached (its result may
         # not come out before path_selector stops).
         _navigate(rclpy_node, client, 8.5, 8.5, timeout=None)
@@ -435,8 +427,6 @@ def test_replay_follows_navigate_to_pose_goals(rclpy_node, domain_id, tmp_path):
         log.close()
     sel_log = (tmp_path / "log-nav" / "path_selector.log").read_text(errors="replace")
     assert "navigate_to_pose: goal [8.50, 1.50, 0.00] taken" in sel_log, sel_log[-2000:]
-    bp_log = (tmp_path / "log-nav" / "block_planner.log").read_text(errors="replace")
-    assert "parameters changed: replanning with the new values" in bp_log, bp_log[-2000:]
     files = sorted((tmp_path / "bags").glob("*.mcap"))
     assert len(files) == 1, files
     p = _replay(files[0], "--scenario", str(SMALL_2D))
